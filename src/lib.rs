@@ -1,0 +1,9 @@
+//! bfp_force: calibrated forces from pipette-aspirated membrane force probes.
+//!
+//! Layers, each depending only on those above it:
+//! - [`model`]: the paper's physics, pure math (no I/O);
+//! - [`scene`]: the parameter set (ROS 2 params YAML) shared by node and CLI;
+//! - `ros` / `record` (feature `ros`): the ROS 2 adapter and the MCAP recorder.
+
+pub mod model;
+pub mod scene;

@@ -1,0 +1,54 @@
+//! The meridian of the free membrane: the paper's ODE system in arc length.
+//!
+//! Units: lengths in the cell radius R0 of the reference state, pressures in
+//! the current suction dp, so tension is sigma / (dp R0) and force
+//! f / (dp R0^2). In these units a constant-area scene has no parameter left
+//! but its geometry: the shape depends on f / dp only.
+
+use std::f64::consts::PI;
+
+use nalgebra::SVector;
+
+/// State along the meridian: [rho, psi, A1, V1, z] (ODE table of the paper).
+pub type Meridian = SVector<f64, 5>;
+
+/// sigma from Eq. 12: sigma = (dp / 2) R Rp / (R - Rp), in units of dp R0.
+pub fn tension(curvature_radius: f64, pipette_radius: f64) -> f64 {
+    0.5 * curvature_radius * pipette_radius / (curvature_radius - pipette_radius)
+}
+
+/// The right-hand side of the ODE table for one (R, c).
+///
+/// psi' is Eq. 13 with sin(psi)/rho replaced by its first integral Eq. 11,
+/// sin(psi)/rho = 1/R + c/rho^2, where c = f / (2 pi sigma): psi' = 1/R - c/rho^2.
+/// Both forms are exact on solutions; this one has no 0/0 where a free
+/// contact shrinks to a point (rho = 0 with c = 0) and stays bounded near a
+/// small contact disk (c / rho^2 >= -1/R there).
+#[derive(Clone, Copy, Debug)]
+pub struct ShapeEquation {
+    pub inv_curvature_radius: f64,
+    pub c: f64,
+}
+
+impl ShapeEquation {
+    #[inline]
+    pub fn rhs(&self, y: &Meridian) -> Option<Meridian> {
+        let rho = y[0];
+        let (sin_psi, cos_psi) = y[1].sin_cos();
+        let bend = if self.c == 0.0 {
+            0.0
+        } else if rho > 0.0 {
+            self.c / (rho * rho)
+        } else {
+            // A neck pinched to the axis: the meridian does not exist here.
+            return None;
+        };
+        Some(Meridian::new(
+            cos_psi,
+            self.inv_curvature_radius - bend,
+            2.0 * PI * rho,
+            PI * rho * rho * sin_psi,
+            -sin_psi,
+        ))
+    }
+}

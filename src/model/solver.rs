@@ -1,0 +1,807 @@
+//! One scene at one suction pressure: the f = 0 state, forward (force) and
+//! inverse (deflection, displacement) solves, and the scene's limits.
+
+use std::f64::consts::PI;
+use std::sync::OnceLock;
+
+use serde::Serialize;
+
+use super::dopri5::Tolerance;
+use super::error::ModelError;
+use super::geometry::Cell;
+use super::shape::tension;
+use super::shooting::{AreaLaw, ContactLaw, ShapeProblem, ShootError, Solution, Target};
+use super::stiffness::{StiffnessReport, ZeroForceGeometry};
+use super::Contact;
+
+/// The physics of an experiment, independent of the current pressure (SI).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ModelScene {
+    pub cell: Cell,
+    pub contact: Contact,
+    /// dp of the reference state (Pa): fixes A_ref when K_A > 0.
+    pub reference_pressure: f64,
+    /// K_A (N/m), 0 = constant area.
+    pub area_modulus: f64,
+    /// gamma (J/m^2), 0 = none; free contact only.
+    pub adhesion_energy: f64,
+    /// k of a transducer in series (N/m), 0 = none.
+    pub series_stiffness: f64,
+}
+
+/// Accuracy of the exact solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveOptions {
+    /// Relative and absolute tolerance of the integrator (lengths in R0).
+    pub tolerance: f64,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions { tolerance: 1e-10 }
+    }
+}
+
+/// A solved shape (SI), with the keys of `bfp solve --json`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct State {
+    pub force: f64,
+    /// dD = D - D0.
+    pub deflection: f64,
+    /// X = dD + f / k with a series transducer; equal to dD without.
+    pub displacement: f64,
+    pub extension: f64,
+    pub extension_at_zero_force: f64,
+    pub curvature_radius: f64,
+    /// Arc length from the axis to the pipette mouth, contact disk included.
+    pub contour_length: f64,
+    pub projection_length: f64,
+    pub tension: f64,
+    pub contact_radius: f64,
+    pub contact_angle: f64,
+    pub area: f64,
+    pub volume: f64,
+    /// Local df/dD of the cell.
+    pub stiffness: f64,
+    /// On the pulling side past the force maximum (df/dD < 0).
+    pub past_force_maximum: bool,
+    /// Where the solve ended, to warm-start the next one.
+    #[serde(skip)]
+    pub solution: Solution,
+}
+
+/// A limit of the scene's force range and the state there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Limit {
+    pub kind: LimitKind,
+    pub state: State,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LimitKind {
+    /// Fixed contact: the fold where df/dD = 0 (psi_c near 90 deg).
+    ForceMaximum,
+    /// Adhesion: f* of Eq. 20, where Rc reaches R_c* of Eq. 21.
+    Unbinding,
+    /// Free contact: the contact radius reaches the pipette radius.
+    PushLimit,
+}
+
+#[derive(Debug)]
+struct Limits {
+    pull: Option<Limit>,
+    push: Option<Limit>,
+    /// The largest displacement with a solution on the pulling side past
+    /// the fold (fixed contact only).
+    pull_end: Option<f64>,
+}
+
+/// A scene at one pressure, ready to solve.
+#[derive(Debug)]
+pub struct Solver {
+    scene: ModelScene,
+    pressure: f64,
+    /// The unit of length: R0 of the reference state.
+    length: f64,
+    problem: ShapeProblem,
+    tol: Tolerance,
+    zero: Solution,
+    limits: OnceLock<Limits>,
+}
+
+fn finite_positive(quantity: &'static str, value: f64) -> Result<(), ModelError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidInput {
+            quantity,
+            value,
+            limit: "must be finite and > 0".into(),
+        })
+    }
+}
+
+impl Solver {
+    /// Sets up the scene at suction `pressure` (Pa) and solves its f = 0 state.
+    pub fn new(scene: &ModelScene, pressure: f64, options: SolveOptions) -> Result<Solver, ModelError> {
+        finite_positive("pressure", pressure)?;
+        let cell = scene.cell;
+        finite_positive("cell_radius", cell.cell_radius)?;
+        finite_positive("pipette_radius", cell.pipette_radius)?;
+        finite_positive("projection_length", cell.projection_length)?;
+        finite_positive("tolerance", options.tolerance)?;
+        let a = cell.cell_radius;
+        let geometry_limit = |quantity, value: f64, limit: String| {
+            Err(ModelError::InvalidInput {
+                quantity,
+                value,
+                limit,
+            })
+        };
+        if cell.pipette_radius >= a {
+            return geometry_limit("pipette_radius", cell.pipette_radius, format!("must be < cell_radius = {a:e} m"));
+        }
+        if !(cell.contact_radius >= 0.0 && cell.contact_radius < a) {
+            return geometry_limit("contact_radius", cell.contact_radius, format!("must be in [0, cell_radius = {a:e} m)"));
+        }
+        if cell.projection_length < cell.pipette_radius {
+            return geometry_limit(
+                "projection_length",
+                cell.projection_length,
+                format!("must be >= pipette_radius = {:e} m", cell.pipette_radius),
+            );
+        }
+        for (quantity, value) in [
+            ("area_modulus", scene.area_modulus),
+            ("adhesion_energy", scene.adhesion_energy),
+            ("series_stiffness", scene.series_stiffness),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return geometry_limit(quantity, value, "must be finite and >= 0 (0 = off)".into());
+            }
+        }
+        let contact = match scene.contact {
+            Contact::Fixed => {
+                if cell.contact_radius <= 0.0 {
+                    return geometry_limit("contact_radius", cell.contact_radius, "must be > 0 with fixed contact".into());
+                }
+                if scene.adhesion_energy > 0.0 {
+                    return geometry_limit("adhesion_energy", scene.adhesion_energy, "needs free contact".into());
+                }
+                ContactLaw::Fixed {
+                    contact_radius: cell.contact_radius / a,
+                }
+            }
+            Contact::Free if scene.adhesion_energy > 0.0 => ContactLaw::Adhesion {
+                adhesion_energy: scene.adhesion_energy / (pressure * a),
+            },
+            Contact::Free => ContactLaw::Free,
+        };
+        let area = cell.area() / (a * a);
+        let area_law = if scene.area_modulus > 0.0 {
+            finite_positive("reference_pressure", scene.reference_pressure)?;
+            // A_ref = A0 / (1 + sigma0 / K_A), sigma0 of the reference sphere.
+            let sigma0 = 0.5 * scene.reference_pressure * a * cell.pipette_radius / (a - cell.pipette_radius);
+            AreaLaw::Stretch {
+                reference_area: area / (1.0 + sigma0 / scene.area_modulus),
+                compliance: pressure * a / scene.area_modulus,
+            }
+        } else {
+            AreaLaw::Constant
+        };
+        let problem = ShapeProblem {
+            pipette_radius: cell.pipette_radius / a,
+            area,
+            volume: cell.volume() / a.powi(3),
+            contact,
+            area_law,
+        };
+        let tol = Tolerance {
+            rtol: options.tolerance,
+            atol: options.tolerance,
+            ..Tolerance::default()
+        };
+        if let ContactLaw::Adhesion { adhesion_energy } = contact {
+            // Young-Dupre needs gamma <= 2 sigma; sigma is near sigma0 at f = 0.
+            let sigma = tension(1.0, problem.pipette_radius);
+            if adhesion_energy >= 2.0 * sigma {
+                return geometry_limit(
+                    "adhesion_energy",
+                    scene.adhesion_energy,
+                    format!("must be < 2 sigma0 = {:e} J/m^2 (Young-Dupre, Eq. 18)", 2.0 * sigma * pressure * a),
+                );
+            }
+        }
+        let guess = sphere_guess(&problem);
+        let zero = problem
+            .solve(Target::Force(0.0), guess, tol)
+            .map_err(|e| no_convergence("the f = 0 state", e))?;
+        Ok(Solver {
+            scene: *scene,
+            pressure,
+            length: a,
+            problem,
+            tol,
+            zero,
+            limits: OnceLock::new(),
+        })
+    }
+
+    pub fn scene(&self) -> &ModelScene {
+        &self.scene
+    }
+
+    pub fn pressure(&self) -> f64 {
+        self.pressure
+    }
+
+    fn force_unit(&self) -> f64 {
+        self.pressure * self.length * self.length
+    }
+
+    /// Compliance of the series transducer in model units (dp R0 / k), 0 without one.
+    fn series_compliance(&self) -> f64 {
+        if self.scene.series_stiffness > 0.0 {
+            self.pressure * self.length / self.scene.series_stiffness
+        } else {
+            0.0
+        }
+    }
+
+    /// The f = 0 state of this scene at this pressure.
+    pub fn zero_force(&self) -> State {
+        self.state(&self.zero)
+    }
+
+    fn state(&self, sol: &Solution) -> State {
+        let a = self.length;
+        let s = &sol.shot;
+        let zero = self.zero.shot.extension;
+        let deflection = (s.extension - zero) * a;
+        let force = s.force * self.force_unit();
+        let stiffness = sol.stiffness * self.pressure * a;
+        State {
+            force,
+            deflection,
+            displacement: deflection + s.force * self.series_compliance() * a,
+            extension: s.extension * a,
+            extension_at_zero_force: zero * a,
+            curvature_radius: s.x[0] * a,
+            contour_length: (s.contact_radius + s.x[1]) * a,
+            projection_length: s.projection_length * a,
+            tension: s.tension * self.pressure * a,
+            contact_radius: s.contact_radius * a,
+            contact_angle: s.contact_angle,
+            area: s.area * a * a,
+            volume: s.volume * a.powi(3),
+            stiffness,
+            past_force_maximum: force > 0.0 && stiffness < 0.0,
+            solution: sol.clone(),
+        }
+    }
+
+    /// The linear spring constants at f = 0 and the scene's limits.
+    pub fn stiffness_report(&self) -> Result<StiffnessReport, ModelError> {
+        let zero = self.zero_force();
+        let geometry = self.zero_force_geometry();
+        let k29 = geometry.k_eq29();
+        Ok(StiffnessReport {
+            pressure: self.pressure,
+            k_eq29: k29,
+            k_eq30: geometry.k_eq30(),
+            k_evans: geometry.k_evans(),
+            tension: zero.tension,
+            cell_radius: zero.curvature_radius,
+            projection_length: zero.projection_length,
+            extension: zero.extension,
+            area: zero.area,
+            volume: zero.volume,
+            linear_range: self.linear_range(k29, 0.01)?,
+            force_maximum: self.force_limit().map(|l| l.state.force),
+        })
+    }
+
+    /// The f = 0 geometry Eqs. 29-30 and Evans use: the f = 0 sphere's radius,
+    /// and the contact radius of the reference state (a free contact is a
+    /// point at f = 0, where every formula gives k = 0; the reference
+    /// contact radius is the one the experimenter measured).
+    pub fn zero_force_geometry(&self) -> ZeroForceGeometry {
+        ZeroForceGeometry {
+            cell_radius: self.zero.shot.x[0] * self.length,
+            pipette_radius: self.scene.cell.pipette_radius,
+            contact_radius: match self.scene.contact {
+                Contact::Fixed => self.scene.cell.contact_radius,
+                Contact::Free => self.scene.cell.contact_radius.max(self.zero.shot.contact_radius * self.length),
+            },
+            pressure: self.pressure,
+        }
+    }
+
+    /// Force for a given force: the state on the branch that starts at f = 0.
+    pub fn solve_force(&self, force: f64) -> Result<State, ModelError> {
+        if !force.is_finite() {
+            return Err(ModelError::InvalidInput {
+                quantity: "force",
+                value: force,
+                limit: "must be finite".into(),
+            });
+        }
+        let f_hat = force / self.force_unit();
+        if force > 0.0 {
+            match self.scene.contact {
+                Contact::Free if self.scene.adhesion_energy == 0.0 => {
+                    return Err(ModelError::FreeContactCannotPull {
+                        quantity: "force",
+                        value: force,
+                    })
+                }
+                _ => {}
+            }
+            if let Some(limit) = self.force_limit() {
+                if force > limit.state.force {
+                    return Err(match limit.kind {
+                        LimitKind::Unbinding => ModelError::BeyondUnbinding {
+                            force,
+                            unbinding_force: limit.state.force,
+                        },
+                        _ => ModelError::BeyondForceMaximum {
+                            force,
+                            force_maximum: limit.state.force,
+                        },
+                    });
+                }
+                if force == limit.state.force {
+                    return Ok(limit.state.clone());
+                }
+            }
+        } else if let Some(limit) = self.push_limit() {
+            if force < limit.state.force {
+                return Err(ModelError::PushLimit {
+                    quantity: "force",
+                    value: force,
+                    limit: limit.state.force,
+                    pipette_radius: self.scene.cell.pipette_radius,
+                });
+            }
+        }
+        let sol = self
+            .continue_to(&self.zero, Path::Force, f_hat)
+            .or_else(|_| self.force_by_deflection(f_hat))
+            .map_err(|e| no_convergence(format!("force {force:e} N"), e))?;
+        Ok(self.state(&sol))
+    }
+
+    /// Near a fold the force is a poor path parameter: find the deflection
+    /// whose force is f on the branch from f = 0, by bisection-secant in D.
+    fn force_by_deflection(&self, f_hat: f64) -> Result<Solution, ShootError> {
+        let end = if f_hat > 0.0 {
+            self.limits().pull.as_ref().map(|l| l.state.solution.clone())
+        } else {
+            self.limits().push.as_ref().map(|l| l.state.solution.clone())
+        };
+        let Some(end) = end else {
+            return Err(ShootError::BadGuess);
+        };
+        let mut lo = self.zero.clone();
+        let mut hi = end;
+        for _ in 0..200 {
+            let (fl, fh) = (lo.shot.force - f_hat, hi.shot.force - f_hat);
+            if fl == 0.0 {
+                return Ok(lo);
+            }
+            if fh == 0.0 {
+                return Ok(hi);
+            }
+            let (dl, dh) = (lo.shot.extension, hi.shot.extension);
+            if (dh - dl).abs() < 1e-15 {
+                return Ok(if fl.abs() < fh.abs() { lo } else { hi });
+            }
+            let secant = dl - fl * (dh - dl) / (fh - fl);
+            let mid = 0.5 * (dl + dh);
+            let d = if secant.is_finite() && (secant - mid).abs() < 0.4 * (dh - dl).abs() {
+                secant
+            } else {
+                mid
+            };
+            let s = self.continue_to(&lo, Path::Extension, d)?;
+            if (s.shot.force - f_hat).abs() < 1e-14 * (1.0 + f_hat.abs()) {
+                return Ok(s);
+            }
+            if (s.shot.force - f_hat).signum() == fl.signum() {
+                lo = s;
+            } else {
+                hi = s;
+            }
+        }
+        Err(ShootError::NoConvergence {
+            iterations: 200,
+            residual: (lo.shot.force - f_hat).abs(),
+        })
+    }
+
+    /// Force for a measured displacement X (the deflection dD itself without a
+    /// series transducer), warm-started from `near` when given.
+    pub fn solve_displacement(&self, displacement: f64, near: Option<&State>) -> Result<State, ModelError> {
+        if !displacement.is_finite() {
+            return Err(ModelError::InvalidInput {
+                quantity: "deflection",
+                value: displacement,
+                limit: "must be finite".into(),
+            });
+        }
+        self.check_displacement_domain(displacement)?;
+        let x_hat = displacement / self.length;
+        let start = near.map(|s| &s.solution).unwrap_or(&self.zero);
+        let sol = self
+            .continue_to(start, Path::Displacement, x_hat)
+            .or_else(|e| {
+                if near.is_some() {
+                    self.continue_to(&self.zero, Path::Displacement, x_hat)
+                } else {
+                    Err(e)
+                }
+            })
+            .map_err(|e| no_convergence(format!("deflection {displacement:e} m"), e))?;
+        Ok(self.state(&sol))
+    }
+
+    fn check_displacement_domain(&self, x: f64) -> Result<(), ModelError> {
+        if x > 0.0 {
+            match (self.scene.contact, self.scene.adhesion_energy > 0.0) {
+                (Contact::Free, false) => {
+                    return Err(ModelError::FreeContactCannotPull {
+                        quantity: "deflection",
+                        value: x,
+                    })
+                }
+                (Contact::Free, true) => {
+                    if let Some(limit) = self.force_limit() {
+                        if x > limit.state.displacement {
+                            return Err(ModelError::BeyondUnbinding {
+                                force: f64::NAN,
+                                unbinding_force: limit.state.force,
+                            });
+                        }
+                    }
+                }
+                (Contact::Fixed, _) => {
+                    if let Some(end) = self.limits().pull_end {
+                        if x > end {
+                            return Err(ModelError::BeyondDomain {
+                                quantity: "deflection",
+                                value: x,
+                                limit: end,
+                            });
+                        }
+                    }
+                }
+            }
+        } else if let Some(limit) = self.push_limit() {
+            if x < limit.state.displacement {
+                return Err(ModelError::PushLimit {
+                    quantity: "deflection",
+                    value: x,
+                    limit: limit.state.displacement,
+                    pipette_radius: self.scene.cell.pipette_radius,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// f_max (fixed contact) or f* (adhesion), with the state there.
+    pub fn force_limit(&self) -> Option<&Limit> {
+        self.limits().pull.as_ref()
+    }
+
+    /// Free contact: where the contact radius reaches the pipette radius.
+    pub fn push_limit(&self) -> Option<&Limit> {
+        self.limits().push.as_ref()
+    }
+
+    /// The largest displacement with a solution on the pulling side
+    /// (fixed contact, past the fold), if the scene has one.
+    pub fn pull_end(&self) -> Option<f64> {
+        self.limits().pull_end
+    }
+
+    fn limits(&self) -> &Limits {
+        self.limits.get_or_init(|| self.find_limits())
+    }
+
+    fn find_limits(&self) -> Limits {
+        let mut limits = Limits {
+            pull: None,
+            push: None,
+            pull_end: None,
+        };
+        match self.problem.contact {
+            ContactLaw::Fixed { .. } => {
+                let (fold, end) = self.march_pull_branch();
+                limits.pull = fold.map(|s| Limit {
+                    kind: LimitKind::ForceMaximum,
+                    state: self.state(&s),
+                });
+                limits.pull_end = end;
+            }
+            ContactLaw::Free => {
+                let rp = self.problem.pipette_radius;
+                limits.push = self
+                    .continue_to(&self.zero, Path::ContactParameter, rp * rp)
+                    .ok()
+                    .map(|s| Limit {
+                        kind: LimitKind::PushLimit,
+                        state: self.state(&s),
+                    });
+            }
+            ContactLaw::Adhesion { .. } => {
+                let rp = self.problem.pipette_radius;
+                limits.push = self
+                    .continue_to(&self.zero, Path::ContactParameter, rp)
+                    .ok()
+                    .map(|s| Limit {
+                        kind: LimitKind::PushLimit,
+                        state: self.state(&s),
+                    });
+                // Predict Rc* from Eq. 21 at the f = 0 tension, then solve it exactly.
+                let zero = &self.zero.shot;
+                let g = match self.problem.contact {
+                    ContactLaw::Adhesion { adhesion_energy } => adhesion_energy,
+                    _ => unreachable!(),
+                };
+                let ratio = g / (2.0 * zero.tension);
+                let rc_star = zero.x[0] * (ratio * (1.0 - ratio)).sqrt();
+                limits.pull = self
+                    .continue_to(&self.zero, Path::ContactParameter, rc_star)
+                    .and_then(|s| self.problem.solve(Target::UnbindingBound, s.shot.x, self.tol))
+                    .ok()
+                    .map(|s| Limit {
+                        kind: LimitKind::Unbinding,
+                        state: self.state(&s),
+                    });
+            }
+        }
+        limits
+    }
+
+    /// Walks the fixed-contact pulling branch in deflection until the
+    /// stiffness changes sign (the fold), refines the fold, and walks on
+    /// until the branch ends (the largest deflection with a solution).
+    fn march_pull_branch(&self) -> (Option<Solution>, Option<f64>) {
+        let step0 = 0.02;
+        let mut step = step0;
+        let mut prev = self.zero.clone();
+        let mut fold = None;
+        let mut end = None;
+        for _ in 0..2000 {
+            let d = prev.shot.extension + step;
+            match self.continue_to(&prev, Path::Extension, d) {
+                Ok(next) => {
+                    if fold.is_none() && next.stiffness < 0.0 && prev.stiffness > 0.0 {
+                        fold = self.refine_fold(prev.clone(), next.clone());
+                    }
+                    prev = next;
+                    step = (step * 1.5).min(step0);
+                    if fold.is_some() && prev.shot.force < 0.0 {
+                        // The branch has come back through f = 0: far enough.
+                        break;
+                    }
+                }
+                Err(_) => {
+                    step *= 0.5;
+                    if step < 1e-9 {
+                        end = Some(self.state(&prev).displacement);
+                        break;
+                    }
+                }
+            }
+        }
+        (fold, end)
+    }
+
+    fn refine_fold(&self, mut lo: Solution, mut hi: Solution) -> Option<Solution> {
+        for _ in 0..100 {
+            let (kl, kh) = (lo.stiffness, hi.stiffness);
+            let (dl, dh) = (lo.shot.extension, hi.shot.extension);
+            if (dh - dl).abs() < 1e-12 {
+                break;
+            }
+            let secant = dl - kl * (dh - dl) / (kh - kl);
+            let mid = 0.5 * (dl + dh);
+            let d = if secant.is_finite() && (secant - mid).abs() < 0.4 * (dh - dl) {
+                secant
+            } else {
+                mid
+            };
+            let s = self.continue_to(&lo, Path::Extension, d).ok()?;
+            if s.stiffness > 0.0 {
+                lo = s;
+            } else {
+                hi = s;
+            }
+        }
+        Some(if lo.shot.force > hi.shot.force { lo } else { hi })
+    }
+
+    /// Largest |dD| within which k * dD stays within `rel` of the exact force,
+    /// on every side the scene allows.
+    fn linear_range(&self, k: f64, rel: f64) -> Result<f64, ModelError> {
+        let k_hat = k / (self.pressure * self.length);
+        let mut range = f64::INFINITY;
+        let pull = !matches!(self.problem.contact, ContactLaw::Free);
+        let sides: &[f64] = if pull { &[1.0, -1.0] } else { &[-1.0] };
+        for &side in sides {
+            let limit = if side > 0.0 {
+                self.force_limit().map(|l| l.state.deflection / self.length)
+            } else {
+                self.push_limit().map(|l| l.state.deflection / self.length)
+            };
+            let mut span = limit.map(f64::abs).unwrap_or(0.5).min(0.5);
+            let err = |d: f64| -> Option<f64> {
+                let s = self
+                    .continue_to(&self.zero, Path::Extension, self.zero.shot.extension + d)
+                    .ok()?;
+                Some((k_hat * d - s.shot.force).abs() / s.shot.force.abs())
+            };
+            // Expand until the error exceeds rel (or the side ends), then bisect.
+            let mut lo = 0.0;
+            let mut hi = None;
+            let mut d = 1e-3;
+            while d <= span {
+                match err(side * d) {
+                    Some(e) if e <= rel => lo = d,
+                    _ => {
+                        hi = Some(d);
+                        break;
+                    }
+                }
+                d *= 1.5;
+            }
+            let Some(mut hi) = hi else {
+                span = lo;
+                range = range.min(span * self.length);
+                continue;
+            };
+            for _ in 0..40 {
+                let mid = 0.5 * (lo + hi);
+                match err(side * mid) {
+                    Some(e) if e <= rel => lo = mid,
+                    _ => hi = mid,
+                }
+                if hi - lo < 1e-7 {
+                    break;
+                }
+            }
+            range = range.min(lo * self.length);
+        }
+        Ok(range)
+    }
+
+    /// Predictor-corrector continuation from `from` to `value` of `path`,
+    /// subdividing the way when a corrector fails.
+    fn continue_to(&self, from: &Solution, path: Path, value: f64) -> Result<Solution, ShootError> {
+        let mut current = from.clone();
+        let mut remaining = value - self.path_value(&current, path);
+        let mut step = remaining;
+        let mut last_err = ShootError::BadGuess;
+        for _ in 0..64 {
+            if remaining == 0.0 {
+                return Ok(current);
+            }
+            let goal = self.path_value(&current, path) + step;
+            let goal = if (step - remaining).abs() <= 1e-15 * remaining.abs() { value } else { goal };
+            let rate = self.path_rate(&current, path);
+            let t = current.tangent;
+            let ds = if rate.is_finite() && rate.abs() > 1e-12 { step / rate } else { 0.0 };
+            let x0 = current.shot.x;
+            let predicted = [x0[0] + t[0] * ds, x0[1] + t[1] * ds, x0[2] + t[2] * ds];
+            let target = self.target(path, goal);
+            let attempt = self
+                .problem
+                .solve(target, predicted, self.tol)
+                .or_else(|_| self.problem.solve(target, x0, self.tol));
+            match attempt {
+                Ok(sol) => {
+                    remaining = value - self.path_value(&sol, path);
+                    current = sol;
+                    if goal == value {
+                        return Ok(current);
+                    }
+                    step = if step.abs() < remaining.abs() { 2.0 * step } else { remaining };
+                    if step.abs() > remaining.abs() {
+                        step = remaining;
+                    }
+                }
+                Err(e) => {
+                    last_err = e;
+                    step *= 0.5;
+                    if step.abs() < 1e-12 {
+                        break;
+                    }
+                }
+            }
+        }
+        Err(last_err)
+    }
+
+    fn target(&self, path: Path, value: f64) -> Target {
+        match path {
+            Path::Force => Target::Force(value),
+            Path::Extension => Target::Extension(value),
+            Path::Displacement => {
+                let compliance = self.series_compliance();
+                if compliance == 0.0 {
+                    Target::Extension(self.zero.shot.extension + value)
+                } else {
+                    Target::Displacement {
+                        zero_extension: self.zero.shot.extension,
+                        displacement: value,
+                        compliance,
+                    }
+                }
+            }
+            Path::ContactParameter => Target::ContactParameter(value),
+        }
+    }
+
+    fn path_value(&self, s: &Solution, path: Path) -> f64 {
+        match path {
+            Path::Force => s.shot.force,
+            Path::Extension => s.shot.extension,
+            Path::Displacement => {
+                s.shot.extension - self.zero.shot.extension + s.shot.force * self.series_compliance()
+            }
+            Path::ContactParameter => s.shot.x[2],
+        }
+    }
+
+    /// d(path value)/d(arc length of the tangent).
+    fn path_rate(&self, s: &Solution, path: Path) -> f64 {
+        let dd = s.extension_rate;
+        match path {
+            Path::Force => s.stiffness * dd,
+            Path::Extension => dd,
+            Path::Displacement => dd * (1.0 + s.stiffness * self.series_compliance()),
+            Path::ContactParameter => s.tangent[2],
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Path {
+    Force,
+    Extension,
+    Displacement,
+    ContactParameter,
+}
+
+fn sphere_guess(problem: &ShapeProblem) -> [f64; 3] {
+    let rp = problem.pipette_radius;
+    let psi_end = PI - rp.asin();
+    match problem.contact {
+        ContactLaw::Fixed { contact_radius } => {
+            let psi_c = contact_radius.asin();
+            [1.0, psi_end - psi_c, psi_c]
+        }
+        ContactLaw::Free => [1.0, psi_end, 0.0],
+        ContactLaw::Adhesion { adhesion_energy } => {
+            let psi_c = (1.0 - adhesion_energy / tension(1.0, rp)).acos();
+            [1.0, psi_end - psi_c, psi_c.sin()]
+        }
+    }
+}
+
+fn no_convergence(what: impl Into<String>, e: ShootError) -> ModelError {
+    let (iterations, residual) = match e {
+        ShootError::BadGuess => (0, f64::NAN),
+        ShootError::NoConvergence { iterations, residual } | ShootError::Singular { iterations, residual } => {
+            (iterations, residual)
+        }
+    };
+    ModelError::NoConvergence {
+        what: what.into(),
+        iterations,
+        residual,
+    }
+}

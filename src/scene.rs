@@ -1,0 +1,497 @@
+//! The experiment description: one parameter set shared by the node and the
+//! CLI, read from a ROS 2 params file (`node: {ros__parameters: {...}}`).
+//!
+//! Everything is SI (m, Pa, N/m, J/m^2). Validation happens here, once, so the
+//! model only ever sees a physically meaningful scene.
+
+use std::fmt;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::model::{Cell, Contact, ModelScene};
+
+/// Suction pressure of the paper's example: 2.5 cmH2O in Pa.
+pub const EXAMPLE_PRESSURE: f64 = 2.5 * CMH2O;
+/// One centimetre of water in Pa (conventional, g = 9.80665 m/s^2).
+pub const CMH2O: f64 = 98.0665;
+
+/// Which model tier turns a deflection into a force (DESIGN.md, "Model tiers").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Tier {
+    Linear,
+    Table,
+    Exact,
+    Auto,
+}
+
+impl Tier {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Tier::Linear => "linear",
+            Tier::Table => "table",
+            Tier::Exact => "exact",
+            Tier::Auto => "auto",
+        }
+    }
+}
+
+impl std::str::FromStr for Tier {
+    type Err = ParamError;
+    fn from_str(s: &str) -> Result<Self, ParamError> {
+        match s {
+            "linear" => Ok(Tier::Linear),
+            "table" => Ok(Tier::Table),
+            "exact" => Ok(Tier::Exact),
+            "auto" => Ok(Tier::Auto),
+            _ => Err(ParamError::invalid(
+                "tier",
+                s,
+                "must be one of linear, table, exact, auto",
+            )),
+        }
+    }
+}
+
+impl fmt::Display for Tier {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A parameter value as ROS 2 types it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamValue {
+    Bool(bool),
+    Integer(i64),
+    Double(f64),
+    String(String),
+}
+
+impl fmt::Display for ParamValue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamValue::Bool(b) => write!(f, "{b}"),
+            ParamValue::Integer(i) => write!(f, "{i}"),
+            ParamValue::Double(x) => write!(f, "{x:e}"),
+            ParamValue::String(s) => write!(f, "{s:?}"),
+        }
+    }
+}
+
+/// The kind of a parameter, for declaring it as a ROS parameter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParamKind {
+    Double,
+    String,
+}
+
+/// One entry of the parameter table: its name, type and what it means.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamSpec {
+    pub name: &'static str,
+    pub kind: ParamKind,
+    pub description: &'static str,
+}
+
+/// Every parameter, in the order of DESIGN.md's params file.
+pub const PARAMS: &[ParamSpec] = &[
+    spec_s("contact", "fixed | free: glued contact (BFP bead, flat rod) or a flat surface with free contact radius"),
+    spec_d("pipette_radius", "Rp, inner pipette radius (m)"),
+    spec_d("cell_radius", "R0, radius of the free spherical cell part in the reference state (m)"),
+    spec_d("contact_radius", "Rc, contact radius in the reference state, constant when contact is fixed (m)"),
+    spec_d("projection_length", "Lp0, projection length inside the pipette in the reference state (m)"),
+    spec_d("reference_pressure", "suction pressure of the reference state (Pa); 0 = same as pressure"),
+    spec_d("pressure", "suction pressure used until the first pressure message (Pa)"),
+    spec_d("area_modulus", "K_A, area expansivity modulus (N/m); 0 = constant area"),
+    spec_d("adhesion_energy", "gamma, adhesion energy per area (J/m^2); 0 = none; free contact only"),
+    spec_d("series_stiffness", "k of a transducer in series with the cell (N/m); 0 = none"),
+    spec_s("tier", "linear | table | exact | auto"),
+    spec_d("error_budget", "relative force error allowed for the auto tier"),
+    spec_s("piezo_joint", "JointState entry carrying the piezo position; empty = the first"),
+    spec_d("piezo_zero", "piezo position at zero deflection (m)"),
+    spec_d("piezo_sign", "+1 or -1: the piezo direction that lengthens the cell"),
+    spec_d("pressure_offset", "subtracted from FluidPressure.fluid_pressure to give the suction (Pa)"),
+    spec_d("pressure_tolerance", "relative pressure change that triggers a stiffness recompute"),
+    spec_s("record", "MCAP file the node records to; empty = no recording"),
+];
+
+const fn spec_d(name: &'static str, description: &'static str) -> ParamSpec {
+    ParamSpec {
+        name,
+        kind: ParamKind::Double,
+        description,
+    }
+}
+const fn spec_s(name: &'static str, description: &'static str) -> ParamSpec {
+    ParamSpec {
+        name,
+        kind: ParamKind::String,
+        description,
+    }
+}
+
+/// A parameter that could not be read or that breaks a physical limit.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("parameter {name} = {value}: {reason}")]
+    Invalid {
+        name: String,
+        value: String,
+        reason: String,
+    },
+    #[error("unknown parameter {0:?}")]
+    Unknown(String),
+    #[error("params file: {0}")]
+    File(String),
+}
+
+impl ParamError {
+    fn invalid(name: &str, value: impl fmt::Display, reason: impl Into<String>) -> Self {
+        ParamError::Invalid {
+            name: name.to_string(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// The full parameter set of DESIGN.md, SI units.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Params {
+    pub contact: Contact,
+    pub pipette_radius: f64,
+    pub cell_radius: f64,
+    pub contact_radius: f64,
+    pub projection_length: f64,
+    /// 0 in a file means "same as `pressure`"; resolved by [`Params::reference_pressure`].
+    pub reference_pressure: f64,
+    pub pressure: f64,
+    pub area_modulus: f64,
+    pub adhesion_energy: f64,
+    pub series_stiffness: f64,
+    pub tier: Tier,
+    pub error_budget: f64,
+    pub piezo_joint: String,
+    pub piezo_zero: f64,
+    pub piezo_sign: f64,
+    pub pressure_offset: f64,
+    pub pressure_tolerance: f64,
+    pub record: String,
+}
+
+impl Default for Params {
+    /// The paper's example cell: R0 3 um, Rp 1.25 um, Rc 0.75 um, Lp0 4 um,
+    /// fixed contact, dp = 2.5 cmH2O.
+    fn default() -> Self {
+        Params {
+            contact: Contact::Fixed,
+            pipette_radius: 1.25e-6,
+            cell_radius: 3.0e-6,
+            contact_radius: 0.75e-6,
+            projection_length: 4.0e-6,
+            reference_pressure: EXAMPLE_PRESSURE,
+            pressure: EXAMPLE_PRESSURE,
+            area_modulus: 0.0,
+            adhesion_energy: 0.0,
+            series_stiffness: 0.0,
+            tier: Tier::Auto,
+            error_budget: 1.0e-3,
+            piezo_joint: String::new(),
+            piezo_zero: 0.0,
+            piezo_sign: 1.0,
+            pressure_offset: 0.0,
+            pressure_tolerance: 1.0e-3,
+            record: String::new(),
+        }
+    }
+}
+
+/// Which entries of a params file apply to the reader.
+#[derive(Clone, Debug)]
+pub enum Reader<'a> {
+    /// The CLI is no node: it takes the first entry whatever its key.
+    Cli,
+    /// A node takes `/**`, its fully qualified name, and its bare name when in
+    /// the root namespace, in that order (later ones win), as rcl does.
+    Node { namespace: &'a str, name: &'a str },
+}
+
+impl Params {
+    /// Reads a ROS 2 params file.
+    pub fn load(path: &Path, reader: Reader<'_>) -> Result<Params, ParamError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ParamError::File(format!("cannot read {}: {e}", path.display())))?;
+        Params::from_yaml(&text, reader)
+            .map_err(|e| ParamError::File(format!("{}: {e}", path.display())))
+    }
+
+    /// Parses a ROS 2 params file's text; keys not given keep their defaults.
+    pub fn from_yaml(text: &str, reader: Reader<'_>) -> Result<Params, ParamError> {
+        let doc: serde_yaml_ng::Value =
+            serde_yaml_ng::from_str(text).map_err(|e| ParamError::File(e.to_string()))?;
+        let top = doc
+            .as_mapping()
+            .ok_or_else(|| ParamError::File("top level must be a mapping of node names".into()))?;
+        let mut entries = Vec::new();
+        match reader {
+            Reader::Cli => {
+                if let Some((_, v)) = top.iter().next() {
+                    entries.push(v);
+                }
+            }
+            Reader::Node { namespace, name } => {
+                let ns = namespace.trim_end_matches('/');
+                let fqn = format!("{ns}/{name}");
+                let keys = [
+                    "/**".to_string(),
+                    format!("/**/{name}"),
+                    fqn.clone(),
+                    fqn.trim_start_matches('/').to_string(),
+                ];
+                for key in keys.iter() {
+                    if key.is_empty() {
+                        continue;
+                    }
+                    let bare_ok = key != fqn.trim_start_matches('/') || ns.is_empty();
+                    if let Some(v) = top.get(serde_yaml_ng::Value::String(key.clone())) {
+                        if bare_ok {
+                            entries.push(v);
+                        }
+                    }
+                }
+            }
+        }
+        let mut params = Params::default();
+        for entry in entries {
+            let rp = entry
+                .get("ros__parameters")
+                .ok_or_else(|| ParamError::File("node entry has no ros__parameters".into()))?;
+            let map = rp
+                .as_mapping()
+                .ok_or_else(|| ParamError::File("ros__parameters must be a mapping".into()))?;
+            for (k, v) in map {
+                let name = k
+                    .as_str()
+                    .ok_or_else(|| ParamError::File("parameter names must be strings".into()))?;
+                let value = match v {
+                    serde_yaml_ng::Value::Bool(b) => ParamValue::Bool(*b),
+                    serde_yaml_ng::Value::Number(n) if n.is_i64() => {
+                        ParamValue::Integer(n.as_i64().unwrap_or_default())
+                    }
+                    serde_yaml_ng::Value::Number(n) => {
+                        ParamValue::Double(n.as_f64().unwrap_or(f64::NAN))
+                    }
+                    serde_yaml_ng::Value::String(s) => ParamValue::String(s.clone()),
+                    other => {
+                        return Err(ParamError::invalid(
+                            name,
+                            format!("{other:?}"),
+                            "must be a number or a string",
+                        ))
+                    }
+                };
+                params.set_unchecked(name, value)?;
+            }
+        }
+        params.validate()?;
+        Ok(params)
+    }
+
+    /// The value of one parameter, typed as declared.
+    pub fn get(&self, name: &str) -> Result<ParamValue, ParamError> {
+        use ParamValue::{Double as D, String as S};
+        Ok(match name {
+            "contact" => S(self.contact.as_str().into()),
+            "pipette_radius" => D(self.pipette_radius),
+            "cell_radius" => D(self.cell_radius),
+            "contact_radius" => D(self.contact_radius),
+            "projection_length" => D(self.projection_length),
+            "reference_pressure" => D(self.reference_pressure),
+            "pressure" => D(self.pressure),
+            "area_modulus" => D(self.area_modulus),
+            "adhesion_energy" => D(self.adhesion_energy),
+            "series_stiffness" => D(self.series_stiffness),
+            "tier" => S(self.tier.as_str().into()),
+            "error_budget" => D(self.error_budget),
+            "piezo_joint" => S(self.piezo_joint.clone()),
+            "piezo_zero" => D(self.piezo_zero),
+            "piezo_sign" => D(self.piezo_sign),
+            "pressure_offset" => D(self.pressure_offset),
+            "pressure_tolerance" => D(self.pressure_tolerance),
+            "record" => S(self.record.clone()),
+            _ => return Err(ParamError::Unknown(name.to_string())),
+        })
+    }
+
+    /// Sets one parameter and validates the whole set; on error nothing changes.
+    pub fn set(&mut self, name: &str, value: ParamValue) -> Result<(), ParamError> {
+        let mut next = self.clone();
+        next.set_unchecked(name, value)?;
+        next.validate()?;
+        *self = next;
+        Ok(())
+    }
+
+    fn set_unchecked(&mut self, name: &str, value: ParamValue) -> Result<(), ParamError> {
+        let spec = PARAMS
+            .iter()
+            .find(|s| s.name == name)
+            .ok_or_else(|| ParamError::Unknown(name.to_string()))?;
+        match spec.kind {
+            ParamKind::Double => {
+                let x = match value {
+                    ParamValue::Double(x) => x,
+                    ParamValue::Integer(i) => i as f64,
+                    other => return Err(ParamError::invalid(name, other, "must be a number")),
+                };
+                let slot = match name {
+                    "pipette_radius" => &mut self.pipette_radius,
+                    "cell_radius" => &mut self.cell_radius,
+                    "contact_radius" => &mut self.contact_radius,
+                    "projection_length" => &mut self.projection_length,
+                    "reference_pressure" => &mut self.reference_pressure,
+                    "pressure" => &mut self.pressure,
+                    "area_modulus" => &mut self.area_modulus,
+                    "adhesion_energy" => &mut self.adhesion_energy,
+                    "series_stiffness" => &mut self.series_stiffness,
+                    "error_budget" => &mut self.error_budget,
+                    "piezo_zero" => &mut self.piezo_zero,
+                    "piezo_sign" => &mut self.piezo_sign,
+                    "pressure_offset" => &mut self.pressure_offset,
+                    "pressure_tolerance" => &mut self.pressure_tolerance,
+                    _ => unreachable!("every double parameter has a slot"),
+                };
+                *slot = x;
+            }
+            ParamKind::String => {
+                let s = match value {
+                    ParamValue::String(s) => s,
+                    other => return Err(ParamError::invalid(name, other, "must be a string")),
+                };
+                match name {
+                    "contact" => {
+                        self.contact = match s.as_str() {
+                            "fixed" => Contact::Fixed,
+                            "free" => Contact::Free,
+                            _ => return Err(ParamError::invalid(name, s, "must be fixed or free")),
+                        }
+                    }
+                    "tier" => self.tier = s.parse()?,
+                    "piezo_joint" => self.piezo_joint = s,
+                    "record" => self.record = s,
+                    _ => unreachable!("every string parameter has a slot"),
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The reference-state pressure: `reference_pressure`, or `pressure` when 0.
+    pub fn reference_pressure(&self) -> f64 {
+        if self.reference_pressure == 0.0 {
+            self.pressure
+        } else {
+            self.reference_pressure
+        }
+    }
+
+    /// Checks every physical limit; the message names the quantity, its value
+    /// and the limit it breaks.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let positive = |name: &str, x: f64| {
+            if x.is_finite() && x > 0.0 {
+                Ok(())
+            } else {
+                Err(ParamError::invalid(name, x, "must be finite and > 0"))
+            }
+        };
+        let non_negative = |name: &str, x: f64| {
+            if x.is_finite() && x >= 0.0 {
+                Ok(())
+            } else {
+                Err(ParamError::invalid(name, x, "must be finite and >= 0 (0 = off)"))
+            }
+        };
+        positive("pipette_radius", self.pipette_radius)?;
+        positive("cell_radius", self.cell_radius)?;
+        non_negative("contact_radius", self.contact_radius)?;
+        positive("projection_length", self.projection_length)?;
+        positive("pressure", self.pressure)?;
+        non_negative("reference_pressure", self.reference_pressure)?;
+        non_negative("area_modulus", self.area_modulus)?;
+        non_negative("adhesion_energy", self.adhesion_energy)?;
+        non_negative("series_stiffness", self.series_stiffness)?;
+        non_negative("pressure_offset", self.pressure_offset.abs())?;
+        positive("error_budget", self.error_budget)?;
+        non_negative("pressure_tolerance", self.pressure_tolerance)?;
+        if !self.piezo_zero.is_finite() {
+            return Err(ParamError::invalid("piezo_zero", self.piezo_zero, "must be finite"));
+        }
+        if self.piezo_sign != 1.0 && self.piezo_sign != -1.0 {
+            return Err(ParamError::invalid("piezo_sign", self.piezo_sign, "must be +1 or -1"));
+        }
+        if self.pipette_radius >= self.cell_radius {
+            return Err(ParamError::invalid(
+                "pipette_radius",
+                self.pipette_radius,
+                format!("must be < cell_radius = {:e} m", self.cell_radius),
+            ));
+        }
+        if self.contact_radius >= self.cell_radius {
+            return Err(ParamError::invalid(
+                "contact_radius",
+                self.contact_radius,
+                format!("must be < cell_radius = {:e} m", self.cell_radius),
+            ));
+        }
+        if self.contact == Contact::Fixed && self.contact_radius <= 0.0 {
+            return Err(ParamError::invalid(
+                "contact_radius",
+                self.contact_radius,
+                "must be > 0 with fixed contact (a glued disk has a size)",
+            ));
+        }
+        if self.projection_length < self.pipette_radius {
+            return Err(ParamError::invalid(
+                "projection_length",
+                self.projection_length,
+                format!(
+                    "must be >= pipette_radius = {:e} m (the projection's hemispherical cap)",
+                    self.pipette_radius
+                ),
+            ));
+        }
+        if self.adhesion_energy > 0.0 && self.contact == Contact::Fixed {
+            return Err(ParamError::invalid(
+                "adhesion_energy",
+                self.adhesion_energy,
+                "needs contact: free (a fixed contact is glued, its radius does not follow adhesion)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The geometry of the cell in its reference state.
+    pub fn cell(&self) -> Cell {
+        Cell {
+            pipette_radius: self.pipette_radius,
+            cell_radius: self.cell_radius,
+            contact_radius: self.contact_radius,
+            projection_length: self.projection_length,
+        }
+    }
+
+    /// The physics the model needs, at the current `pressure`.
+    pub fn model_scene(&self) -> ModelScene {
+        ModelScene {
+            cell: self.cell(),
+            contact: self.contact,
+            reference_pressure: self.reference_pressure(),
+            area_modulus: self.area_modulus,
+            adhesion_energy: self.adhesion_energy,
+            series_stiffness: self.series_stiffness,
+        }
+    }
+}
