@@ -7,3 +7,5 @@
 
 pub mod model;
 pub mod scene;
+pub mod curve;
+pub mod plot;

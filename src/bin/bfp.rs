@@ -1,1 +1,322 @@
-fn main() {}
+//! `bfp`: the offline command line over the bfp_force library.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use serde_json::json;
+
+use bfp_force::curve::{self, CurvePoint, Sweep};
+use bfp_force::model::{SolveOptions, Solver, State, StiffnessReport};
+use bfp_force::plot::{self, Panel, Series};
+use bfp_force::scene::{Params, Reader, CMH2O};
+
+#[derive(Parser)]
+#[command(
+    name = "bfp",
+    version,
+    about = "Force versus axial deflection of pipette-aspirated closed membranes (BFP), exact and linear models",
+    allow_negative_numbers = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Args, Clone)]
+struct SceneArgs {
+    /// ROS 2 params YAML (first entry's ros__parameters); default: the paper's example cell
+    #[arg(long, value_name = "FILE")]
+    params: Option<PathBuf>,
+    /// Suction pressure dp in Pa (overrides `pressure` of the params file)
+    #[arg(long, value_name = "PA", allow_negative_numbers = true)]
+    pressure: Option<f64>,
+    /// Integrator tolerance of the exact solve (lengths relative to R0)
+    #[arg(long, default_value_t = SolveOptions::default().tolerance)]
+    tolerance: f64,
+    /// Print JSON (SI units) instead of a table
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve one state, for a force or for a measured deflection
+    #[command(allow_negative_numbers = true)]
+    Solve {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Axial force f in N (> 0 pulls)
+        #[arg(long, conflicts_with = "deflection", required_unless_present = "deflection", allow_negative_numbers = true)]
+        force: Option<f64>,
+        /// Measured deflection in m: dD, or dD + f/k with a series transducer
+        #[arg(long, allow_negative_numbers = true)]
+        deflection: Option<f64>,
+    },
+    /// The linear spring constants (Eq. 29, Eq. 30, Evans) and the scene's limits
+    Stiffness {
+        #[command(flatten)]
+        scene: SceneArgs,
+    },
+    /// A force-deflection curve, as a table, CSV, JSON or plot
+    #[command(allow_negative_numbers = true)]
+    Curve {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// First force of a force sweep (N)
+        #[arg(long, requires = "to", allow_negative_numbers = true)]
+        from: Option<f64>,
+        /// Last force of a force sweep (N)
+        #[arg(long, requires = "from", allow_negative_numbers = true)]
+        to: Option<f64>,
+        /// Sweep measured deflection from 0 to this value (m)
+        #[arg(long, conflicts_with_all = ["from", "to"], allow_negative_numbers = true)]
+        deflection_to: Option<f64>,
+        /// Number of points
+        #[arg(long, default_value_t = 50)]
+        points: usize,
+        /// Print CSV
+        #[arg(long, conflicts_with = "json")]
+        csv: bool,
+        /// Draw force (and contact radius) against deflection into FILE.svg or FILE.png
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let json = match &cli.command {
+        Command::Solve { scene, .. } | Command::Stiffness { scene } | Command::Curve { scene, .. } => scene.json,
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let message = format!("{e:#}");
+            eprintln!("bfp: {message}");
+            if json {
+                println!("{}", json!({ "error": message }));
+            }
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn load(scene: &SceneArgs) -> Result<(Params, Solver)> {
+    let mut params = match &scene.params {
+        Some(path) => Params::load(path, Reader::Cli)?,
+        None => Params::default(),
+    };
+    if let Some(p) = scene.pressure {
+        params
+            .set("pressure", bfp_force::scene::ParamValue::Double(p))
+            .context("--pressure")?;
+    }
+    let solver = Solver::new(
+        &params.model_scene(),
+        params.pressure,
+        SolveOptions {
+            tolerance: scene.tolerance,
+        },
+    )?;
+    Ok((params, solver))
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Solve {
+            scene,
+            force,
+            deflection,
+        } => {
+            let (_, solver) = load(&scene)?;
+            let state = match (force, deflection) {
+                (Some(f), None) => solver.solve_force(f)?,
+                (None, Some(x)) => solver.solve_displacement(x, None)?,
+                _ => bail!("give exactly one of --force and --deflection"),
+            };
+            if scene.json {
+                println!("{}", serde_json::to_string_pretty(&state)?);
+            } else {
+                print_state(&state, solver.pressure(), solver.scene().series_stiffness > 0.0);
+            }
+        }
+        Command::Stiffness { scene } => {
+            let (_, solver) = load(&scene)?;
+            let report = solver.stiffness_report()?;
+            if scene.json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                print_report(&report, &solver);
+            }
+        }
+        Command::Curve {
+            scene,
+            from,
+            to,
+            deflection_to,
+            points,
+            csv,
+            plot,
+        } => {
+            let (params, solver) = load(&scene)?;
+            let report = solver.stiffness_report()?;
+            let sweep = match (from, to, deflection_to) {
+                (Some(from), Some(to), None) => Sweep::Force { from, to },
+                (None, None, Some(to)) => Sweep::Displacement { to },
+                _ => curve::default_sweep(&solver),
+            };
+            let rows = curve::sweep(&solver, &report, sweep, points)?;
+            if let Some(path) = &plot {
+                draw_curve(path, &params, &solver, &rows)?;
+                eprintln!("bfp: wrote {}", path.display());
+            }
+            if scene.json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else if csv {
+                print_csv(&rows);
+            } else if plot.is_none() {
+                print_curve(&rows);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn print_state(s: &State, pressure: f64, series: bool) {
+    println!("pressure            {:12.4} Pa = {:.4} cmH2O", pressure, pressure / CMH2O);
+    println!("force               {:12.4} pN", s.force * 1e12);
+    println!("deflection dD       {:12.4} nm", s.deflection * 1e9);
+    if series {
+        println!("displacement X      {:12.4} nm (dD + f/k)", s.displacement * 1e9);
+    }
+    println!("extension D         {:12.6} um (D0 = {:.6} um)", s.extension * 1e6, s.extension_at_zero_force * 1e6);
+    println!("stiffness df/dD     {:12.6} pN/nm", s.stiffness * 1e3);
+    println!("curvature radius R  {:12.6} um", s.curvature_radius * 1e6);
+    println!("contour length L    {:12.6} um", s.contour_length * 1e6);
+    println!("projection Lp       {:12.6} um", s.projection_length * 1e6);
+    println!("contact radius Rc   {:12.6} um", s.contact_radius * 1e6);
+    println!("contact angle psi_c {:12.6} deg", s.contact_angle.to_degrees());
+    println!("tension sigma       {:12.6} mN/m", s.tension * 1e3);
+    println!("area A              {:12.6} um^2", s.area * 1e12);
+    println!("volume V            {:12.6} um^3", s.volume * 1e18);
+    if s.past_force_maximum {
+        println!("past the force maximum: df/dD < 0");
+    }
+}
+
+fn print_report(r: &StiffnessReport, solver: &Solver) {
+    println!("pressure            {:12.4} Pa = {:.4} cmH2O", r.pressure, r.pressure / CMH2O);
+    println!("k Eq. 29 (exact)    {:12.6} pN/nm", r.k_eq29 * 1e3);
+    println!("k Eq. 30            {:12.6} pN/nm ({:+.3} % of Eq. 29)", r.k_eq30 * 1e3, 100.0 * (r.k_eq30 / r.k_eq29 - 1.0));
+    println!("k Evans et al. 1995 {:12.6} pN/nm ({:+.3} % of Eq. 29)", r.k_evans * 1e3, 100.0 * (r.k_evans / r.k_eq29 - 1.0));
+    println!("tension sigma0      {:12.6} mN/m", r.tension * 1e3);
+    println!("cell radius R0      {:12.6} um", r.cell_radius * 1e6);
+    println!("projection Lp0      {:12.6} um", r.projection_length * 1e6);
+    println!("extension D0        {:12.6} um", r.extension * 1e6);
+    println!("area A0             {:12.6} um^2", r.area * 1e12);
+    println!("volume V0           {:12.6} um^3", r.volume * 1e18);
+    println!("linear range (1 %)  {:12.4} nm", r.linear_range * 1e9);
+    if let Some(limit) = solver.force_limit() {
+        println!(
+            "force limit         {:12.4} pN at dD = {:.4} nm ({:?})",
+            limit.state.force * 1e12,
+            limit.state.deflection * 1e9,
+            limit.kind
+        );
+    }
+    if let Some(limit) = solver.push_limit() {
+        println!(
+            "push limit          {:12.4} pN at dD = {:.4} nm ({:?})",
+            limit.state.force * 1e12,
+            limit.state.deflection * 1e9,
+            limit.kind
+        );
+    }
+    if let Some(end) = solver.pull_end() {
+        println!("largest deflection  {:12.4} nm (the branch ends there)", end * 1e9);
+    }
+}
+
+const CSV_HEADER: &str = "force,deflection,displacement,extension,curvature_radius,contour_length,projection_length,tension,contact_radius,contact_angle,stiffness,past_force_maximum,force_eq29,force_eq30,force_evans";
+
+fn print_csv(rows: &[CurvePoint]) {
+    println!("{CSV_HEADER}");
+    for r in rows {
+        let s = &r.state;
+        println!(
+            "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e}",
+            s.force,
+            s.deflection,
+            s.displacement,
+            s.extension,
+            s.curvature_radius,
+            s.contour_length,
+            s.projection_length,
+            s.tension,
+            s.contact_radius,
+            s.contact_angle,
+            s.stiffness,
+            s.past_force_maximum,
+            r.force_eq29,
+            r.force_eq30,
+            r.force_evans
+        );
+    }
+}
+
+fn print_curve(rows: &[CurvePoint]) {
+    println!(
+        "{:>12} {:>12} {:>12} {:>12} {:>12} {:>12} {:>12}",
+        "dD [nm]", "f [pN]", "Eq29 [pN]", "Evans [pN]", "Rc [um]", "k [pN/nm]", "Lp [um]"
+    );
+    for r in rows {
+        let s = &r.state;
+        println!(
+            "{:12.3} {:12.4} {:12.4} {:12.4} {:12.5} {:12.5} {:12.5}{}",
+            s.deflection * 1e9,
+            s.force * 1e12,
+            r.force_eq29 * 1e12,
+            r.force_evans * 1e12,
+            s.contact_radius * 1e6,
+            s.stiffness * 1e3,
+            s.projection_length * 1e6,
+            if s.past_force_maximum { "  past f_max" } else { "" }
+        );
+    }
+}
+
+fn draw_curve(path: &std::path::Path, params: &Params, solver: &Solver, rows: &[CurvePoint]) -> Result<()> {
+    let dd: Vec<f64> = rows.iter().map(|r| r.state.deflection * 1e9).collect();
+    let line = |label: &str, color, dashed, ys: Vec<f64>| Series {
+        label: label.to_string(),
+        color,
+        dashed,
+        points: dd.iter().copied().zip(ys).collect(),
+    };
+    let force = Panel {
+        x_label: "deflection dD [nm]".into(),
+        y_label: "force f [pN]".into(),
+        series: vec![
+            line("exact (shooting solve)", plotters::style::RGBColor(0, 0, 0), false, rows.iter().map(|r| r.state.force * 1e12).collect()),
+            line("linear, Eq. 29", plotters::style::RGBColor(200, 30, 30), true, rows.iter().map(|r| r.force_eq29 * 1e12).collect()),
+            line("linear, Eq. 30", plotters::style::RGBColor(230, 140, 0), true, rows.iter().map(|r| r.force_eq30 * 1e12).collect()),
+            line("linear, Evans et al. 1995", plotters::style::RGBColor(30, 90, 200), true, rows.iter().map(|r| r.force_evans * 1e12).collect()),
+        ],
+    };
+    let contact = Panel {
+        x_label: "deflection dD [nm]".into(),
+        y_label: "contact radius Rc [um]".into(),
+        series: vec![line("contact radius", plotters::style::RGBColor(0, 120, 60), false, rows.iter().map(|r| r.state.contact_radius * 1e6).collect())],
+    };
+    let title = format!(
+        "{} contact, R0 {} um, Rp {} um, Rc {} um, dp {:.3} cmH2O",
+        params.contact.as_str(),
+        params.cell_radius * 1e6,
+        params.pipette_radius * 1e6,
+        params.contact_radius * 1e6,
+        solver.pressure() / CMH2O
+    );
+    plot::draw(path, &title, &[force, contact])
+}

@@ -66,46 +66,10 @@ where
         return Err(IntegrationError::Domain);
     }
     let mut evals = 0usize;
-    let mut eval = |y: &SVector<f64, N>, evals: &mut usize| {
-        *evals += 1;
-        f(y).ok_or(IntegrationError::Domain)
-    };
     let mut y = y0;
     let mut k = [SVector::<f64, N>::zeros(); 7];
-    k[0] = eval(&y, &mut evals)?;
-
-    // One Dormand-Prince step of size h from y with k[0] = f(y); leaves the
-    // stages in k and returns the 5th-order solution and the error estimate.
-    let step = |y: &SVector<f64, N>,
-                h: f64,
-                k: &mut [SVector<f64, N>; 7],
-                evals: &mut usize,
-                eval: &mut dyn FnMut(
-        &SVector<f64, N>,
-        &mut usize,
-    ) -> Result<SVector<f64, N>, IntegrationError>|
-     -> Result<(SVector<f64, N>, SVector<f64, N>), IntegrationError> {
-        for s in 1..7 {
-            let mut ys = *y;
-            for (j, kj) in k.iter().enumerate().take(s) {
-                let a = A[s][j];
-                if a != 0.0 {
-                    ys += kj * (h * a);
-                }
-            }
-            k[s] = eval(&ys, evals)?;
-        }
-        let _ = C;
-        let mut y_new = *y;
-        let mut err = SVector::<f64, N>::zeros();
-        for s in 0..7 {
-            if B[s] != 0.0 {
-                y_new += k[s] * (h * B[s]);
-            }
-            err += k[s] * (h * E[s]);
-        }
-        Ok((y_new, err))
-    };
+    k[0] = f(&y).ok_or(IntegrationError::Domain)?;
+    evals += 1;
 
     match mesh {
         Mesh::Replay(fractions) => {
@@ -116,16 +80,16 @@ where
                 if h <= 0.0 {
                     continue;
                 }
-                let (y_new, _) = step(&y, h, &mut k, &mut evals, &mut eval)?;
-                if !y_new.iter().all(|v| v.is_finite()) {
-                    return Err(IntegrationError::NotFinite);
-                }
-                y = y_new;
+                y = stages(&mut f, &y, h, &mut k)?;
+                evals += 6;
                 k[0] = k[6];
                 t = t_next;
             }
             if (t - t_end).abs() > 1e-12 * t_end {
                 return Err(IntegrationError::StepLimit);
+            }
+            if !y.iter().all(|v| v.is_finite()) {
+                return Err(IntegrationError::NotFinite);
             }
             Ok((y, evals))
         }
@@ -136,13 +100,14 @@ where
             let mut err_prev: f64 = 1e-4;
             let mut rejected = false;
             for _ in 0..tol.max_steps {
-                if t + h >= t_end || t + 1.01 * h >= t_end {
+                if t + 1.01 * h >= t_end {
                     h = t_end - t;
                 }
-                let (y_new, e) = match step(&y, h, &mut k, &mut evals, &mut eval) {
+                let y_new = match stages(&mut f, &y, h, &mut k) {
                     Ok(r) => r,
                     // A stage left the domain: shrink the step and retry.
-                    Err(IntegrationError::Domain) => {
+                    Err(_) => {
+                        evals += 6;
                         h *= 0.25;
                         rejected = true;
                         if h < 1e-14 * t_end {
@@ -150,12 +115,17 @@ where
                         }
                         continue;
                     }
-                    Err(other) => return Err(other),
                 };
+                evals += 6;
                 let mut sum = 0.0;
                 for i in 0..N {
+                    let mut e = 0.0;
+                    for s in 0..7 {
+                        e += E[s] * k[s][i];
+                    }
                     let scale = tol.atol + tol.rtol * y[i].abs().max(y_new[i].abs());
-                    sum += (e[i] / scale).powi(2);
+                    let q = h * e / scale;
+                    sum += q * q;
                 }
                 let err = (sum / N as f64).sqrt();
                 if !err.is_finite() {
@@ -168,7 +138,8 @@ where
                 }
                 if err <= 1.0 {
                     // PI controller (Hairer, Norsett & Wanner, II.4).
-                    let mut fac = 0.9 * err.max(1e-10).powf(-0.7 / 5.0) * err_prev.powf(0.4 / 5.0);
+                    let mut fac =
+                        0.9 * err.max(1e-10).powf(-0.7 / 5.0) * err_prev.powf(0.4 / 5.0);
                     fac = fac.clamp(0.2, 5.0);
                     if rejected {
                         fac = fac.min(1.0);
@@ -196,6 +167,39 @@ where
             Err(IntegrationError::StepLimit)
         }
     }
+}
+
+/// One Dormand-Prince step of size h from y, with k[0] = f(y) on entry; leaves
+/// the stages in k (k[6] = f at the new point) and returns the 5th-order solution.
+#[inline]
+fn stages<const N: usize, F>(
+    f: &mut F,
+    y: &SVector<f64, N>,
+    h: f64,
+    k: &mut [SVector<f64, N>; 7],
+) -> Result<SVector<f64, N>, IntegrationError>
+where
+    F: FnMut(&SVector<f64, N>) -> Option<SVector<f64, N>>,
+{
+    for s in 1..7 {
+        let mut ys = *y;
+        for j in 0..s {
+            let a = A[s][j];
+            if a != 0.0 {
+                ys += k[j] * (h * a);
+            }
+        }
+        k[s] = f(&ys).ok_or(IntegrationError::Domain)?;
+    }
+    // FSAL: the last stage point is the 5th-order solution (B equals A[6]).
+    let mut y_new = *y;
+    for s in 0..6 {
+        if B[s] != 0.0 {
+            y_new += k[s] * (h * B[s]);
+        }
+    }
+    debug_assert_eq!(C[6], 1.0);
+    Ok(y_new)
 }
 
 #[cfg(test)]

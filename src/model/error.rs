@@ -21,6 +21,12 @@ pub enum ModelError {
         limit: f64,
         pipette_radius: f64,
     },
+    #[error("{quantity} {value:e} is past the indentation limit of a flat-tipped rod ({limit:e}): there the membrane leaves the rod edge along the rod's side (psi_c = -90 deg) and deeper it would wrap onto the rod")]
+    IndentationLimit {
+        quantity: &'static str,
+        value: f64,
+        limit: f64,
+    },
     #[error("a free contact without adhesion cannot pull: {quantity} = {value:e} must be <= 0")]
     FreeContactCannotPull { quantity: &'static str, value: f64 },
     #[error("{quantity} {value:e} m is beyond the largest one with a solution ({limit:e} m)")]

@@ -85,20 +85,47 @@ pub struct Shot {
     pub volume: f64,
 }
 
+/// Gradients in x of the quantities the residuals are made of, at one shot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Linearization {
+    pub rho_end: Vector3<f64>,
+    pub area: Vector3<f64>,
+    pub force: Vector3<f64>,
+    pub extension: Vector3<f64>,
+    pub contact_angle: Vector3<f64>,
+}
+
 /// A converged solution with its local tangent.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Solution {
     pub shot: Shot,
+    /// At `shot`: reused as the Jacobian of the next, nearby solve.
+    pub linearization: Linearization,
     /// df/dD along the solution family at this point (units dp R0).
     pub stiffness: f64,
     /// Unit tangent of the solution family in x, oriented so that D grows.
     pub tangent: [f64; 3],
     /// dD along that tangent (> 0).
     pub extension_rate: f64,
-    /// The step mesh the final iterations used.
+    /// The step mesh (fractions of l) the final iterations used, and the x
+    /// it was adapted at.
     pub mesh: Vec<f64>,
+    pub mesh_origin: [f64; 3],
     pub iterations: usize,
     pub evaluations: usize,
+}
+
+impl Solution {
+    /// dD/dp along the family: continuous through every fold, zero where D
+    /// itself turns (the end of a deflection-controlled branch).
+    pub fn extension_per_parameter(&self) -> f64 {
+        self.extension_rate / self.tangent[2]
+    }
+
+    /// df/dp along the family: zero at the force maximum.
+    pub fn force_per_parameter(&self) -> f64 {
+        self.stiffness * self.extension_rate / self.tangent[2]
+    }
 }
 
 /// Why a shooting solve failed.
@@ -210,9 +237,7 @@ impl ShapeProblem {
                 compliance,
             } => s.extension - zero_extension + s.force * compliance - displacement,
             Target::ContactParameter(p) => s.x[2] - p,
-            Target::UnbindingBound => {
-                s.x[2] - 0.5 * s.x[0] * s.contact_angle.sin()
-            }
+            Target::UnbindingBound => s.x[2] - 0.5 * s.x[0] * s.contact_angle.sin(),
         }
     }
 
@@ -221,176 +246,245 @@ impl ShapeProblem {
         Vector3::new(a, b, self.target_residual(s, target))
     }
 
-    /// Newton from `guess` to the solution for `target`.
+    /// Gradients at `shot`: R and p by forward differences on the given
+    /// mesh (so there is no step-size jitter in them), l from the
+    /// right-hand side at the pipette end.
+    fn linearize(
+        &self,
+        shot: &Shot,
+        tol: Tolerance,
+        mesh: &[f64],
+        evaluations: &mut usize,
+    ) -> Option<Linearization> {
+        const FD_STEP: f64 = 1e-7;
+        let mut lin = Linearization {
+            rho_end: Vector3::zeros(),
+            area: Vector3::zeros(),
+            force: Vector3::zeros(),
+            extension: Vector3::zeros(),
+            contact_angle: Vector3::zeros(),
+        };
+        let required = |s: &Shot| s.area - self.area_required(s.tension);
+        for col in [0usize, 2] {
+            let mut xp = shot.x;
+            let h = FD_STEP * (1.0 + xp[col].abs());
+            xp[col] += h;
+            let s = self.shoot(xp, tol, Mesh::Replay(mesh), evaluations).or_else(|| {
+                xp[col] -= 2.0 * h;
+                self.shoot(xp, tol, Mesh::Replay(mesh), evaluations)
+            })?;
+            let dx = xp[col] - shot.x[col];
+            lin.rho_end[col] = (s.end[0] - shot.end[0]) / dx;
+            lin.area[col] = (required(&s) - required(shot)) / dx;
+            lin.force[col] = (s.force - shot.force) / dx;
+            lin.extension[col] = (s.extension - shot.extension) / dx;
+            lin.contact_angle[col] = (s.contact_angle - shot.contact_angle) / dx;
+        }
+        let (sin_psi, cos_psi) = shot.end[1].sin_cos();
+        let rho = shot.end[0];
+        let rp = self.pipette_radius;
+        lin.rho_end[1] = cos_psi;
+        lin.area[1] = 2.0 * PI * rho - 2.0 / rp * PI * rho * rho * sin_psi;
+        lin.extension[1] = sin_psi;
+        Some(lin)
+    }
+
+    fn jacobian(&self, lin: &Linearization, shot: &Shot, target: Target) -> Matrix3<f64> {
+        let third = match target {
+            Target::Force(_) => lin.force,
+            Target::Extension(_) => lin.extension,
+            Target::Displacement { compliance, .. } => lin.extension + lin.force * compliance,
+            Target::ContactParameter(_) => Vector3::new(0.0, 0.0, 1.0),
+            Target::UnbindingBound => {
+                let (s, c) = shot.contact_angle.sin_cos();
+                Vector3::new(0.0, 0.0, 1.0)
+                    - (Vector3::new(s, 0.0, 0.0) + lin.contact_angle * (shot.x[0] * c)) * 0.5
+            }
+        };
+        Matrix3::from_rows(&[
+            lin.rho_end.transpose(),
+            (lin.area / self.area).transpose(),
+            third.transpose(),
+        ])
+    }
+
+    /// Chord Newton from `guess` to the solution for `target`.
+    ///
+    /// The Jacobian is refreshed only when convergence slows; with `warm`
+    /// (a nearby solution) its linearization and step mesh are reused, so a
+    /// solve next to the previous one costs a few integrations. The mesh is
+    /// re-adapted when the solution lies far from where it was made.
     pub fn solve(
         &self,
         target: Target,
         guess: [f64; 3],
         tol: Tolerance,
+        warm: Option<&Solution>,
     ) -> Result<Solution, ShootError> {
-        const FD_STEP: f64 = 1e-7;
-        const MAX_ITER: usize = 60;
+        const MAX_ITER: usize = 30;
+        const MESH_REACH: f64 = 0.02;
+        // Residuals are in units of R0 (and relative area): far below the
+        // integrator's own error, and above the round-off of the sums.
+        const RESIDUAL_FLOOR: f64 = 1e-13;
         let mut evaluations = 0usize;
-        let mut mesh = Vec::new();
-        let mut frozen = false;
         let mut x = guess;
-        let mut shot = self
-            .shoot(x, tol, Mesh::Adaptive(&mut mesh), &mut evaluations)
-            .ok_or(ShootError::BadGuess)?;
-        let mut r = self.residual(&shot, target);
-        let mut last_norm = f64::INFINITY;
-        let mut stalls = 0;
-        for iteration in 1..=MAX_ITER {
-            let (jac, perturbed) = self.jacobian(&shot, target, tol, &mesh, FD_STEP, &mut evaluations);
-            let norm = r.amax();
-            let Some(lu) = jac.lu().try_inverse() else {
-                return Err(ShootError::Singular {
-                    iterations: iteration,
-                    residual: norm,
-                });
-            };
-            let dx = -(lu * r);
-            let step_size = dx.amax();
-            if frozen && (step_size < 1e-14 || norm < 1e-15) {
-                return Ok(self.finish(shot, jac, perturbed, mesh, iteration, evaluations));
+        let (mut mesh, mut mesh_origin, mut shot) = match warm {
+            Some(w) => {
+                let shot = self
+                    .shoot(x, tol, Mesh::Replay(&w.mesh), &mut evaluations)
+                    .ok_or(ShootError::BadGuess)?;
+                (w.mesh.clone(), w.mesh_origin, shot)
             }
-            if frozen && norm >= last_norm {
-                stalls += 1;
-                if stalls >= 3 && norm < 1e-11 {
-                    return Ok(self.finish(shot, jac, perturbed, mesh, iteration, evaluations));
-                }
+            None => {
+                let mut mesh = Vec::new();
+                let shot = self
+                    .shoot(x, tol, Mesh::Adaptive(&mut mesh), &mut evaluations)
+                    .ok_or(ShootError::BadGuess)?;
+                (mesh, x, shot)
             }
-            last_norm = norm;
-            // Damped step: halve until the shot exists and the residual drops.
-            let mut lambda = 1.0;
-            let mut accepted = None;
-            for _ in 0..30 {
-                let trial = [
-                    x[0] + lambda * dx[0],
-                    x[1] + lambda * dx[1],
-                    x[2] + lambda * dx[2],
-                ];
-                let mut trial_mesh = Vec::new();
-                let s = if frozen {
-                    self.shoot(trial, tol, Mesh::Replay(&mesh), &mut evaluations)
-                } else {
-                    self.shoot(trial, tol, Mesh::Adaptive(&mut trial_mesh), &mut evaluations)
-                };
-                if let Some(s) = s {
-                    let rt = self.residual(&s, target);
-                    if rt.amax() < norm * (1.0 - 1e-4 * lambda) || (frozen && rt.amax() < 1e-12) || lambda < 1e-3 && rt.amax() < 2.0 * norm {
-                        accepted = Some((trial, s, rt, trial_mesh));
-                        break;
-                    }
-                }
-                lambda *= 0.5;
-            }
-            let Some((xt, s, rt, tm)) = accepted else {
-                return Err(ShootError::NoConvergence {
-                    iterations: iteration,
-                    residual: norm,
-                });
-            };
-            x = xt;
-            shot = s;
-            r = rt;
-            if !frozen {
-                mesh = tm;
-                if step_size < 1e-6 {
-                    frozen = true;
-                }
-            }
-        }
-        Err(ShootError::NoConvergence {
-            iterations: MAX_ITER,
-            residual: r.amax(),
-        })
-    }
-
-    /// Jacobian of the residual: R and p columns by forward differences on
-    /// the frozen mesh, the l column from the right-hand side at the end.
-    #[allow(clippy::too_many_arguments)]
-    fn jacobian(
-        &self,
-        shot: &Shot,
-        target: Target,
-        tol: Tolerance,
-        mesh: &[f64],
-        step: f64,
-        evaluations: &mut usize,
-    ) -> (Matrix3<f64>, [Option<Shot>; 2]) {
-        let base = self.residual(shot, target);
-        let mut jac = Matrix3::zeros();
-        let mut perturbed = [None, None];
-        for (slot, col) in [0usize, 2].into_iter().enumerate() {
-            let mut xp = shot.x;
-            let h = step * (1.0 + xp[col].abs());
-            xp[col] += h;
-            let s = self.shoot(xp, tol, Mesh::Replay(mesh), evaluations).or_else(|| {
-                xp[col] -= 2.0 * h;
-                self.shoot(xp, tol, Mesh::Replay(mesh), evaluations)
-            });
-            if let Some(s) = s {
-                let d = (self.residual(&s, target) - base) / (xp[col] - shot.x[col]);
-                jac.set_column(col, &d);
-                perturbed[slot] = Some(s);
-            }
-        }
-        let (sin_psi, cos_psi) = shot.end[1].sin_cos();
-        let rho = shot.end[0];
-        let rp = self.pipette_radius;
-        let d_area = 2.0 * PI * rho - 2.0 / rp * PI * rho * rho * sin_psi;
-        let d_extension = sin_psi;
-        let d_target = match target {
-            Target::Extension(_) | Target::Displacement { .. } => d_extension,
-            _ => 0.0,
         };
-        jac.set_column(1, &Vector3::new(cos_psi, d_area / self.area, d_target));
-        (jac, perturbed)
+        let (mut lin, mut fresh) = match warm {
+            Some(w) => (w.linearization, false),
+            None => (
+                self.linearize(&shot, tol, &mesh, &mut evaluations)
+                    .ok_or(ShootError::BadGuess)?,
+                true,
+            ),
+        };
+        let mut r = self.residual(&shot, target);
+        let mut readapted = 0;
+        let mut iteration = 0;
+        loop {
+            iteration += 1;
+            if iteration > MAX_ITER {
+                return Err(ShootError::NoConvergence {
+                    iterations: MAX_ITER,
+                    residual: r.amax(),
+                });
+            }
+            let norm = r.amax();
+            let converged = if norm < RESIDUAL_FLOOR {
+                true
+            } else {
+                let jac = self.jacobian(&lin, &shot, target);
+                let Some(inv) = jac.try_inverse() else {
+                    if !fresh {
+                        lin = self
+                            .linearize(&shot, tol, &mesh, &mut evaluations)
+                            .ok_or(ShootError::BadGuess)?;
+                        fresh = true;
+                        continue;
+                    }
+                    return Err(ShootError::Singular {
+                        iterations: iteration,
+                        residual: norm,
+                    });
+                };
+                let dx = -(inv * r);
+                let mut lambda = 1.0;
+                let mut accepted = None;
+                for _ in 0..12 {
+                    let trial = [
+                        x[0] + lambda * dx[0],
+                        x[1] + lambda * dx[1],
+                        x[2] + lambda * dx[2],
+                    ];
+                    if let Some(s) = self.shoot(trial, tol, Mesh::Replay(&mesh), &mut evaluations) {
+                        let rt = self.residual(&s, target);
+                        if rt.amax() < norm * (1.0 - 1e-4 * lambda) || rt.amax() < RESIDUAL_FLOOR {
+                            accepted = Some((trial, s, rt));
+                            break;
+                        }
+                    }
+                    lambda *= 0.5;
+                }
+                let Some((xt, st, rt)) = accepted else {
+                    if !fresh {
+                        lin = self
+                            .linearize(&shot, tol, &mesh, &mut evaluations)
+                            .ok_or(ShootError::BadGuess)?;
+                        fresh = true;
+                        continue;
+                    }
+                    return Err(ShootError::NoConvergence {
+                        iterations: iteration,
+                        residual: norm,
+                    });
+                };
+                let contraction = rt.amax() / norm;
+                let step = lambda * dx.amax();
+                // Linear convergence: the next step would be about
+                // contraction * step; stop when that is below the floor.
+                let next_step = step * contraction.min(1.0);
+                x = xt;
+                shot = st;
+                r = rt;
+                fresh = false;
+                let at_floor = r.amax() < RESIDUAL_FLOOR;
+                if !at_floor && step >= 1e-13 && contraction > 0.2 {
+                    lin = self
+                        .linearize(&shot, tol, &mesh, &mut evaluations)
+                        .ok_or(ShootError::BadGuess)?;
+                    fresh = true;
+                }
+                at_floor || step < 1e-13 || (lambda == 1.0 && next_step < 1e-14)
+            };
+            if !converged {
+                continue;
+            }
+            let far = (0..3).any(|i| (x[i] - mesh_origin[i]).abs() > MESH_REACH);
+            if far && readapted < 3 {
+                // The mesh was made for another shape: adapt it here and polish.
+                readapted += 1;
+                let mut fresh_mesh = Vec::new();
+                shot = self
+                    .shoot(x, tol, Mesh::Adaptive(&mut fresh_mesh), &mut evaluations)
+                    .ok_or(ShootError::BadGuess)?;
+                mesh = fresh_mesh;
+                mesh_origin = x;
+                r = self.residual(&shot, target);
+                continue;
+            }
+            if !fresh {
+                lin = self
+                    .linearize(&shot, tol, &mesh, &mut evaluations)
+                    .ok_or(ShootError::BadGuess)?;
+            }
+            return Ok(self.finish(shot, lin, mesh, mesh_origin, iteration, evaluations));
+        }
     }
 
     /// Tangent and local stiffness at the converged shot.
     fn finish(
         &self,
         shot: Shot,
-        jac: Matrix3<f64>,
-        perturbed: [Option<Shot>; 2],
+        lin: Linearization,
         mesh: Vec<f64>,
+        mesh_origin: [f64; 3],
         iterations: usize,
         evaluations: usize,
     ) -> Solution {
-        // Gradients of f and D in x: R and p columns from the perturbed shots.
-        let mut grad_f = Vector3::zeros();
-        let mut grad_d = Vector3::zeros();
-        for (slot, col) in [0usize, 2].into_iter().enumerate() {
-            if let Some(s) = perturbed[slot] {
-                let h = s.x[col] - shot.x[col];
-                grad_f[col] = (s.force - shot.force) / h;
-                grad_d[col] = (s.extension - shot.extension) / h;
-            }
-        }
-        grad_d[1] = shot.end[1].sin();
         // The family's tangent is orthogonal to the gradients of both
         // closure conditions: their cross product.
-        let g1: Vector3<f64> = jac.row(0).transpose();
-        let g2: Vector3<f64> = jac.row(1).transpose();
-        let mut t = g1.cross(&g2);
+        let mut t = lin.rho_end.cross(&lin.area);
         let n = t.norm();
         if n > 0.0 {
             t /= n;
         }
-        let mut dd = grad_d.dot(&t);
+        let mut dd = lin.extension.dot(&t);
         if dd < 0.0 {
             t = -t;
             dd = -dd;
         }
-        let df = grad_f.dot(&t);
+        let df = lin.force.dot(&t);
         Solution {
             shot,
+            linearization: lin,
             stiffness: df / dd,
             tangent: [t[0], t[1], t[2]],
             extension_rate: dd,
             mesh,
+            mesh_origin,
             iterations,
             evaluations,
         }

@@ -86,6 +86,9 @@ pub enum LimitKind {
     Unbinding,
     /// Free contact: the contact radius reaches the pipette radius.
     PushLimit,
+    /// Fixed contact pushed (a flat-tipped rod): psi_c reaches -90 deg, the
+    /// membrane runs along the rod's side.
+    IndentationLimit,
 }
 
 #[derive(Debug)]
@@ -215,7 +218,7 @@ impl Solver {
         }
         let guess = sphere_guess(&problem);
         let zero = problem
-            .solve(Target::Force(0.0), guess, tol)
+            .solve(Target::Force(0.0), guess, tol, None)
             .map_err(|e| no_convergence("the f = 0 state", e))?;
         Ok(Solver {
             scene: *scene,
@@ -357,12 +360,7 @@ impl Solver {
             }
         } else if let Some(limit) = self.push_limit() {
             if force < limit.state.force {
-                return Err(ModelError::PushLimit {
-                    quantity: "force",
-                    value: force,
-                    limit: limit.state.force,
-                    pipette_radius: self.scene.cell.pipette_radius,
-                });
+                return Err(self.push_limit_error("force", force, limit));
             }
         }
         let sol = self
@@ -430,64 +428,117 @@ impl Solver {
                 limit: "must be finite".into(),
             });
         }
-        self.check_displacement_domain(displacement)?;
+        let free = self.scene.contact == Contact::Free;
+        if free && self.scene.adhesion_energy == 0.0 && displacement > 0.0 {
+            return Err(ModelError::FreeContactCannotPull {
+                quantity: "deflection",
+                value: displacement,
+            });
+        }
         let x_hat = displacement / self.length;
         let start = near.map(|s| &s.solution).unwrap_or(&self.zero);
-        let sol = self
-            .continue_to(start, Path::Displacement, x_hat)
-            .or_else(|e| {
-                if near.is_some() {
-                    self.continue_to(&self.zero, Path::Displacement, x_hat)
-                } else {
-                    Err(e)
-                }
-            })
-            .map_err(|e| no_convergence(format!("deflection {displacement:e} m"), e))?;
-        Ok(self.state(&sol))
-    }
-
-    fn check_displacement_domain(&self, x: f64) -> Result<(), ModelError> {
-        if x > 0.0 {
-            match (self.scene.contact, self.scene.adhesion_energy > 0.0) {
-                (Contact::Free, false) => {
-                    return Err(ModelError::FreeContactCannotPull {
-                        quantity: "deflection",
-                        value: x,
-                    })
-                }
-                (Contact::Free, true) => {
-                    if let Some(limit) = self.force_limit() {
-                        if x > limit.state.displacement {
-                            return Err(ModelError::BeyondUnbinding {
-                                force: f64::NAN,
-                                unbinding_force: limit.state.force,
-                            });
+        let solved = self.continue_to(start, Path::Displacement, x_hat).or_else(|e| {
+            if near.is_some() {
+                self.continue_to(&self.zero, Path::Displacement, x_hat)
+            } else {
+                Err(e)
+            }
+        });
+        match solved {
+            Ok(sol) => {
+                self.check_domain(&sol, displacement)?;
+                Ok(self.state(&sol))
+            }
+            Err(e) => {
+                if displacement < 0.0 {
+                    if let Some(limit) = self.push_limit() {
+                        if displacement < limit.state.displacement {
+                            return Err(self.push_limit_error("deflection", displacement, limit));
                         }
                     }
                 }
-                (Contact::Fixed, _) => {
-                    if let Some(end) = self.limits().pull_end {
-                        if x > end {
+                if !free && displacement > 0.0 {
+                    if let Some(end) = self.pull_end() {
+                        if displacement > end {
                             return Err(ModelError::BeyondDomain {
                                 quantity: "deflection",
-                                value: x,
+                                value: displacement,
                                 limit: end,
                             });
                         }
                     }
                 }
-            }
-        } else if let Some(limit) = self.push_limit() {
-            if x < limit.state.displacement {
-                return Err(ModelError::PushLimit {
-                    quantity: "deflection",
-                    value: x,
-                    limit: limit.state.displacement,
-                    pipette_radius: self.scene.cell.pipette_radius,
-                });
+                Err(no_convergence(format!("deflection {displacement:e} m"), e))
             }
         }
-        Ok(())
+    }
+
+    /// Force for the cell's own deflection dD (no series transducer term),
+    /// warm-started from `near` when given.
+    pub fn solve_deflection(&self, deflection: f64, near: Option<&State>) -> Result<State, ModelError> {
+        if self.scene.series_stiffness == 0.0 {
+            return self.solve_displacement(deflection, near);
+        }
+        if !deflection.is_finite() {
+            return Err(ModelError::InvalidInput {
+                quantity: "deflection",
+                value: deflection,
+                limit: "must be finite".into(),
+            });
+        }
+        let goal = self.zero.shot.extension + deflection / self.length;
+        let start = near.map(|s| &s.solution).unwrap_or(&self.zero);
+        let sol = self
+            .continue_to(start, Path::Extension, goal)
+            .map_err(|e| no_convergence(format!("deflection {deflection:e} m"), e))?;
+        self.check_domain(&sol, deflection)?;
+        Ok(self.state(&sol))
+    }
+
+    /// A solution the equations allow but the experiment does not: a free
+    /// contact wider than the pipette, or an adhesive contact below R_c*.
+    fn check_domain(&self, sol: &Solution, displacement: f64) -> Result<(), ModelError> {
+        let s = &sol.shot;
+        let rp = self.problem.pipette_radius;
+        match self.problem.contact {
+            ContactLaw::Fixed { .. } if s.contact_angle < -0.5 * PI => Err(ModelError::IndentationLimit {
+                quantity: "deflection",
+                value: displacement,
+                limit: self.push_limit().map(|l| l.state.displacement).unwrap_or(f64::NAN),
+            }),
+            ContactLaw::Fixed { .. } => Ok(()),
+            ContactLaw::Free | ContactLaw::Adhesion { .. } if s.contact_radius > rp => {
+                Err(ModelError::PushLimit {
+                    quantity: "deflection",
+                    value: displacement,
+                    limit: self
+                        .push_limit()
+                        .map(|l| l.state.displacement)
+                        .unwrap_or(f64::NAN),
+                    pipette_radius: self.scene.cell.pipette_radius,
+                })
+            }
+            ContactLaw::Adhesion { .. } if s.contact_radius < 0.5 * s.x[0] * s.contact_angle.sin() => {
+                Err(ModelError::BeyondUnbinding {
+                    force: s.force * self.force_unit(),
+                    unbinding_force: self.force_limit().map(|l| l.state.force).unwrap_or(f64::NAN),
+                })
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn push_limit_error(&self, quantity: &'static str, value: f64, limit: &Limit) -> ModelError {
+        let at = if quantity == "force" { limit.state.force } else { limit.state.displacement };
+        match limit.kind {
+            LimitKind::IndentationLimit => ModelError::IndentationLimit { quantity, value, limit: at },
+            _ => ModelError::PushLimit {
+                quantity,
+                value,
+                limit: at,
+                pipette_radius: self.scene.cell.pipette_radius,
+            },
+        }
     }
 
     /// f_max (fixed contact) or f* (adhesion), with the state there.
@@ -518,6 +569,13 @@ impl Solver {
         };
         match self.problem.contact {
             ContactLaw::Fixed { .. } => {
+                limits.push = self
+                    .continue_to(&self.zero, Path::ContactParameter, -0.5 * PI)
+                    .ok()
+                    .map(|s| Limit {
+                        kind: LimitKind::IndentationLimit,
+                        state: self.state(&s),
+                    });
                 let (fold, end) = self.march_pull_branch();
                 limits.pull = fold.map(|s| Limit {
                     kind: LimitKind::ForceMaximum,
@@ -554,7 +612,7 @@ impl Solver {
                 let rc_star = zero.x[0] * (ratio * (1.0 - ratio)).sqrt();
                 limits.pull = self
                     .continue_to(&self.zero, Path::ContactParameter, rc_star)
-                    .and_then(|s| self.problem.solve(Target::UnbindingBound, s.shot.x, self.tol))
+                    .and_then(|s| self.problem.solve(Target::UnbindingBound, s.shot.x, self.tol, Some(&s)))
                     .ok()
                     .map(|s| Limit {
                         kind: LimitKind::Unbinding,
@@ -565,63 +623,59 @@ impl Solver {
         limits
     }
 
-    /// Walks the fixed-contact pulling branch in deflection until the
-    /// stiffness changes sign (the fold), refines the fold, and walks on
-    /// until the branch ends (the largest deflection with a solution).
+    /// Walks the fixed-contact pulling branch in psi_c (regular through
+    /// both folds) until df/dpsi_c changes sign (the force maximum) and then
+    /// dD/dpsi_c (the largest deflection with a solution), refining each.
     fn march_pull_branch(&self) -> (Option<Solution>, Option<f64>) {
-        let step0 = 0.02;
-        let mut step = step0;
+        let step = 0.05;
         let mut prev = self.zero.clone();
         let mut fold = None;
-        let mut end = None;
-        for _ in 0..2000 {
-            let d = prev.shot.extension + step;
-            match self.continue_to(&prev, Path::Extension, d) {
-                Ok(next) => {
-                    if fold.is_none() && next.stiffness < 0.0 && prev.stiffness > 0.0 {
-                        fold = self.refine_fold(prev.clone(), next.clone());
-                    }
-                    prev = next;
-                    step = (step * 1.5).min(step0);
-                    if fold.is_some() && prev.shot.force < 0.0 {
-                        // The branch has come back through f = 0: far enough.
-                        break;
-                    }
-                }
-                Err(_) => {
-                    step *= 0.5;
-                    if step < 1e-9 {
-                        end = Some(self.state(&prev).displacement);
-                        break;
-                    }
-                }
+        while prev.shot.x[2] < PI {
+            let p = prev.shot.x[2] + step;
+            let Ok(next) = self.continue_to(&prev, Path::ContactParameter, p) else {
+                break;
+            };
+            if fold.is_none() && next.force_per_parameter() < 0.0 {
+                fold = self.refine_root(&prev, &next, Solution::force_per_parameter);
             }
+            if next.extension_per_parameter() < 0.0 {
+                let end = self.refine_root(&prev, &next, Solution::extension_per_parameter);
+                return (fold, end.map(|s| self.state(&s).displacement));
+            }
+            prev = next;
         }
-        (fold, end)
+        (fold, None)
     }
 
-    fn refine_fold(&self, mut lo: Solution, mut hi: Solution) -> Option<Solution> {
-        for _ in 0..100 {
-            let (kl, kh) = (lo.stiffness, hi.stiffness);
-            let (dl, dh) = (lo.shot.extension, hi.shot.extension);
-            if (dh - dl).abs() < 1e-12 {
+    /// The root of `g` along the family between two solutions bracketing it
+    /// (g > 0 at `lo`, < 0 at `hi`), by safeguarded secant in p.
+    fn refine_root(&self, lo: &Solution, hi: &Solution, g: fn(&Solution) -> f64) -> Option<Solution> {
+        let (mut lo, mut hi) = (lo.clone(), hi.clone());
+        for _ in 0..60 {
+            let (gl, gh) = (g(&lo), g(&hi));
+            let (pl, ph) = (lo.shot.x[2], hi.shot.x[2]);
+            if (ph - pl).abs() < 1e-11 {
                 break;
             }
-            let secant = dl - kl * (dh - dl) / (kh - kl);
-            let mid = 0.5 * (dl + dh);
-            let d = if secant.is_finite() && (secant - mid).abs() < 0.4 * (dh - dl) {
+            let secant = pl - gl * (ph - pl) / (gh - gl);
+            let mid = 0.5 * (pl + ph);
+            let p = if secant.is_finite() && (secant - mid).abs() < 0.45 * (ph - pl).abs() {
                 secant
             } else {
                 mid
             };
-            let s = self.continue_to(&lo, Path::Extension, d).ok()?;
-            if s.stiffness > 0.0 {
+            let s = self.continue_to(&lo, Path::ContactParameter, p).ok()?;
+            let gs = g(&s);
+            if gs.abs() < 1e-12 * (1.0 + gl.abs()) {
+                return Some(s);
+            }
+            if gs > 0.0 {
                 lo = s;
             } else {
                 hi = s;
             }
         }
-        Some(if lo.shot.force > hi.shot.force { lo } else { hi })
+        Some(if g(&lo).abs() < g(&hi).abs() { lo } else { hi })
     }
 
     /// Largest |dD| within which k * dD stays within `rel` of the exact force,
@@ -699,8 +753,8 @@ impl Solver {
             let target = self.target(path, goal);
             let attempt = self
                 .problem
-                .solve(target, predicted, self.tol)
-                .or_else(|_| self.problem.solve(target, x0, self.tol));
+                .solve(target, predicted, self.tol, Some(&current))
+                .or_else(|_| self.problem.solve(target, x0, self.tol, None));
             match attempt {
                 Ok(sol) => {
                     remaining = value - self.path_value(&sol, path);
@@ -794,7 +848,13 @@ fn sphere_guess(problem: &ShapeProblem) -> [f64; 3] {
 
 fn no_convergence(what: impl Into<String>, e: ShootError) -> ModelError {
     let (iterations, residual) = match e {
-        ShootError::BadGuess => (0, f64::NAN),
+        ShootError::BadGuess => {
+            return ModelError::NoConvergence {
+                what: format!("{}: no meridian reaches the pipette from the starting guess", what.into()),
+                iterations: 0,
+                residual: f64::INFINITY,
+            }
+        }
         ShootError::NoConvergence { iterations, residual } | ShootError::Singular { iterations, residual } => {
             (iterations, residual)
         }

@@ -1,0 +1,789 @@
+//! The ONE place that knows the wire layout of every message the node uses.
+//!
+//! Each type here is a plain Rust struct whose fields follow the `.msg`
+//! definition field for field (name, type, order), so that serde + the CDR
+//! serializer RustDDS uses (`cdr-encoding`) produce exactly the bytes a ROS 2
+//! C/C++/Python node does. Every type implements [`RosMessage`], which carries
+//!
+//! - its ROS type name ([`RosMessage::TYPE_NAME`], e.g. `sensor_msgs/msg/JointState`),
+//! - its `.msg` text ([`RosMessage::DEFINITION`]; the ROS 2 Kilted text for the
+//!   standard types, the files of `msg/bfp_interfaces/` for ours),
+//! - its field list ([`MsgDescription::fields`], as written in the `.msg`),
+//!   which `tests/interfaces_match_msg_files.rs` checks against the `.msg`
+//!   files and against the CDR bytes.
+//!
+//! [`schema_text`] builds the `ros2msg` schema text rosbag2 stores in MCAP
+//! files: the type's text, then each dependency once (depth first, in the
+//! order rosbag2 uses), each after a line of 80 `=` and a `MSG: pkg/Type` line.
+//!
+//! [`to_cdr`] / [`from_cdr`] convert to and from a CDR payload with its
+//! 4-byte encapsulation header (what MCAP and `rclpy.serialization` hold).
+
+use std::fmt::Debug;
+
+use ros2_client::{Message, MessageTypeName, ServiceTypeName};
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+
+// ------------------------------------------------------------------ metadata
+
+/// One field of a message, as written in its `.msg` file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Field {
+    /// Field name (`position`).
+    pub name: &'static str,
+    /// Field type as written in the `.msg` (`float64[]`, `std_msgs/Header`,
+    /// `KeyValue[]`: relative names are in the message's own package).
+    pub ty: &'static str,
+}
+
+/// One named constant of a message (`uint8 OK=0`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Constant {
+    pub ty: &'static str,
+    pub name: &'static str,
+    /// The value as written in the `.msg`.
+    pub value: &'static str,
+}
+
+/// Everything known about one message type's layout.
+#[derive(Clone, Copy, Debug)]
+pub struct MsgDescription {
+    /// Full ROS type name, `pkg/msg/Type` (`pkg/srv/Type_Request` for a
+    /// service's request).
+    pub type_name: &'static str,
+    /// The `.msg` text (for a service part: its half of the `.srv`).
+    pub definition: &'static str,
+    /// Fields in wire order.
+    pub fields: &'static [Field],
+    /// Named constants, in the order of the `.msg`.
+    pub constants: &'static [Constant],
+}
+
+const fn f(name: &'static str, ty: &'static str) -> Field {
+    Field { name, ty }
+}
+
+const fn c(ty: &'static str, name: &'static str, value: &'static str) -> Constant {
+    Constant { ty, name, value }
+}
+
+/// The primitive types of the ROS 2 `.msg` language.
+pub const PRIMITIVE_TYPES: &[&str] = &[
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+    "uint32", "int64", "uint64", "string", "wstring",
+];
+
+/// The element type of a field type: `float64[]` -> `float64`,
+/// `string<=10` -> `string`, `KeyValue[3]` -> `KeyValue`.
+pub fn base_type(ty: &str) -> &str {
+    let t = ty.split('[').next().unwrap_or(ty);
+    t.split("<=").next().unwrap_or(t)
+}
+
+/// True for the primitive element types (`float64`, `string`, ...).
+pub fn is_primitive(ty: &str) -> bool {
+    PRIMITIVE_TYPES.contains(&base_type(ty))
+}
+
+impl MsgDescription {
+    /// `sensor_msgs` of `sensor_msgs/msg/JointState`.
+    pub fn package(&self) -> &'static str {
+        self.type_name.split('/').next().unwrap_or("")
+    }
+
+    /// `JointState` of `sensor_msgs/msg/JointState`.
+    pub fn name(&self) -> &'static str {
+        self.type_name.rsplit('/').next().unwrap_or("")
+    }
+
+    /// `pkg/Type`, the form `.msg` files and MCAP schema headers use.
+    pub fn short_name(&self) -> String {
+        format!("{}/{}", self.package(), self.name())
+    }
+
+    /// Direct non-primitive dependencies as `pkg/Type`, relative names
+    /// resolved in this message's package, each once, sorted (rosbag2 keeps
+    /// them in a `std::set`).
+    pub fn dependencies(&self) -> Vec<String> {
+        let mut deps: Vec<String> = self
+            .fields
+            .iter()
+            .filter(|fl| !is_primitive(fl.ty))
+            .map(|fl| {
+                let b = base_type(fl.ty);
+                if b.contains('/') {
+                    b.to_string()
+                } else {
+                    format!("{}/{}", self.package(), b)
+                }
+            })
+            .collect();
+        deps.sort();
+        deps.dedup();
+        deps
+    }
+}
+
+/// A ROS 2 message type with a known layout.
+pub trait RosMessage:
+    Message + Clone + Debug + PartialEq + Default + Send + Sync + 'static
+{
+    /// Type name, `.msg` text, fields and constants.
+    const DESCRIPTION: MsgDescription;
+    /// The ROS type name, e.g. `sensor_msgs/msg/JointState`.
+    const TYPE_NAME: &'static str = Self::DESCRIPTION.type_name;
+    /// The `.msg` definition text.
+    const DEFINITION: &'static str = Self::DESCRIPTION.definition;
+
+    /// The type name in the form ros2-client wants for a topic.
+    fn message_type_name() -> MessageTypeName {
+        let d = Self::DESCRIPTION;
+        MessageTypeName::new(d.package(), d.name())
+    }
+
+    /// The `ros2msg` schema text with all dependencies (see [`schema_text`]).
+    fn schema_text() -> String {
+        schema_text(Self::TYPE_NAME).expect("every RosMessage is in ALL_MESSAGES")
+    }
+}
+
+/// A ROS 2 service type: its request and response messages and its name.
+pub trait RosService {
+    type Request: RosMessage;
+    type Response: RosMessage;
+    /// `pkg/srv/Type`.
+    const TYPE_NAME: &'static str;
+
+    /// The type name in the form ros2-client wants for a service.
+    fn service_type_name() -> ServiceTypeName {
+        let mut parts = Self::TYPE_NAME.split('/');
+        let pkg = parts.next().unwrap_or("");
+        let name = Self::TYPE_NAME.rsplit('/').next().unwrap_or("");
+        ServiceTypeName::new(pkg, name)
+    }
+}
+
+macro_rules! ros_message {
+    ($ty:ty, $name:expr, $def:expr, [$($fname:ident : $fty:expr),* $(,)?], [$($cty:expr, $cname:expr, $cval:expr);* $(;)?]) => {
+        impl Message for $ty {}
+        impl RosMessage for $ty {
+            const DESCRIPTION: MsgDescription = MsgDescription {
+                type_name: $name,
+                definition: $def,
+                fields: &[$(f(stringify!($fname), $fty)),*],
+                constants: &[$(c($cty, $cname, $cval)),*],
+            };
+        }
+    };
+}
+
+// ------------------------------------------------------------------ CDR
+
+/// The encapsulation header of a little-endian plain-CDR payload.
+pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
+
+/// Error of a CDR conversion.
+pub type CdrError = rustdds::serialization::Error;
+
+/// The CDR body (no encapsulation header) of `value`, little endian: what
+/// RustDDS puts after the header on the wire.
+pub fn to_cdr_body<T: Serialize>(value: &T) -> Result<Vec<u8>, CdrError> {
+    let mut buf = Vec::with_capacity(64);
+    rustdds::serialization::to_writer_with_rep_id(
+        &mut buf,
+        value,
+        rustdds::RepresentationIdentifier::CDR_LE,
+    )?;
+    Ok(buf)
+}
+
+/// A full CDR payload: the 4-byte header `00 01 00 00`, then the body.
+pub fn to_cdr<T: Serialize>(value: &T) -> Result<Vec<u8>, CdrError> {
+    let mut buf = Vec::with_capacity(64);
+    buf.extend_from_slice(&CDR_LE_HEADER);
+    rustdds::serialization::to_writer_with_rep_id(
+        &mut buf,
+        value,
+        rustdds::RepresentationIdentifier::CDR_LE,
+    )?;
+    Ok(buf)
+}
+
+/// Decodes a full CDR payload (header + body, either byte order). Trailing
+/// bytes after the value (alignment padding some writers add) are ignored.
+pub fn from_cdr<T: DeserializeOwned>(payload: &[u8]) -> Result<T, CdrError> {
+    if payload.len() < 4 {
+        return Err(serde::de::Error::custom("CDR payload shorter than its 4-byte header"));
+    }
+    let rep = match [payload[0], payload[1]] {
+        [0x00, 0x01] => rustdds::RepresentationIdentifier::CDR_LE,
+        [0x00, 0x00] => rustdds::RepresentationIdentifier::CDR_BE,
+        other => {
+            return Err(serde::de::Error::custom(format!(
+                "unsupported CDR representation {other:02x?} (only plain CDR LE/BE)"
+            )))
+        }
+    };
+    let (value, _) = rustdds::serialization::deserialize_from_cdr_with_rep_id(&payload[4..], rep)?;
+    Ok(value)
+}
+
+// ------------------------------------------------------------------ definitions
+
+/// `builtin_interfaces/msg/Time` as installed by the ROS 2 Kilted wheel `ros-builtin-interfaces`.
+pub const TIME_MSG: &str = r#"# This message communicates ROS Time defined here:
+# https://design.ros2.org/articles/clock_and_time.html
+
+# The seconds component, valid over all int32 values.
+int32 sec
+
+# The nanoseconds component, valid in the range [0, 1e9).
+uint32 nanosec
+"#;
+
+/// `std_msgs/msg/Header` as installed by the ROS 2 Kilted wheel `ros-std-msgs`.
+pub const HEADER_MSG: &str = r#"# Standard metadata for higher-level stamped data types.
+# This is generally used to communicate timestamped data
+# in a particular coordinate frame.
+
+# Two-integer timestamp that is expressed as seconds and nanoseconds.
+builtin_interfaces/Time stamp
+
+# Transform frame with which this data is associated.
+string frame_id
+"#;
+
+/// `sensor_msgs/msg/JointState` as installed by the ROS 2 Kilted wheel `ros-sensor-msgs`.
+pub const JOINT_STATE_MSG: &str = r#"# This is a message that holds data to describe the state of a set of torque controlled joints.
+#
+# The state of each joint (revolute or prismatic) is defined by:
+#  * the position of the joint (rad or m),
+#  * the velocity of the joint (rad/s or m/s) and
+#  * the effort that is applied in the joint (Nm or N).
+#
+# Each joint is uniquely identified by its name
+# The header specifies the time at which the joint states were recorded. All the joint states
+# in one message have to be recorded at the same time.
+#
+# This message consists of a multiple arrays, one for each part of the joint state.
+# The goal is to make each of the fields optional. When e.g. your joints have no
+# effort associated with them, you can leave the effort array empty.
+#
+# All arrays in this message should have the same size, or be empty.
+# This is the only way to uniquely associate the joint name with the correct
+# states.
+
+std_msgs/Header header
+
+string[] name
+float64[] position
+float64[] velocity
+float64[] effort
+"#;
+
+/// `sensor_msgs/msg/FluidPressure` as installed by the ROS 2 Kilted wheel `ros-sensor-msgs`.
+pub const FLUID_PRESSURE_MSG: &str = r#"# Single pressure reading.  This message is appropriate for measuring the
+# pressure inside of a fluid (air, water, etc).  This also includes
+# atmospheric or barometric pressure.
+#
+# This message is not appropriate for force/pressure contact sensors.
+
+std_msgs/Header header # timestamp of the measurement
+                             # frame_id is the location of the pressure sensor
+
+float64 fluid_pressure       # Absolute pressure reading in Pascals.
+
+float64 variance             # 0 is interpreted as variance unknown
+"#;
+
+/// `geometry_msgs/msg/Vector3` as installed by the ROS 2 Kilted wheel `ros-geometry-msgs`.
+pub const VECTOR3_MSG: &str = r#"# This represents a vector in free space.
+
+# This is semantically different than a point.
+# A vector is always anchored at the origin.
+# When a transform is applied to a vector, only the rotational component is applied.
+
+float64 x
+float64 y
+float64 z
+"#;
+
+/// `geometry_msgs/msg/Wrench` as installed by the ROS 2 Kilted wheel `ros-geometry-msgs`.
+pub const WRENCH_MSG: &str = r#"# This represents force in free space, separated into its linear and angular parts.
+
+Vector3  force
+Vector3  torque
+"#;
+
+/// `geometry_msgs/msg/WrenchStamped` as installed by the ROS 2 Kilted wheel `ros-geometry-msgs`.
+pub const WRENCH_STAMPED_MSG: &str = r#"# A wrench with reference coordinate frame and timestamp
+
+std_msgs/Header header
+Wrench wrench
+"#;
+
+/// `diagnostic_msgs/msg/KeyValue` as installed by the ROS 2 Kilted wheel `ros-diagnostic-msgs`.
+pub const KEY_VALUE_MSG: &str = r#"# What to label this value when viewing.
+string key
+# A value to track over time.
+string value
+"#;
+
+/// `diagnostic_msgs/msg/DiagnosticStatus` as installed by the ROS 2 Kilted wheel `ros-diagnostic-msgs`.
+pub const DIAGNOSTIC_STATUS_MSG: &str = r#"# This message holds the status of an individual component of the robot.
+
+# Possible levels of operations.
+byte OK=0
+byte WARN=1
+byte ERROR=2
+byte STALE=3
+
+# Level of operation enumerated above.
+byte level
+# A description of the test/component reporting.
+string name
+# A description of the status.
+string message
+# A hardware unique string.
+string hardware_id
+# An array of values associated with the status.
+KeyValue[] values
+
+"#;
+
+/// `diagnostic_msgs/msg/DiagnosticArray` as installed by the ROS 2 Kilted wheel `ros-diagnostic-msgs`.
+pub const DIAGNOSTIC_ARRAY_MSG: &str = r#"# This message is used to send diagnostic information about the state of the robot.
+std_msgs/Header header # for timestamp
+DiagnosticStatus[] status # an array of components being reported on
+"#;
+
+/// `bfp_interfaces/msg/ForceEstimate`: the file `msg/bfp_interfaces/msg/ForceEstimate.msg`.
+pub const FORCE_ESTIMATE_MSG: &str =
+    include_str!("../../msg/bfp_interfaces/msg/ForceEstimate.msg");
+
+/// `bfp_interfaces/msg/Stiffness`: the file `msg/bfp_interfaces/msg/Stiffness.msg`.
+pub const STIFFNESS_MSG: &str = include_str!("../../msg/bfp_interfaces/msg/Stiffness.msg");
+
+/// `bfp_interfaces/srv/RecomputeStiffness`: the file `msg/bfp_interfaces/srv/RecomputeStiffness.srv`.
+pub const RECOMPUTE_STIFFNESS_SRV: &str =
+    include_str!("../../msg/bfp_interfaces/srv/RecomputeStiffness.srv");
+
+/// The request half of `RecomputeStiffness.srv` (the text before `---`).
+pub const RECOMPUTE_STIFFNESS_REQUEST_MSG: &str = srv_part(RECOMPUTE_STIFFNESS_SRV, false);
+
+/// The response half of `RecomputeStiffness.srv` (the text after `---`).
+pub const RECOMPUTE_STIFFNESS_RESPONSE_MSG: &str = srv_part(RECOMPUTE_STIFFNESS_SRV, true);
+
+/// One half of a `.srv` text, split at its `---` line, at compile time.
+const fn srv_part(srv: &'static str, response: bool) -> &'static str {
+    let b = srv.as_bytes();
+    let mut i = 0;
+    while i + 3 <= b.len() {
+        let at_line_start = i == 0 || b[i - 1] == b'\n';
+        let line_ends = i + 3 == b.len() || b[i + 3] == b'\n';
+        if at_line_start && line_ends && b[i] == b'-' && b[i + 1] == b'-' && b[i + 2] == b'-' {
+            let (head, tail) = b.split_at(i);
+            let part = if response {
+                tail.split_at(if i + 3 < b.len() { 4 } else { 3 }).1
+            } else {
+                head
+            };
+            return match core::str::from_utf8(part) {
+                Ok(text) => text,
+                Err(_) => panic!("a .srv half is not UTF-8"),
+            };
+        }
+        i += 1;
+    }
+    panic!("a .srv text without a --- line")
+}
+
+// ------------------------------------------------------------------ builtin_interfaces, std_msgs
+
+/// `builtin_interfaces/msg/Time`: seconds and nanoseconds since the Unix epoch.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct Time {
+    pub sec: i32,
+    /// In `[0, 1e9)`.
+    pub nanosec: u32,
+}
+ros_message!(Time, "builtin_interfaces/msg/Time", TIME_MSG, [sec: "int32", nanosec: "uint32"], []);
+
+impl Time {
+    pub const ZERO: Time = Time { sec: 0, nanosec: 0 };
+
+    /// From nanoseconds since the epoch; `nanosec` stays in `[0, 1e9)` also
+    /// for negative times, seconds saturate at the `i32` range.
+    pub fn from_nanos(nanos: i64) -> Time {
+        let sec = nanos.div_euclid(1_000_000_000);
+        let nanosec = nanos.rem_euclid(1_000_000_000) as u32;
+        if sec > i32::MAX as i64 {
+            Time { sec: i32::MAX, nanosec: 999_999_999 }
+        } else if sec < i32::MIN as i64 {
+            Time { sec: i32::MIN, nanosec: 0 }
+        } else {
+            Time { sec: sec as i32, nanosec }
+        }
+    }
+
+    /// Nanoseconds since the epoch.
+    pub fn to_nanos(self) -> i64 {
+        self.sec as i64 * 1_000_000_000 + self.nanosec as i64
+    }
+
+    /// Seconds since the epoch as a float.
+    pub fn to_secs_f64(self) -> f64 {
+        self.sec as f64 + self.nanosec as f64 * 1e-9
+    }
+
+    /// The system clock now.
+    pub fn now() -> Time {
+        match std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH) {
+            Ok(d) => Time::from_nanos(i64::try_from(d.as_nanos()).unwrap_or(i64::MAX)),
+            Err(e) => Time::from_nanos(-i64::try_from(e.duration().as_nanos()).unwrap_or(i64::MAX)),
+        }
+    }
+}
+
+impl From<ros2_client::ROSTime> for Time {
+    fn from(t: ros2_client::ROSTime) -> Time {
+        Time::from_nanos(t.to_nanos())
+    }
+}
+
+impl From<Time> for ros2_client::ROSTime {
+    fn from(t: Time) -> ros2_client::ROSTime {
+        ros2_client::ROSTime::from_nanos(t.to_nanos())
+    }
+}
+
+impl From<ros2_client::builtin_interfaces::Time> for Time {
+    fn from(t: ros2_client::builtin_interfaces::Time) -> Time {
+        Time::from_nanos(t.to_nanos())
+    }
+}
+
+impl From<Time> for ros2_client::builtin_interfaces::Time {
+    fn from(t: Time) -> ros2_client::builtin_interfaces::Time {
+        ros2_client::builtin_interfaces::Time::from_nanos(t.to_nanos())
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Header {
+    pub stamp: Time,
+    pub frame_id: String,
+}
+ros_message!(Header, "std_msgs/msg/Header", HEADER_MSG,
+    [stamp: "builtin_interfaces/Time", frame_id: "string"], []);
+
+impl Header {
+    pub fn new(stamp: Time, frame_id: impl Into<String>) -> Header {
+        Header { stamp, frame_id: frame_id.into() }
+    }
+}
+
+// ------------------------------------------------------------------ sensor_msgs
+
+/// `sensor_msgs/msg/JointState`: the piezo input (`position` in m).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    pub header: Header,
+    pub name: Vec<String>,
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub effort: Vec<f64>,
+}
+ros_message!(JointState, "sensor_msgs/msg/JointState", JOINT_STATE_MSG,
+    [header: "std_msgs/Header", name: "string[]", position: "float64[]",
+     velocity: "float64[]", effort: "float64[]"], []);
+
+/// `sensor_msgs/msg/FluidPressure`: the pipette pressure input (Pa).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FluidPressure {
+    pub header: Header,
+    /// Pa (defined as absolute; the node subtracts `pressure_offset`).
+    pub fluid_pressure: f64,
+    /// 0 = unknown.
+    pub variance: f64,
+}
+ros_message!(FluidPressure, "sensor_msgs/msg/FluidPressure", FLUID_PRESSURE_MSG,
+    [header: "std_msgs/Header", fluid_pressure: "float64", variance: "float64"], []);
+
+// ------------------------------------------------------------------ geometry_msgs
+
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3 {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+ros_message!(Vector3, "geometry_msgs/msg/Vector3", VECTOR3_MSG,
+    [x: "float64", y: "float64", z: "float64"], []);
+
+/// `geometry_msgs/msg/Wrench`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Wrench {
+    pub force: Vector3,
+    pub torque: Vector3,
+}
+ros_message!(Wrench, "geometry_msgs/msg/Wrench", WRENCH_MSG,
+    [force: "Vector3", torque: "Vector3"], []);
+
+/// `geometry_msgs/msg/WrenchStamped`: the `force/wrench` mirror (force.z = axial force, N).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct WrenchStamped {
+    pub header: Header,
+    pub wrench: Wrench,
+}
+ros_message!(WrenchStamped, "geometry_msgs/msg/WrenchStamped", WRENCH_STAMPED_MSG,
+    [header: "std_msgs/Header", wrench: "Wrench"], []);
+
+// ------------------------------------------------------------------ diagnostic_msgs
+
+/// `diagnostic_msgs/msg/KeyValue`.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct KeyValue {
+    pub key: String,
+    pub value: String,
+}
+ros_message!(KeyValue, "diagnostic_msgs/msg/KeyValue", KEY_VALUE_MSG,
+    [key: "string", value: "string"], []);
+
+impl KeyValue {
+    pub fn new(key: impl Into<String>, value: impl ToString) -> KeyValue {
+        KeyValue { key: key.into(), value: value.to_string() }
+    }
+}
+
+/// `diagnostic_msgs/msg/DiagnosticStatus`; `level` is a `byte` (u8 on the
+/// wire), one of [`DiagnosticStatus::OK`] .. [`DiagnosticStatus::STALE`].
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    pub level: u8,
+    pub name: String,
+    pub message: String,
+    pub hardware_id: String,
+    pub values: Vec<KeyValue>,
+}
+ros_message!(DiagnosticStatus, "diagnostic_msgs/msg/DiagnosticStatus", DIAGNOSTIC_STATUS_MSG,
+    [level: "byte", name: "string", message: "string", hardware_id: "string",
+     values: "KeyValue[]"],
+    ["byte", "OK", "0"; "byte", "WARN", "1"; "byte", "ERROR", "2"; "byte", "STALE", "3"]);
+
+impl DiagnosticStatus {
+    pub const OK: u8 = 0;
+    pub const WARN: u8 = 1;
+    pub const ERROR: u8 = 2;
+    pub const STALE: u8 = 3;
+}
+
+/// `diagnostic_msgs/msg/DiagnosticArray`: what `/diagnostics` carries.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    pub header: Header,
+    pub status: Vec<DiagnosticStatus>,
+}
+ros_message!(DiagnosticArray, "diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTIC_ARRAY_MSG,
+    [header: "std_msgs/Header", status: "DiagnosticStatus[]"], []);
+
+// ------------------------------------------------------------------ bfp_interfaces
+
+/// `bfp_interfaces/msg/ForceEstimate`: one estimate per piezo sample (SI units;
+/// see `msg/bfp_interfaces/msg/ForceEstimate.msg` for each field).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ForceEstimate {
+    pub header: Header,
+    pub deflection: f64,
+    pub force: f64,
+    pub contact_radius: f64,
+    pub stiffness: f64,
+    pub tension: f64,
+    pub curvature_radius: f64,
+    pub projection_length: f64,
+    pub pressure: f64,
+    pub tier: String,
+    pub error_bound: f64,
+    pub valid: bool,
+    /// One of [`ForceEstimate::OK`] .. [`ForceEstimate::BAD_INPUT`].
+    pub status: u8,
+    pub message: String,
+}
+ros_message!(ForceEstimate, "bfp_interfaces/msg/ForceEstimate", FORCE_ESTIMATE_MSG,
+    [header: "std_msgs/Header", deflection: "float64", force: "float64",
+     contact_radius: "float64", stiffness: "float64", tension: "float64",
+     curvature_radius: "float64", projection_length: "float64", pressure: "float64",
+     tier: "string", error_bound: "float64", valid: "bool", status: "uint8",
+     message: "string"],
+    ["uint8", "OK", "0"; "uint8", "PAST_FORCE_MAXIMUM", "1"; "uint8", "TIER_FALLBACK", "2";
+     "uint8", "NO_PRESSURE_YET", "3"; "uint8", "NO_SOLUTION", "4"; "uint8", "BAD_INPUT", "5"]);
+
+impl ForceEstimate {
+    pub const OK: u8 = 0;
+    pub const PAST_FORCE_MAXIMUM: u8 = 1;
+    pub const TIER_FALLBACK: u8 = 2;
+    pub const NO_PRESSURE_YET: u8 = 3;
+    pub const NO_SOLUTION: u8 = 4;
+    pub const BAD_INPUT: u8 = 5;
+}
+
+/// `bfp_interfaces/msg/Stiffness`: the calibration at one pressure.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stiffness {
+    pub header: Header,
+    pub pressure: f64,
+    pub k_eq29: f64,
+    pub k_eq30: f64,
+    pub k_evans: f64,
+    pub tension: f64,
+    pub cell_radius: f64,
+    pub projection_length: f64,
+    pub linear_range: f64,
+    pub force_maximum: f64,
+}
+ros_message!(Stiffness, "bfp_interfaces/msg/Stiffness", STIFFNESS_MSG,
+    [header: "std_msgs/Header", pressure: "float64", k_eq29: "float64", k_eq30: "float64",
+     k_evans: "float64", tension: "float64", cell_radius: "float64",
+     projection_length: "float64", linear_range: "float64", force_maximum: "float64"], []);
+
+/// Request of `bfp_interfaces/srv/RecomputeStiffness`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RecomputeStiffnessRequest {
+    /// Pa; 0 or NaN = the latest measured pressure.
+    pub pressure: f64,
+}
+ros_message!(RecomputeStiffnessRequest, "bfp_interfaces/srv/RecomputeStiffness_Request",
+    RECOMPUTE_STIFFNESS_REQUEST_MSG, [pressure: "float64"], []);
+
+/// Response of `bfp_interfaces/srv/RecomputeStiffness`: success, message,
+/// then the [`Stiffness`] fields from `pressure` on.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RecomputeStiffnessResponse {
+    pub success: bool,
+    pub message: String,
+    pub pressure: f64,
+    pub k_eq29: f64,
+    pub k_eq30: f64,
+    pub k_evans: f64,
+    pub tension: f64,
+    pub cell_radius: f64,
+    pub projection_length: f64,
+    pub linear_range: f64,
+    pub force_maximum: f64,
+}
+ros_message!(RecomputeStiffnessResponse, "bfp_interfaces/srv/RecomputeStiffness_Response",
+    RECOMPUTE_STIFFNESS_RESPONSE_MSG,
+    [success: "bool", message: "string", pressure: "float64", k_eq29: "float64",
+     k_eq30: "float64", k_evans: "float64", tension: "float64", cell_radius: "float64",
+     projection_length: "float64", linear_range: "float64", force_maximum: "float64"], []);
+
+impl RecomputeStiffnessResponse {
+    /// A successful response carrying `s`'s values.
+    pub fn from_stiffness(s: &Stiffness, message: impl Into<String>) -> Self {
+        RecomputeStiffnessResponse {
+            success: true,
+            message: message.into(),
+            pressure: s.pressure,
+            k_eq29: s.k_eq29,
+            k_eq30: s.k_eq30,
+            k_evans: s.k_evans,
+            tension: s.tension,
+            cell_radius: s.cell_radius,
+            projection_length: s.projection_length,
+            linear_range: s.linear_range,
+            force_maximum: s.force_maximum,
+        }
+    }
+
+    /// A failed response (all numbers NaN).
+    pub fn failure(message: impl Into<String>) -> Self {
+        RecomputeStiffnessResponse {
+            success: false,
+            message: message.into(),
+            pressure: f64::NAN,
+            k_eq29: f64::NAN,
+            k_eq30: f64::NAN,
+            k_evans: f64::NAN,
+            tension: f64::NAN,
+            cell_radius: f64::NAN,
+            projection_length: f64::NAN,
+            linear_range: f64::NAN,
+            force_maximum: f64::NAN,
+        }
+    }
+}
+
+/// `bfp_interfaces/srv/RecomputeStiffness`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RecomputeStiffness;
+
+impl RosService for RecomputeStiffness {
+    type Request = RecomputeStiffnessRequest;
+    type Response = RecomputeStiffnessResponse;
+    const TYPE_NAME: &'static str = "bfp_interfaces/srv/RecomputeStiffness";
+}
+
+// ------------------------------------------------------------------ registry and schemas
+
+/// Every message type of this module (service parts included).
+pub const ALL_MESSAGES: &[MsgDescription] = &[
+    Time::DESCRIPTION,
+    Header::DESCRIPTION,
+    JointState::DESCRIPTION,
+    FluidPressure::DESCRIPTION,
+    Vector3::DESCRIPTION,
+    Wrench::DESCRIPTION,
+    WrenchStamped::DESCRIPTION,
+    KeyValue::DESCRIPTION,
+    DiagnosticStatus::DESCRIPTION,
+    DiagnosticArray::DESCRIPTION,
+    ForceEstimate::DESCRIPTION,
+    Stiffness::DESCRIPTION,
+    RecomputeStiffnessRequest::DESCRIPTION,
+    RecomputeStiffnessResponse::DESCRIPTION,
+];
+
+/// The description of a type given as `pkg/msg/Type` or `pkg/Type`.
+pub fn describe(type_name: &str) -> Option<&'static MsgDescription> {
+    ALL_MESSAGES.iter().find(|d| {
+        d.type_name == type_name || (!type_name.contains("/msg/") && d.short_name() == type_name)
+    })
+}
+
+/// The line rosbag2 writes between the definitions of a `ros2msg` schema.
+pub const SCHEMA_SEPARATOR: &str =
+    "================================================================================";
+
+/// The `ros2msg` schema text of a type (`pkg/msg/Type` or `pkg/Type`), as
+/// rosbag2 writes it into MCAP files: the type's `.msg` text, then for every
+/// dependency, recursively and each once (depth first, the direct
+/// dependencies of a type in sorted order), a newline, a line of 80 `=`, a
+/// line `MSG: pkg/Type` and that type's text. `None` if the type or one of
+/// its dependencies is not in [`ALL_MESSAGES`].
+pub fn schema_text(type_name: &str) -> Option<String> {
+    fn append(d: &MsgDescription, seen: &mut Vec<String>, out: &mut String) -> Option<()> {
+        out.push_str(d.definition);
+        for dep in d.dependencies() {
+            if seen.contains(&dep) {
+                continue;
+            }
+            seen.push(dep.clone());
+            let dd = describe(&dep)?;
+            out.push('\n');
+            out.push_str(SCHEMA_SEPARATOR);
+            out.push('\n');
+            out.push_str("MSG: ");
+            out.push_str(&dep);
+            out.push('\n');
+            append(dd, seen, out)?;
+        }
+        Some(())
+    }
+    let d = describe(type_name)?;
+    let mut out = String::new();
+    let mut seen = Vec::new();
+    append(d, &mut seen, &mut out)?;
+    Some(out)
+}
