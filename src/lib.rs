@@ -9,3 +9,6 @@ pub mod model;
 pub mod scene;
 pub mod curve;
 pub mod plot;
+#[cfg(feature = "ros")]
+pub mod ros;
+pub mod tiers;

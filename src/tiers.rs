@@ -1,0 +1,609 @@
+//! Model tiers: the speed/accuracy trade (DESIGN.md, "Model tiers").
+//!
+//! - `linear`: f = k_eq29 dD;
+//! - `table`: cubic Hermite interpolation in a curve built by the exact
+//!   solver, nodes refined until the measured midpoint error meets a target;
+//! - `exact`: the shooting solve, warm-started from the previous sample;
+//! - `auto`: per sample, the cheapest tier whose error bound meets the budget.
+//!
+//! Every [`Estimate`] carries the tier used and an absolute force error
+//! bound in N. With constant area the shape depends on f/dp only, so the
+//! table is built once per scene and rescaled on a pressure change; with
+//! K_A the f = 0 geometry moves with dp and the table is rebuilt.
+
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use crate::model::{Contact, ModelError, SolveOptions, Solver, State, StiffnessReport};
+use crate::scene::{Params, Tier};
+
+/// Why an estimate is what it is; the numbers match ForceEstimate.msg.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
+#[repr(u8)]
+pub enum Status {
+    Ok = 0,
+    /// Pulling past the force maximum: df/dD < 0, the force is still exact.
+    PastForceMaximum = 1,
+    /// The configured tier could not serve this sample; a more accurate one did.
+    TierFallback = 2,
+    /// No pressure message yet: the parameter `pressure` was used.
+    NoPressureYet = 3,
+    /// The model has no solution here (beyond a limit, or no convergence).
+    NoSolution = 4,
+    /// The input itself is unusable (NaN, infinite).
+    BadInput = 5,
+}
+
+/// One force estimate (SI).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Estimate {
+    /// Measured displacement X (dD + f/k with a series transducer).
+    pub displacement: f64,
+    /// The cell's own deflection dD.
+    pub deflection: f64,
+    pub force: f64,
+    pub contact_radius: f64,
+    /// Local df/dD of the cell.
+    pub stiffness: f64,
+    pub tension: f64,
+    pub curvature_radius: f64,
+    pub projection_length: f64,
+    pub pressure: f64,
+    /// The tier that produced the numbers (never `auto`).
+    pub tier: Tier,
+    /// Bound on |force - exact force| in N.
+    pub error_bound: f64,
+    /// False when the numbers must not be used (they are NaN then).
+    pub valid: bool,
+    pub status: Status,
+    pub message: String,
+}
+
+impl Estimate {
+    fn invalid(displacement: f64, pressure: f64, tier: Tier, status: Status, message: String) -> Self {
+        Estimate {
+            displacement,
+            deflection: f64::NAN,
+            force: f64::NAN,
+            contact_radius: f64::NAN,
+            stiffness: f64::NAN,
+            tension: f64::NAN,
+            curvature_radius: f64::NAN,
+            projection_length: f64::NAN,
+            pressure,
+            tier,
+            error_bound: f64::NAN,
+            valid: false,
+            status,
+            message,
+        }
+    }
+}
+
+/// Relative error of the exact solve at the default tolerance, and its
+/// absolute floor in units of k_eq29 R0 (the deflection D - D0 is a
+/// difference of two solved extensions). Measured against solves at a
+/// tolerance 1e3 times tighter over each scene's range (tests/tiers.rs).
+const EXACT_RELATIVE_ERROR: f64 = 1e-8;
+const EXACT_FLOOR: f64 = 1e-9;
+
+/// A force-deflection curve of one scene from the exact solver, with the
+/// other outputs alongside, at the pressure it was built at.
+#[derive(Clone, Debug)]
+pub struct Table {
+    pressure: f64,
+    deflection: Vec<f64>,
+    force: Vec<f64>,
+    stiffness: Vec<f64>,
+    contact_radius: Vec<f64>,
+    tension: Vec<f64>,
+    curvature_radius: Vec<f64>,
+    projection_length: Vec<f64>,
+    /// Per interval: |Hermite - exact| at its midpoint (N).
+    midpoint_error: Vec<f64>,
+    /// Per interval: max relative error of k_eq29 dD at its ends and midpoint.
+    linear_error: Vec<f64>,
+    /// Absolute floor of the node values' error (N): the exact tier's.
+    floor: f64,
+    build_time: Duration,
+}
+
+/// Options of a table build.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TableOptions {
+    /// Target relative force error of the interpolation.
+    pub target: f64,
+    /// Nodes per side before refinement.
+    pub initial_nodes: usize,
+    pub max_nodes: usize,
+}
+
+impl Default for TableOptions {
+    fn default() -> Self {
+        TableOptions {
+            target: 2e-7,
+            initial_nodes: 32,
+            max_nodes: 4000,
+        }
+    }
+}
+
+/// The deflection range a table covers: the scene's whole branch, short of
+/// the singular end of a fixed-contact pull (where dD turns) and of the
+/// limits themselves.
+pub fn table_range(solver: &Solver) -> (f64, f64) {
+    let lo = solver.push_limit().map(|l| 0.999 * l.state.deflection).unwrap_or(0.0);
+    let hi = match (solver.scene().contact, solver.force_limit(), solver.pull_end()) {
+        (Contact::Fixed, Some(fold), Some(end)) => {
+            let fold_d = fold.state.deflection;
+            fold_d + 0.8 * (end - fold_d)
+        }
+        (Contact::Free, Some(unbinding), _) => 0.999 * unbinding.state.deflection,
+        _ => 0.0,
+    };
+    (lo, hi)
+}
+
+struct Node {
+    state: State,
+}
+
+fn hermite(x: f64, x0: f64, x1: f64, y0: f64, y1: f64, d0: f64, d1: f64) -> (f64, f64) {
+    let h = x1 - x0;
+    let t = (x - x0) / h;
+    let t2 = t * t;
+    let t3 = t2 * t;
+    let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
+    let h10 = t3 - 2.0 * t2 + t;
+    let h01 = -2.0 * t3 + 3.0 * t2;
+    let h11 = t3 - t2;
+    let value = h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1;
+    let dh00 = (6.0 * t2 - 6.0 * t) / h;
+    let dh10 = 3.0 * t2 - 4.0 * t + 1.0;
+    let dh01 = (-6.0 * t2 + 6.0 * t) / h;
+    let dh11 = 3.0 * t2 - 2.0 * t;
+    (value, dh00 * y0 + dh10 * d0 + dh01 * y1 + dh11 * d1)
+}
+
+impl Table {
+    /// Builds the table for `solver`'s scene and pressure over `range`
+    /// (deflections dD, m), refining until every interval's midpoint error is
+    /// below `options.target` times the force scale there.
+    pub fn build(solver: &Solver, k_linear: f64, options: TableOptions) -> Result<Table, ModelError> {
+        let started = Instant::now();
+        let (lo, hi) = table_range(solver);
+        if !(hi > lo) {
+            return Err(ModelError::InvalidInput {
+                quantity: "table range",
+                value: hi - lo,
+                limit: "the scene has no deflection range to tabulate".into(),
+            });
+        }
+        let zero = solver.zero_force();
+        let mut nodes: Vec<Node> = Vec::new();
+        // Each side from 0 outwards, warm-started along the way.
+        for (from, to) in [(0.0, lo), (0.0, hi)] {
+            if to == from {
+                continue;
+            }
+            let n = options.initial_nodes.max(2);
+            let mut prev = zero.clone();
+            for i in 1..=n {
+                let d = from + (to - from) * i as f64 / n as f64;
+                let s = solver.solve_deflection(d, Some(&prev))?;
+                prev = s.clone();
+                nodes.push(Node { state: s });
+            }
+        }
+        nodes.push(Node { state: zero });
+        nodes.sort_by(|a, b| a.state.deflection.total_cmp(&b.state.deflection));
+
+        // Refine: solve each interval's midpoint; split where the Hermite
+        // interpolant misses it by more than the target.
+        let scale = |s: &State| s.force.abs().max(k_linear * 1e-3 * solver.scene().cell.cell_radius);
+        let mut midpoint_error: Vec<Option<(f64, State)>> = vec![None; nodes.len() - 1];
+        loop {
+            let mut split = Vec::new();
+            for i in 0..nodes.len() - 1 {
+                if midpoint_error[i].is_none() {
+                    let (a, b) = (&nodes[i].state, &nodes[i + 1].state);
+                    let mid = 0.5 * (a.deflection + b.deflection);
+                    let exact = solver.solve_deflection(mid, Some(a))?;
+                    let (f, _) = hermite(mid, a.deflection, b.deflection, a.force, b.force, a.stiffness, b.stiffness);
+                    midpoint_error[i] = Some(((f - exact.force).abs(), exact));
+                }
+                let (err, exact) = midpoint_error[i].as_ref().expect("just filled");
+                if *err > options.target * scale(exact) {
+                    split.push(i);
+                }
+            }
+            if split.is_empty() {
+                break;
+            }
+            if nodes.len() + split.len() > options.max_nodes {
+                break;
+            }
+            for &i in split.iter().rev() {
+                let (_, exact) = midpoint_error[i].take().expect("filled");
+                nodes.insert(i + 1, Node { state: exact });
+                midpoint_error.insert(i + 1, None);
+            }
+        }
+        let errors: Vec<(f64, State)> = midpoint_error.into_iter().map(|e| e.expect("filled")).collect();
+        let linear_rel = |s: &State| {
+            if s.force == 0.0 {
+                0.0
+            } else {
+                (k_linear * s.deflection - s.force).abs() / s.force.abs()
+            }
+        };
+        let linear_error = (0..nodes.len() - 1)
+            .map(|i| {
+                linear_rel(&nodes[i].state)
+                    .max(linear_rel(&nodes[i + 1].state))
+                    .max(linear_rel(&errors[i].1))
+            })
+            .collect();
+        let col = |f: fn(&State) -> f64| nodes.iter().map(|n| f(&n.state)).collect::<Vec<f64>>();
+        Ok(Table {
+            pressure: solver.pressure(),
+            deflection: col(|s| s.deflection),
+            force: col(|s| s.force),
+            stiffness: col(|s| s.stiffness),
+            contact_radius: col(|s| s.contact_radius),
+            tension: col(|s| s.tension),
+            curvature_radius: col(|s| s.curvature_radius),
+            projection_length: col(|s| s.projection_length),
+            midpoint_error: errors.iter().map(|e| e.0).collect(),
+            linear_error,
+            floor: EXACT_FLOOR * k_linear * solver.scene().cell.cell_radius,
+            build_time: started.elapsed(),
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.deflection.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.deflection.is_empty()
+    }
+
+    pub fn build_time(&self) -> Duration {
+        self.build_time
+    }
+
+    /// The deflection range covered.
+    pub fn range(&self) -> (f64, f64) {
+        (self.deflection[0], *self.deflection.last().expect("a table has nodes"))
+    }
+
+    /// The interval holding dD, if inside the table.
+    #[inline]
+    fn locate(&self, deflection: f64) -> Option<usize> {
+        let n = self.deflection.len();
+        if !(deflection >= self.deflection[0] && deflection <= self.deflection[n - 1]) {
+            return None;
+        }
+        let i = self.deflection.partition_point(|&d| d <= deflection);
+        Some(i.saturating_sub(1).min(n - 2))
+    }
+
+    /// Interpolated state at dD for pressure `pressure` (constant-area
+    /// scaling: force, stiffness and tension scale with dp), with the
+    /// interpolation's error bound (N).
+    #[inline]
+    pub fn interpolate(&self, deflection: f64, pressure: f64) -> Option<TableValue> {
+        let i = self.locate(deflection)?;
+        let (x0, x1) = (self.deflection[i], self.deflection[i + 1]);
+        let (force, stiffness) = hermite(
+            deflection,
+            x0,
+            x1,
+            self.force[i],
+            self.force[i + 1],
+            self.stiffness[i],
+            self.stiffness[i + 1],
+        );
+        let t = (deflection - x0) / (x1 - x0);
+        let lerp = |v: &[f64]| v[i] + t * (v[i + 1] - v[i]);
+        // The cubic Hermite error is f''''(xi)/4! (x-x0)^2 (x-x1)^2, largest
+        // mid-interval; scale the measured midpoint error by that shape and
+        // a safety factor of 2, and add the nodes' own (exact-tier) error.
+        let shape = 16.0 * t * t * (1.0 - t) * (1.0 - t);
+        let scale = pressure / self.pressure;
+        let bound = 2.0 * self.midpoint_error[i] * shape + EXACT_RELATIVE_ERROR * force.abs() + self.floor;
+        Some(TableValue {
+            index: i,
+            force: force * scale,
+            stiffness: stiffness * scale,
+            contact_radius: lerp(&self.contact_radius),
+            tension: lerp(&self.tension) * scale,
+            curvature_radius: lerp(&self.curvature_radius),
+            projection_length: lerp(&self.projection_length),
+            error_bound: bound * scale,
+        })
+    }
+
+    /// Bound on the relative error of the linear spring in the interval of dD.
+    #[inline]
+    fn linear_relative_error(&self, index: usize) -> f64 {
+        self.linear_error[index]
+    }
+}
+
+/// A table lookup.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TableValue {
+    index: usize,
+    pub force: f64,
+    pub stiffness: f64,
+    pub contact_radius: f64,
+    pub tension: f64,
+    pub curvature_radius: f64,
+    pub projection_length: f64,
+    pub error_bound: f64,
+}
+
+/// Turns measured displacements into force estimates with the configured
+/// tier, keeping what each tier needs (solver, table, last solution).
+pub struct Estimator {
+    params: Params,
+    solver: Solver,
+    /// k_eq29 at the current pressure.
+    k_linear: f64,
+    table: Option<Table>,
+    last: Option<State>,
+    /// The f = 0 state's geometry, reported by the linear tier.
+    zero: ZeroSummary,
+    table_options: TableOptions,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct ZeroSummary {
+    contact_radius: f64,
+    tension: f64,
+    curvature_radius: f64,
+    projection_length: f64,
+}
+
+impl ZeroSummary {
+    fn of(solver: &Solver) -> Self {
+        let z = solver.zero_force();
+        ZeroSummary {
+            contact_radius: z.contact_radius,
+            tension: z.tension,
+            curvature_radius: z.curvature_radius,
+            projection_length: z.projection_length,
+        }
+    }
+}
+
+impl Estimator {
+    /// Sets up the scene of `params` at its `pressure`; builds the table
+    /// when a tier needs it.
+    pub fn new(params: &Params) -> Result<Estimator, ModelError> {
+        Estimator::with_options(params, TableOptions::default(), SolveOptions::default())
+    }
+
+    pub fn with_options(
+        params: &Params,
+        table_options: TableOptions,
+        solve_options: SolveOptions,
+    ) -> Result<Estimator, ModelError> {
+        let solver = Solver::new(&params.model_scene(), params.pressure, solve_options)?;
+        let k_linear = solver.zero_force_geometry().k_eq29();
+        let zero = ZeroSummary::of(&solver);
+        let mut estimator = Estimator {
+            params: params.clone(),
+            solver,
+            k_linear,
+            table: None,
+            last: None,
+            zero,
+            table_options,
+        };
+        if params.tier != Tier::Exact {
+            estimator.table = Some(Table::build(&estimator.solver, k_linear, table_options)?);
+        }
+        Ok(estimator)
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    pub fn solver(&self) -> &Solver {
+        &self.solver
+    }
+
+    pub fn table(&self) -> Option<&Table> {
+        self.table.as_ref()
+    }
+
+    pub fn pressure(&self) -> f64 {
+        self.solver.pressure()
+    }
+
+    /// Moves to suction `pressure` (Pa). Constant area: the solver is set up
+    /// anew (one f = 0 solve) and the table rescaled for free; with K_A the
+    /// table is rebuilt. On error nothing changes.
+    pub fn set_pressure(&mut self, pressure: f64) -> Result<(), ModelError> {
+        if pressure == self.solver.pressure() {
+            return Ok(());
+        }
+        let solver = Solver::new(&self.params.model_scene(), pressure, SolveOptions {
+            tolerance: self.solve_tolerance(),
+        })?;
+        let k_linear = solver.zero_force_geometry().k_eq29();
+        let table = match (&self.table, self.params.area_modulus > 0.0) {
+            (Some(_), true) => Some(Table::build(&solver, k_linear, self.table_options)?),
+            (t, _) => t.clone(),
+        };
+        self.zero = ZeroSummary::of(&solver);
+        self.solver = solver;
+        self.k_linear = k_linear;
+        self.table = table;
+        self.params.pressure = pressure;
+        Ok(())
+    }
+
+    fn solve_tolerance(&self) -> f64 {
+        SolveOptions::default().tolerance
+    }
+
+    /// The linear springs and limits at the current pressure.
+    pub fn stiffness(&self) -> Result<StiffnessReport, ModelError> {
+        self.solver.stiffness_report()
+    }
+
+    /// The force for one measured displacement X (m).
+    pub fn estimate(&mut self, displacement: f64) -> Estimate {
+        self.estimate_with(displacement, self.params.tier)
+    }
+
+    /// As [`Estimator::estimate`], with a tier chosen for this sample.
+    pub fn estimate_with(&mut self, displacement: f64, tier: Tier) -> Estimate {
+        let pressure = self.solver.pressure();
+        if !displacement.is_finite() {
+            return Estimate::invalid(
+                displacement,
+                pressure,
+                tier,
+                Status::BadInput,
+                format!("displacement {displacement} is not a finite number"),
+            );
+        }
+        match tier {
+            Tier::Exact => self.exact(displacement, Status::Ok),
+            Tier::Linear => self.linear(displacement),
+            Tier::Table => match self.table_estimate(displacement) {
+                Some(e) => e,
+                None => {
+                    let mut e = self.exact(displacement, Status::TierFallback);
+                    if e.valid {
+                        e.message = "outside the table's range: solved exactly".into();
+                    }
+                    e
+                }
+            },
+            Tier::Auto => {
+                let budget = self.params.error_budget;
+                let linear = self.linear(displacement);
+                if linear.error_bound <= budget * linear.force.abs() {
+                    return linear;
+                }
+                if let Some(e) = self.table_estimate(displacement) {
+                    if e.error_bound <= budget * e.force.abs() && e.status != Status::PastForceMaximum {
+                        return e;
+                    }
+                }
+                self.exact(displacement, Status::Ok)
+            }
+        }
+    }
+
+    fn linear(&self, displacement: f64) -> Estimate {
+        // X = dD + f/k and f = k29 dD give dD = X / (1 + k29/k).
+        let k = self.k_linear;
+        let deflection = if self.params.series_stiffness > 0.0 {
+            displacement / (1.0 + k / self.params.series_stiffness)
+        } else {
+            displacement
+        };
+        let force = k * deflection;
+        let zero = self.zero;
+        let error_bound = self
+            .table
+            .as_ref()
+            .and_then(|t| t.locate(deflection).map(|i| t.linear_relative_error(i) * force.abs()))
+            .unwrap_or(f64::INFINITY);
+        Estimate {
+            displacement,
+            deflection,
+            force,
+            contact_radius: zero.contact_radius,
+            stiffness: k,
+            tension: zero.tension,
+            curvature_radius: zero.curvature_radius,
+            projection_length: zero.projection_length,
+            pressure: self.solver.pressure(),
+            tier: Tier::Linear,
+            error_bound,
+            valid: true,
+            status: Status::Ok,
+            message: String::new(),
+        }
+    }
+
+    fn table_estimate(&self, displacement: f64) -> Option<Estimate> {
+        let table = self.table.as_ref()?;
+        let pressure = self.solver.pressure();
+        let k_series = self.params.series_stiffness;
+        let (deflection, v) = if k_series > 0.0 {
+            // Newton on dD + f(dD)/k = X with the interpolant.
+            let mut d = displacement / (1.0 + self.k_linear / k_series);
+            let mut v = table.interpolate(d, pressure)?;
+            for _ in 0..30 {
+                let r = d + v.force / k_series - displacement;
+                let step = r / (1.0 + v.stiffness / k_series);
+                d -= step;
+                v = table.interpolate(d, pressure)?;
+                if step.abs() <= 1e-15 * (1.0 + d.abs()) {
+                    break;
+                }
+            }
+            (d, v)
+        } else {
+            (displacement, table.interpolate(displacement, pressure)?)
+        };
+        let past = v.force > 0.0 && v.stiffness < 0.0;
+        Some(Estimate {
+            displacement,
+            deflection,
+            force: v.force,
+            contact_radius: v.contact_radius,
+            stiffness: v.stiffness,
+            tension: v.tension,
+            curvature_radius: v.curvature_radius,
+            projection_length: v.projection_length,
+            pressure,
+            tier: Tier::Table,
+            error_bound: v.error_bound,
+            valid: true,
+            status: if past { Status::PastForceMaximum } else { Status::Ok },
+            message: if past { "past the force maximum".into() } else { String::new() },
+        })
+    }
+
+    fn exact(&mut self, displacement: f64, status: Status) -> Estimate {
+        let pressure = self.solver.pressure();
+        match self.solver.solve_displacement(displacement, self.last.as_ref()) {
+            Ok(s) => {
+                let past = s.past_force_maximum;
+                let floor = EXACT_FLOOR * self.k_linear * self.params.cell_radius;
+                let e = Estimate {
+                    displacement,
+                    deflection: s.deflection,
+                    force: s.force,
+                    contact_radius: s.contact_radius,
+                    stiffness: s.stiffness,
+                    tension: s.tension,
+                    curvature_radius: s.curvature_radius,
+                    projection_length: s.projection_length,
+                    pressure,
+                    tier: Tier::Exact,
+                    error_bound: EXACT_RELATIVE_ERROR * s.force.abs() + floor,
+                    valid: true,
+                    status: if past { Status::PastForceMaximum } else { status },
+                    message: if past { "past the force maximum".into() } else { String::new() },
+                };
+                self.last = Some(s);
+                e
+            }
+            Err(err) => Estimate::invalid(displacement, pressure, Tier::Exact, Status::NoSolution, err.to_string()),
+        }
+    }
+}
