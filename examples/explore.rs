@@ -1,33 +1,34 @@
-use bfp_force::model::*;
-use bfp_force::scene::Params;
+use bfp_force::tiers::*;
+use bfp_force::scene::*;
 fn main() {
-    let p = Params::default();
-    let s = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
+    let mut p = Params::default();
+    p.tier = Tier::Auto;
     let t = std::time::Instant::now();
-    let l = s.force_limit().unwrap();
-    println!("limits {:?} fmax={:e}", t.elapsed(), l.state.force);
-    let mut prev = s.solve_displacement(1e-7, None).unwrap();
-    let n = 2000;
-    let t = std::time::Instant::now();
-    let mut it = 0; let mut ev = 0;
-    for i in 0..n {
-        let d = 1e-7 + (i as f64) * 1e-9;
-        let st = s.solve_displacement(d, Some(&prev)).unwrap();
-        it += st.solution.iterations; ev += st.solution.evaluations;
-        prev = st;
+    let mut e = Estimator::new(&p).unwrap();
+    let tab = e.table().unwrap();
+    println!("build {:?} nodes {} range {:?}", t.elapsed(), tab.len(), tab.range());
+    let fmax = e.solver().force_limit().unwrap().state.clone();
+    // dense sweep: compare table vs exact
+    let n = 400;
+    let (lo, hi) = (0.0, fmax.deflection);
+    let mut worst = 0.0f64; let mut worst_bound_ratio = 0.0f64;
+    for i in 1..n {
+        let d = lo + (hi - lo) * i as f64 / n as f64;
+        let ex = e.estimate_with(d, Tier::Exact);
+        let tb = e.estimate_with(d, Tier::Table);
+        let rel = (tb.force - ex.force).abs() / ex.force.abs();
+        if ex.force < 0.95 * fmax.force { worst = worst.max(rel); }
+        worst_bound_ratio = worst_bound_ratio.max((tb.force - ex.force).abs() / tb.error_bound);
+        let au = e.estimate_with(d, Tier::Auto);
+        assert!((au.force - ex.force).abs() <= 1e-3 * ex.force.abs(), "auto {d}");
     }
-    println!("warm 1nm steps: {:?}/solve, it {} ev {}", t.elapsed() / n, it as f64 / n as f64, ev as f64 / n as f64);
-    let t = std::time::Instant::now();
-    for i in 0..200 {
-        let d = 1e-7 + (i as f64) * 1e-9;
-        let _ = s.solve_displacement(d, None).unwrap();
+    println!("table max rel err {worst:e}, max err/bound {worst_bound_ratio}");
+    let xs: Vec<f64> = (0..100000).map(|i| 1e-6 * (i as f64 / 100000.0)).collect();
+    for tier in [Tier::Linear, Tier::Table, Tier::Auto, Tier::Exact] {
+        let m = if tier == Tier::Exact { 2000 } else { 100000 };
+        let t = std::time::Instant::now();
+        let mut acc = 0.0;
+        for x in &xs[..m] { acc += e.estimate_with(*x, tier).force; }
+        println!("{tier}: {:?}/sample {acc:e}", t.elapsed() / m as u32);
     }
-    println!("cold: {:?}/solve", t.elapsed() / 200);
-    // eval cost
-    let t = std::time::Instant::now();
-    let y = nalgebra::SVector::<f64,5>::new(0.5, 0.7, 0.0, 0.0, 0.0);
-    let eq = bfp_force::model::shape::ShapeEquation { inv_curvature_radius: 1.0, c: 0.01 };
-    let mut acc = 0.0;
-    for i in 0..1_000_000 { let mut yy = y; yy[1] += i as f64 * 1e-9; acc += eq.rhs(&yy).unwrap()[3]; }
-    println!("rhs {:?} {acc}", t.elapsed() / 1_000_000);
 }

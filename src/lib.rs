@@ -5,10 +5,13 @@
 //! - [`scene`]: the parameter set (ROS 2 params YAML) shared by node and CLI;
 //! - `ros` / `record` (feature `ros`): the ROS 2 adapter and the MCAP recorder.
 
-pub mod model;
-pub mod scene;
+// `!(x > limit)` is how this crate rejects NaN together with out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod curve;
+pub mod model;
 pub mod plot;
 #[cfg(feature = "ros")]
 pub mod ros;
+pub mod scene;
 pub mod tiers;

@@ -66,19 +66,25 @@ pub fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<()> {
         Some("svg") => {
             let root = SVGBackend::new(path, size).into_drawing_area();
             render(&root, title, panels)?;
-            root.present().with_context(|| format!("writing {}", path.display()))?;
+            root.present()
+                .with_context(|| format!("writing {}", path.display()))?;
         }
         Some("png") => {
             let root = BitMapBackend::new(path, size).into_drawing_area();
             render(&root, title, panels)?;
-            root.present().with_context(|| format!("writing {}", path.display()))?;
+            root.present()
+                .with_context(|| format!("writing {}", path.display()))?;
         }
         _ => bail!("plot file {} must end in .svg or .png", path.display()),
     }
     Ok(())
 }
 
-fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, panels: &[Panel]) -> Result<()>
+fn render<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[Panel],
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -87,7 +93,12 @@ where
     let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
     let areas = root.split_evenly((panels.len(), 1));
     for (area, panel) in areas.iter().zip(panels) {
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for s in &panel.series {
             for &(x, y) in &s.points {
                 if x.is_finite() && y.is_finite() {
@@ -121,7 +132,12 @@ where
         for s in &panel.series {
             let color = s.color;
             let style = ShapeStyle::from(&color).stroke_width(if s.dashed { 1 } else { 2 });
-            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .collect();
             if s.dashed {
                 chart
                     .draw_series(DashedLineSeries::new(pts, 8, 5, style))

@@ -334,6 +334,21 @@ impl Params {
         Ok(())
     }
 
+    /// Sets several parameters at once and validates the result (as ROS 2's
+    /// set_parameters_atomically): either all take effect or none.
+    pub fn set_many<'a>(
+        &mut self,
+        values: impl IntoIterator<Item = (&'a str, ParamValue)>,
+    ) -> Result<(), ParamError> {
+        let mut next = self.clone();
+        for (name, value) in values {
+            next.set_unchecked(name, value)?;
+        }
+        next.validate()?;
+        *self = next;
+        Ok(())
+    }
+
     fn set_unchecked(&mut self, name: &str, value: ParamValue) -> Result<(), ParamError> {
         let spec = PARAMS
             .iter()
@@ -411,7 +426,11 @@ impl Params {
             if x.is_finite() && x >= 0.0 {
                 Ok(())
             } else {
-                Err(ParamError::invalid(name, x, "must be finite and >= 0 (0 = off)"))
+                Err(ParamError::invalid(
+                    name,
+                    x,
+                    "must be finite and >= 0 (0 = off)",
+                ))
             }
         };
         positive("pipette_radius", self.pipette_radius)?;
@@ -427,10 +446,18 @@ impl Params {
         positive("error_budget", self.error_budget)?;
         non_negative("pressure_tolerance", self.pressure_tolerance)?;
         if !self.piezo_zero.is_finite() {
-            return Err(ParamError::invalid("piezo_zero", self.piezo_zero, "must be finite"));
+            return Err(ParamError::invalid(
+                "piezo_zero",
+                self.piezo_zero,
+                "must be finite",
+            ));
         }
         if self.piezo_sign != 1.0 && self.piezo_sign != -1.0 {
-            return Err(ParamError::invalid("piezo_sign", self.piezo_sign, "must be +1 or -1"));
+            return Err(ParamError::invalid(
+                "piezo_sign",
+                self.piezo_sign,
+                "must be +1 or -1",
+            ));
         }
         if self.pipette_radius >= self.cell_radius {
             return Err(ParamError::invalid(

@@ -62,7 +62,13 @@ pub struct Estimate {
 }
 
 impl Estimate {
-    fn invalid(displacement: f64, pressure: f64, tier: Tier, status: Status, message: String) -> Self {
+    fn invalid(
+        displacement: f64,
+        pressure: f64,
+        tier: Tier,
+        status: Status,
+        message: String,
+    ) -> Self {
         Estimate {
             displacement,
             deflection: f64::NAN,
@@ -134,8 +140,15 @@ impl Default for TableOptions {
 /// the singular end of a fixed-contact pull (where dD turns) and of the
 /// limits themselves.
 pub fn table_range(solver: &Solver) -> (f64, f64) {
-    let lo = solver.push_limit().map(|l| 0.999 * l.state.deflection).unwrap_or(0.0);
-    let hi = match (solver.scene().contact, solver.force_limit(), solver.pull_end()) {
+    let lo = solver
+        .push_limit()
+        .map(|l| 0.999 * l.state.deflection)
+        .unwrap_or(0.0);
+    let hi = match (
+        solver.scene().contact,
+        solver.force_limit(),
+        solver.pull_end(),
+    ) {
         (Contact::Fixed, Some(fold), Some(end)) => {
             let fold_d = fold.state.deflection;
             fold_d + 0.8 * (end - fold_d)
@@ -171,7 +184,11 @@ impl Table {
     /// Builds the table for `solver`'s scene and pressure over `range`
     /// (deflections dD, m), refining until every interval's midpoint error is
     /// below `options.target` times the force scale there.
-    pub fn build(solver: &Solver, k_linear: f64, options: TableOptions) -> Result<Table, ModelError> {
+    pub fn build(
+        solver: &Solver,
+        k_linear: f64,
+        options: TableOptions,
+    ) -> Result<Table, ModelError> {
         let started = Instant::now();
         let (lo, hi) = table_range(solver);
         if !(hi > lo) {
@@ -202,7 +219,11 @@ impl Table {
 
         // Refine: solve each interval's midpoint; split where the Hermite
         // interpolant misses it by more than the target.
-        let scale = |s: &State| s.force.abs().max(k_linear * 1e-3 * solver.scene().cell.cell_radius);
+        let scale = |s: &State| {
+            s.force
+                .abs()
+                .max(k_linear * 1e-3 * solver.scene().cell.cell_radius)
+        };
         let mut midpoint_error: Vec<Option<(f64, State)>> = vec![None; nodes.len() - 1];
         loop {
             let mut split = Vec::new();
@@ -211,7 +232,15 @@ impl Table {
                     let (a, b) = (&nodes[i].state, &nodes[i + 1].state);
                     let mid = 0.5 * (a.deflection + b.deflection);
                     let exact = solver.solve_deflection(mid, Some(a))?;
-                    let (f, _) = hermite(mid, a.deflection, b.deflection, a.force, b.force, a.stiffness, b.stiffness);
+                    let (f, _) = hermite(
+                        mid,
+                        a.deflection,
+                        b.deflection,
+                        a.force,
+                        b.force,
+                        a.stiffness,
+                        b.stiffness,
+                    );
                     midpoint_error[i] = Some(((f - exact.force).abs(), exact));
                 }
                 let (err, exact) = midpoint_error[i].as_ref().expect("just filled");
@@ -231,7 +260,10 @@ impl Table {
                 midpoint_error.insert(i + 1, None);
             }
         }
-        let errors: Vec<(f64, State)> = midpoint_error.into_iter().map(|e| e.expect("filled")).collect();
+        let errors: Vec<(f64, State)> = midpoint_error
+            .into_iter()
+            .map(|e| e.expect("filled"))
+            .collect();
         let linear_rel = |s: &State| {
             if s.force == 0.0 {
                 0.0
@@ -277,7 +309,10 @@ impl Table {
 
     /// The deflection range covered.
     pub fn range(&self) -> (f64, f64) {
-        (self.deflection[0], *self.deflection.last().expect("a table has nodes"))
+        (
+            self.deflection[0],
+            *self.deflection.last().expect("a table has nodes"),
+        )
     }
 
     /// The interval holding dD, if inside the table.
@@ -314,7 +349,8 @@ impl Table {
         // a safety factor of 2, and add the nodes' own (exact-tier) error.
         let shape = 16.0 * t * t * (1.0 - t) * (1.0 - t);
         let scale = pressure / self.pressure;
-        let bound = 2.0 * self.midpoint_error[i] * shape + EXACT_RELATIVE_ERROR * force.abs() + self.floor;
+        let bound =
+            2.0 * self.midpoint_error[i] * shape + EXACT_RELATIVE_ERROR * force.abs() + self.floor;
         Some(TableValue {
             index: i,
             force: force * scale,
@@ -434,9 +470,13 @@ impl Estimator {
         if pressure == self.solver.pressure() {
             return Ok(());
         }
-        let solver = Solver::new(&self.params.model_scene(), pressure, SolveOptions {
-            tolerance: self.solve_tolerance(),
-        })?;
+        let solver = Solver::new(
+            &self.params.model_scene(),
+            pressure,
+            SolveOptions {
+                tolerance: self.solve_tolerance(),
+            },
+        )?;
         let k_linear = solver.zero_force_geometry().k_eq29();
         let table = match (&self.table, self.params.area_modulus > 0.0) {
             (Some(_), true) => Some(Table::build(&solver, k_linear, self.table_options)?),
@@ -496,7 +536,9 @@ impl Estimator {
                     return linear;
                 }
                 if let Some(e) = self.table_estimate(displacement) {
-                    if e.error_bound <= budget * e.force.abs() && e.status != Status::PastForceMaximum {
+                    if e.error_bound <= budget * e.force.abs()
+                        && e.status != Status::PastForceMaximum
+                    {
                         return e;
                     }
                 }
@@ -518,7 +560,10 @@ impl Estimator {
         let error_bound = self
             .table
             .as_ref()
-            .and_then(|t| t.locate(deflection).map(|i| t.linear_relative_error(i) * force.abs()))
+            .and_then(|t| {
+                t.locate(deflection)
+                    .map(|i| t.linear_relative_error(i) * force.abs())
+            })
             .unwrap_or(f64::INFINITY);
         Estimate {
             displacement,
@@ -573,14 +618,25 @@ impl Estimator {
             tier: Tier::Table,
             error_bound: v.error_bound,
             valid: true,
-            status: if past { Status::PastForceMaximum } else { Status::Ok },
-            message: if past { "past the force maximum".into() } else { String::new() },
+            status: if past {
+                Status::PastForceMaximum
+            } else {
+                Status::Ok
+            },
+            message: if past {
+                "past the force maximum".into()
+            } else {
+                String::new()
+            },
         })
     }
 
     fn exact(&mut self, displacement: f64, status: Status) -> Estimate {
         let pressure = self.solver.pressure();
-        match self.solver.solve_displacement(displacement, self.last.as_ref()) {
+        match self
+            .solver
+            .solve_displacement(displacement, self.last.as_ref())
+        {
             Ok(s) => {
                 let past = s.past_force_maximum;
                 let floor = EXACT_FLOOR * self.k_linear * self.params.cell_radius;
@@ -597,13 +653,27 @@ impl Estimator {
                     tier: Tier::Exact,
                     error_bound: EXACT_RELATIVE_ERROR * s.force.abs() + floor,
                     valid: true,
-                    status: if past { Status::PastForceMaximum } else { status },
-                    message: if past { "past the force maximum".into() } else { String::new() },
+                    status: if past {
+                        Status::PastForceMaximum
+                    } else {
+                        status
+                    },
+                    message: if past {
+                        "past the force maximum".into()
+                    } else {
+                        String::new()
+                    },
                 };
                 self.last = Some(s);
                 e
             }
-            Err(err) => Estimate::invalid(displacement, pressure, Tier::Exact, Status::NoSolution, err.to_string()),
+            Err(err) => Estimate::invalid(
+                displacement,
+                pressure,
+                Tier::Exact,
+                Status::NoSolution,
+                err.to_string(),
+            ),
         }
     }
 }

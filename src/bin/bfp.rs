@@ -48,7 +48,12 @@ enum Command {
         #[command(flatten)]
         scene: SceneArgs,
         /// Axial force f in N (> 0 pulls)
-        #[arg(long, conflicts_with = "deflection", required_unless_present = "deflection", allow_negative_numbers = true)]
+        #[arg(
+            long,
+            conflicts_with = "deflection",
+            required_unless_present = "deflection",
+            allow_negative_numbers = true
+        )]
         force: Option<f64>,
         /// Measured deflection in m: dD, or dD + f/k with a series transducer
         #[arg(long, allow_negative_numbers = true)]
@@ -88,7 +93,9 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let json = match &cli.command {
-        Command::Solve { scene, .. } | Command::Stiffness { scene } | Command::Curve { scene, .. } => scene.json,
+        Command::Solve { scene, .. }
+        | Command::Stiffness { scene }
+        | Command::Curve { scene, .. } => scene.json,
     };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -139,7 +146,11 @@ fn run(cli: Cli) -> Result<()> {
             if scene.json {
                 println!("{}", serde_json::to_string_pretty(&state)?);
             } else {
-                print_state(&state, solver.pressure(), solver.scene().series_stiffness > 0.0);
+                print_state(
+                    &state,
+                    solver.pressure(),
+                    solver.scene().series_stiffness > 0.0,
+                );
             }
         }
         Command::Stiffness { scene } => {
@@ -185,19 +196,33 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn print_state(s: &State, pressure: f64, series: bool) {
-    println!("pressure            {:12.4} Pa = {:.4} cmH2O", pressure, pressure / CMH2O);
+    println!(
+        "pressure            {:12.4} Pa = {:.4} cmH2O",
+        pressure,
+        pressure / CMH2O
+    );
     println!("force               {:12.4} pN", s.force * 1e12);
     println!("deflection dD       {:12.4} nm", s.deflection * 1e9);
     if series {
-        println!("displacement X      {:12.4} nm (dD + f/k)", s.displacement * 1e9);
+        println!(
+            "displacement X      {:12.4} nm (dD + f/k)",
+            s.displacement * 1e9
+        );
     }
-    println!("extension D         {:12.6} um (D0 = {:.6} um)", s.extension * 1e6, s.extension_at_zero_force * 1e6);
+    println!(
+        "extension D         {:12.6} um (D0 = {:.6} um)",
+        s.extension * 1e6,
+        s.extension_at_zero_force * 1e6
+    );
     println!("stiffness df/dD     {:12.6} pN/nm", s.stiffness * 1e3);
     println!("curvature radius R  {:12.6} um", s.curvature_radius * 1e6);
     println!("contour length L    {:12.6} um", s.contour_length * 1e6);
     println!("projection Lp       {:12.6} um", s.projection_length * 1e6);
     println!("contact radius Rc   {:12.6} um", s.contact_radius * 1e6);
-    println!("contact angle psi_c {:12.6} deg", s.contact_angle.to_degrees());
+    println!(
+        "contact angle psi_c {:12.6} deg",
+        s.contact_angle.to_degrees()
+    );
     println!("tension sigma       {:12.6} mN/m", s.tension * 1e3);
     println!("area A              {:12.6} um^2", s.area * 1e12);
     println!("volume V            {:12.6} um^3", s.volume * 1e18);
@@ -207,10 +232,22 @@ fn print_state(s: &State, pressure: f64, series: bool) {
 }
 
 fn print_report(r: &StiffnessReport, solver: &Solver) {
-    println!("pressure            {:12.4} Pa = {:.4} cmH2O", r.pressure, r.pressure / CMH2O);
+    println!(
+        "pressure            {:12.4} Pa = {:.4} cmH2O",
+        r.pressure,
+        r.pressure / CMH2O
+    );
     println!("k Eq. 29 (exact)    {:12.6} pN/nm", r.k_eq29 * 1e3);
-    println!("k Eq. 30            {:12.6} pN/nm ({:+.3} % of Eq. 29)", r.k_eq30 * 1e3, 100.0 * (r.k_eq30 / r.k_eq29 - 1.0));
-    println!("k Evans et al. 1995 {:12.6} pN/nm ({:+.3} % of Eq. 29)", r.k_evans * 1e3, 100.0 * (r.k_evans / r.k_eq29 - 1.0));
+    println!(
+        "k Eq. 30            {:12.6} pN/nm ({:+.3} % of Eq. 29)",
+        r.k_eq30 * 1e3,
+        100.0 * (r.k_eq30 / r.k_eq29 - 1.0)
+    );
+    println!(
+        "k Evans et al. 1995 {:12.6} pN/nm ({:+.3} % of Eq. 29)",
+        r.k_evans * 1e3,
+        100.0 * (r.k_evans / r.k_eq29 - 1.0)
+    );
     println!("tension sigma0      {:12.6} mN/m", r.tension * 1e3);
     println!("cell radius R0      {:12.6} um", r.cell_radius * 1e6);
     println!("projection Lp0      {:12.6} um", r.projection_length * 1e6);
@@ -235,7 +272,10 @@ fn print_report(r: &StiffnessReport, solver: &Solver) {
         );
     }
     if let Some(end) = solver.pull_end() {
-        println!("largest deflection  {:12.4} nm (the branch ends there)", end * 1e9);
+        println!(
+            "largest deflection  {:12.4} nm (the branch ends there)",
+            end * 1e9
+        );
     }
 }
 
@@ -282,12 +322,21 @@ fn print_curve(rows: &[CurvePoint]) {
             s.contact_radius * 1e6,
             s.stiffness * 1e3,
             s.projection_length * 1e6,
-            if s.past_force_maximum { "  past f_max" } else { "" }
+            if s.past_force_maximum {
+                "  past f_max"
+            } else {
+                ""
+            }
         );
     }
 }
 
-fn draw_curve(path: &std::path::Path, params: &Params, solver: &Solver, rows: &[CurvePoint]) -> Result<()> {
+fn draw_curve(
+    path: &std::path::Path,
+    params: &Params,
+    solver: &Solver,
+    rows: &[CurvePoint],
+) -> Result<()> {
     let dd: Vec<f64> = rows.iter().map(|r| r.state.deflection * 1e9).collect();
     let line = |label: &str, color, dashed, ys: Vec<f64>| Series {
         label: label.to_string(),
@@ -299,16 +348,41 @@ fn draw_curve(path: &std::path::Path, params: &Params, solver: &Solver, rows: &[
         x_label: "deflection dD [nm]".into(),
         y_label: "force f [pN]".into(),
         series: vec![
-            line("exact (shooting solve)", plotters::style::RGBColor(0, 0, 0), false, rows.iter().map(|r| r.state.force * 1e12).collect()),
-            line("linear, Eq. 29", plotters::style::RGBColor(200, 30, 30), true, rows.iter().map(|r| r.force_eq29 * 1e12).collect()),
-            line("linear, Eq. 30", plotters::style::RGBColor(230, 140, 0), true, rows.iter().map(|r| r.force_eq30 * 1e12).collect()),
-            line("linear, Evans et al. 1995", plotters::style::RGBColor(30, 90, 200), true, rows.iter().map(|r| r.force_evans * 1e12).collect()),
+            line(
+                "exact (shooting solve)",
+                plotters::style::RGBColor(0, 0, 0),
+                false,
+                rows.iter().map(|r| r.state.force * 1e12).collect(),
+            ),
+            line(
+                "linear, Eq. 29",
+                plotters::style::RGBColor(200, 30, 30),
+                true,
+                rows.iter().map(|r| r.force_eq29 * 1e12).collect(),
+            ),
+            line(
+                "linear, Eq. 30",
+                plotters::style::RGBColor(230, 140, 0),
+                true,
+                rows.iter().map(|r| r.force_eq30 * 1e12).collect(),
+            ),
+            line(
+                "linear, Evans et al. 1995",
+                plotters::style::RGBColor(30, 90, 200),
+                true,
+                rows.iter().map(|r| r.force_evans * 1e12).collect(),
+            ),
         ],
     };
     let contact = Panel {
         x_label: "deflection dD [nm]".into(),
         y_label: "contact radius Rc [um]".into(),
-        series: vec![line("contact radius", plotters::style::RGBColor(0, 120, 60), false, rows.iter().map(|r| r.state.contact_radius * 1e6).collect())],
+        series: vec![line(
+            "contact radius",
+            plotters::style::RGBColor(0, 120, 60),
+            false,
+            rows.iter().map(|r| r.state.contact_radius * 1e6).collect(),
+        )],
     };
     let title = format!(
         "{} contact, R0 {} um, Rp {} um, Rc {} um, dp {:.3} cmH2O",

@@ -138,8 +138,7 @@ where
                 }
                 if err <= 1.0 {
                     // PI controller (Hairer, Norsett & Wanner, II.4).
-                    let mut fac =
-                        0.9 * err.max(1e-10).powf(-0.7 / 5.0) * err_prev.powf(0.4 / 5.0);
+                    let mut fac = 0.9 * err.max(1e-10).powf(-0.7 / 5.0) * err_prev.powf(0.4 / 5.0);
                     fac = fac.clamp(0.2, 5.0);
                     if rejected {
                         fac = fac.min(1.0);
@@ -229,7 +228,8 @@ mod tests {
         let coarse: Vec<f64> = (1..=8).map(|i| i as f64 / 8.0).collect();
         let fine: Vec<f64> = (1..=16).map(|i| i as f64 / 16.0).collect();
         let e = |m: &[f64]| {
-            let (y, _) = integrate(f, SVector::<f64, 1>::new(1.0), 1.0, tol, Mesh::Replay(m)).unwrap();
+            let (y, _) =
+                integrate(f, SVector::<f64, 1>::new(1.0), 1.0, tol, Mesh::Replay(m)).unwrap();
             (y[0] - std::f64::consts::E).abs()
         };
         let ratio = e(&coarse) / e(&fine);

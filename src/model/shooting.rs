@@ -25,10 +25,14 @@ use super::shape::{tension, Meridian, ShapeEquation};
 /// How the contact edge is set (see the module doc for p).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ContactLaw {
-    Fixed { contact_radius: f64 },
+    Fixed {
+        contact_radius: f64,
+    },
     Free,
     /// gamma in units of dp R0.
-    Adhesion { adhesion_energy: f64 },
+    Adhesion {
+        adhesion_energy: f64,
+    },
 }
 
 /// The area condition that closes the problem.
@@ -37,7 +41,10 @@ pub enum AreaLaw {
     /// A = A0.
     Constant,
     /// Eq. 16: A = A_ref (1 + sigma / K_A); `compliance` = dp R0 / K_A.
-    Stretch { reference_area: f64, compliance: f64 },
+    Stretch {
+        reference_area: f64,
+        compliance: f64,
+    },
 }
 
 /// The scene's shape problem without its target.
@@ -133,8 +140,14 @@ impl Solution {
 pub enum ShootError {
     /// The starting point itself has no meridian.
     BadGuess,
-    NoConvergence { iterations: usize, residual: f64 },
-    Singular { iterations: usize, residual: f64 },
+    NoConvergence {
+        iterations: usize,
+        residual: f64,
+    },
+    Singular {
+        iterations: usize,
+        residual: f64,
+    },
 }
 
 impl ShapeProblem {
@@ -269,10 +282,12 @@ impl ShapeProblem {
             let mut xp = shot.x;
             let h = FD_STEP * (1.0 + xp[col].abs());
             xp[col] += h;
-            let s = self.shoot(xp, tol, Mesh::Replay(mesh), evaluations).or_else(|| {
-                xp[col] -= 2.0 * h;
-                self.shoot(xp, tol, Mesh::Replay(mesh), evaluations)
-            })?;
+            let s = self
+                .shoot(xp, tol, Mesh::Replay(mesh), evaluations)
+                .or_else(|| {
+                    xp[col] -= 2.0 * h;
+                    self.shoot(xp, tol, Mesh::Replay(mesh), evaluations)
+                })?;
             let dx = xp[col] - shot.x[col];
             lin.rho_end[col] = (s.end[0] - shot.end[0]) / dx;
             lin.area[col] = (required(&s) - required(shot)) / dx;

@@ -127,7 +127,11 @@ fn finite_positive(quantity: &'static str, value: f64) -> Result<(), ModelError>
 
 impl Solver {
     /// Sets up the scene at suction `pressure` (Pa) and solves its f = 0 state.
-    pub fn new(scene: &ModelScene, pressure: f64, options: SolveOptions) -> Result<Solver, ModelError> {
+    pub fn new(
+        scene: &ModelScene,
+        pressure: f64,
+        options: SolveOptions,
+    ) -> Result<Solver, ModelError> {
         finite_positive("pressure", pressure)?;
         let cell = scene.cell;
         finite_positive("cell_radius", cell.cell_radius)?;
@@ -143,10 +147,18 @@ impl Solver {
             })
         };
         if cell.pipette_radius >= a {
-            return geometry_limit("pipette_radius", cell.pipette_radius, format!("must be < cell_radius = {a:e} m"));
+            return geometry_limit(
+                "pipette_radius",
+                cell.pipette_radius,
+                format!("must be < cell_radius = {a:e} m"),
+            );
         }
         if !(cell.contact_radius >= 0.0 && cell.contact_radius < a) {
-            return geometry_limit("contact_radius", cell.contact_radius, format!("must be in [0, cell_radius = {a:e} m)"));
+            return geometry_limit(
+                "contact_radius",
+                cell.contact_radius,
+                format!("must be in [0, cell_radius = {a:e} m)"),
+            );
         }
         if cell.projection_length < cell.pipette_radius {
             return geometry_limit(
@@ -167,10 +179,18 @@ impl Solver {
         let contact = match scene.contact {
             Contact::Fixed => {
                 if cell.contact_radius <= 0.0 {
-                    return geometry_limit("contact_radius", cell.contact_radius, "must be > 0 with fixed contact".into());
+                    return geometry_limit(
+                        "contact_radius",
+                        cell.contact_radius,
+                        "must be > 0 with fixed contact".into(),
+                    );
                 }
                 if scene.adhesion_energy > 0.0 {
-                    return geometry_limit("adhesion_energy", scene.adhesion_energy, "needs free contact".into());
+                    return geometry_limit(
+                        "adhesion_energy",
+                        scene.adhesion_energy,
+                        "needs free contact".into(),
+                    );
                 }
                 ContactLaw::Fixed {
                     contact_radius: cell.contact_radius / a,
@@ -185,7 +205,8 @@ impl Solver {
         let area_law = if scene.area_modulus > 0.0 {
             finite_positive("reference_pressure", scene.reference_pressure)?;
             // A_ref = A0 / (1 + sigma0 / K_A), sigma0 of the reference sphere.
-            let sigma0 = 0.5 * scene.reference_pressure * a * cell.pipette_radius / (a - cell.pipette_radius);
+            let sigma0 = 0.5 * scene.reference_pressure * a * cell.pipette_radius
+                / (a - cell.pipette_radius);
             AreaLaw::Stretch {
                 reference_area: area / (1.0 + sigma0 / scene.area_modulus),
                 compliance: pressure * a / scene.area_modulus,
@@ -212,7 +233,10 @@ impl Solver {
                 return geometry_limit(
                     "adhesion_energy",
                     scene.adhesion_energy,
-                    format!("must be < 2 sigma0 = {:e} J/m^2 (Young-Dupre, Eq. 18)", 2.0 * sigma * pressure * a),
+                    format!(
+                        "must be < 2 sigma0 = {:e} J/m^2 (Young-Dupre, Eq. 18)",
+                        2.0 * sigma * pressure * a
+                    ),
                 );
             }
         }
@@ -315,7 +339,11 @@ impl Solver {
             pipette_radius: self.scene.cell.pipette_radius,
             contact_radius: match self.scene.contact {
                 Contact::Fixed => self.scene.cell.contact_radius,
-                Contact::Free => self.scene.cell.contact_radius.max(self.zero.shot.contact_radius * self.length),
+                Contact::Free => self
+                    .scene
+                    .cell
+                    .contact_radius
+                    .max(self.zero.shot.contact_radius * self.length),
             },
             pressure: self.pressure,
         }
@@ -374,9 +402,15 @@ impl Solver {
     /// whose force is f on the branch from f = 0, by bisection-secant in D.
     fn force_by_deflection(&self, f_hat: f64) -> Result<Solution, ShootError> {
         let end = if f_hat > 0.0 {
-            self.limits().pull.as_ref().map(|l| l.state.solution.clone())
+            self.limits()
+                .pull
+                .as_ref()
+                .map(|l| l.state.solution.clone())
         } else {
-            self.limits().push.as_ref().map(|l| l.state.solution.clone())
+            self.limits()
+                .push
+                .as_ref()
+                .map(|l| l.state.solution.clone())
         };
         let Some(end) = end else {
             return Err(ShootError::BadGuess);
@@ -420,7 +454,11 @@ impl Solver {
 
     /// Force for a measured displacement X (the deflection dD itself without a
     /// series transducer), warm-started from `near` when given.
-    pub fn solve_displacement(&self, displacement: f64, near: Option<&State>) -> Result<State, ModelError> {
+    pub fn solve_displacement(
+        &self,
+        displacement: f64,
+        near: Option<&State>,
+    ) -> Result<State, ModelError> {
         if !displacement.is_finite() {
             return Err(ModelError::InvalidInput {
                 quantity: "deflection",
@@ -436,14 +474,12 @@ impl Solver {
             });
         }
         let x_hat = displacement / self.length;
-        let start = near.map(|s| &s.solution).unwrap_or(&self.zero);
-        let solved = self.continue_to(start, Path::Displacement, x_hat).or_else(|e| {
-            if near.is_some() {
-                self.continue_to(&self.zero, Path::Displacement, x_hat)
-            } else {
-                Err(e)
-            }
-        });
+        let solved = match near {
+            Some(s) => self
+                .continue_to(&s.solution, Path::Displacement, x_hat)
+                .or_else(|_| self.continue_to(&self.seed(x_hat), Path::Displacement, x_hat)),
+            None => self.continue_to(&self.seed(x_hat), Path::Displacement, x_hat),
+        };
         match solved {
             Ok(sol) => {
                 self.check_domain(&sol, displacement)?;
@@ -475,7 +511,11 @@ impl Solver {
 
     /// Force for the cell's own deflection dD (no series transducer term),
     /// warm-started from `near` when given.
-    pub fn solve_deflection(&self, deflection: f64, near: Option<&State>) -> Result<State, ModelError> {
+    pub fn solve_deflection(
+        &self,
+        deflection: f64,
+        near: Option<&State>,
+    ) -> Result<State, ModelError> {
         if self.scene.series_stiffness == 0.0 {
             return self.solve_displacement(deflection, near);
         }
@@ -487,12 +527,33 @@ impl Solver {
             });
         }
         let goal = self.zero.shot.extension + deflection / self.length;
-        let start = near.map(|s| &s.solution).unwrap_or(&self.zero);
+        let seed;
+        let start = match near {
+            Some(s) => &s.solution,
+            None => {
+                seed = self.seed(deflection / self.length);
+                &seed
+            }
+        };
         let sol = self
             .continue_to(start, Path::Extension, goal)
             .map_err(|e| no_convergence(format!("deflection {deflection:e} m"), e))?;
         self.check_domain(&sol, deflection)?;
         Ok(self.state(&sol))
+    }
+
+    /// Where a cold inverse solve starts. Usually the f = 0 state; but a free
+    /// contact there is a point, and D ~ Rc^2 ln(Rc) makes the deflection a
+    /// singular parameter at Rc = 0: step off it with a force solve first
+    /// (force is regular there), at the force the linear spring predicts.
+    fn seed(&self, deflection_hat: f64) -> Solution {
+        if self.problem.contact != ContactLaw::Free || deflection_hat >= 0.0 {
+            return self.zero.clone();
+        }
+        let k_hat = self.zero_force_geometry().k_eq29() / (self.pressure * self.length);
+        let f_hat = 0.5 * k_hat * deflection_hat;
+        self.continue_to(&self.zero, Path::Force, f_hat)
+            .unwrap_or_else(|_| self.zero.clone())
     }
 
     /// A solution the equations allow but the experiment does not: a free
@@ -501,11 +562,16 @@ impl Solver {
         let s = &sol.shot;
         let rp = self.problem.pipette_radius;
         match self.problem.contact {
-            ContactLaw::Fixed { .. } if s.contact_angle < -0.5 * PI => Err(ModelError::IndentationLimit {
-                quantity: "deflection",
-                value: displacement,
-                limit: self.push_limit().map(|l| l.state.displacement).unwrap_or(f64::NAN),
-            }),
+            ContactLaw::Fixed { .. } if s.contact_angle < -0.5 * PI => {
+                Err(ModelError::IndentationLimit {
+                    quantity: "deflection",
+                    value: displacement,
+                    limit: self
+                        .push_limit()
+                        .map(|l| l.state.displacement)
+                        .unwrap_or(f64::NAN),
+                })
+            }
             ContactLaw::Fixed { .. } => Ok(()),
             ContactLaw::Free | ContactLaw::Adhesion { .. } if s.contact_radius > rp => {
                 Err(ModelError::PushLimit {
@@ -518,10 +584,15 @@ impl Solver {
                     pipette_radius: self.scene.cell.pipette_radius,
                 })
             }
-            ContactLaw::Adhesion { .. } if s.contact_radius < 0.5 * s.x[0] * s.contact_angle.sin() => {
+            ContactLaw::Adhesion { .. }
+                if s.contact_radius < 0.5 * s.x[0] * s.contact_angle.sin() =>
+            {
                 Err(ModelError::BeyondUnbinding {
                     force: s.force * self.force_unit(),
-                    unbinding_force: self.force_limit().map(|l| l.state.force).unwrap_or(f64::NAN),
+                    unbinding_force: self
+                        .force_limit()
+                        .map(|l| l.state.force)
+                        .unwrap_or(f64::NAN),
                 })
             }
             _ => Ok(()),
@@ -529,9 +600,17 @@ impl Solver {
     }
 
     fn push_limit_error(&self, quantity: &'static str, value: f64, limit: &Limit) -> ModelError {
-        let at = if quantity == "force" { limit.state.force } else { limit.state.displacement };
+        let at = if quantity == "force" {
+            limit.state.force
+        } else {
+            limit.state.displacement
+        };
         match limit.kind {
-            LimitKind::IndentationLimit => ModelError::IndentationLimit { quantity, value, limit: at },
+            LimitKind::IndentationLimit => ModelError::IndentationLimit {
+                quantity,
+                value,
+                limit: at,
+            },
             _ => ModelError::PushLimit {
                 quantity,
                 value,
@@ -612,7 +691,10 @@ impl Solver {
                 let rc_star = zero.x[0] * (ratio * (1.0 - ratio)).sqrt();
                 limits.pull = self
                     .continue_to(&self.zero, Path::ContactParameter, rc_star)
-                    .and_then(|s| self.problem.solve(Target::UnbindingBound, s.shot.x, self.tol, Some(&s)))
+                    .and_then(|s| {
+                        self.problem
+                            .solve(Target::UnbindingBound, s.shot.x, self.tol, Some(&s))
+                    })
                     .ok()
                     .map(|s| Limit {
                         kind: LimitKind::Unbinding,
@@ -649,7 +731,12 @@ impl Solver {
 
     /// The root of `g` along the family between two solutions bracketing it
     /// (g > 0 at `lo`, < 0 at `hi`), by safeguarded secant in p.
-    fn refine_root(&self, lo: &Solution, hi: &Solution, g: fn(&Solution) -> f64) -> Option<Solution> {
+    fn refine_root(
+        &self,
+        lo: &Solution,
+        hi: &Solution,
+        g: fn(&Solution) -> f64,
+    ) -> Option<Solution> {
         let (mut lo, mut hi) = (lo.clone(), hi.clone());
         for _ in 0..60 {
             let (gl, gh) = (g(&lo), g(&hi));
@@ -744,10 +831,18 @@ impl Solver {
                 return Ok(current);
             }
             let goal = self.path_value(&current, path) + step;
-            let goal = if (step - remaining).abs() <= 1e-15 * remaining.abs() { value } else { goal };
+            let goal = if (step - remaining).abs() <= 1e-15 * remaining.abs() {
+                value
+            } else {
+                goal
+            };
             let rate = self.path_rate(&current, path);
             let t = current.tangent;
-            let ds = if rate.is_finite() && rate.abs() > 1e-12 { step / rate } else { 0.0 };
+            let ds = if rate.is_finite() && rate.abs() > 1e-12 {
+                step / rate
+            } else {
+                0.0
+            };
             let x0 = current.shot.x;
             let predicted = [x0[0] + t[0] * ds, x0[1] + t[1] * ds, x0[2] + t[2] * ds];
             let target = self.target(path, goal);
@@ -762,7 +857,11 @@ impl Solver {
                     if goal == value {
                         return Ok(current);
                     }
-                    step = if step.abs() < remaining.abs() { 2.0 * step } else { remaining };
+                    step = if step.abs() < remaining.abs() {
+                        2.0 * step
+                    } else {
+                        remaining
+                    };
                     if step.abs() > remaining.abs() {
                         step = remaining;
                     }
@@ -804,7 +903,8 @@ impl Solver {
             Path::Force => s.shot.force,
             Path::Extension => s.shot.extension,
             Path::Displacement => {
-                s.shot.extension - self.zero.shot.extension + s.shot.force * self.series_compliance()
+                s.shot.extension - self.zero.shot.extension
+                    + s.shot.force * self.series_compliance()
             }
             Path::ContactParameter => s.shot.x[2],
         }
@@ -850,14 +950,22 @@ fn no_convergence(what: impl Into<String>, e: ShootError) -> ModelError {
     let (iterations, residual) = match e {
         ShootError::BadGuess => {
             return ModelError::NoConvergence {
-                what: format!("{}: no meridian reaches the pipette from the starting guess", what.into()),
+                what: format!(
+                    "{}: no meridian reaches the pipette from the starting guess",
+                    what.into()
+                ),
                 iterations: 0,
                 residual: f64::INFINITY,
             }
         }
-        ShootError::NoConvergence { iterations, residual } | ShootError::Singular { iterations, residual } => {
-            (iterations, residual)
+        ShootError::NoConvergence {
+            iterations,
+            residual,
         }
+        | ShootError::Singular {
+            iterations,
+            residual,
+        } => (iterations, residual),
     };
     ModelError::NoConvergence {
         what: what.into(),

@@ -1,0 +1,292 @@
+//! The exact model against values that do not come from it: the f = 0
+//! sphere, the paper's numbers, Eq. 29 as the slope at f = 0, the f/dp
+//! scaling of the constant-area model, Eqs. 15 and 20-21 at the contact,
+//! convergence under a tightened tolerance, continuity through psi_c = 90 deg.
+
+use std::f64::consts::PI;
+
+use bfp_force::model::{Contact, ModelError, SolveOptions, Solver};
+use bfp_force::scene::{Params, CMH2O};
+
+fn solver(params: &Params, tolerance: f64) -> Solver {
+    Solver::new(
+        &params.model_scene(),
+        params.pressure,
+        SolveOptions { tolerance },
+    )
+    .expect("scene solves")
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// Eq. 12.
+fn tension(dp: f64, r: f64, rp: f64) -> f64 {
+    0.5 * dp * r * rp / (r - rp)
+}
+
+#[test]
+fn zero_force_shape_is_the_reference_sphere() {
+    let p = Params::default();
+    let z = solver(&p, 1e-13).zero_force();
+    // D of a sphere of radius R0 cut at Rc and Rp, from Pythagoras.
+    let d0 = (9.0f64 - 0.5625).sqrt() * 1e-6 + (9.0f64 - 1.5625).sqrt() * 1e-6;
+    assert!(
+        rel(z.curvature_radius, 3e-6) < 1e-12,
+        "R = {:e}",
+        z.curvature_radius
+    );
+    assert!(
+        rel(z.extension, d0) < 1e-12,
+        "D0 = {:e} vs {d0:e}",
+        z.extension
+    );
+    // Lp comes from the integrated volume: it closes only if the ODE's V1 is the sphere's.
+    assert!(
+        rel(z.projection_length, 4e-6) < 1e-12,
+        "Lp = {:e}",
+        z.projection_length
+    );
+    assert!(rel(z.contact_angle, (0.75f64 / 3.0).asin()) < 1e-12);
+    assert!(rel(z.tension, tension(p.pressure, 3e-6, 1.25e-6)) < 1e-12);
+}
+
+#[test]
+fn example_cell_area_and_volume_are_the_papers() {
+    let cell = Params::default().cell();
+    // "A0 ~ 140 um^2 and V0 ~ 130 um^3" (paper, numerical results).
+    assert!(rel(cell.area(), 140e-12) < 0.01, "A0 = {:e}", cell.area());
+    assert!(
+        rel(cell.volume(), 130e-18) < 0.01,
+        "V0 = {:e}",
+        cell.volume()
+    );
+}
+
+#[test]
+fn eq29_is_the_slope_at_zero_force() {
+    let p = Params::default();
+    let s = solver(&p, 1e-12);
+    let k29 = s.zero_force_geometry().k_eq29();
+    // Central differences at h and h/2, Richardson-extrapolated: O(h^4).
+    let slope = |h: f64| {
+        let up = s.solve_displacement(h, None).expect("pull").force;
+        let down = s.solve_displacement(-h, None).expect("push").force;
+        (up - down) / (2.0 * h)
+    };
+    let h = 6e-9;
+    let k = (4.0 * slope(h / 2.0) - slope(h)) / 3.0;
+    assert!(
+        rel(k, k29) < 1e-7,
+        "numerical slope {k:e} vs Eq. 29 {k29:e}: {:e}",
+        rel(k, k29)
+    );
+}
+
+#[test]
+fn eq30_and_evans_against_eq29() {
+    let s = solver(&Params::default(), 1e-10);
+    let g = s.zero_force_geometry();
+    let (k29, k30, ke) = (g.k_eq29(), g.k_eq30(), g.k_evans());
+    assert!(
+        rel(k30, k29) < 1e-3,
+        "Eq. 30 deviates {:e} from Eq. 29",
+        rel(k30, k29)
+    );
+    let below = 1.0 - ke / k29;
+    assert!(
+        (0.2..=0.4).contains(&below),
+        "Evans is {below:.3} below Eq. 29"
+    );
+}
+
+#[test]
+fn constant_area_shape_depends_on_force_over_pressure() {
+    // Fig. 3: same initial geometry, dD = 437 nm at 2.5 and 7.5 cmH2O: dp/f constant.
+    let low = Params {
+        pressure: 2.5 * CMH2O,
+        ..Params::default()
+    };
+    let mut high = low.clone();
+    high.pressure = 7.5 * CMH2O;
+    let (sl, sh) = (solver(&low, 1e-11), solver(&high, 1e-11));
+    let f = 2.0e-10;
+    let dl = sl.solve_force(f).expect("low").deflection;
+    let dh = sh.solve_force(3.0 * f).expect("high").deflection;
+    assert!(rel(dh, dl) < 1e-9, "{dl:e} vs {dh:e}");
+    let fl = sl.solve_displacement(437e-9, None).expect("low").force;
+    let fh = sh.solve_displacement(437e-9, None).expect("high").force;
+    assert!(rel(fh, 3.0 * fl) < 1e-9, "{fl:e} x 3 vs {fh:e}");
+    // The paper's Fig. 3 pairs dD = 437 nm with about 250 pN at 2.5 cmH2O.
+    assert!(rel(fl, 250e-12) < 0.01, "f(437 nm) = {fl:e}");
+}
+
+#[test]
+fn tightening_the_tolerance_converges() {
+    let p = Params::default();
+    let f = 2.5e-10;
+    let best = solver(&p, 1e-13).solve_force(f).expect("tight").extension;
+    let mut last = f64::INFINITY;
+    for tol in [1e-6, 1e-8, 1e-10, 1e-12] {
+        let e = rel(
+            solver(&p, tol).solve_force(f).expect("solve").extension,
+            best,
+        );
+        assert!(
+            e < last,
+            "error {e:e} at tolerance {tol:e} did not shrink (was {last:e})"
+        );
+        assert!(e < 100.0 * tol, "error {e:e} at tolerance {tol:e}");
+        last = e;
+    }
+    assert!(last < 1e-11);
+}
+
+#[test]
+fn free_contact_radius_follows_the_corrected_eq15() {
+    let p = Params {
+        contact: Contact::Free,
+        ..Params::default()
+    };
+    let s = solver(&p, 1e-11);
+    for f in [-1e-12, -5e-11, -2e-10, -6e-10] {
+        let st = s.solve_force(f).expect("push");
+        let (r, rp, dp) = (st.curvature_radius, p.pipette_radius, p.pressure);
+        // Eq. 11 at the contact edge with psi_c = 0: 0 = 1/R + f/(2 pi sigma Rc^2),
+        // so Rc^2 = -f (R - Rp) / (pi dp Rp): real because f < 0.
+        let derived = (-f * (r - rp) / (PI * dp * rp)).sqrt();
+        assert!(
+            rel(st.contact_radius, derived) < 1e-9,
+            "f = {f:e}: Rc {:e} vs {derived:e}",
+            st.contact_radius
+        );
+        assert_eq!(st.contact_angle, 0.0);
+        // Eq. 15 as printed has the radicand f (R - Rp) / (pi dp Rp) < 0: no real radius.
+        assert!((f * (r - rp) / (PI * dp * rp)).sqrt().is_nan());
+        let sigma = tension(dp, r, rp);
+        assert!(rel(st.tension, sigma) < 1e-12);
+    }
+    // At f = 0 the contact is a point and the free part a sphere touching the plane.
+    let z = s.zero_force();
+    assert_eq!(z.contact_radius, 0.0);
+    let r = z.curvature_radius;
+    let d = r + (r * r - p.pipette_radius.powi(2)).sqrt();
+    assert!(
+        rel(z.extension, d) < 1e-9,
+        "D0 {:e} vs sphere {d:e}",
+        z.extension
+    );
+}
+
+#[test]
+fn unbinding_bound_is_eq20_and_eq21() {
+    let p = Params {
+        contact: Contact::Free,
+        adhesion_energy: 2e-6,
+        ..Params::default()
+    };
+    let s = solver(&p, 1e-11);
+    let limit = s.force_limit().expect("adhesion has f*").state.clone();
+    let (r, rp, dp, g) = (
+        limit.curvature_radius,
+        p.pipette_radius,
+        p.pressure,
+        p.adhesion_energy,
+    );
+    let sigma = tension(dp, r, rp);
+    let f_star = PI * r * g * (1.0 - g / (2.0 * sigma));
+    assert!(
+        rel(limit.force, f_star) < 1e-9,
+        "f* {:e} vs Eq. 20 {f_star:e}",
+        limit.force
+    );
+    let x = g / (2.0 * sigma);
+    let rc_star = r * (x * (1.0 - x)).sqrt();
+    assert!(
+        rel(limit.contact_radius, rc_star) < 1e-9,
+        "Rc* {:e} vs Eq. 21 {rc_star:e}",
+        limit.contact_radius
+    );
+    let rc_alt = (f_star * (r - rp) / (PI * dp * rp)).sqrt();
+    assert!(rel(limit.contact_radius, rc_alt) < 1e-9);
+    // Young-Dupre, Eq. 18.
+    assert!(rel(limit.contact_angle, (1.0 - g / sigma).acos()) < 1e-9);
+    assert!(matches!(
+        s.solve_force(1.001 * f_star),
+        Err(ModelError::BeyondUnbinding { .. })
+    ));
+    let below = s.solve_force(0.999 * f_star).expect("below f*");
+    assert!(below.contact_radius > rc_star);
+    // At f = 0 with adhesion: Rc = R sin(psi_c) (Eq. 19 with f = 0).
+    let z = s.zero_force();
+    assert!(rel(z.contact_radius, z.curvature_radius * z.contact_angle.sin()) < 1e-9);
+}
+
+#[test]
+fn pulling_through_psi_c_90_degrees_is_continuous() {
+    let p = Params::default();
+    let s = solver(&p, 1e-10);
+    let fold = s
+        .force_limit()
+        .expect("fixed contact has f_max")
+        .state
+        .clone();
+    // f_max sits where the contact angle passes 90 degrees (DESIGN.md).
+    assert!(
+        (fold.contact_angle - PI / 2.0).abs() < 0.01,
+        "psi_c at f_max = {}",
+        fold.contact_angle
+    );
+    let (a, b) = (0.7 * fold.deflection, 1.04 * fold.deflection);
+    let n = 200;
+    let mut prev = s.solve_displacement(a, None).expect("start");
+    let mut crossed = false;
+    let mut f_seen: f64 = 0.0;
+    for i in 1..=n {
+        let d = a + (b - a) * i as f64 / n as f64;
+        let st = s
+            .solve_displacement(d, Some(&prev))
+            .expect("branch continues past the fold");
+        let step = d - prev.deflection;
+        assert!(
+            st.contact_angle > prev.contact_angle,
+            "psi_c must grow along the branch"
+        );
+        let jump = (st.force - prev.force).abs();
+        assert!(
+            jump <= 2.0 * prev.stiffness.abs().max(st.stiffness.abs()) * step + 1e-18,
+            "jump {jump:e} at {d:e}"
+        );
+        crossed |= prev.contact_angle < PI / 2.0 && st.contact_angle >= PI / 2.0;
+        assert_eq!(st.past_force_maximum, st.stiffness < 0.0);
+        f_seen = f_seen.max(st.force);
+        prev = st;
+    }
+    assert!(crossed, "the sweep crosses psi_c = 90 deg");
+    assert!(prev.past_force_maximum);
+    assert!(f_seen <= fold.force * (1.0 + 1e-9) && f_seen > fold.force * (1.0 - 1e-4));
+    assert!(matches!(
+        s.solve_force(1.001 * fold.force),
+        Err(ModelError::BeyondForceMaximum { .. })
+    ));
+}
+
+#[test]
+fn area_stretch_at_the_reference_pressure_keeps_the_reference_state() {
+    let p = Params {
+        area_modulus: 0.5,
+        ..Params::default()
+    };
+    let z = solver(&p, 1e-12).zero_force();
+    assert!(rel(z.curvature_radius, p.cell_radius) < 1e-10);
+    assert!(rel(z.area, p.cell().area()) < 1e-12);
+    // At twice the pressure the tension doubles about, and the area grows by sigma/K_A.
+    let mut q = p.clone();
+    q.pressure = 2.0 * p.pressure;
+    let z2 = solver(&q, 1e-12).zero_force();
+    let sigma0 = tension(p.pressure, p.cell_radius, p.pipette_radius);
+    let a_ref = p.cell().area() / (1.0 + sigma0 / p.area_modulus);
+    assert!(rel(z2.area, a_ref * (1.0 + z2.tension / p.area_modulus)) < 1e-10);
+    assert!(z2.area > z.area);
+}
