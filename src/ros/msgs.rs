@@ -213,7 +213,9 @@ pub fn to_cdr<T: Serialize>(value: &T) -> Result<Vec<u8>, CdrError> {
 /// bytes after the value (alignment padding some writers add) are ignored.
 pub fn from_cdr<T: DeserializeOwned>(payload: &[u8]) -> Result<T, CdrError> {
     if payload.len() < 4 {
-        return Err(serde::de::Error::custom("CDR payload shorter than its 4-byte header"));
+        return Err(serde::de::Error::custom(
+            "CDR payload shorter than its 4-byte header",
+        ));
     }
     let rep = match [payload[0], payload[1]] {
         [0x00, 0x01] => rustdds::RepresentationIdentifier::CDR_LE,
@@ -358,8 +360,7 @@ DiagnosticStatus[] status # an array of components being reported on
 "#;
 
 /// `bfp_interfaces/msg/ForceEstimate`: the file `msg/bfp_interfaces/msg/ForceEstimate.msg`.
-pub const FORCE_ESTIMATE_MSG: &str =
-    include_str!("../../msg/bfp_interfaces/msg/ForceEstimate.msg");
+pub const FORCE_ESTIMATE_MSG: &str = include_str!("../../msg/bfp_interfaces/msg/ForceEstimate.msg");
 
 /// `bfp_interfaces/msg/Stiffness`: the file `msg/bfp_interfaces/msg/Stiffness.msg`.
 pub const STIFFNESS_MSG: &str = include_str!("../../msg/bfp_interfaces/msg/Stiffness.msg");
@@ -401,7 +402,9 @@ const fn srv_part(srv: &'static str, response: bool) -> &'static str {
 // ------------------------------------------------------------------ builtin_interfaces, std_msgs
 
 /// `builtin_interfaces/msg/Time`: seconds and nanoseconds since the Unix epoch.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
 pub struct Time {
     pub sec: i32,
     /// In `[0, 1e9)`.
@@ -418,11 +421,20 @@ impl Time {
         let sec = nanos.div_euclid(1_000_000_000);
         let nanosec = nanos.rem_euclid(1_000_000_000) as u32;
         if sec > i32::MAX as i64 {
-            Time { sec: i32::MAX, nanosec: 999_999_999 }
+            Time {
+                sec: i32::MAX,
+                nanosec: 999_999_999,
+            }
         } else if sec < i32::MIN as i64 {
-            Time { sec: i32::MIN, nanosec: 0 }
+            Time {
+                sec: i32::MIN,
+                nanosec: 0,
+            }
         } else {
-            Time { sec: sec as i32, nanosec }
+            Time {
+                sec: sec as i32,
+                nanosec,
+            }
         }
     }
 
@@ -480,7 +492,10 @@ ros_message!(Header, "std_msgs/msg/Header", HEADER_MSG,
 
 impl Header {
     pub fn new(stamp: Time, frame_id: impl Into<String>) -> Header {
-        Header { stamp, frame_id: frame_id.into() }
+        Header {
+            stamp,
+            frame_id: frame_id.into(),
+        }
     }
 }
 
@@ -554,7 +569,10 @@ ros_message!(KeyValue, "diagnostic_msgs/msg/KeyValue", KEY_VALUE_MSG,
 
 impl KeyValue {
     pub fn new(key: impl Into<String>, value: impl ToString) -> KeyValue {
-        KeyValue { key: key.into(), value: value.to_string() }
+        KeyValue {
+            key: key.into(),
+            value: value.to_string(),
+        }
     }
 }
 
