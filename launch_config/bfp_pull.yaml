@@ -1,0 +1,20 @@
+# BFP pull with a glued bead: the paper's example cell (Fig. 3), 2.5 cmH2O.
+bfp_force_node:
+  ros__parameters:
+    contact: fixed
+    pipette_radius: 1.25e-6
+    cell_radius: 3.0e-6
+    contact_radius: 0.75e-6
+    projection_length: 4.0e-6
+    reference_pressure: 245.16625
+    pressure: 245.16625
+    area_modulus: 0.0
+    adhesion_energy: 0.0
+    series_stiffness: 0.0
+    tier: auto
+    error_budget: 1.0e-3
+    piezo_joint: ""
+    piezo_zero: 0.0
+    piezo_sign: 1.0
+    pressure_offset: 0.0
+    pressure_tolerance: 1.0e-3

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Runs every test of bfp_force on a fresh machine: installs what the tests
+# need (Debian packages, the Rust build, a Python venv with the pinned ROS 2
+# wheels and the bfp_interfaces package built into it), then runs the Rust
+# tests and the real rclpy tests, the latter inside a private network
+# namespace with only loopback. Idempotent: a second run reuses the venv.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+say() { printf '\n== %s\n' "$*"; }
+
+say "system packages"
+need=()
+[ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
+command -v ip >/dev/null 2>&1 || need+=(iproute2)
+command -v unshare >/dev/null 2>&1 || need+=(util-linux)
+if [ ${#need[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ]; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"
+  else
+    echo "missing Debian packages: ${need[*]} (run as root to install them)" >&2
+  fi
+fi
+
+say "format and lints"
+cargo fmt --all -- --check
+cargo clippy --release --all-targets -- -D warnings
+
+say "Rust build and tests"
+cargo build --release --all-targets
+cargo test --release
+
+if [ -d tests/rclpy ]; then
+  say "ROS 2 venv and interface package"
+  scripts/setup-ros.sh --quiet
+  say "rclpy tests (private network namespace)"
+  scripts/netns-run.sh -- .venv/bin/python -m pytest tests/rclpy -q -p no:cacheprovider
+fi
