@@ -125,20 +125,27 @@ fn constant_area_shape_depends_on_force_over_pressure() {
 #[test]
 fn tightening_the_tolerance_converges() {
     let p = Params::default();
-    let f = 2.5e-10;
-    let best = solver(&p, 1e-13).solve_force(f).expect("tight").extension;
+    let forces = [-6e-10, -1e-10, 1e-11, 2.5e-10, 6e-10];
+    let tight = solver(&p, 1e-13);
+    let best: Vec<f64> = forces
+        .iter()
+        .map(|&f| tight.solve_force(f).expect("tight").extension)
+        .collect();
     let mut last = f64::INFINITY;
     for tol in [1e-6, 1e-8, 1e-10, 1e-12] {
-        let e = rel(
-            solver(&p, tol).solve_force(f).expect("solve").extension,
-            best,
-        );
+        let s = solver(&p, tol);
+        let worst = forces
+            .iter()
+            .zip(&best)
+            .map(|(&f, &b)| rel(s.solve_force(f).expect("solve").extension, b))
+            .fold(0.0, f64::max);
+        eprintln!("tolerance {tol:e}: worst relative error of D {worst:e}");
         assert!(
-            e < last,
-            "error {e:e} at tolerance {tol:e} did not shrink (was {last:e})"
+            worst < last,
+            "error {worst:e} at tolerance {tol:e} did not shrink (was {last:e})"
         );
-        assert!(e < 100.0 * tol, "error {e:e} at tolerance {tol:e}");
-        last = e;
+        assert!(worst < 100.0 * tol, "error {worst:e} at tolerance {tol:e}");
+        last = worst;
     }
     assert!(last < 1e-11);
 }

@@ -9,8 +9,16 @@ use std::f64::consts::PI;
 
 use nalgebra::SVector;
 
-/// State along the meridian: [rho, psi, A1, V1, z] (ODE table of the paper).
-pub type Meridian = SVector<f64, 5>;
+/// State along the meridian: [rho, cos psi, sin psi, A1, V1, z]: the paper's
+/// ODE table with psi carried as its unit tangent, which spares a sine and a
+/// cosine per evaluation.
+pub type Meridian = SVector<f64, 6>;
+
+/// The state at the contact edge.
+pub fn start(contact_radius: f64, contact_angle: f64) -> Meridian {
+    let (s, c) = contact_angle.sin_cos();
+    Meridian::from([contact_radius, c, s, 0.0, 0.0, 0.0])
+}
 
 /// sigma from Eq. 12: sigma = (dp / 2) R Rp / (R - Rp), in units of dp R0.
 pub fn tension(curvature_radius: f64, pipette_radius: f64) -> f64 {
@@ -34,7 +42,7 @@ impl ShapeEquation {
     #[inline]
     pub fn rhs(&self, y: &Meridian) -> Option<Meridian> {
         let rho = y[0];
-        let (sin_psi, cos_psi) = y[1].sin_cos();
+        let (cos_psi, sin_psi) = (y[1], y[2]);
         let bend = if self.c == 0.0 {
             0.0
         } else if rho > 0.0 {
@@ -43,12 +51,14 @@ impl ShapeEquation {
             // A neck pinched to the axis: the meridian does not exist here.
             return None;
         };
-        Some(Meridian::new(
+        let dpsi = self.inv_curvature_radius - bend;
+        Some(Meridian::from([
             cos_psi,
-            self.inv_curvature_radius - bend,
+            -sin_psi * dpsi,
+            cos_psi * dpsi,
             2.0 * PI * rho,
             PI * rho * rho * sin_psi,
             -sin_psi,
-        ))
+        ]))
     }
 }

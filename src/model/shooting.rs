@@ -20,7 +20,7 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix3, Vector3};
 
 use super::dopri5::{integrate, Mesh, Tolerance};
-use super::shape::{tension, Meridian, ShapeEquation};
+use super::shape::{start, tension, Meridian, ShapeEquation};
 
 /// How the contact edge is set (see the module doc for p).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -100,6 +100,14 @@ pub struct Linearization {
     pub force: Vector3<f64>,
     pub extension: Vector3<f64>,
     pub contact_angle: Vector3<f64>,
+}
+
+impl Shot {
+    /// (cos psi, sin psi) at the pipette end, renormalised.
+    pub fn end_tangent(&self) -> (f64, f64) {
+        let n = self.end[1].hypot(self.end[2]);
+        (self.end[1] / n, self.end[2] / n)
+    }
 }
 
 /// A converged solution with its local tangent.
@@ -198,14 +206,14 @@ impl ShapeProblem {
             inv_curvature_radius: 1.0 / r,
             c,
         };
-        let y0 = Meridian::new(rc, psi_c, 0.0, 0.0, 0.0);
+        let y0 = start(rc, psi_c);
         let (end, n) = integrate(|y| eq.rhs(y), y0, ell, tol, mesh).ok()?;
         *evaluations += n;
         let rp = self.pipette_radius;
         let sigma = tension(r, rp);
         // Eq. 2 solved for Lp with V = V0.
-        let lp = (self.volume - end[3] + PI * rp.powi(3) / 3.0) / (PI * rp * rp);
-        let area = PI * rc * rc + end[2] + 2.0 * PI * rp * lp;
+        let lp = (self.volume - end[4] + PI * rp.powi(3) / 3.0) / (PI * rp * rp);
+        let area = PI * rc * rc + end[3] + 2.0 * PI * rp * lp;
         Some(Shot {
             x,
             contact_radius: rc,
@@ -214,7 +222,7 @@ impl ShapeProblem {
             tension: sigma,
             force: 2.0 * PI * sigma * c,
             end,
-            extension: -end[4],
+            extension: -end[5],
             projection_length: lp,
             area,
             volume: self.volume,
@@ -295,7 +303,7 @@ impl ShapeProblem {
             lin.extension[col] = (s.extension - shot.extension) / dx;
             lin.contact_angle[col] = (s.contact_angle - shot.contact_angle) / dx;
         }
-        let (sin_psi, cos_psi) = shot.end[1].sin_cos();
+        let (cos_psi, sin_psi) = shot.end_tangent();
         let rho = shot.end[0];
         let rp = self.pipette_radius;
         lin.rho_end[1] = cos_psi;
