@@ -15,3 +15,4 @@ pub mod plot;
 pub mod ros;
 pub mod scene;
 pub mod tiers;
+pub mod bench;

@@ -163,3 +163,101 @@ where
     }
     Ok(())
 }
+
+/// One group of labelled points of a log-log scatter plot.
+pub struct Scatter {
+    pub label: String,
+    pub color: RGBColor,
+    /// (x, y, point label)
+    pub points: Vec<(f64, f64, String)>,
+}
+
+/// A log-log scatter plot (cost against error, say) into `path`.
+pub fn draw_loglog(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    groups: &[Scatter],
+) -> Result<()> {
+    register_font()?;
+    let pts = || {
+        groups
+            .iter()
+            .flat_map(|g| g.points.iter())
+            .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+    };
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
+    for p in pts() {
+        x0 = x0.min(p.0);
+        x1 = x1.max(p.0);
+        y0 = y0.min(p.1);
+        y1 = y1.max(p.1);
+    }
+    if x1 <= 0.0 || y1 <= 0.0 {
+        bail!("nothing to plot: no positive finite points");
+    }
+    let (x0, x1, y0, y1) = (x0 / 3.0, x1 * 3.0, y0 / 10.0, y1 * 10.0);
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let size = (1000, 700);
+    macro_rules! render {
+        ($root:expr) => {{
+            let root = $root.into_drawing_area();
+            let err = |e| anyhow!("drawing the plot: {e:?}");
+            root.fill(&WHITE).map_err(err)?;
+            let mut chart = ChartBuilder::on(&root)
+                .caption(title, ("sans-serif", 22))
+                .margin(15)
+                .x_label_area_size(45)
+                .y_label_area_size(80)
+                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(y_label)
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(err)?;
+            for g in groups {
+                let color = g.color;
+                let points: Vec<(f64, f64, String)> = g
+                    .points
+                    .iter()
+                    .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+                    .cloned()
+                    .collect();
+                chart
+                    .draw_series(points.iter().map(|(x, y, label)| {
+                        EmptyElement::at((*x, *y))
+                            + Circle::new((0, 0), 5, ShapeStyle::from(&color).filled())
+                            + Text::new(label.clone(), (8, -6), ("sans-serif", 12))
+                    }))
+                    .map_err(err)?
+                    .label(g.label.as_str())
+                    .legend(move |(x, y)| {
+                        Circle::new((x + 8, y), 5, ShapeStyle::from(&color).filled())
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(err)?;
+            root.present()
+                .with_context(|| format!("writing {}", path.display()))?;
+        }};
+    }
+    match ext.as_deref() {
+        Some("svg") => render!(SVGBackend::new(path, size)),
+        Some("png") => render!(BitMapBackend::new(path, size)),
+        _ => bail!("plot file {} must end in .svg or .png", path.display()),
+    }
+    Ok(())
+}

@@ -88,12 +88,13 @@ impl Estimate {
     }
 }
 
-/// Relative error of the exact solve at the default tolerance, and its
-/// absolute floor in units of k_eq29 R0 (the deflection D - D0 is a
-/// difference of two solved extensions). Measured against solves at a
-/// tolerance 1e3 times tighter over each scene's range (tests/tiers.rs).
-const EXACT_RELATIVE_ERROR: f64 = 1e-8;
-const EXACT_FLOOR: f64 = 1e-9;
+/// Error of the exact solve per unit of integrator tolerance: relative to
+/// the force, and an absolute floor in units of k_eq29 R0 (the deflection
+/// D - D0 is a difference of two solved extensions). Measured by `bfp bench`
+/// against solves at a 100 times tighter tolerance (largest error/bound
+/// seen: 0.09 at the default tolerance 1e-10, 0.04 at 1e-8).
+const EXACT_RELATIVE_ERROR_PER_TOL: f64 = 100.0;
+const EXACT_FLOOR_PER_TOL: f64 = 10.0;
 
 /// A force-deflection curve of one scene from the exact solver, with the
 /// other outputs alongside, at the pressure it was built at.
@@ -111,7 +112,8 @@ pub struct Table {
     midpoint_error: Vec<f64>,
     /// Per interval: max relative error of k_eq29 dD at its ends and midpoint.
     linear_error: Vec<f64>,
-    /// Absolute floor of the node values' error (N): the exact tier's.
+    /// Relative error and absolute floor (N) of the node values: the exact tier's.
+    node_error: f64,
     floor: f64,
     build_time: Duration,
 }
@@ -144,6 +146,12 @@ pub fn table_range(solver: &Solver) -> (f64, f64) {
         .push_limit()
         .map(|l| 0.999 * l.state.deflection)
         .unwrap_or(0.0);
+    if solver.scene().contact == Contact::Free && solver.scene().adhesion_energy == 0.0 {
+        // A point contact at f = 0: f ~ dD / ln|dD| there, which no
+        // polynomial follows; the last 1e-4 of the range is left to the
+        // exact tier.
+        return (lo, 1e-4 * lo);
+    }
     let hi = match (
         solver.scene().contact,
         solver.force_limit(),
@@ -200,8 +208,9 @@ impl Table {
         }
         let zero = solver.zero_force();
         let mut nodes: Vec<Node> = Vec::new();
-        // Each side from 0 outwards, warm-started along the way.
-        for (from, to) in [(0.0, lo), (0.0, hi)] {
+        // Each side from 0 (or the end nearest to it) outwards, warm-started.
+        let inner = if lo < 0.0 && hi < 0.0 { hi } else { 0.0 };
+        for (from, to) in [(inner, lo), (inner, hi)] {
             if to == from {
                 continue;
             }
@@ -214,7 +223,13 @@ impl Table {
                 nodes.push(Node { state: s });
             }
         }
-        nodes.push(Node { state: zero });
+        if inner == 0.0 {
+            nodes.push(Node { state: zero });
+        } else {
+            nodes.push(Node {
+                state: solver.solve_deflection(inner, None)?,
+            });
+        }
         nodes.sort_by(|a, b| a.state.deflection.total_cmp(&b.state.deflection));
 
         // Refine: solve each interval's midpoint; split where the Hermite
@@ -244,7 +259,8 @@ impl Table {
                     midpoint_error[i] = Some(((f - exact.force).abs(), exact));
                 }
                 let (err, exact) = midpoint_error[i].as_ref().expect("just filled");
-                if *err > options.target * scale(exact) {
+                let width = nodes[i + 1].state.deflection - nodes[i].state.deflection;
+                if *err > options.target * scale(exact) && width > 1e-6 * (hi - lo) {
                     split.push(i);
                 }
             }
@@ -290,7 +306,11 @@ impl Table {
             projection_length: col(|s| s.projection_length),
             midpoint_error: errors.iter().map(|e| e.0).collect(),
             linear_error,
-            floor: EXACT_FLOOR * k_linear * solver.scene().cell.cell_radius,
+            node_error: EXACT_RELATIVE_ERROR_PER_TOL * solver.tolerance(),
+            floor: EXACT_FLOOR_PER_TOL
+                * solver.tolerance()
+                * k_linear
+                * solver.scene().cell.cell_radius,
             build_time: started.elapsed(),
         })
     }
@@ -326,6 +346,64 @@ impl Table {
         Some(i.saturating_sub(1).min(n - 2))
     }
 
+    /// Force and df/dD at dD in interval i (at the build pressure).
+    #[inline]
+    fn hermite_in(&self, i: usize, deflection: f64) -> (f64, f64) {
+        hermite(
+            deflection,
+            self.deflection[i],
+            self.deflection[i + 1],
+            self.force[i],
+            self.force[i + 1],
+            self.stiffness[i],
+            self.stiffness[i + 1],
+        )
+    }
+
+    /// The measured displacement X = dD + f/k at every node, for a series
+    /// transducer of stiffness k at `pressure`.
+    pub fn node_displacements(&self, series_stiffness: f64, pressure: f64) -> Vec<f64> {
+        let scale = pressure / self.pressure;
+        self.deflection
+            .iter()
+            .zip(&self.force)
+            .map(|(d, f)| d + scale * f / series_stiffness)
+            .collect()
+    }
+
+    /// The dD whose X = dD + f/k is `displacement`, with `nodes` from
+    /// [`Table::node_displacements`]: one search for the interval (X grows
+    /// with dD wherever 1 + (df/dD)/k > 0), then Newton on its cubic.
+    fn deflection_for(
+        &self,
+        nodes: &[f64],
+        displacement: f64,
+        series_stiffness: f64,
+        pressure: f64,
+    ) -> Option<f64> {
+        let n = nodes.len();
+        if !(displacement >= nodes[0] && displacement <= nodes[n - 1]) {
+            return None;
+        }
+        let i = nodes
+            .partition_point(|&x| x <= displacement)
+            .saturating_sub(1)
+            .min(n - 2);
+        let (x0, x1) = (nodes[i], nodes[i + 1]);
+        let (d0, d1) = (self.deflection[i], self.deflection[i + 1]);
+        let c = (pressure / self.pressure) / series_stiffness;
+        let mut d = d0 + (displacement - x0) / (x1 - x0) * (d1 - d0);
+        for _ in 0..20 {
+            let (f, k) = self.hermite_in(i, d);
+            let step = (d + c * f - displacement) / (1.0 + c * k);
+            d = (d - step).clamp(d0, d1);
+            if step.abs() <= 1e-13 * d.abs() + 1e-20 {
+                return Some(d);
+            }
+        }
+        None
+    }
+
     /// Interpolated state at dD for pressure `pressure` (constant-area
     /// scaling: force, stiffness and tension scale with dp), with the
     /// interpolation's error bound (N).
@@ -350,7 +428,7 @@ impl Table {
         let shape = 16.0 * t * t * (1.0 - t) * (1.0 - t);
         let scale = pressure / self.pressure;
         let bound =
-            2.0 * self.midpoint_error[i] * shape + EXACT_RELATIVE_ERROR * force.abs() + self.floor;
+            2.0 * self.midpoint_error[i] * shape + self.node_error * force.abs() + self.floor;
         Some(TableValue {
             index: i,
             force: force * scale,
@@ -391,6 +469,8 @@ pub struct Estimator {
     /// k_eq29 at the current pressure.
     k_linear: f64,
     table: Option<Table>,
+    /// X = dD + f/k at the table's nodes, for the current pressure.
+    series_nodes: Vec<f64>,
     last: Option<State>,
     /// The f = 0 state's geometry, reported by the linear tier.
     zero: ZeroSummary,
@@ -437,6 +517,7 @@ impl Estimator {
             solver,
             k_linear,
             table: None,
+            series_nodes: Vec::new(),
             last: None,
             zero,
             table_options,
@@ -444,6 +525,7 @@ impl Estimator {
         if params.tier != Tier::Exact {
             estimator.table = Some(Table::build(&estimator.solver, k_linear, table_options)?);
         }
+        estimator.update_series_nodes();
         Ok(estimator)
     }
 
@@ -474,7 +556,7 @@ impl Estimator {
             &self.params.model_scene(),
             pressure,
             SolveOptions {
-                tolerance: self.solve_tolerance(),
+                tolerance: self.solver.tolerance(),
             },
         )?;
         let k_linear = solver.zero_force_geometry().k_eq29();
@@ -487,11 +569,17 @@ impl Estimator {
         self.k_linear = k_linear;
         self.table = table;
         self.params.pressure = pressure;
+        self.update_series_nodes();
         Ok(())
     }
 
-    fn solve_tolerance(&self) -> f64 {
-        SolveOptions::default().tolerance
+    fn update_series_nodes(&mut self) {
+        self.series_nodes = match (&self.table, self.params.series_stiffness > 0.0) {
+            (Some(t), true) => {
+                t.node_displacements(self.params.series_stiffness, self.solver.pressure())
+            }
+            _ => Vec::new(),
+        };
     }
 
     /// The linear springs and limits at the current pressure.
@@ -557,14 +645,21 @@ impl Estimator {
         };
         let force = k * deflection;
         let zero = self.zero;
-        let error_bound = self
-            .table
-            .as_ref()
-            .and_then(|t| {
-                t.locate(deflection)
-                    .map(|i| t.linear_relative_error(i) * force.abs())
-            })
-            .unwrap_or(f64::INFINITY);
+        let error_bound = if self.params.series_stiffness > 0.0 {
+            // The tabulated relative errors hold at equal dD, not at equal X:
+            // compare with the table's force at this X instead.
+            self.table_estimate(displacement)
+                .map(|t| 1.01 * ((force - t.force).abs() + t.error_bound))
+                .unwrap_or(f64::INFINITY)
+        } else {
+            self.table
+                .as_ref()
+                .and_then(|t| {
+                    t.locate(deflection)
+                        .map(|i| t.linear_relative_error(i) * force.abs())
+                })
+                .unwrap_or(f64::INFINITY)
+        };
         Estimate {
             displacement,
             deflection,
@@ -588,19 +683,8 @@ impl Estimator {
         let pressure = self.solver.pressure();
         let k_series = self.params.series_stiffness;
         let (deflection, v) = if k_series > 0.0 {
-            // Newton on dD + f(dD)/k = X with the interpolant.
-            let mut d = displacement / (1.0 + self.k_linear / k_series);
-            let mut v = table.interpolate(d, pressure)?;
-            for _ in 0..30 {
-                let r = d + v.force / k_series - displacement;
-                let step = r / (1.0 + v.stiffness / k_series);
-                d -= step;
-                v = table.interpolate(d, pressure)?;
-                if step.abs() <= 1e-15 * (1.0 + d.abs()) {
-                    break;
-                }
-            }
-            (d, v)
+            let d = table.deflection_for(&self.series_nodes, displacement, k_series, pressure)?;
+            (d, table.interpolate(d, pressure)?)
         } else {
             (displacement, table.interpolate(displacement, pressure)?)
         };
@@ -639,7 +723,8 @@ impl Estimator {
         {
             Ok(s) => {
                 let past = s.past_force_maximum;
-                let floor = EXACT_FLOOR * self.k_linear * self.params.cell_radius;
+                let tol = self.solver.tolerance();
+                let floor = EXACT_FLOOR_PER_TOL * tol * self.k_linear * self.params.cell_radius;
                 let e = Estimate {
                     displacement,
                     deflection: s.deflection,
@@ -651,7 +736,7 @@ impl Estimator {
                     projection_length: s.projection_length,
                     pressure,
                     tier: Tier::Exact,
-                    error_bound: EXACT_RELATIVE_ERROR * s.force.abs() + floor,
+                    error_bound: EXACT_RELATIVE_ERROR_PER_TOL * tol * s.force.abs() + floor,
                     valid: true,
                     status: if past {
                         Status::PastForceMaximum

@@ -7,6 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use serde_json::json;
 
+use bfp_force::bench::{self, BenchRow};
 use bfp_force::curve::{self, CurvePoint, Sweep};
 use bfp_force::model::{SolveOptions, Solver, State, StiffnessReport};
 use bfp_force::plot::{self, Panel, Series};
@@ -88,6 +89,18 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         plot: Option<PathBuf>,
     },
+    /// Cost and error of every tier on standard scenes (pull, cantilever push with K_A, stretch)
+    Bench {
+        /// Samples per sweep
+        #[arg(long, default_value_t = 2000)]
+        samples: usize,
+        /// Print the rows as a JSON array
+        #[arg(long)]
+        json: bool,
+        /// Draw error against cost into FILE.svg or FILE.png
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -96,6 +109,7 @@ fn main() -> ExitCode {
         Command::Solve { scene, .. }
         | Command::Stiffness { scene }
         | Command::Curve { scene, .. } => scene.json,
+        Command::Bench { json, .. } => *json,
     };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -191,8 +205,97 @@ fn run(cli: Cli) -> Result<()> {
                 print_curve(&rows);
             }
         }
+        Command::Bench {
+            samples,
+            json,
+            plot,
+        } => {
+            let scenes = bench::standard_scenes(samples)?;
+            let rows = bench::run(&scenes, |row| {
+                if !json {
+                    eprintln!("bfp bench: {} {} {} done", row.scene, row.tier, row.setting);
+                }
+            })?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                print_bench(&rows);
+            }
+            if let Some(path) = &plot {
+                draw_bench(path, &rows)?;
+                eprintln!("bfp: wrote {}", path.display());
+            }
+        }
     }
     Ok(())
+}
+
+fn print_bench(rows: &[BenchRow]) {
+    println!(
+        "| {:<20} | {:<6} | {:<26} | {:>12} | {:>13} | {:>13} | {:>10} | {:>11} |",
+        "scene",
+        "tier",
+        "setting",
+        "ns/sample",
+        "max rel err",
+        "median rel",
+        "build ms",
+        "err/bound"
+    );
+    println!(
+        "|{:-<22}|{:-<8}|{:-<28}|{:->14}|{:->15}|{:->15}|{:->12}|{:->13}|",
+        "", "", "", "", "", "", "", ""
+    );
+    for r in rows {
+        println!(
+            "| {:<20} | {:<6} | {:<26} | {:>12.1} | {:>13.2e} | {:>13.2e} | {:>10.2} | {:>11.3} |",
+            r.scene,
+            r.tier,
+            r.setting,
+            r.ns_per_sample,
+            r.max_rel_error,
+            r.median_rel_error,
+            r.build_us / 1e3,
+            r.max_error_over_bound
+        );
+    }
+}
+
+fn draw_bench(path: &std::path::Path, rows: &[BenchRow]) -> Result<()> {
+    let colors = [
+        plotters::style::RGBColor(200, 30, 30),
+        plotters::style::RGBColor(30, 90, 200),
+        plotters::style::RGBColor(0, 130, 60),
+        plotters::style::RGBColor(150, 60, 160),
+    ];
+    let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene.as_str()).collect();
+    scenes.dedup();
+    let groups: Vec<plot::Scatter> = scenes
+        .iter()
+        .enumerate()
+        .map(|(i, s)| plot::Scatter {
+            label: s.to_string(),
+            color: colors[i % colors.len()],
+            points: rows
+                .iter()
+                .filter(|r| r.scene == *s)
+                .map(|r| {
+                    (
+                        r.ns_per_sample,
+                        r.max_rel_error.max(1e-16),
+                        format!("{} {}", r.tier, r.setting),
+                    )
+                })
+                .collect(),
+        })
+        .collect();
+    plot::draw_loglog(
+        path,
+        "bfp tiers: cost against accuracy",
+        "time per sample [ns]",
+        "max relative force error",
+        &groups,
+    )
 }
 
 fn print_state(s: &State, pressure: f64, series: bool) {

@@ -159,6 +159,25 @@ pub enum ShootError {
 }
 
 impl ShapeProblem {
+    /// How far a step mesh made at `origin` is from serving `x`: the change
+    /// of R and l, and of the contact edge. A free contact's meridian has a
+    /// boundary layer as wide as Rc at the contact, so there the relative
+    /// change of Rc counts.
+    fn mesh_distance(&self, x: [f64; 3], origin: [f64; 3]) -> f64 {
+        let shape = (x[0] - origin[0]).abs().max((x[1] - origin[1]).abs());
+        let edge = match self.contact {
+            ContactLaw::Fixed { .. } => (x[2] - origin[2]).abs(),
+            ContactLaw::Free => {
+                let (a, b) = (x[2].max(0.0).sqrt(), origin[2].max(0.0).sqrt());
+                (a - b).abs() / a.max(b).max(1e-9)
+            }
+            ContactLaw::Adhesion { .. } => {
+                (x[2] - origin[2]).abs() / x[2].abs().max(origin[2].abs()).max(1e-9)
+            }
+        };
+        shape.max(edge)
+    }
+
     /// Contact radius, contact angle and c = f / (2 pi sigma) for (R, p).
     pub fn boundary(&self, r: f64, p: f64) -> Option<(f64, f64, f64)> {
         if !(r > self.pipette_radius) || !p.is_finite() {
@@ -288,7 +307,11 @@ impl ShapeProblem {
         let required = |s: &Shot| s.area - self.area_required(s.tension);
         for col in [0usize, 2] {
             let mut xp = shot.x;
-            let h = FD_STEP * (1.0 + xp[col].abs());
+            // A free contact's p = Rc^2 can be tiny: step relative to it.
+            let h = match (col, self.contact) {
+                (2, ContactLaw::Free) => FD_STEP * xp[2].abs().max(1e-4),
+                _ => FD_STEP * (1.0 + xp[col].abs()),
+            };
             xp[col] += h;
             let s = self
                 .shoot(xp, tol, Mesh::Replay(mesh), evaluations)
@@ -455,7 +478,7 @@ impl ShapeProblem {
             if !converged {
                 continue;
             }
-            let far = (0..3).any(|i| (x[i] - mesh_origin[i]).abs() > MESH_REACH);
+            let far = self.mesh_distance(x, mesh_origin) > MESH_REACH;
             if far && readapted < 3 {
                 // The mesh was made for another shape: adapt it here and polish.
                 readapted += 1;

@@ -263,6 +263,11 @@ impl Solver {
         self.pressure
     }
 
+    /// The integrator tolerance the solves use.
+    pub fn tolerance(&self) -> f64 {
+        self.tol.rtol
+    }
+
     fn force_unit(&self) -> f64 {
         self.pressure * self.length * self.length
     }
@@ -474,11 +479,11 @@ impl Solver {
             });
         }
         let x_hat = displacement / self.length;
-        let solved = match near {
+        let solved = match self.warm_start(near) {
             Some(s) => self
-                .continue_to(&s.solution, Path::Displacement, x_hat)
-                .or_else(|_| self.continue_to(&self.seed(x_hat), Path::Displacement, x_hat)),
-            None => self.continue_to(&self.seed(x_hat), Path::Displacement, x_hat),
+                .continue_to(s, Path::Displacement, x_hat)
+                .or_else(|_| self.continue_to(&self.zero, Path::Displacement, x_hat)),
+            None => self.continue_to(&self.zero, Path::Displacement, x_hat),
         };
         match solved {
             Ok(sol) => {
@@ -527,14 +532,7 @@ impl Solver {
             });
         }
         let goal = self.zero.shot.extension + deflection / self.length;
-        let seed;
-        let start = match near {
-            Some(s) => &s.solution,
-            None => {
-                seed = self.seed(deflection / self.length);
-                &seed
-            }
-        };
+        let start = self.warm_start(near).unwrap_or(&self.zero);
         let sol = self
             .continue_to(start, Path::Extension, goal)
             .map_err(|e| no_convergence(format!("deflection {deflection:e} m"), e))?;
@@ -542,18 +540,12 @@ impl Solver {
         Ok(self.state(&sol))
     }
 
-    /// Where a cold inverse solve starts. Usually the f = 0 state; but a free
-    /// contact there is a point, and D ~ Rc^2 ln(Rc) makes the deflection a
-    /// singular parameter at Rc = 0: step off it with a force solve first
-    /// (force is regular there), at the force the linear spring predicts.
-    fn seed(&self, deflection_hat: f64) -> Solution {
-        if self.problem.contact != ContactLaw::Free || deflection_hat >= 0.0 {
-            return self.zero.clone();
-        }
-        let k_hat = self.zero_force_geometry().k_eq29() / (self.pressure * self.length);
-        let f_hat = 0.5 * k_hat * deflection_hat;
-        self.continue_to(&self.zero, Path::Force, f_hat)
-            .unwrap_or_else(|_| self.zero.clone())
+    /// A nearby state to continue from, unless it is a free point contact
+    /// (a singular start: see [`Solver::continue_to`]).
+    fn warm_start<'a>(&self, near: Option<&'a State>) -> Option<&'a Solution> {
+        let s = &near?.solution;
+        let point_contact = self.problem.contact == ContactLaw::Free && s.shot.x[2] <= 0.0;
+        (!point_contact).then_some(s)
     }
 
     /// A solution the equations allow but the experiment does not: a free
@@ -821,7 +813,27 @@ impl Solver {
 
     /// Predictor-corrector continuation from `from` to `value` of `path`,
     /// subdividing the way when a corrector fails.
+    ///
+    /// A free contact at f = 0 is a point, where D ~ Rc^2 ln(Rc) makes every
+    /// path but the force singular: from there, step off with a force solve
+    /// first (force is regular, f ~ Rc^2 by Eq. 15), at the force the linear
+    /// spring or Eq. 15 predicts.
     fn continue_to(&self, from: &Solution, path: Path, value: f64) -> Result<Solution, ShootError> {
+        let point_contact = self.problem.contact == ContactLaw::Free && from.shot.x[2] <= 0.0;
+        if point_contact && path != Path::Force {
+            let r = from.shot.x[0];
+            let two_pi_sigma = 2.0 * PI * tension(r, self.problem.pipette_radius);
+            let k_hat = self.zero_force_geometry().k_eq29() / (self.pressure * self.length);
+            let f_hat = match path {
+                Path::ContactParameter => -two_pi_sigma * value / r,
+                Path::Extension => 0.5 * k_hat * (value - from.shot.extension),
+                _ => 0.5 * k_hat * value,
+            };
+            if f_hat < 0.0 {
+                let seed = self.continue_to(from, Path::Force, f_hat)?;
+                return self.continue_to(&seed, path, value);
+            }
+        }
         let mut current = from.clone();
         let mut remaining = value - self.path_value(&current, path);
         let mut step = remaining;
