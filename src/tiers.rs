@@ -280,22 +280,8 @@ impl Table {
             .into_iter()
             .map(|e| e.expect("filled"))
             .collect();
-        let linear_rel = |s: &State| {
-            if s.force == 0.0 {
-                0.0
-            } else {
-                (k_linear * s.deflection - s.force).abs() / s.force.abs()
-            }
-        };
-        let linear_error = (0..nodes.len() - 1)
-            .map(|i| {
-                linear_rel(&nodes[i].state)
-                    .max(linear_rel(&nodes[i + 1].state))
-                    .max(linear_rel(&errors[i].1))
-            })
-            .collect();
         let col = |f: fn(&State) -> f64| nodes.iter().map(|n| f(&n.state)).collect::<Vec<f64>>();
-        Ok(Table {
+        let mut table = Table {
             pressure: solver.pressure(),
             deflection: col(|s| s.deflection),
             force: col(|s| s.force),
@@ -305,14 +291,38 @@ impl Table {
             curvature_radius: col(|s| s.curvature_radius),
             projection_length: col(|s| s.projection_length),
             midpoint_error: errors.iter().map(|e| e.0).collect(),
-            linear_error,
+            linear_error: Vec::new(),
             node_error: EXACT_RELATIVE_ERROR_PER_TOL * solver.tolerance(),
             floor: EXACT_FLOOR_PER_TOL
                 * solver.tolerance()
                 * k_linear
                 * solver.scene().cell.cell_radius,
             build_time: started.elapsed(),
-        })
+        };
+        table.linear_error = table.linear_errors(k_linear);
+        table.build_time = started.elapsed();
+        Ok(table)
+    }
+
+    /// Per interval, a bound on the error of the linear spring relative to
+    /// its own force: the largest (|k dD - f| + table bound) / |k dD| over 17
+    /// points of the interval, f from the table itself, plus 2 %.
+    fn linear_errors(&self, k_linear: f64) -> Vec<f64> {
+        (0..self.deflection.len() - 1)
+            .map(|i| {
+                let (a, b) = (self.deflection[i], self.deflection[i + 1]);
+                (0..=16)
+                    .filter_map(|j| {
+                        let d = a + (b - a) * j as f64 / 16.0;
+                        let v = self.interpolate(d, self.pressure)?;
+                        (d != 0.0).then(|| {
+                            ((k_linear * d - v.force).abs() + v.error_bound) / (k_linear * d).abs()
+                        })
+                    })
+                    .fold(0.0, f64::max)
+                    * 1.02
+            })
+            .collect()
     }
 
     pub fn len(&self) -> usize {
@@ -441,7 +451,8 @@ impl Table {
         })
     }
 
-    /// Bound on the relative error of the linear spring in the interval of dD.
+    /// Bound on the linear spring's error relative to its own force, in the
+    /// interval of dD.
     #[inline]
     fn linear_relative_error(&self, index: usize) -> f64 {
         self.linear_error[index]
@@ -618,15 +629,16 @@ impl Estimator {
                 }
             },
             Tier::Auto => {
+                // |error| <= bound <= budget |f_est| / (1 + budget) keeps the
+                // error within budget of the exact force too.
                 let budget = self.params.error_budget;
+                let meets = |e: &Estimate| e.error_bound * (1.0 + budget) <= budget * e.force.abs();
                 let linear = self.linear(displacement);
-                if linear.error_bound <= budget * linear.force.abs() {
+                if meets(&linear) {
                     return linear;
                 }
                 if let Some(e) = self.table_estimate(displacement) {
-                    if e.error_bound <= budget * e.force.abs()
-                        && e.status != Status::PastForceMaximum
-                    {
+                    if meets(&e) && e.status != Status::PastForceMaximum {
                         return e;
                     }
                 }

@@ -297,3 +297,58 @@ fn area_stretch_at_the_reference_pressure_keeps_the_reference_state() {
     assert!(rel(z2.area, a_ref * (1.0 + z2.tension / p.area_modulus)) < 1e-10);
     assert!(z2.area > z.area);
 }
+
+#[test]
+fn small_pushes_on_a_free_contact_converge_with_the_tolerance() {
+    // The contact is a boundary layer as wide as Rc: tiny pushes must still
+    // resolve it (a step mesh made for another Rc must not be reused).
+    let p = Params {
+        contact: Contact::Free,
+        ..Params::default()
+    };
+    let (coarse, fine) = (solver(&p, 1e-10), solver(&p, 1e-13));
+    for d in [-1e-9, -1e-8, -1e-7] {
+        let a = coarse.solve_displacement(d, None).expect("push").force;
+        let b = fine.solve_displacement(d, None).expect("push").force;
+        assert!(rel(a, b) < 1e-6, "dD = {d:e}: {a:e} vs {b:e}");
+        // Warm-started from a very different push, the same answer.
+        let far = coarse.solve_displacement(-5e-7, None).expect("push");
+        let warm = coarse
+            .solve_displacement(d, Some(&far))
+            .expect("push")
+            .force;
+        assert!(rel(warm, b) < 1e-6, "warm dD = {d:e}: {warm:e} vs {b:e}");
+    }
+}
+
+#[test]
+fn far_warm_starts_stay_on_the_branch() {
+    // Near the end of a pull the family folds back in D: a solve warm-started
+    // from far away must not land on the other branch.
+    let p = Params::default();
+    let s = solver(&p, 1e-10);
+    let end = s.pull_end().expect("the pull branch ends");
+    let far = s.solve_displacement(-1e-6, None).expect("indentation");
+    let mut prev = s.zero_force();
+    let n = 400;
+    for i in 1..=n {
+        let d = 0.995 * end * i as f64 / n as f64;
+        prev = s.solve_displacement(d, Some(&prev)).expect("sweep");
+        if i % 50 == 0 {
+            let cold = s.solve_displacement(d, None).expect("cold");
+            let warm = s.solve_displacement(d, Some(&far)).expect("warm from far");
+            assert!(
+                rel(cold.force, prev.force) < 1e-8,
+                "cold at {d:e}: {:e} vs {:e}",
+                cold.force,
+                prev.force
+            );
+            assert!(
+                rel(warm.force, prev.force) < 1e-8,
+                "warm at {d:e}: {:e} vs {:e}",
+                warm.force,
+                prev.force
+            );
+        }
+    }
+}

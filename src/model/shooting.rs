@@ -156,6 +156,8 @@ pub enum ShootError {
         iterations: usize,
         residual: f64,
     },
+    /// Converged, but onto another branch of the solution family.
+    WrongBranch,
 }
 
 impl ShapeProblem {

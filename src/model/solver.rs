@@ -862,6 +862,15 @@ impl Solver {
                 .problem
                 .solve(target, predicted, self.tol, Some(&current))
                 .or_else(|_| self.problem.solve(target, x0, self.tol, None));
+            // A corrector may converge onto the family's other branch (past
+            // the end of a pull, where D turns back): that is a failure here.
+            let attempt = attempt.and_then(|sol| {
+                if self.on_branch(&sol) || path == Path::ContactParameter {
+                    Ok(sol)
+                } else {
+                    Err(ShootError::WrongBranch)
+                }
+            });
             match attempt {
                 Ok(sol) => {
                     remaining = value - self.path_value(&sol, path);
@@ -888,6 +897,17 @@ impl Solver {
             }
         }
         Err(last_err)
+    }
+
+    /// On the branch that starts at f = 0 and that deflection control
+    /// follows: D grows with psi_c for a glued contact, and falls as the
+    /// contact widens for a free one.
+    fn on_branch(&self, s: &Solution) -> bool {
+        let slope = s.extension_per_parameter();
+        match self.problem.contact {
+            ContactLaw::Fixed { .. } => !(slope < 0.0),
+            ContactLaw::Free | ContactLaw::Adhesion { .. } => !(slope > 0.0),
+        }
     }
 
     fn target(&self, path: Path, value: f64) -> Target {
@@ -970,6 +990,7 @@ fn no_convergence(what: impl Into<String>, e: ShootError) -> ModelError {
                 residual: f64::INFINITY,
             }
         }
+        ShootError::WrongBranch => (0, f64::NAN),
         ShootError::NoConvergence {
             iterations,
             residual,

@@ -1,0 +1,148 @@
+//! The tiers keep their promises: every estimate's error bound holds against
+//! the exact force, the table meets 1e-6 on the example cell up to 0.95 f_max,
+//! a pressure change rescales a constant-area table and rebuilds a K_A one.
+
+use bfp_force::model::{Contact, SolveOptions, Solver};
+use bfp_force::scene::{Params, Tier};
+use bfp_force::tiers::{Estimator, Status, TableOptions};
+
+fn reference(params: &Params, xs: &[f64]) -> Vec<f64> {
+    let s = Solver::new(
+        &params.model_scene(),
+        params.pressure,
+        SolveOptions { tolerance: 1e-12 },
+    )
+    .expect("scene");
+    let mut prev = None;
+    xs.iter()
+        .map(|&x| {
+            let st = s
+                .solve_displacement(x, prev.as_ref())
+                .expect("reference solve");
+            let f = st.force;
+            prev = Some(st);
+            f
+        })
+        .collect()
+}
+
+fn check_bounds(params: &Params, xs: &[f64]) {
+    let want = reference(params, xs);
+    for tier in [Tier::Linear, Tier::Table, Tier::Exact, Tier::Auto] {
+        let mut p = params.clone();
+        p.tier = tier;
+        let mut e = Estimator::new(&p).expect("estimator");
+        for (&x, &f) in xs.iter().zip(&want) {
+            let est = e.estimate(x);
+            assert!(est.valid, "{tier} at {x:e}: {}", est.message);
+            assert!(
+                (est.force - f).abs() <= est.error_bound,
+                "{tier} at {x:e}: error {:e} > bound {:e}",
+                (est.force - f).abs(),
+                est.error_bound
+            );
+            if tier == Tier::Auto {
+                assert!(
+                    (est.force - f).abs() <= p.error_budget * f.abs(),
+                    "auto over budget at {x:e}"
+                );
+            }
+            assert_ne!(
+                est.tier,
+                Tier::Auto,
+                "an estimate names the tier that made it"
+            );
+        }
+    }
+}
+
+#[test]
+fn bounds_hold_on_the_example_pull() {
+    let p = Params::default();
+    let s = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).expect("scene");
+    let fold = s.force_limit().expect("f_max").state.deflection;
+    let xs: Vec<f64> = (1..=120)
+        .map(|i| -0.5e-6 + (fold + 0.5e-6) * i as f64 / 120.0)
+        .collect();
+    check_bounds(&p, &xs);
+}
+
+#[test]
+fn bounds_hold_on_a_cantilever_push_with_area_stretch() {
+    let p = Params {
+        contact: Contact::Free,
+        area_modulus: 0.5,
+        series_stiffness: 7.1e-3,
+        ..Params::default()
+    };
+    let s = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).expect("scene");
+    let limit = s.push_limit().expect("push limit").state.displacement;
+    let xs: Vec<f64> = (1..=80).map(|i| 0.99 * limit * i as f64 / 80.0).collect();
+    check_bounds(&p, &xs);
+}
+
+#[test]
+fn table_meets_1e_6_up_to_095_fmax() {
+    let p = Params {
+        tier: Tier::Table,
+        ..Params::default()
+    };
+    let mut e = Estimator::new(&p).expect("estimator");
+    let s = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).expect("scene");
+    let to = s
+        .solve_force(0.95 * s.force_limit().expect("f_max").state.force)
+        .expect("0.95 f_max");
+    let xs: Vec<f64> = (1..=400)
+        .map(|i| to.deflection * i as f64 / 400.0)
+        .collect();
+    let want = reference(&p, &xs);
+    let worst = xs
+        .iter()
+        .zip(&want)
+        .map(|(&x, &f)| (e.estimate(x).force - f).abs() / f.abs())
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-6, "table max relative error {worst:e}");
+}
+
+#[test]
+fn pressure_change_rescales_constant_area_and_rebuilds_area_stretch() {
+    for area_modulus in [0.0, 0.5] {
+        let p = Params {
+            tier: Tier::Table,
+            area_modulus,
+            ..Params::default()
+        };
+        let mut e = Estimator::with_options(&p, TableOptions::default(), SolveOptions::default())
+            .expect("estimator");
+        let dp = 3.0 * p.pressure;
+        e.set_pressure(dp).expect("new pressure");
+        let q = Params {
+            pressure: dp,
+            ..p.clone()
+        };
+        let want = reference(&q, &[2e-7, 8e-7])[1];
+        let got = e.estimate(8e-7);
+        assert_eq!(got.tier, Tier::Table);
+        assert!(
+            (got.force - want).abs() <= got.error_bound,
+            "K_A {area_modulus}: {:e} vs {want:e}",
+            got.force
+        );
+        assert_eq!(got.pressure, dp);
+    }
+}
+
+#[test]
+fn past_the_fold_is_flagged_and_beyond_the_branch_is_no_solution() {
+    let mut e = Estimator::new(&Params {
+        tier: Tier::Exact,
+        ..Params::default()
+    })
+    .expect("estimator");
+    let end = e.solver().pull_end().expect("branch end");
+    let fold = e.solver().force_limit().expect("f_max").state.deflection;
+    let past = e.estimate(0.5 * (fold + end));
+    assert!(past.valid && past.status == Status::PastForceMaximum && past.stiffness < 0.0);
+    let beyond = e.estimate(1.01 * end);
+    assert!(!beyond.valid && beyond.status == Status::NoSolution && beyond.force.is_nan());
+}
