@@ -219,6 +219,8 @@ pub fn draw_loglog(
                 .configure_mesh()
                 .x_desc(x_label)
                 .y_desc(y_label)
+                .x_label_formatter(&|v| format!("{v:.0e}"))
+                .y_label_formatter(&|v| format!("{v:.0e}"))
                 .label_style(("sans-serif", 14))
                 .draw()
                 .map_err(err)?;

@@ -477,15 +477,29 @@ fn draw_curve(
             ),
         ],
     };
-    let contact = Panel {
-        x_label: "deflection dD [nm]".into(),
-        y_label: "contact radius Rc [um]".into(),
-        series: vec![line(
-            "contact radius",
-            plotters::style::RGBColor(0, 120, 60),
-            false,
-            rows.iter().map(|r| r.state.contact_radius * 1e6).collect(),
-        )],
+    // A glued contact keeps its radius: show how its angle turns instead.
+    let contact = if params.contact == bfp_force::model::Contact::Fixed {
+        Panel {
+            x_label: "deflection dD [nm]".into(),
+            y_label: "contact angle psi_c [deg]".into(),
+            series: vec![line(
+                "contact angle (f_max near 90 deg)",
+                plotters::style::RGBColor(0, 120, 60),
+                false,
+                rows.iter().map(|r| r.state.contact_angle.to_degrees()).collect(),
+            )],
+        }
+    } else {
+        Panel {
+            x_label: "deflection dD [nm]".into(),
+            y_label: "contact radius Rc [um]".into(),
+            series: vec![line(
+                "contact radius",
+                plotters::style::RGBColor(0, 120, 60),
+                false,
+                rows.iter().map(|r| r.state.contact_radius * 1e6).collect(),
+            )],
+        }
     };
     let title = format!(
         "{} contact, R0 {} um, Rp {} um, Rc {} um, dp {:.3} cmH2O",
