@@ -8,7 +8,8 @@
 #   RMW_IMPLEMENTATION              rmw_fastrtps_cpp (unless set)
 #   FASTDDS_DEFAULT_PROFILES_FILE   scripts/fastdds-profile.xml (unless set):
 #                                   100 ms writer heartbeat
-#   BFP_NETNS                       1 (a nested netns-run.sh reuses the namespace)
+#   BFP_NETNS                       the namespace id (a nested netns-run.sh
+#                                   reuses the namespace)
 # Loopback is brought up with multicast on and a 224.0.0.0/4 route, so both
 # multicast and unicast discovery work inside.
 #
@@ -49,8 +50,10 @@ export ROS_DISTRO="${ROS_DISTRO:-kilted}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export FASTDDS_DEFAULT_PROFILES_FILE="${FASTDDS_DEFAULT_PROFILES_FILE:-$here/fastdds-profile.xml}"
 
-# Already in a namespace made by this script: just run.
-if [ "${BFP_NETNS:-}" = 1 ] && [ "$new" = 0 ] && [ "${_BFP_NETNS_SETUP:-}" != 1 ]; then
+# Already in a namespace made by this script: just run. BFP_NETNS holds the
+# namespace's id, so a stale or copied variable outside it does not count.
+if [ "$new" = 0 ] && [ "${_BFP_NETNS_SETUP:-}" != 1 ] && [ -n "${BFP_NETNS:-}" ] &&
+   [ "$BFP_NETNS" = "$(readlink /proc/self/ns/net 2>/dev/null)" ]; then
   exec "$@"
 fi
 
@@ -64,7 +67,7 @@ if [ "${_BFP_NETNS_SETUP:-}" != 1 ]; then
   userns=()
   [ "$(id -u)" = 0 ] || userns=(--user --map-root-user)
   export _BFP_NETNS_SETUP=1
-  exec unshare "${userns[@]}" --net -- "$0" -- "$@"
+  exec unshare "${userns[@]}" --net -- "$here/$(basename "${BASH_SOURCE[0]}")" -- "$@"
 fi
 
 # Inside the new namespace: loopback only.
@@ -77,5 +80,6 @@ if ip -o link show | grep -qv ': lo:'; then
   ip -o link show >&2
   exit 1
 fi
-export BFP_NETNS=1
+BFP_NETNS="$(readlink /proc/self/ns/net)"
+export BFP_NETNS
 exec "$@"

@@ -366,7 +366,7 @@ struct Walker<'a> {
 
 impl<'a> Walker<'a> {
     fn align(&mut self, n: usize) {
-        while self.pos % n != 0 {
+        while !self.pos.is_multiple_of(n) {
             assert_eq!(
                 self.b[self.pos], 0,
                 "padding byte at {} is not zero",
