@@ -12,6 +12,8 @@ pub mod curve;
 pub mod model;
 pub mod plot;
 #[cfg(feature = "ros")]
+pub mod record;
+#[cfg(feature = "ros")]
 pub mod ros;
 pub mod scene;
 pub mod tiers;

@@ -1,0 +1,552 @@
+//! Recording to MCAP files laid out as rosbag2 writes them, and reading them
+//! back for offline re-analysis.
+//!
+//! Layout (the rosbag2 MCAP storage plugin's): header profile `ros2`;
+//! schemas `pkg/msg/Type` in `ros2msg` encoding with every dependency
+//! ([`crate::ros::msgs::schema_text`]); channels in `cdr` encoding with the
+//! `offered_qos_profiles` metadata key; payloads are CDR with the 4-byte
+//! encapsulation header; log time = receipt time, publish time = the
+//! header stamp. Chunks are zstd-compressed.
+//!
+//! Writing happens on a thread of its own behind a bounded channel: the
+//! caller's hot path only serialises and `try_send`s. A full channel drops the
+//! message and counts it ([`Recorder::dropped`]), never silently. The writer
+//! closes a chunk (and hands it to the kernel) at least every
+//! `flush_interval` and whenever it reaches `chunk_size`, so a SIGKILL loses
+//! at most the messages of that interval (plus those still queued), never
+//! what was flushed.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crate::ros::msgs::{schema_text, to_cdr, RosMessage};
+
+/// Metadata record name under which the node stores its scene.
+pub const SCENE_METADATA: &str = "bfp_force.scene";
+/// Key of the params YAML inside [`SCENE_METADATA`].
+pub const SCENE_PARAMS_KEY: &str = "params_yaml";
+
+/// Why recording or reading failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: not a readable MCAP file: {message}")]
+    Mcap { path: PathBuf, message: String },
+    #[error("recording: {0}")]
+    Writer(String),
+    #[error("no schema text for type {0}")]
+    UnknownType(String),
+    #[error("serialising a {type_name}: {message}")]
+    Serialise {
+        type_name: &'static str,
+        message: String,
+    },
+}
+
+/// QoS a channel was offered with, for the `offered_qos_profiles` key.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OfferedQos {
+    /// Reliable, volatile, keep last `depth`.
+    Reliable { depth: u32 },
+    /// Reliable, transient local, keep last `depth` (latched: Stiffness).
+    TransientLocal { depth: u32 },
+    /// Best effort, volatile, keep last `depth`.
+    BestEffort { depth: u32 },
+}
+
+impl OfferedQos {
+    /// One profile in the YAML rosbag2 writes (rmw enum values as integers:
+    /// history 1 = keep last; reliability 1 = reliable, 2 = best effort;
+    /// durability 1 = transient local, 2 = volatile; liveliness 1 =
+    /// automatic; zero durations = unspecified).
+    pub fn yaml(self) -> String {
+        let (depth, reliability, durability) = match self {
+            OfferedQos::Reliable { depth } => (depth, 1, 2),
+            OfferedQos::TransientLocal { depth } => (depth, 1, 1),
+            OfferedQos::BestEffort { depth } => (depth, 2, 2),
+        };
+        format!(
+            "- history: 1\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  \
+             deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: 1\n  \
+             liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false\n"
+        )
+    }
+}
+
+/// Tuning of a recording.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RecorderOptions {
+    /// Messages the channel to the writer thread holds.
+    pub capacity: usize,
+    /// Uncompressed bytes after which a chunk is closed.
+    pub chunk_size: u64,
+    /// Longest time a message waits in an open chunk.
+    pub flush_interval: Duration,
+    /// zstd level.
+    pub compression_level: u32,
+}
+
+impl Default for RecorderOptions {
+    fn default() -> Self {
+        RecorderOptions {
+            capacity: 65_536,
+            chunk_size: 1 << 20,
+            flush_interval: Duration::from_millis(250),
+            compression_level: 3,
+        }
+    }
+}
+
+/// A channel of a recording, as [`Recorder::add_topic`] returns it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct ChannelId(u16);
+
+enum Command {
+    Channel {
+        id: u16,
+        topic: String,
+        type_name: &'static str,
+        schema: String,
+        qos: String,
+    },
+    Message {
+        channel: u16,
+        log_time: u64,
+        publish_time: u64,
+        payload: Vec<u8>,
+    },
+    Metadata {
+        name: String,
+        entries: BTreeMap<String, String>,
+    },
+    Finish,
+}
+
+/// What a finished recording holds.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RecordSummary {
+    pub path: PathBuf,
+    pub messages: u64,
+    pub dropped: u64,
+    pub chunks_flushed: u64,
+    pub per_topic: BTreeMap<String, u64>,
+}
+
+/// An open recording (see the module doc).
+pub struct Recorder {
+    path: PathBuf,
+    tx: SyncSender<Command>,
+    dropped: Arc<AtomicU64>,
+    accepted: Arc<AtomicU64>,
+    next_channel: u16,
+    topics: HashMap<String, u16>,
+    thread: Option<JoinHandle<Result<RecordSummary, RecordError>>>,
+}
+
+impl Recorder {
+    /// Creates (truncates) `path` and starts the writer thread.
+    pub fn create(path: &Path, options: RecorderOptions) -> Result<Recorder, RecordError> {
+        let file = File::create(path).map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let writer = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library(concat!("bfp_force ", env!("CARGO_PKG_VERSION")))
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(options.compression_level)
+            .chunk_size(Some(options.chunk_size))
+            .create(BufWriter::new(file))
+            .map_err(|e| RecordError::Mcap {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        let (tx, rx) = mpsc::sync_channel(options.capacity.max(1));
+        let dropped = Arc::new(AtomicU64::new(0));
+        let owned = path.to_path_buf();
+        let dropped_in_thread = dropped.clone();
+        let thread = std::thread::Builder::new()
+            .name("bfp-recorder".into())
+            .spawn(move || write_loop(owned, writer, rx, options, dropped_in_thread))
+            .map_err(|e| RecordError::Writer(format!("cannot start the writer thread: {e}")))?;
+        Ok(Recorder {
+            path: path.to_path_buf(),
+            tx,
+            dropped,
+            accepted: Arc::new(AtomicU64::new(0)),
+            next_channel: 1,
+            topics: HashMap::new(),
+            thread: Some(thread),
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Registers a topic of type `M` (fully qualified name, e.g. `/rig1/force/estimate`).
+    pub fn add_topic<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: OfferedQos,
+    ) -> Result<ChannelId, RecordError> {
+        self.add_topic_raw(topic, M::TYPE_NAME, qos)
+    }
+
+    /// As [`Recorder::add_topic`], with the type given by name.
+    pub fn add_topic_raw(
+        &mut self,
+        topic: &str,
+        type_name: &'static str,
+        qos: OfferedQos,
+    ) -> Result<ChannelId, RecordError> {
+        if let Some(&id) = self.topics.get(topic) {
+            return Ok(ChannelId(id));
+        }
+        let schema =
+            schema_text(type_name).ok_or_else(|| RecordError::UnknownType(type_name.into()))?;
+        let id = self.next_channel;
+        self.next_channel += 1;
+        // Registration must not be lost: block until the writer takes it.
+        self.tx
+            .send(Command::Channel {
+                id,
+                topic: topic.to_string(),
+                type_name,
+                schema,
+                qos: qos.yaml(),
+            })
+            .map_err(|_| RecordError::Writer("the writer thread has stopped".into()))?;
+        self.topics.insert(topic.to_string(), id);
+        Ok(ChannelId(id))
+    }
+
+    /// Queues one CDR payload (with its encapsulation header). Returns false,
+    /// and counts it, when the queue is full or the writer has stopped.
+    pub fn record_payload(
+        &self,
+        channel: ChannelId,
+        log_time: u64,
+        publish_time: u64,
+        payload: Vec<u8>,
+    ) -> bool {
+        match self.tx.try_send(Command::Message {
+            channel: channel.0,
+            log_time,
+            publish_time,
+            payload,
+        }) {
+            Ok(()) => {
+                self.accepted.fetch_add(1, Ordering::Relaxed);
+                true
+            }
+            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                self.dropped.fetch_add(1, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+
+    /// Serialises `message` to CDR and queues it.
+    pub fn record<M: RosMessage + serde::Serialize>(
+        &self,
+        channel: ChannelId,
+        log_time: u64,
+        publish_time: u64,
+        message: &M,
+    ) -> Result<bool, RecordError> {
+        let payload = to_cdr(message).map_err(|e| RecordError::Serialise {
+            type_name: M::TYPE_NAME,
+            message: e.to_string(),
+        })?;
+        Ok(self.record_payload(channel, log_time, publish_time, payload))
+    }
+
+    /// Writes a metadata record (the scene, say); blocks until queued.
+    pub fn metadata(
+        &self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), RecordError> {
+        self.tx
+            .send(Command::Metadata {
+                name: name.to_string(),
+                entries,
+            })
+            .map_err(|_| RecordError::Writer("the writer thread has stopped".into()))
+    }
+
+    /// Messages dropped because the queue was full.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+
+    /// Messages queued for writing.
+    pub fn accepted(&self) -> u64 {
+        self.accepted.load(Ordering::Relaxed)
+    }
+
+    /// Writes what is queued, the summary section and the footer, and closes the file.
+    pub fn finish(mut self) -> Result<RecordSummary, RecordError> {
+        self.finish_inner()
+    }
+
+    fn finish_inner(&mut self) -> Result<RecordSummary, RecordError> {
+        let Some(thread) = self.thread.take() else {
+            return Err(RecordError::Writer("already finished".into()));
+        };
+        let _ = self.tx.send(Command::Finish);
+        thread
+            .join()
+            .map_err(|_| RecordError::Writer("the writer thread panicked".into()))?
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        if self.thread.is_some() {
+            if let Err(e) = self.finish_inner() {
+                tracing::error!("finishing the recording {}: {e}", self.path.display());
+            }
+        }
+    }
+}
+
+/// The writer thread's state.
+struct Sink {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    sequences: HashMap<u16, u32>,
+    topic_names: HashMap<u16, String>,
+    summary: RecordSummary,
+}
+
+impl Sink {
+    fn error(&self, e: mcap::McapError) -> RecordError {
+        RecordError::Mcap {
+            path: self.path.clone(),
+            message: e.to_string(),
+        }
+    }
+
+    fn channel(
+        &mut self,
+        id: u16,
+        topic: String,
+        type_name: &str,
+        schema: &str,
+        qos: String,
+    ) -> Result<(), RecordError> {
+        let schema_id = self
+            .writer
+            .add_schema(type_name, "ros2msg", schema.as_bytes())
+            .map_err(|e| self.error(e))?;
+        let metadata = BTreeMap::from([("offered_qos_profiles".to_string(), qos)]);
+        self.writer
+            .add_channel_with_id(id, schema_id, &topic, "cdr", &metadata)
+            .map_err(|e| self.error(e))?;
+        self.topic_names.insert(id, topic);
+        Ok(())
+    }
+
+    fn message(
+        &mut self,
+        channel: u16,
+        log_time: u64,
+        publish_time: u64,
+        payload: &[u8],
+    ) -> Result<(), RecordError> {
+        let sequence = self.sequences.entry(channel).or_insert(0);
+        *sequence = sequence.wrapping_add(1);
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: *sequence,
+            log_time,
+            publish_time,
+        };
+        self.writer
+            .write_to_known_channel(&header, payload)
+            .map_err(|e| self.error(e))?;
+        self.summary.messages += 1;
+        if let Some(t) = self.topic_names.get(&channel) {
+            *self.summary.per_topic.entry(t.clone()).or_insert(0) += 1;
+        }
+        Ok(())
+    }
+}
+
+fn write_loop(
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    rx: Receiver<Command>,
+    options: RecorderOptions,
+    dropped: Arc<AtomicU64>,
+) -> Result<RecordSummary, RecordError> {
+    let mut sink = Sink {
+        summary: RecordSummary {
+            path: path.clone(),
+            ..RecordSummary::default()
+        },
+        path,
+        writer,
+        sequences: HashMap::new(),
+        topic_names: HashMap::new(),
+    };
+    let mut last_flush = Instant::now();
+    let mut unflushed = 0u64;
+    loop {
+        let wait = options.flush_interval.saturating_sub(last_flush.elapsed());
+        let command = match rx.recv_timeout(wait) {
+            Ok(c) => Some(c),
+            Err(RecvTimeoutError::Timeout) => None,
+            Err(RecvTimeoutError::Disconnected) => Some(Command::Finish),
+        };
+        match command {
+            Some(Command::Channel {
+                id,
+                topic,
+                type_name,
+                schema,
+                qos,
+            }) => sink.channel(id, topic, type_name, &schema, qos)?,
+            Some(Command::Message {
+                channel,
+                log_time,
+                publish_time,
+                payload,
+            }) => {
+                sink.message(channel, log_time, publish_time, &payload)?;
+                unflushed += 1;
+            }
+            Some(Command::Metadata { name, entries }) => {
+                let record = mcap::records::Metadata {
+                    name,
+                    metadata: entries,
+                };
+                sink.writer
+                    .write_metadata(&record)
+                    .map_err(|e| sink.error(e))?;
+            }
+            Some(Command::Finish) => {
+                // Take what is still queued, then close the file properly.
+                while let Ok(c) = rx.try_recv() {
+                    if let Command::Message {
+                        channel,
+                        log_time,
+                        publish_time,
+                        payload,
+                    } = c
+                    {
+                        sink.message(channel, log_time, publish_time, &payload)?;
+                    }
+                }
+                sink.writer.finish().map_err(|e| sink.error(e))?;
+                sink.summary.dropped = dropped.load(Ordering::Relaxed);
+                return Ok(sink.summary);
+            }
+            None => {}
+        }
+        if last_flush.elapsed() >= options.flush_interval {
+            if unflushed > 0 {
+                sink.writer.flush().map_err(|e| sink.error(e))?;
+                sink.summary.chunks_flushed += 1;
+                unflushed = 0;
+            }
+            last_flush = Instant::now();
+        }
+    }
+}
+
+/// One message read from a bag.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BagMessage {
+    pub topic: String,
+    /// Schema name, `pkg/msg/Type`.
+    pub type_name: String,
+    pub log_time: u64,
+    pub publish_time: u64,
+    /// CDR payload with its encapsulation header.
+    pub data: Vec<u8>,
+}
+
+/// The messages and metadata of an MCAP file, in file order.
+#[derive(Clone, Debug, Default)]
+pub struct Bag {
+    pub messages: Vec<BagMessage>,
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+}
+
+impl Bag {
+    /// Reads a whole MCAP file (rosbag2's or the node's). Truncated or
+    /// corrupt files are an error naming what went wrong.
+    pub fn read(path: &Path) -> Result<Bag, RecordError> {
+        let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let bad = |message: String| RecordError::Mcap {
+            path: path.to_path_buf(),
+            message,
+        };
+        if bytes.len() < 8 || &bytes[..8] != b"\x89MCAP0\r\n" {
+            return Err(bad("no MCAP magic at the start".into()));
+        }
+        let mut bag = Bag::default();
+        let mut schemas: HashMap<u16, String> = HashMap::new();
+        let mut channels: HashMap<u16, (String, u16)> = HashMap::new();
+        let reader = mcap::read::ChunkFlattener::new(&bytes).map_err(|e| bad(e.to_string()))?;
+        let mut saw_footer = false;
+        for record in reader {
+            let record = record.map_err(|e| bad(format!("{e} (truncated or corrupt; a recording killed before it finished is readable up to its last flushed chunk with a streaming reader)")))?;
+            use mcap::records::Record;
+            match record {
+                Record::Schema { header, .. } => {
+                    schemas.insert(header.id, header.name.clone());
+                }
+                Record::Channel(c) => {
+                    channels.insert(c.id, (c.topic.clone(), c.schema_id));
+                }
+                Record::Message { header, data } => {
+                    let (topic, schema_id) = channels.get(&header.channel_id).ok_or_else(|| {
+                        bad(format!("message on unknown channel {}", header.channel_id))
+                    })?;
+                    bag.messages.push(BagMessage {
+                        topic: topic.clone(),
+                        type_name: schemas.get(schema_id).cloned().unwrap_or_default(),
+                        log_time: header.log_time,
+                        publish_time: header.publish_time,
+                        data: data.into_owned(),
+                    });
+                }
+                Record::Metadata(m) => {
+                    bag.metadata.insert(m.name.clone(), m.metadata.clone());
+                }
+                Record::Footer(_) => saw_footer = true,
+                _ => {}
+            }
+        }
+        if !saw_footer {
+            return Err(bad("no footer: the file is truncated".into()));
+        }
+        Ok(bag)
+    }
+
+    /// The params YAML the node stored, if any.
+    pub fn scene_yaml(&self) -> Option<&str> {
+        self.metadata
+            .get(SCENE_METADATA)
+            .and_then(|m| m.get(SCENE_PARAMS_KEY))
+            .map(String::as_str)
+    }
+}
