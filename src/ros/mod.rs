@@ -2,3 +2,4 @@
 //! topics, parameters and service on ros2-client + RustDDS.
 
 pub mod msgs;
+pub mod pipeline;

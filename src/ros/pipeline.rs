@@ -1,0 +1,363 @@
+//! The node's per-sample path, without DDS: message in -> displacement ->
+//! deflection -> tier -> estimate -> message out. The live node and
+//! `bfp analyze` both run it, so a recording re-analysed with the same
+//! parameters reproduces what the node published.
+
+use crate::model::ModelError;
+use crate::ros::msgs::{
+    DiagnosticStatus, FluidPressure, ForceEstimate, Header, JointState, KeyValue, Stiffness,
+    Vector3, Wrench, WrenchStamped,
+};
+use crate::scene::Params;
+use crate::tiers::{Estimate, Estimator, Status};
+
+/// What a pressure message did.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PressureUpdate {
+    /// Within `pressure_tolerance` of the pressure in use: nothing changes.
+    Unchanged,
+    /// The model moved to the new pressure: publish this calibration.
+    Recomputed(Stiffness),
+    /// Unusable (NaN, infinite, not positive after the offset): the model
+    /// keeps the pressure it had; the reason says why.
+    Rejected(String),
+}
+
+/// Counters for diagnostics.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Counters {
+    pub samples: u64,
+    pub invalid: u64,
+    pub bad_input: u64,
+    pub no_solution: u64,
+    pub fallback: u64,
+    pub past_force_maximum: u64,
+    pub rejected_pressures: u64,
+}
+
+/// One piezo sample's outputs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outputs {
+    pub estimate: ForceEstimate,
+    /// The WrenchStamped mirror, only for valid estimates.
+    pub wrench: Option<WrenchStamped>,
+}
+
+/// The node's state between messages.
+pub struct Pipeline {
+    estimator: Estimator,
+    /// A pressure message has been accepted.
+    pressure_seen: bool,
+    /// The last measured suction (Pa), accepted or within tolerance.
+    latest_pressure: f64,
+    counters: Counters,
+    last_status: Status,
+    last_message: String,
+    last_pressure_problem: Option<String>,
+}
+
+impl Pipeline {
+    pub fn new(params: &Params) -> Result<Pipeline, ModelError> {
+        Ok(Pipeline {
+            estimator: Estimator::new(params)?,
+            pressure_seen: false,
+            latest_pressure: params.pressure,
+            counters: Counters::default(),
+            last_status: Status::Ok,
+            last_message: String::new(),
+            last_pressure_problem: None,
+        })
+    }
+
+    pub fn params(&self) -> &Params {
+        self.estimator.params()
+    }
+
+    pub fn estimator(&self) -> &Estimator {
+        &self.estimator
+    }
+
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    pub fn pressure_seen(&self) -> bool {
+        self.pressure_seen
+    }
+
+    /// The suction the model uses now (Pa).
+    pub fn pressure(&self) -> f64 {
+        self.estimator.pressure()
+    }
+
+    /// New parameters (validated by [`Params::set`]): the model is rebuilt at
+    /// the pressure in use. On error the old model stays.
+    pub fn set_params(&mut self, params: &Params) -> Result<Stiffness, ModelError> {
+        let mut p = params.clone();
+        if self.pressure_seen {
+            p.pressure = self.estimator.pressure();
+        }
+        let estimator = Estimator::new(&p)?;
+        self.estimator = estimator;
+        self.stiffness_now()
+    }
+
+    /// The calibration at the pressure in use.
+    pub fn stiffness_now(&self) -> Result<Stiffness, ModelError> {
+        stiffness_message(&self.estimator.stiffness()?)
+    }
+
+    /// The calibration at `pressure` (Pa), or at the latest measured one
+    /// for 0 or NaN, as the recompute_stiffness service asks. A K_A scene's
+    /// f = 0 state is solved anew at that pressure.
+    pub fn stiffness_at(&self, pressure: f64) -> Result<Stiffness, ModelError> {
+        let dp = if pressure == 0.0 || pressure.is_nan() {
+            self.latest_pressure
+        } else {
+            pressure
+        };
+        if dp == self.estimator.pressure() {
+            return self.stiffness_now();
+        }
+        let solver = crate::model::Solver::new(
+            &self.params().model_scene(),
+            dp,
+            crate::model::SolveOptions {
+                tolerance: self.estimator.solver().tolerance(),
+            },
+        )?;
+        stiffness_message(&solver.stiffness_report()?)
+    }
+
+    /// A FluidPressure message: suction = fluid_pressure - pressure_offset.
+    pub fn on_pressure(&mut self, msg: &FluidPressure) -> PressureUpdate {
+        let dp = msg.fluid_pressure - self.params().pressure_offset;
+        if !(dp.is_finite() && dp > 0.0) {
+            self.counters.rejected_pressures += 1;
+            let why = format!(
+                "pressure message rejected: fluid_pressure {} Pa - pressure_offset {} Pa = {dp} Pa is not a positive suction",
+                msg.fluid_pressure,
+                self.params().pressure_offset
+            );
+            self.last_pressure_problem = Some(why.clone());
+            return PressureUpdate::Rejected(why);
+        }
+        self.last_pressure_problem = None;
+        self.latest_pressure = dp;
+        let current = self.estimator.pressure();
+        let first = !self.pressure_seen;
+        self.pressure_seen = true;
+        if !first && (dp - current).abs() <= self.params().pressure_tolerance * current {
+            return PressureUpdate::Unchanged;
+        }
+        if dp == current {
+            return match self.stiffness_now() {
+                Ok(s) => PressureUpdate::Recomputed(s),
+                Err(e) => PressureUpdate::Rejected(e.to_string()),
+            };
+        }
+        match self.estimator.set_pressure(dp) {
+            Ok(()) => match self.stiffness_now() {
+                Ok(s) => PressureUpdate::Recomputed(s),
+                Err(e) => PressureUpdate::Rejected(e.to_string()),
+            },
+            Err(e) => {
+                self.counters.rejected_pressures += 1;
+                let why = format!("pressure {dp} Pa: {e}");
+                self.last_pressure_problem = Some(why.clone());
+                PressureUpdate::Rejected(why)
+            }
+        }
+    }
+
+    /// A JointState sample: the estimate (always) and its wrench (if valid).
+    pub fn on_piezo(&mut self, msg: &JointState) -> Outputs {
+        let header = msg.header.clone();
+        let params = self.params();
+        let position = if params.piezo_joint.is_empty() {
+            msg.position
+                .first()
+                .copied()
+                .ok_or_else(|| "JointState has no positions".to_string())
+        } else {
+            match msg.name.iter().position(|n| n == &params.piezo_joint) {
+                Some(i) => msg.position.get(i).copied().ok_or_else(|| {
+                    format!(
+                        "JointState names {:?} but has no position for it",
+                        params.piezo_joint
+                    )
+                }),
+                None => Err(format!(
+                    "JointState has no joint {:?} (names: {:?})",
+                    params.piezo_joint, msg.name
+                )),
+            }
+        };
+        let estimate = match position {
+            Ok(x) if x.is_finite() => {
+                let displacement = params.piezo_sign * (x - params.piezo_zero);
+                let mut e = self.estimator.estimate(displacement);
+                if !self.pressure_seen && e.valid && e.status == Status::Ok {
+                    e.status = Status::NoPressureYet;
+                    e.message = format!(
+                        "no pressure message yet: using the parameter pressure = {} Pa",
+                        e.pressure
+                    );
+                }
+                e
+            }
+            Ok(x) => self.bad_input(format!("piezo position {x} is not finite")),
+            Err(why) => self.bad_input(why),
+        };
+        self.count(&estimate);
+        let wrench = estimate.valid.then(|| WrenchStamped {
+            header: header.clone(),
+            wrench: Wrench {
+                force: Vector3 {
+                    x: 0.0,
+                    y: 0.0,
+                    z: estimate.force,
+                },
+                torque: Vector3::default(),
+            },
+        });
+        Outputs {
+            estimate: estimate_message(header, &estimate),
+            wrench,
+        }
+    }
+
+    fn bad_input(&self, why: String) -> Estimate {
+        let mut e = self.estimator_invalid(why);
+        e.status = Status::BadInput;
+        e
+    }
+
+    fn estimator_invalid(&self, why: String) -> Estimate {
+        Estimate {
+            displacement: f64::NAN,
+            deflection: f64::NAN,
+            force: f64::NAN,
+            contact_radius: f64::NAN,
+            stiffness: f64::NAN,
+            tension: f64::NAN,
+            curvature_radius: f64::NAN,
+            projection_length: f64::NAN,
+            pressure: self.estimator.pressure(),
+            tier: self.params().tier,
+            error_bound: f64::NAN,
+            valid: false,
+            status: Status::BadInput,
+            message: why,
+        }
+    }
+
+    fn count(&mut self, e: &Estimate) {
+        let c = &mut self.counters;
+        c.samples += 1;
+        if !e.valid {
+            c.invalid += 1;
+        }
+        match e.status {
+            Status::BadInput => c.bad_input += 1,
+            Status::NoSolution => c.no_solution += 1,
+            Status::TierFallback => c.fallback += 1,
+            Status::PastForceMaximum => c.past_force_maximum += 1,
+            Status::Ok | Status::NoPressureYet => {}
+        }
+        self.last_status = e.status;
+        self.last_message.clone_from(&e.message);
+    }
+
+    /// The node's health for /diagnostics: ERROR for no solution or bad
+    /// input in the last sample or a rejected pressure, WARN for no pressure
+    /// yet, past the force maximum or a tier fallback, OK otherwise.
+    pub fn health(&self, name: &str) -> DiagnosticStatus {
+        let (level, message) = if let Some(p) = &self.last_pressure_problem {
+            (DiagnosticStatus::ERROR, p.clone())
+        } else {
+            match self.last_status {
+                Status::BadInput => (
+                    DiagnosticStatus::ERROR,
+                    format!("bad input: {}", self.last_message),
+                ),
+                Status::NoSolution => (
+                    DiagnosticStatus::ERROR,
+                    format!("no solution: {}", self.last_message),
+                ),
+                Status::PastForceMaximum => {
+                    (DiagnosticStatus::WARN, "past the force maximum".to_string())
+                }
+                Status::TierFallback => (
+                    DiagnosticStatus::WARN,
+                    format!("tier fell back: {}", self.last_message),
+                ),
+                _ if !self.pressure_seen => (
+                    DiagnosticStatus::WARN,
+                    format!(
+                        "no pressure message yet: using pressure = {} Pa",
+                        self.estimator.pressure()
+                    ),
+                ),
+                _ => (DiagnosticStatus::OK, "estimating".to_string()),
+            }
+        };
+        let c = &self.counters;
+        let p = self.params();
+        DiagnosticStatus {
+            level,
+            name: name.to_string(),
+            message,
+            hardware_id: String::new(),
+            values: vec![
+                KeyValue::new("pressure_pa", self.estimator.pressure()),
+                KeyValue::new("pressure_seen", self.pressure_seen),
+                KeyValue::new("tier", p.tier),
+                KeyValue::new("contact", p.contact.as_str()),
+                KeyValue::new("samples", c.samples),
+                KeyValue::new("invalid", c.invalid),
+                KeyValue::new("bad_input", c.bad_input),
+                KeyValue::new("no_solution", c.no_solution),
+                KeyValue::new("tier_fallback", c.fallback),
+                KeyValue::new("past_force_maximum", c.past_force_maximum),
+                KeyValue::new("rejected_pressures", c.rejected_pressures),
+            ],
+        }
+    }
+}
+
+/// The ForceEstimate message of an estimate, stamped with the input's header.
+pub fn estimate_message(header: Header, e: &Estimate) -> ForceEstimate {
+    ForceEstimate {
+        header,
+        deflection: e.deflection,
+        force: e.force,
+        contact_radius: e.contact_radius,
+        stiffness: e.stiffness,
+        tension: e.tension,
+        curvature_radius: e.curvature_radius,
+        projection_length: e.projection_length,
+        pressure: e.pressure,
+        tier: e.tier.as_str().to_string(),
+        error_bound: e.error_bound,
+        valid: e.valid,
+        status: e.status as u8,
+        message: e.message.clone(),
+    }
+}
+
+/// The Stiffness message of a report (force_maximum NaN when the scene has none).
+pub fn stiffness_message(r: &crate::model::StiffnessReport) -> Result<Stiffness, ModelError> {
+    Ok(Stiffness {
+        header: Header::default(),
+        pressure: r.pressure,
+        k_eq29: r.k_eq29,
+        k_eq30: r.k_eq30,
+        k_evans: r.k_evans,
+        tension: r.tension,
+        cell_radius: r.cell_radius,
+        projection_length: r.projection_length,
+        linear_range: r.linear_range,
+        force_maximum: r.force_maximum.unwrap_or(f64::NAN),
+    })
+}
