@@ -299,6 +299,27 @@ impl Params {
         Ok(params)
     }
 
+    /// All parameters as a ROS 2 params file for `node` (what the node
+    /// stores in its recordings; the CLI and the node read it back).
+    /// Numbers keep all their digits and read as floats under YAML 1.1 and
+    /// 1.2 alike (a dot in the mantissa, a signed exponent).
+    pub fn to_yaml(&self, node: &str) -> String {
+        let mut out = format!("{node}:\n  ros__parameters:\n");
+        for spec in PARAMS {
+            let value = match self
+                .get(spec.name)
+                .expect("every listed parameter has a value")
+            {
+                ParamValue::Double(x) => yaml_float(x),
+                ParamValue::String(s) => format!("{s:?}"),
+                ParamValue::Bool(b) => b.to_string(),
+                ParamValue::Integer(i) => i.to_string(),
+            };
+            out.push_str(&format!("    {}: {value}\n", spec.name));
+        }
+        out
+    }
+
     /// The value of one parameter, typed as declared.
     pub fn get(&self, name: &str) -> Result<ParamValue, ParamError> {
         use ParamValue::{Double as D, String as S};
@@ -521,4 +542,21 @@ impl Params {
             series_stiffness: self.series_stiffness,
         }
     }
+}
+
+/// `x` in a form every YAML reader takes for a float: 2.4516625e+2, 1.0e-6.
+fn yaml_float(x: f64) -> String {
+    let s = format!("{x:e}");
+    let (mantissa, exponent) = s.split_once('e').expect("{:e} has an exponent");
+    let mantissa = if mantissa.contains('.') {
+        mantissa.to_string()
+    } else {
+        format!("{mantissa}.0")
+    };
+    let exponent = if exponent.starts_with('-') {
+        exponent.to_string()
+    } else {
+        format!("+{exponent}")
+    };
+    format!("{mantissa}e{exponent}")
 }

@@ -89,6 +89,41 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         plot: Option<PathBuf>,
     },
+    /// Re-compute every force of a recording (MCAP) with any tier
+    #[cfg(feature = "ros")]
+    Analyze {
+        /// The recording: the node's --record file, or a `ros2 bag record` MCAP with the input topics
+        input: PathBuf,
+        /// Tier to re-analyse with
+        #[arg(long, default_value = "exact")]
+        tier: String,
+        /// Scene to use instead of the one stored in the bag
+        #[arg(long, value_name = "FILE")]
+        params: Option<PathBuf>,
+        /// Write a new bag (same layout) with the re-analysed estimates
+        #[arg(
+            short = 'o',
+            long = "output",
+            value_name = "OUT.mcap",
+            conflicts_with = "csv"
+        )]
+        output: Option<PathBuf>,
+        /// Write the re-analysed samples as CSV
+        #[arg(long, value_name = "OUT.csv")]
+        csv: Option<PathBuf>,
+        /// Draw force against time and against deflection into FILE.svg or FILE.png
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
+        /// Topic (suffix) of the piezo JointState
+        #[arg(long, default_value = "piezo/position")]
+        piezo_topic: String,
+        /// Topic (suffix) of the pipette FluidPressure
+        #[arg(long, default_value = "pipette/pressure")]
+        pressure_topic: String,
+        /// Print the summary as JSON
+        #[arg(long)]
+        json: bool,
+    },
     /// Cost and error of every tier on standard scenes (pull, cantilever push with K_A, stretch)
     Bench {
         /// Samples per sweep
@@ -110,6 +145,8 @@ fn main() -> ExitCode {
         | Command::Stiffness { scene }
         | Command::Curve { scene, .. } => scene.json,
         Command::Bench { json, .. } => *json,
+        #[cfg(feature = "ros")]
+        Command::Analyze { json, .. } => *json,
     };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -205,6 +242,28 @@ fn run(cli: Cli) -> Result<()> {
                 print_curve(&rows);
             }
         }
+        #[cfg(feature = "ros")]
+        Command::Analyze {
+            input,
+            tier,
+            params,
+            output,
+            csv,
+            plot,
+            piezo_topic,
+            pressure_topic,
+            json,
+        } => analyze(AnalyzeArgs {
+            input,
+            tier,
+            params,
+            output,
+            csv,
+            plot,
+            piezo_topic,
+            pressure_topic,
+            json,
+        })?,
         Command::Bench {
             samples,
             json,
@@ -486,7 +545,9 @@ fn draw_curve(
                 "contact angle (f_max near 90 deg)",
                 plotters::style::RGBColor(0, 120, 60),
                 false,
-                rows.iter().map(|r| r.state.contact_angle.to_degrees()).collect(),
+                rows.iter()
+                    .map(|r| r.state.contact_angle.to_degrees())
+                    .collect(),
             )],
         }
     } else {
@@ -510,4 +571,137 @@ fn draw_curve(
         solver.pressure() / CMH2O
     );
     plot::draw(path, &title, &[force, contact])
+}
+
+#[cfg(feature = "ros")]
+struct AnalyzeArgs {
+    input: PathBuf,
+    tier: String,
+    params: Option<PathBuf>,
+    output: Option<PathBuf>,
+    csv: Option<PathBuf>,
+    plot: Option<PathBuf>,
+    piezo_topic: String,
+    pressure_topic: String,
+    json: bool,
+}
+
+#[cfg(feature = "ros")]
+fn analyze(a: AnalyzeArgs) -> Result<()> {
+    use std::io::IsTerminal;
+
+    use bfp_force::record::analyze::{self, Topics};
+    use bfp_force::record::Bag;
+
+    let bag = Bag::read(&a.input)?;
+    let mut params = analyze::scene_params(&bag, a.params.as_deref())?;
+    params
+        .set("tier", bfp_force::scene::ParamValue::String(a.tier.clone()))
+        .context("--tier")?;
+    let topics = Topics {
+        piezo: a.piezo_topic,
+        pressure: a.pressure_topic,
+        ..Topics::default()
+    };
+    let bar = indicatif::ProgressBar::new(0);
+    if a.json || !std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} samples ({per_sec}, eta {eta})",
+        )
+        .expect("a valid template"),
+    );
+    let (samples, summary) = analyze::analyze(&bag, &params, &topics, |done, total| {
+        if done % 1000 == 0 || done == total {
+            bar.set_length(total);
+            bar.set_position(done);
+        }
+    })?;
+    bar.finish_and_clear();
+    if let Some(path) = &a.csv {
+        analyze::write_csv(path, &samples)?;
+    }
+    if let Some(path) = &a.output {
+        analyze::write_bag(path, &bag, &params, &topics, &samples)?;
+    }
+    if let Some(path) = &a.plot {
+        draw_analysis(path, &samples)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!("samples             {:>12}", summary.samples);
+        println!("valid               {:>12}", summary.valid);
+        println!("past force maximum  {:>12}", summary.past_force_maximum);
+        println!("pressure messages   {:>12}", summary.pressure_messages);
+        println!("compared with live  {:>12}", summary.compared);
+        println!(
+            "max |live - now|    {:>12.4} pN",
+            summary.max_force_difference * 1e12
+        );
+        println!(
+            "rms |live - now|    {:>12.4} pN",
+            summary.rms_force_difference * 1e12
+        );
+        println!(
+            "time                {:>12.3} s ({:.2} s per million samples, tier {})",
+            summary.seconds, summary.seconds_per_million_samples, a.tier
+        );
+    }
+    Ok(())
+}
+
+#[cfg(feature = "ros")]
+fn draw_analysis(
+    path: &std::path::Path,
+    samples: &[bfp_force::record::analyze::Sample],
+) -> Result<()> {
+    let valid: Vec<_> = samples.iter().filter(|s| s.estimate.valid).collect();
+    let t0 = valid.first().map(|s| s.stamp).unwrap_or(0.0);
+    let black = plotters::style::RGBColor(0, 0, 0);
+    let red = plotters::style::RGBColor(200, 30, 30);
+    let mut time_series = vec![Series {
+        label: "re-analysed".into(),
+        color: black,
+        dashed: false,
+        points: valid
+            .iter()
+            .map(|s| (s.stamp - t0, s.estimate.force * 1e12))
+            .collect(),
+    }];
+    let live: Vec<(f64, f64)> = valid
+        .iter()
+        .filter_map(|s| s.live_force.map(|f| (s.stamp - t0, f * 1e12)))
+        .collect();
+    if !live.is_empty() {
+        time_series.push(Series {
+            label: "live (recorded)".into(),
+            color: red,
+            dashed: true,
+            points: live,
+        });
+    }
+    let panels = [
+        Panel {
+            x_label: "time [s]".into(),
+            y_label: "force [pN]".into(),
+            series: time_series,
+        },
+        Panel {
+            x_label: "deflection dD [nm]".into(),
+            y_label: "force [pN]".into(),
+            series: vec![Series {
+                label: "re-analysed".into(),
+                color: black,
+                dashed: false,
+                points: valid
+                    .iter()
+                    .map(|s| (s.estimate.deflection * 1e9, s.estimate.force * 1e12))
+                    .collect(),
+            }],
+        },
+    ];
+    plot::draw(path, "bfp analyze: force of the recording", &panels)
 }

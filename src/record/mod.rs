@@ -16,6 +16,8 @@
 //! at most the messages of that interval (plus those still queued), never
 //! what was flushed.
 
+pub mod analyze;
+
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
@@ -95,6 +97,8 @@ pub struct RecorderOptions {
     pub flush_interval: Duration,
     /// zstd level.
     pub compression_level: u32,
+    /// Wait for room instead of dropping (offline writing, no hot path).
+    pub block_when_full: bool,
 }
 
 impl Default for RecorderOptions {
@@ -104,6 +108,7 @@ impl Default for RecorderOptions {
             chunk_size: 1 << 20,
             flush_interval: Duration::from_millis(250),
             compression_level: 3,
+            block_when_full: false,
         }
     }
 }
@@ -147,6 +152,7 @@ pub struct RecordSummary {
 pub struct Recorder {
     path: PathBuf,
     tx: SyncSender<Command>,
+    block_when_full: bool,
     dropped: Arc<AtomicU64>,
     accepted: Arc<AtomicU64>,
     next_channel: u16,
@@ -183,6 +189,7 @@ impl Recorder {
         Ok(Recorder {
             path: path.to_path_buf(),
             tx,
+            block_when_full: options.block_when_full,
             dropped,
             accepted: Arc::new(AtomicU64::new(0)),
             next_channel: 1,
@@ -241,21 +248,26 @@ impl Recorder {
         publish_time: u64,
         payload: Vec<u8>,
     ) -> bool {
-        match self.tx.try_send(Command::Message {
+        let command = Command::Message {
             channel: channel.0,
             log_time,
             publish_time,
             payload,
-        }) {
-            Ok(()) => {
-                self.accepted.fetch_add(1, Ordering::Relaxed);
-                true
+        };
+        let sent = if self.block_when_full {
+            self.tx.send(command).is_ok()
+        } else {
+            match self.tx.try_send(command) {
+                Ok(()) => true,
+                Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => false,
             }
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
-                self.dropped.fetch_add(1, Ordering::Relaxed);
-                false
-            }
+        };
+        if sent {
+            self.accepted.fetch_add(1, Ordering::Relaxed);
+        } else {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
         }
+        sent
     }
 
     /// Serialises `message` to CDR and queues it.

@@ -1,0 +1,327 @@
+//! Offline re-analysis of a recording: the recorded piezo and pressure
+//! streams run through the node's own [`Pipeline`] again, with any tier,
+//! and the result is compared with what the node published live.
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use crate::record::{
+    Bag, BagMessage, OfferedQos, RecordError, Recorder, RecorderOptions, SCENE_METADATA,
+    SCENE_PARAMS_KEY,
+};
+use crate::ros::msgs::{
+    from_cdr, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness, WrenchStamped,
+};
+use crate::ros::pipeline::{Pipeline, PressureUpdate};
+use crate::scene::{Params, Reader};
+
+/// Why an analysis could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalyzeError {
+    #[error(transparent)]
+    Bag(#[from] RecordError),
+    #[error("{0}")]
+    Input(String),
+    #[error(transparent)]
+    Params(#[from] crate::scene::ParamError),
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
+}
+
+/// Which topics carry the inputs (suffix match, so a namespace is fine).
+#[derive(Clone, Debug)]
+pub struct Topics {
+    pub piezo: String,
+    pub pressure: String,
+    pub estimate: String,
+}
+
+impl Default for Topics {
+    fn default() -> Self {
+        Topics {
+            piezo: "piezo/position".into(),
+            pressure: "pipette/pressure".into(),
+            estimate: "force/estimate".into(),
+        }
+    }
+}
+
+/// One re-analysed sample.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sample {
+    pub log_time: u64,
+    pub stamp: f64,
+    pub estimate: ForceEstimate,
+    /// What the node published live for the same input, if recorded.
+    pub live_force: Option<f64>,
+}
+
+/// What an analysis found.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Summary {
+    pub samples: u64,
+    pub valid: u64,
+    pub past_force_maximum: u64,
+    pub pressure_messages: u64,
+    pub compared: u64,
+    /// Over samples valid both live and now (N).
+    pub max_force_difference: f64,
+    pub rms_force_difference: f64,
+    pub seconds: f64,
+    pub seconds_per_million_samples: f64,
+}
+
+fn topic_matches(topic: &str, suffix: &str) -> bool {
+    topic == suffix || topic.ends_with(&format!("/{}", suffix.trim_start_matches('/')))
+}
+
+/// The params an analysis uses: `params` if given, else the scene the node
+/// stored in the bag.
+pub fn scene_params(bag: &Bag, params: Option<&Path>) -> Result<Params, AnalyzeError> {
+    match params {
+        Some(p) => Ok(Params::load(p, Reader::Cli)?),
+        None => {
+            let yaml = bag.scene_yaml().ok_or_else(|| {
+                AnalyzeError::Input(format!(
+                    "the bag has no scene (metadata {SCENE_METADATA}/{SCENE_PARAMS_KEY}): give --params FILE"
+                ))
+            })?;
+            Ok(Params::from_yaml(yaml, Reader::Cli)?)
+        }
+    }
+}
+
+/// Re-runs the recorded inputs through the pipeline; `progress` hears of
+/// each sample (done, total).
+pub fn analyze(
+    bag: &Bag,
+    params: &Params,
+    topics: &Topics,
+    mut progress: impl FnMut(u64, u64),
+) -> Result<(Vec<Sample>, Summary), AnalyzeError> {
+    let check_type = |m: &BagMessage, want: &str| -> Result<(), AnalyzeError> {
+        if m.type_name != want {
+            return Err(AnalyzeError::Input(format!(
+                "topic {} has type {:?}, expected {want}",
+                m.topic, m.type_name
+            )));
+        }
+        Ok(())
+    };
+    let mut inputs: Vec<&BagMessage> = Vec::new();
+    let mut live: HashMap<(i32, u32), Vec<f64>> = HashMap::new();
+    let mut piezo_count = 0u64;
+    for m in &bag.messages {
+        if topic_matches(&m.topic, &topics.piezo) {
+            check_type(m, JointState::TYPE_NAME)?;
+            piezo_count += 1;
+            inputs.push(m);
+        } else if topic_matches(&m.topic, &topics.pressure) {
+            check_type(m, FluidPressure::TYPE_NAME)?;
+            inputs.push(m);
+        } else if topic_matches(&m.topic, &topics.estimate) {
+            check_type(m, ForceEstimate::TYPE_NAME)?;
+            let e: ForceEstimate = decode(m)?;
+            if e.valid {
+                live.entry((e.header.stamp.sec, e.header.stamp.nanosec))
+                    .or_default()
+                    .push(e.force);
+            }
+        }
+    }
+    if piezo_count == 0 {
+        let seen: Vec<&str> = {
+            let mut t: Vec<&str> = bag.messages.iter().map(|m| m.topic.as_str()).collect();
+            t.sort_unstable();
+            t.dedup();
+            t
+        };
+        return Err(AnalyzeError::Input(format!(
+            "no messages on a topic ending in {:?} (topics in the bag: {seen:?})",
+            topics.piezo
+        )));
+    }
+    // Inputs in receipt order, as the node saw them.
+    inputs.sort_by_key(|m| m.log_time);
+    let started = Instant::now();
+    let mut pipeline = Pipeline::new(params)?;
+    let mut samples = Vec::with_capacity(piezo_count as usize);
+    let mut summary = Summary::default();
+    let mut sum_sq = 0.0;
+    for m in inputs {
+        if m.type_name == FluidPressure::TYPE_NAME {
+            summary.pressure_messages += 1;
+            let p: FluidPressure = decode(m)?;
+            if let PressureUpdate::Rejected(why) = pipeline.on_pressure(&p) {
+                tracing::warn!("{why}");
+            }
+            continue;
+        }
+        let j: JointState = decode(m)?;
+        let out = pipeline.on_piezo(&j);
+        let e = out.estimate;
+        summary.samples += 1;
+        if e.valid {
+            summary.valid += 1;
+        }
+        if e.status == ForceEstimate::PAST_FORCE_MAXIMUM {
+            summary.past_force_maximum += 1;
+        }
+        let key = (j.header.stamp.sec, j.header.stamp.nanosec);
+        let live_force = live
+            .get_mut(&key)
+            .and_then(|v| (!v.is_empty()).then(|| v.remove(0)));
+        if let (Some(l), true) = (live_force, e.valid) {
+            let d = (l - e.force).abs();
+            summary.compared += 1;
+            summary.max_force_difference = summary.max_force_difference.max(d);
+            sum_sq += d * d;
+        }
+        samples.push(Sample {
+            log_time: m.log_time,
+            stamp: j.header.stamp.to_secs_f64(),
+            estimate: e,
+            live_force,
+        });
+        progress(summary.samples, piezo_count);
+    }
+    let elapsed = started.elapsed();
+    summary.rms_force_difference = if summary.compared > 0 {
+        (sum_sq / summary.compared as f64).sqrt()
+    } else {
+        0.0
+    };
+    summary.seconds = elapsed.as_secs_f64();
+    summary.seconds_per_million_samples =
+        elapsed.as_secs_f64() * 1e6 / summary.samples.max(1) as f64;
+    Ok((samples, summary))
+}
+
+fn decode<M: serde::de::DeserializeOwned + RosMessage>(m: &BagMessage) -> Result<M, AnalyzeError> {
+    from_cdr(&m.data).map_err(|e| {
+        AnalyzeError::Input(format!(
+            "a {} message on {} (log time {}) does not decode: {e}",
+            M::TYPE_NAME,
+            m.topic,
+            m.log_time
+        ))
+    })
+}
+
+/// CSV of the re-analysed samples.
+pub fn write_csv(path: &Path, samples: &[Sample]) -> Result<(), AnalyzeError> {
+    use std::io::Write;
+    let io = |e: std::io::Error| AnalyzeError::Input(format!("{}: {e}", path.display()));
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+    writeln!(
+        w,
+        "log_time,stamp,deflection,force,contact_radius,stiffness,tension,pressure,tier,error_bound,valid,status,live_force"
+    )
+    .map_err(io)?;
+    for s in samples {
+        let e = &s.estimate;
+        writeln!(
+            w,
+            "{},{:.9},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{},{},{}",
+            s.log_time,
+            s.stamp,
+            e.deflection,
+            e.force,
+            e.contact_radius,
+            e.stiffness,
+            e.tension,
+            e.pressure,
+            e.tier,
+            e.error_bound,
+            e.valid,
+            e.status,
+            s.live_force.map(|f| format!("{f:e}")).unwrap_or_default()
+        )
+        .map_err(io)?;
+    }
+    w.flush().map_err(io)
+}
+
+/// A new bag in the same layout: the inputs as recorded, the re-analysed
+/// estimates and wrenches, the calibrations, and the scene used.
+pub fn write_bag(
+    path: &Path,
+    bag: &Bag,
+    params: &Params,
+    topics: &Topics,
+    samples: &[Sample],
+) -> Result<(), AnalyzeError> {
+    let mut rec = Recorder::create(
+        path,
+        RecorderOptions {
+            // Offline there is no hot path: wait for the writer, never drop.
+            block_when_full: true,
+            flush_interval: Duration::from_secs(1),
+            ..RecorderOptions::default()
+        },
+    )?;
+    let reliable = OfferedQos::Reliable { depth: 1000 };
+    let mut input_channels = HashMap::new();
+    for m in &bag.messages {
+        if topic_matches(&m.topic, &topics.piezo) || topic_matches(&m.topic, &topics.pressure) {
+            if !input_channels.contains_key(&m.topic) {
+                let type_name = if m.type_name == JointState::TYPE_NAME {
+                    JointState::TYPE_NAME
+                } else {
+                    FluidPressure::TYPE_NAME
+                };
+                input_channels.insert(
+                    m.topic.clone(),
+                    rec.add_topic_raw(&m.topic, type_name, reliable)?,
+                );
+            }
+            rec.record_payload(
+                input_channels[&m.topic],
+                m.log_time,
+                m.publish_time,
+                m.data.clone(),
+            );
+        }
+    }
+    let estimate = rec.add_topic::<ForceEstimate>("/force/estimate", reliable)?;
+    let wrench = rec.add_topic::<WrenchStamped>("/force/wrench", reliable)?;
+    let stiffness =
+        rec.add_topic::<Stiffness>("/stiffness", OfferedQos::TransientLocal { depth: 1 })?;
+    let yaml = params.to_yaml("bfp_force_node");
+    rec.metadata(
+        SCENE_METADATA,
+        [(SCENE_PARAMS_KEY.to_string(), yaml)].into(),
+    )?;
+    let pipeline = Pipeline::new(params)?;
+    if let Ok(s) = pipeline.stiffness_now() {
+        rec.record(
+            stiffness,
+            samples.first().map(|s| s.log_time).unwrap_or(0),
+            0,
+            &s,
+        )?;
+    }
+    for s in samples {
+        let stamp = s.estimate.header.stamp.to_nanos().max(0) as u64;
+        rec.record(estimate, s.log_time, stamp, &s.estimate)?;
+        if s.estimate.valid {
+            let w = WrenchStamped {
+                header: s.estimate.header.clone(),
+                wrench: crate::ros::msgs::Wrench {
+                    force: crate::ros::msgs::Vector3 {
+                        x: 0.0,
+                        y: 0.0,
+                        z: s.estimate.force,
+                    },
+                    torque: Default::default(),
+                },
+            };
+            rec.record(wrench, s.log_time, stamp, &w)?;
+        }
+    }
+    rec.finish()?;
+    Ok(())
+}

@@ -1,0 +1,236 @@
+//! `bfp analyze` re-computes a recording's forces as `bfp solve` would, and
+//! refuses bad files with a clear error and exit code 2.
+#![cfg(feature = "ros")]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use bfp_force::model::{SolveOptions, Solver};
+use bfp_force::record::{OfferedQos, Recorder, RecorderOptions, SCENE_METADATA, SCENE_PARAMS_KEY};
+use bfp_force::ros::msgs::{FluidPressure, Header, JointState, Time};
+use bfp_force::scene::Params;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bfp-analyze-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn piezo(i: u32, x: f64) -> JointState {
+    JointState {
+        header: Header::new(
+            Time {
+                sec: 100,
+                nanosec: i * 1_000_000,
+            },
+            "piezo",
+        ),
+        name: vec!["piezo".into()],
+        position: vec![x],
+        velocity: vec![],
+        effort: vec![],
+    }
+}
+
+/// A bag as the node records it: scene metadata, a pressure, a piezo ramp.
+fn write_session(path: &Path, params: &Params, positions: &[f64], with_scene: bool) {
+    let mut rec = Recorder::create(path, RecorderOptions::default()).unwrap();
+    let p = rec
+        .add_topic::<FluidPressure>("/pipette/pressure", OfferedQos::Reliable { depth: 10 })
+        .unwrap();
+    let j = rec
+        .add_topic::<JointState>("/piezo/position", OfferedQos::Reliable { depth: 10 })
+        .unwrap();
+    if with_scene {
+        rec.metadata(
+            SCENE_METADATA,
+            [(
+                SCENE_PARAMS_KEY.to_string(),
+                params.to_yaml("bfp_force_node"),
+            )]
+            .into(),
+        )
+        .unwrap();
+    }
+    let pressure = FluidPressure {
+        header: Header::new(
+            Time {
+                sec: 100,
+                nanosec: 0,
+            },
+            "",
+        ),
+        fluid_pressure: params.pressure,
+        variance: 0.0,
+    };
+    rec.record(p, 1, 0, &pressure).unwrap();
+    for (i, &x) in positions.iter().enumerate() {
+        rec.record(j, 10 + i as u64, 0, &piezo(i as u32, x))
+            .unwrap();
+    }
+    rec.finish().unwrap();
+}
+
+fn bfp(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_bfp"))
+        .args(args)
+        .output()
+        .expect("bfp runs")
+}
+
+#[test]
+fn exact_reanalysis_reproduces_solve() {
+    let d = dir("exact");
+    let params = Params {
+        pressure: 300.0,
+        reference_pressure: 300.0,
+        ..Params::default()
+    };
+    let positions: Vec<f64> = (0..200).map(|i| -3e-7 + 6e-9 * i as f64).collect();
+    let bag = d.join("session.mcap");
+    write_session(&bag, &params, &positions, true);
+    let csv = d.join("out.csv");
+    let out = bfp(&[
+        "analyze",
+        bag.to_str().unwrap(),
+        "--tier",
+        "exact",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["samples"], 200);
+    assert_eq!(summary["valid"], 200);
+    assert_eq!(summary["pressure_messages"], 1);
+
+    let solver = Solver::new(
+        &params.model_scene(),
+        params.pressure,
+        SolveOptions::default(),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (fc, dc, vc) = (col("force"), col("deflection"), col("valid"));
+    let mut n = 0;
+    for (line, &x) in lines.zip(&positions) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells[vc], "true");
+        let force: f64 = cells[fc].parse().unwrap();
+        let deflection: f64 = cells[dc].parse().unwrap();
+        let want = solver.solve_displacement(x, None).unwrap();
+        assert!((deflection - x).abs() < 1e-18);
+        assert!(
+            (force - want.force).abs() <= 1e-8 * want.force.abs() + 1e-19,
+            "at {x:e}: {force:e} vs solve {:e}",
+            want.force
+        );
+        n += 1;
+    }
+    assert_eq!(n, 200);
+
+    // -o writes a bag of the same layout that analyses again to the same forces.
+    let again = d.join("again.mcap");
+    let out = bfp(&[
+        "analyze",
+        bag.to_str().unwrap(),
+        "--tier",
+        "table",
+        "-o",
+        again.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = bfp(&[
+        "analyze",
+        again.to_str().unwrap(),
+        "--tier",
+        "exact",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["samples"], 200);
+    assert_eq!(
+        s["compared"], 200,
+        "the table estimates recorded in -o are compared with exact"
+    );
+    assert!(s["max_force_difference"].as_f64().unwrap() < 1e-6 * 3e-10);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn bad_files_fail_cleanly() {
+    let d = dir("bad");
+    let expect_error = |args: &[&str], needle: &str| {
+        let out = bfp(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    };
+    let junk = d.join("junk.mcap");
+    std::fs::write(&junk, b"definitely not an mcap file").unwrap();
+    expect_error(&["analyze", junk.to_str().unwrap()], "not a readable MCAP");
+    expect_error(
+        &["analyze", d.join("missing.mcap").to_str().unwrap()],
+        "missing.mcap",
+    );
+
+    let params = Params::default();
+    let good = d.join("good.mcap");
+    write_session(&good, &params, &[1e-8, 2e-8], true);
+    let bytes = std::fs::read(&good).unwrap();
+    let cut = d.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    expect_error(&["analyze", cut.to_str().unwrap()], "truncated");
+
+    let no_scene = d.join("noscene.mcap");
+    write_session(&no_scene, &params, &[1e-8], false);
+    expect_error(&["analyze", no_scene.to_str().unwrap()], "--params");
+
+    expect_error(
+        &[
+            "analyze",
+            good.to_str().unwrap(),
+            "--piezo-topic",
+            "stage/position",
+        ],
+        "no messages on a topic ending in",
+    );
+
+    // Wrong schema: the piezo topic carries FluidPressure.
+    let wrong = d.join("wrong.mcap");
+    let mut rec = Recorder::create(&wrong, RecorderOptions::default()).unwrap();
+    let ch = rec
+        .add_topic::<FluidPressure>("/piezo/position", OfferedQos::Reliable { depth: 1 })
+        .unwrap();
+    rec.record(ch, 1, 0, &FluidPressure::default()).unwrap();
+    rec.metadata(
+        SCENE_METADATA,
+        [(SCENE_PARAMS_KEY.to_string(), params.to_yaml("n"))].into(),
+    )
+    .unwrap();
+    rec.finish().unwrap();
+    expect_error(
+        &["analyze", wrong.to_str().unwrap()],
+        "expected sensor_msgs/msg/JointState",
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
