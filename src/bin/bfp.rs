@@ -135,6 +135,10 @@ enum Command {
         /// Draw error against cost into FILE.svg or FILE.png
         #[arg(long, value_name = "FILE")]
         plot: Option<PathBuf>,
+        /// Measure the MCAP recorder instead: throughput, file size, re-analysis time
+        #[cfg(feature = "ros")]
+        #[arg(long)]
+        recorder: bool,
     },
 }
 
@@ -264,10 +268,53 @@ fn run(cli: Cli) -> Result<()> {
             pressure_topic,
             json,
         })?,
+        #[cfg(feature = "ros")]
+        Command::Bench {
+            samples,
+            json,
+            recorder: true,
+            ..
+        } => {
+            let report = bfp_force::record::bench::run(
+                &std::env::temp_dir(),
+                (samples as u64).max(100) * 50,
+            )?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!("messages written            {:>12}", report.messages);
+                println!("dropped                     {:>12}", report.dropped);
+                println!(
+                    "messages/s                  {:>12.0}",
+                    report.messages_per_second
+                );
+                println!(
+                    "payload MB/s (CDR in)       {:>12.2}",
+                    report.payload_megabytes_per_second
+                );
+                println!(
+                    "file MB/s (zstd out)        {:>12.2}",
+                    report.file_megabytes_per_second
+                );
+                println!(
+                    "file MB per minute at 1 kHz {:>12.3}",
+                    report.megabytes_per_minute_at_1khz
+                );
+                println!(
+                    "analyze exact, s / 1e6      {:>12.2}",
+                    report.analyze_exact_seconds_per_million
+                );
+                println!(
+                    "analyze table, s / 1e6      {:>12.2}",
+                    report.analyze_table_seconds_per_million
+                );
+            }
+        }
         Command::Bench {
             samples,
             json,
             plot,
+            ..
         } => {
             let scenes = bench::standard_scenes(samples)?;
             let rows = bench::run(&scenes, |row| {

@@ -17,6 +17,7 @@
 //! what was flushed.
 
 pub mod analyze;
+pub mod bench;
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
