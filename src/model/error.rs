@@ -4,7 +4,7 @@
 /// limit it broke (SI units).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
-    #[error("{quantity} = {value:e}: {limit}")]
+    #[error("{quantity} = {value:e} {u}: {limit}", u = unit(quantity))]
     InvalidInput {
         quantity: &'static str,
         value: f64,
@@ -14,20 +14,20 @@ pub enum ModelError {
     BeyondForceMaximum { force: f64, force_maximum: f64 },
     #[error("force {force:e} N is beyond the unbinding bound f* = {unbinding_force:e} N (Eq. 20): the contact cannot hold it")]
     BeyondUnbinding { force: f64, unbinding_force: f64 },
-    #[error("{quantity} {value:e} is past the push limit where the contact radius reaches the pipette radius Rp = {pipette_radius:e} m (limit {limit:e})")]
+    #[error("{quantity} {value:e} {u} is past the push limit {limit:e} {u}, where the contact radius reaches the pipette radius Rp = {pipette_radius:e} m", u = unit(quantity))]
     PushLimit {
         quantity: &'static str,
         value: f64,
         limit: f64,
         pipette_radius: f64,
     },
-    #[error("{quantity} {value:e} is past the indentation limit of a flat-tipped rod ({limit:e}): there the membrane leaves the rod edge along the rod's side (psi_c = -90 deg) and deeper it would wrap onto the rod")]
+    #[error("{quantity} {value:e} {u} is past the indentation limit {limit:e} {u} of a flat-tipped rod: there the membrane leaves the rod edge along the rod's side (psi_c = -90 deg); deeper it would wrap onto the rod", u = unit(quantity))]
     IndentationLimit {
         quantity: &'static str,
         value: f64,
         limit: f64,
     },
-    #[error("a free contact without adhesion cannot pull: {quantity} = {value:e} must be <= 0")]
+    #[error("a free contact without adhesion cannot pull: {quantity} = {value:e} {u} must be <= 0", u = unit(quantity))]
     FreeContactCannotPull { quantity: &'static str, value: f64 },
     #[error("{quantity} {value:e} m is beyond the largest one with a solution ({limit:e} m)")]
     BeyondDomain {
@@ -41,4 +41,16 @@ pub enum ModelError {
         iterations: usize,
         residual: f64,
     },
+}
+
+/// The SI unit of a quantity named in an error.
+fn unit(quantity: &str) -> &'static str {
+    match quantity {
+        "force" => "N",
+        "pressure" | "reference_pressure" => "Pa",
+        "area_modulus" | "series_stiffness" => "N/m",
+        "adhesion_energy" => "J/m^2",
+        "tolerance" | "table range" => "",
+        _ => "m",
+    }
 }
