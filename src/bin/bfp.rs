@@ -18,7 +18,6 @@ use bfp_force::scene::{Params, Reader, CMH2O};
     name = "bfp",
     version,
     about = "Force versus axial deflection of pipette-aspirated closed membranes (BFP), exact and linear models",
-    allow_negative_numbers = true
 )]
 struct Cli {
     #[command(subcommand)]
@@ -31,7 +30,7 @@ struct SceneArgs {
     #[arg(long, value_name = "FILE")]
     params: Option<PathBuf>,
     /// Suction pressure dp in Pa (overrides `pressure` of the params file)
-    #[arg(long, value_name = "PA", allow_negative_numbers = true)]
+    #[arg(long, value_name = "PA", allow_hyphen_values = true)]
     pressure: Option<f64>,
     /// Integrator tolerance of the exact solve (lengths relative to R0)
     #[arg(long, default_value_t = SolveOptions::default().tolerance)]
@@ -44,7 +43,6 @@ struct SceneArgs {
 #[derive(Subcommand)]
 enum Command {
     /// Solve one state, for a force or for a measured deflection
-    #[command(allow_negative_numbers = true)]
     Solve {
         #[command(flatten)]
         scene: SceneArgs,
@@ -53,11 +51,11 @@ enum Command {
             long,
             conflicts_with = "deflection",
             required_unless_present = "deflection",
-            allow_negative_numbers = true
+            allow_hyphen_values = true
         )]
         force: Option<f64>,
         /// Measured deflection in m: dD, or dD + f/k with a series transducer
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_hyphen_values = true)]
         deflection: Option<f64>,
     },
     /// The linear spring constants (Eq. 29, Eq. 30, Evans) and the scene's limits
@@ -66,18 +64,17 @@ enum Command {
         scene: SceneArgs,
     },
     /// A force-deflection curve, as a table, CSV, JSON or plot
-    #[command(allow_negative_numbers = true)]
     Curve {
         #[command(flatten)]
         scene: SceneArgs,
         /// First force of a force sweep (N)
-        #[arg(long, requires = "to", allow_negative_numbers = true)]
+        #[arg(long, requires = "to", allow_hyphen_values = true)]
         from: Option<f64>,
         /// Last force of a force sweep (N)
-        #[arg(long, requires = "from", allow_negative_numbers = true)]
+        #[arg(long, requires = "from", allow_hyphen_values = true)]
         to: Option<f64>,
         /// Sweep measured deflection from 0 to this value (m)
-        #[arg(long, conflicts_with_all = ["from", "to"], allow_negative_numbers = true)]
+        #[arg(long, conflicts_with_all = ["from", "to"], allow_hyphen_values = true)]
         deflection_to: Option<f64>,
         /// Number of points
         #[arg(long, default_value_t = 50)]
@@ -143,7 +140,24 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            // One line, as every other error: clap's first, without its usage text.
+            let rendered = e.render().to_string();
+            let line = rendered.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: ");
+            eprintln!("bfp: {line} (see bfp --help)");
+            if std::env::args().any(|a| a == "--json") {
+                println!("{}", json!({ "error": line }));
+            }
+            return ExitCode::from(2);
+        }
+    };
     let json = match &cli.command {
         Command::Solve { scene, .. }
         | Command::Stiffness { scene }

@@ -12,7 +12,7 @@ pub enum ModelError {
     },
     #[error("force {force:e} N is beyond the force maximum f_max = {force_maximum:e} N of this scene (psi_c passes 90 deg near there); larger deflections continue past the fold")]
     BeyondForceMaximum { force: f64, force_maximum: f64 },
-    #[error("force {force:e} N is beyond the unbinding bound f* = {unbinding_force:e} N (Eq. 20): the contact cannot hold it")]
+    #[error("{} is beyond the unbinding bound f* = {unbinding_force:e} N (Eq. 20): the contact cannot hold it", if force.is_nan() { "the deflection".to_string() } else { format!("force {force:e} N") })]
     BeyondUnbinding { force: f64, unbinding_force: f64 },
     #[error("{quantity} {value:e} {u} is past the push limit {limit:e} {u}, where the contact radius reaches the pipette radius Rp = {pipette_radius:e} m", u = unit(quantity))]
     PushLimit {
@@ -26,6 +26,13 @@ pub enum ModelError {
         quantity: &'static str,
         value: f64,
         limit: f64,
+    },
+    #[error("{quantity} {value:e} {u}: the projection length Lp = {projection_length:e} m falls below the pipette radius Rp = {pipette_radius:e} m, the cell leaves the pipette (the model's projection is a cylinder plus a hemispherical cap)", u = unit(quantity))]
+    ProjectionExhausted {
+        quantity: &'static str,
+        value: f64,
+        projection_length: f64,
+        pipette_radius: f64,
     },
     #[error("a free contact without adhesion cannot pull: {quantity} = {value:e} {u} must be <= 0", u = unit(quantity))]
     FreeContactCannotPull { quantity: &'static str, value: f64 },

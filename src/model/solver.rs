@@ -89,6 +89,9 @@ pub enum LimitKind {
     /// Fixed contact pushed (a flat-tipped rod): psi_c reaches -90 deg, the
     /// membrane runs along the rod's side.
     IndentationLimit,
+    /// The projection inside the pipette runs out (Lp = Rp) before any of
+    /// the above: the cell leaves the pipette.
+    ProjectionEnd,
 }
 
 #[derive(Debug)]
@@ -244,6 +247,29 @@ impl Solver {
         let zero = problem
             .solve(Target::Force(0.0), guess, tol, None)
             .map_err(|e| no_convergence("the f = 0 state", e))?;
+        let rp = cell.pipette_radius;
+        if zero.shot.projection_length * a < rp {
+            return geometry_limit(
+                "projection_length",
+                cell.projection_length,
+                format!(
+                    "the f = 0 state at this pressure leaves no projection in the pipette (Lp = {:e} m < Rp)",
+                    zero.shot.projection_length * a
+                ),
+            );
+        }
+        if let ContactLaw::Adhesion { .. } = contact {
+            if zero.shot.contact_radius * a > rp {
+                return geometry_limit(
+                    "adhesion_energy",
+                    scene.adhesion_energy,
+                    format!(
+                        "too large: the f = 0 contact radius R sin(psi_c) = {:e} m exceeds the pipette radius",
+                        zero.shot.contact_radius * a
+                    ),
+                );
+            }
+        }
         Ok(Solver {
             scene: *scene,
             pressure,
@@ -400,6 +426,14 @@ impl Solver {
             .continue_to(&self.zero, Path::Force, f_hat)
             .or_else(|_| self.force_by_deflection(f_hat))
             .map_err(|e| no_convergence(format!("force {force:e} N"), e))?;
+        if (sol.shot.force - f_hat).abs() > 1e-9 * f_hat.abs() + 1e-15 {
+            return Err(ModelError::NoConvergence {
+                what: format!("force {force:e} N: the nearest state found has {:e} N", sol.shot.force * self.force_unit()),
+                iterations: sol.iterations,
+                residual: (sol.shot.force - f_hat).abs(),
+            });
+        }
+        self.check_domain(&sol, "force", force)?;
         Ok(self.state(&sol))
     }
 
@@ -487,7 +521,7 @@ impl Solver {
         };
         match solved {
             Ok(sol) => {
-                self.check_domain(&sol, displacement)?;
+                self.check_domain(&sol, "deflection", displacement)?;
                 Ok(self.state(&sol))
             }
             Err(e) => {
@@ -495,6 +529,16 @@ impl Solver {
                     if let Some(limit) = self.push_limit() {
                         if displacement < limit.state.displacement {
                             return Err(self.push_limit_error("deflection", displacement, limit));
+                        }
+                    }
+                }
+                if free && displacement > 0.0 {
+                    if let Some(limit) = self.force_limit() {
+                        if displacement > limit.state.displacement {
+                            return Err(ModelError::BeyondUnbinding {
+                                force: f64::NAN,
+                                unbinding_force: limit.state.force,
+                            });
                         }
                     }
                 }
@@ -536,7 +580,7 @@ impl Solver {
         let sol = self
             .continue_to(start, Path::Extension, goal)
             .map_err(|e| no_convergence(format!("deflection {deflection:e} m"), e))?;
-        self.check_domain(&sol, deflection)?;
+        self.check_domain(&sol, "deflection", deflection)?;
         Ok(self.state(&sol))
     }
 
@@ -548,43 +592,46 @@ impl Solver {
         (!point_contact).then_some(s)
     }
 
-    /// A solution the equations allow but the experiment does not: a free
-    /// contact wider than the pipette, or an adhesive contact below R_c*.
-    fn check_domain(&self, sol: &Solution, displacement: f64) -> Result<(), ModelError> {
+    /// A solution the equations allow but the experiment does not: the
+    /// projection run out of the pipette, a free contact wider than the
+    /// pipette, a rod wrapped by the membrane, an adhesive contact below R_c*.
+    fn check_domain(&self, sol: &Solution, quantity: &'static str, value: f64) -> Result<(), ModelError> {
         let s = &sol.shot;
         let rp = self.problem.pipette_radius;
+        let at = |l: Option<&Limit>| {
+            l.map(|l| if quantity == "force" { l.state.force } else { l.state.displacement })
+                .unwrap_or(f64::NAN)
+        };
+        if s.projection_length < rp {
+            return Err(ModelError::ProjectionExhausted {
+                quantity,
+                value,
+                projection_length: s.projection_length * self.length,
+                pipette_radius: self.scene.cell.pipette_radius,
+            });
+        }
         match self.problem.contact {
-            ContactLaw::Fixed { .. } if s.contact_angle < -0.5 * PI => {
-                Err(ModelError::IndentationLimit {
-                    quantity: "deflection",
-                    value: displacement,
-                    limit: self
-                        .push_limit()
-                        .map(|l| l.state.displacement)
-                        .unwrap_or(f64::NAN),
-                })
-            }
+            ContactLaw::Fixed { .. } if s.contact_angle < -0.5 * PI => Err(ModelError::IndentationLimit {
+                quantity,
+                value,
+                limit: at(self.push_limit()),
+            }),
+            ContactLaw::Fixed { .. } if s.contact_angle > PI => Err(ModelError::BeyondDomain {
+                quantity,
+                value,
+                limit: self.pull_end().unwrap_or(f64::NAN),
+            }),
             ContactLaw::Fixed { .. } => Ok(()),
-            ContactLaw::Free | ContactLaw::Adhesion { .. } if s.contact_radius > rp => {
-                Err(ModelError::PushLimit {
-                    quantity: "deflection",
-                    value: displacement,
-                    limit: self
-                        .push_limit()
-                        .map(|l| l.state.displacement)
-                        .unwrap_or(f64::NAN),
-                    pipette_radius: self.scene.cell.pipette_radius,
-                })
-            }
-            ContactLaw::Adhesion { .. }
-                if s.contact_radius < 0.5 * s.x[0] * s.contact_angle.sin() =>
-            {
+            ContactLaw::Free | ContactLaw::Adhesion { .. } if s.contact_radius > rp => Err(ModelError::PushLimit {
+                quantity,
+                value,
+                limit: at(self.push_limit()),
+                pipette_radius: self.scene.cell.pipette_radius,
+            }),
+            ContactLaw::Adhesion { .. } if s.contact_radius < 0.5 * s.x[0] * s.contact_angle.sin() => {
                 Err(ModelError::BeyondUnbinding {
                     force: s.force * self.force_unit(),
-                    unbinding_force: self
-                        .force_limit()
-                        .map(|l| l.state.force)
-                        .unwrap_or(f64::NAN),
+                    unbinding_force: self.force_limit().map(|l| l.state.force).unwrap_or(f64::NAN),
                 })
             }
             _ => Ok(()),
@@ -633,74 +680,79 @@ impl Solver {
     }
 
     fn find_limits(&self) -> Limits {
+        let rp = self.problem.pipette_radius;
+        let limit = |(s, exhausted): (Solution, bool), kind| Limit {
+            kind: if exhausted { LimitKind::ProjectionEnd } else { kind },
+            state: self.state(&s),
+        };
+        let (push_p, push_kind) = match self.problem.contact {
+            ContactLaw::Fixed { .. } => (-0.5 * PI, LimitKind::IndentationLimit),
+            ContactLaw::Free => (rp * rp, LimitKind::PushLimit),
+            ContactLaw::Adhesion { .. } => (rp, LimitKind::PushLimit),
+        };
         let mut limits = Limits {
+            push: self.walk_to(push_p).map(|w| limit(w, push_kind)),
             pull: None,
-            push: None,
             pull_end: None,
         };
         match self.problem.contact {
             ContactLaw::Fixed { .. } => {
-                limits.push = self
-                    .continue_to(&self.zero, Path::ContactParameter, -0.5 * PI)
-                    .ok()
-                    .map(|s| Limit {
-                        kind: LimitKind::IndentationLimit,
-                        state: self.state(&s),
-                    });
                 let (fold, end) = self.march_pull_branch();
-                limits.pull = fold.map(|s| Limit {
-                    kind: LimitKind::ForceMaximum,
-                    state: self.state(&s),
-                });
-                limits.pull_end = end;
+                limits.pull_end = end.as_ref().map(|(s, _)| self.state(s).displacement);
+                limits.pull = match (fold, end) {
+                    (Some(f), _) => Some(limit((f, false), LimitKind::ForceMaximum)),
+                    // The projection ran out before the fold: the largest force is there.
+                    (None, Some((s, true))) => Some(limit((s, true), LimitKind::ForceMaximum)),
+                    _ => None,
+                };
             }
-            ContactLaw::Free => {
-                let rp = self.problem.pipette_radius;
-                limits.push = self
-                    .continue_to(&self.zero, Path::ContactParameter, rp * rp)
-                    .ok()
-                    .map(|s| Limit {
-                        kind: LimitKind::PushLimit,
-                        state: self.state(&s),
-                    });
-            }
-            ContactLaw::Adhesion { .. } => {
-                let rp = self.problem.pipette_radius;
-                limits.push = self
-                    .continue_to(&self.zero, Path::ContactParameter, rp)
-                    .ok()
-                    .map(|s| Limit {
-                        kind: LimitKind::PushLimit,
-                        state: self.state(&s),
-                    });
+            ContactLaw::Free => {}
+            ContactLaw::Adhesion { adhesion_energy } => {
                 // Predict Rc* from Eq. 21 at the f = 0 tension, then solve it exactly.
                 let zero = &self.zero.shot;
-                let g = match self.problem.contact {
-                    ContactLaw::Adhesion { adhesion_energy } => adhesion_energy,
-                    _ => unreachable!(),
-                };
-                let ratio = g / (2.0 * zero.tension);
+                let ratio = adhesion_energy / (2.0 * zero.tension);
                 let rc_star = zero.x[0] * (ratio * (1.0 - ratio)).sqrt();
-                limits.pull = self
-                    .continue_to(&self.zero, Path::ContactParameter, rc_star)
-                    .and_then(|s| {
-                        self.problem
-                            .solve(Target::UnbindingBound, s.shot.x, self.tol, Some(&s))
-                    })
-                    .ok()
-                    .map(|s| Limit {
-                        kind: LimitKind::Unbinding,
-                        state: self.state(&s),
-                    });
+                limits.pull = self.walk_to(rc_star).and_then(|(s, exhausted)| {
+                    if exhausted {
+                        return Some(limit((s, true), LimitKind::Unbinding));
+                    }
+                    self.problem
+                        .solve(Target::UnbindingBound, s.shot.x, self.tol, Some(&s))
+                        .ok()
+                        .map(|u| limit((u, false), LimitKind::Unbinding))
+                });
             }
         }
         limits
     }
 
+    /// Continues in p from the f = 0 state to `p_target`; if the projection
+    /// runs out on the way (Lp < Rp), returns the state where Lp = Rp
+    /// instead, flagged true.
+    fn walk_to(&self, p_target: f64) -> Option<(Solution, bool)> {
+        let rp = self.problem.pipette_radius;
+        let p0 = self.zero.shot.x[2];
+        let steps = 16;
+        let mut prev = self.zero.clone();
+        for i in 1..=steps {
+            let p = p0 + (p_target - p0) * i as f64 / steps as f64;
+            let next = self.continue_to(&prev, Path::ContactParameter, p).ok()?;
+            if next.shot.projection_length < rp {
+                let end = self.refine_root(&prev, &next, |s| s.shot.projection_length - rp)?;
+                return Some((end, true));
+            }
+            prev = next;
+        }
+        Some((prev, false))
+    }
+
     /// Walks the fixed-contact pulling branch in psi_c (regular through
     /// both folds) until df/dpsi_c changes sign (the force maximum) and then
     /// dD/dpsi_c (the largest deflection with a solution), refining each.
-    fn march_pull_branch(&self) -> (Option<Solution>, Option<f64>) {
+    /// The branch also ends where the projection runs out (Lp = Rp; flagged
+    /// true).
+    fn march_pull_branch(&self) -> (Option<Solution>, Option<(Solution, bool)>) {
+        let rp = self.problem.pipette_radius;
         let step = 0.05;
         let mut prev = self.zero.clone();
         let mut fold = None;
@@ -709,12 +761,16 @@ impl Solver {
             let Ok(next) = self.continue_to(&prev, Path::ContactParameter, p) else {
                 break;
             };
+            if next.shot.projection_length < rp {
+                let end = self.refine_root(&prev, &next, |s| s.shot.projection_length - rp);
+                return (fold, end.map(|s| (s, true)));
+            }
             if fold.is_none() && next.force_per_parameter() < 0.0 {
                 fold = self.refine_root(&prev, &next, Solution::force_per_parameter);
             }
             if next.extension_per_parameter() < 0.0 {
                 let end = self.refine_root(&prev, &next, Solution::extension_per_parameter);
-                return (fold, end.map(|s| self.state(&s).displacement));
+                return (fold, end.map(|s| (s, false)));
             }
             prev = next;
         }
@@ -727,7 +783,7 @@ impl Solver {
         &self,
         lo: &Solution,
         hi: &Solution,
-        g: fn(&Solution) -> f64,
+        g: impl Fn(&Solution) -> f64,
     ) -> Option<Solution> {
         let (mut lo, mut hi) = (lo.clone(), hi.clone());
         for _ in 0..60 {
@@ -820,10 +876,30 @@ impl Solver {
     /// spring or Eq. 15 predicts.
     fn continue_to(&self, from: &Solution, path: Path, value: f64) -> Result<Solution, ShootError> {
         let point_contact = self.problem.contact == ContactLaw::Free && from.shot.x[2] <= 0.0;
+        if point_contact && path == Path::Force && value < 0.0 {
+            // Eq. 15 gives the contact for this force at the f = 0 radius:
+            // a guess on the right branch, which the tangent of a point
+            // contact (df/dD = 0 there) cannot give.
+            let [r, ell, _] = from.shot.x;
+            let two_pi_sigma = 2.0 * PI * tension(r, self.problem.pipette_radius);
+            let guess = [r, ell, -value * r / two_pi_sigma];
+            if let Ok(sol) = self.problem.solve(Target::Force(value), guess, self.tol, None) {
+                if self.on_branch(&sol) {
+                    return Ok(sol);
+                }
+            }
+        }
         if point_contact && path != Path::Force {
             let r = from.shot.x[0];
             let two_pi_sigma = 2.0 * PI * tension(r, self.problem.pipette_radius);
-            let k_hat = self.zero_force_geometry().k_eq29() / (self.pressure * self.length);
+            // A point contact's own Eq. 29 slope is 0: take the one of a
+            // contact a tenth of the cell wide for the guess.
+            let g = self.zero_force_geometry();
+            let g = ZeroForceGeometry {
+                contact_radius: g.contact_radius.max(0.1 * g.cell_radius),
+                ..g
+            };
+            let k_hat = g.k_eq29() / (self.pressure * self.length);
             let f_hat = match path {
                 Path::ContactParameter => -two_pi_sigma * value / r,
                 Path::Extension => 0.5 * k_hat * (value - from.shot.extension),
@@ -904,10 +980,15 @@ impl Solver {
     /// contact widens for a free one.
     fn on_branch(&self, s: &Solution) -> bool {
         let slope = s.extension_per_parameter();
-        match self.problem.contact {
+        let monotone = match self.problem.contact {
             ContactLaw::Fixed { .. } => !(slope < 0.0),
             ContactLaw::Free | ContactLaw::Adhesion { .. } => !(slope > 0.0),
-        }
+        };
+        // On it, pulling lengthens the cell and pushing shortens it.
+        let dd = s.shot.extension - self.zero.shot.extension;
+        let f = s.shot.force;
+        let same_sign = !((f < 0.0 && dd > 1e-12) || (f > 0.0 && dd < -1e-12));
+        monotone && same_sign
     }
 
     fn target(&self, path: Path, value: f64) -> Target {
