@@ -1,0 +1,494 @@
+#!/usr/bin/env python3
+"""A fake pipette-aspiration force-probe rig: publishes what a lab's drivers do.
+
+  piezo/position    sensor_msgs/msg/JointState   the piezo stage, position in m
+                                                 (ramp, triangle, sine, steps or
+                                                 constant, at a given rate)
+  pipette/pressure  sensor_msgs/msg/FluidPressure  the suction in Pa (steps)
+
+Both reliable, keep last 1000 (the node's QoS), header stamps on every
+message (the wall clock, or a synthetic clock that advances exactly 1/rate per
+sample, so a test can match each output to its input by stamp).
+
+It can also misbehave the way real rigs do (--garbage): NaN or infinite
+positions, a JointState without the configured joint, empty arrays, names
+without positions, negative, zero or NaN pressures.
+
+As a demo, next to a running node:
+
+  cargo run --release --bin bfp_force_node &
+  python tests/rclpy/fake_instrument.py --wave triangle --amplitude 2e-7 \\
+      --period 2 --rate 100 --duration 30 --pressure-steps 245.16625,300 \\
+      --pressure-dwell 5
+  ros2 topic echo /force/estimate      # in a ROS 2 shell
+
+As a module (the tests do this):
+
+  from fake_instrument import FakeInstrument, waveform
+  inst = FakeInstrument(node, joint="piezo")
+  inst.wait_for_subscribers(timeout=10)
+  inst.publish_pressure(245.16625)
+  stamps = inst.stream(waveform("ramp", rate=1000, duration=1, amplitude=1e-7), rate=1000)
+
+Exit code 0 when everything was published (and, with --wait-subscribers, the
+subscribers were there in time); 2 on bad arguments; 3 when nobody subscribed.
+The last line on stdout is a JSON summary (counts, first and last stamp).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, List, Optional, Sequence, Tuple
+
+PIEZO_TOPIC = "piezo/position"
+PRESSURE_TOPIC = "pipette/pressure"
+
+# Kinds of garbage, and which stream each one replaces a message of.
+PIEZO_GARBAGE = (
+    "nan-position",      # the joint's position is NaN
+    "inf-position",      # the joint's position is +inf
+    "missing-joint",     # the configured joint is not among the names
+    "empty",             # name and position both empty
+    "no-positions",      # the names are there, the positions array is empty
+)
+PRESSURE_GARBAGE = (
+    "negative-pressure",  # fluid_pressure = -100 Pa
+    "zero-pressure",      # fluid_pressure = 0 Pa
+    "nan-pressure",       # fluid_pressure = NaN
+    "inf-pressure",       # fluid_pressure = +inf
+)
+GARBAGE = PIEZO_GARBAGE + PRESSURE_GARBAGE
+WAVES = ("ramp", "triangle", "sine", "steps", "constant")
+
+
+def reliable_qos(depth: int = 1000):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        depth=depth,
+        history=HistoryPolicy.KEEP_LAST,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
+
+# ------------------------------------------------------------------ stamps
+def to_stamp(ns: int):
+    """Integer nanoseconds -> builtin_interfaces/msg/Time."""
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def stamp_ns(stamp) -> int:
+    """builtin_interfaces/msg/Time (or a header) -> integer nanoseconds."""
+    if hasattr(stamp, "stamp"):
+        stamp = stamp.stamp
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+class SyntheticClock:
+    """Stamps start_ns + i * period_ns: deterministic, unique, easy to match."""
+
+    def __init__(self, start_ns: int = 1_700_000_000 * 1_000_000_000, rate: float = 1000.0):
+        self.next_ns = int(start_ns)
+        self.period_ns = max(1, int(round(1e9 / rate)))
+
+    def peek(self) -> int:
+        """The next stamp, without advancing (pressure messages share it)."""
+        return self.next_ns
+
+    def __call__(self) -> int:
+        ns = self.next_ns
+        self.next_ns += self.period_ns
+        return ns
+
+
+def wall_clock() -> int:
+    return time.time_ns()
+
+
+# ------------------------------------------------------------------ waveforms
+def waveform(kind: str, rate: float, duration: float, amplitude: float = 1e-7,
+             offset: float = 0.0, period: float = 1.0,
+             levels: Optional[Sequence[float]] = None) -> List[float]:
+    """Piezo positions (m), one per sample, rate * duration of them.
+
+    ramp: offset -> offset + amplitude over the duration (inclusive ends);
+    triangle: offset -> offset + amplitude -> offset, once per period;
+    sine: offset + amplitude * sin(2 pi t / period);
+    steps: cycles through `levels` (offset + each), one per period;
+    constant: offset.
+    """
+    n = int(round(rate * duration))
+    if n <= 0:
+        return []
+    if kind == "ramp":
+        if n == 1:
+            return [offset]
+        return [offset + amplitude * i / (n - 1) for i in range(n)]
+    out = []
+    for i in range(n):
+        t = i / rate
+        if kind == "triangle":
+            phase = (t / period) % 1.0
+            x = offset + amplitude * (2 * phase if phase < 0.5 else 2 * (1 - phase))
+        elif kind == "sine":
+            x = offset + amplitude * math.sin(2 * math.pi * t / period)
+        elif kind == "steps":
+            lv = list(levels) if levels else [0.0, amplitude]
+            x = offset + lv[int(t // period) % len(lv)]
+        elif kind == "constant":
+            x = offset
+        else:
+            raise ValueError(f"unknown waveform {kind!r} (one of {', '.join(WAVES)})")
+        out.append(x)
+    return out
+
+
+# ------------------------------------------------------------------ the rig
+@dataclass
+class Published:
+    """What went out, for tests to check the node's outputs against."""
+
+    piezo: List[Tuple[int, float]] = field(default_factory=list)       # (stamp ns, position) of good samples
+    garbage: List[Tuple[int, str]] = field(default_factory=list)       # (stamp ns, kind)
+    pressure: List[Tuple[int, float]] = field(default_factory=list)    # (stamp ns, fluid_pressure)
+
+    @property
+    def piezo_total(self) -> int:
+        return len(self.piezo) + sum(1 for _, k in self.garbage if k in PIEZO_GARBAGE)
+
+    def summary(self) -> dict:
+        stamps = sorted([s for s, _ in self.piezo] + [s for s, k in self.garbage if k in PIEZO_GARBAGE])
+        return {
+            "piezo": len(self.piezo),
+            "piezo_garbage": sum(1 for _, k in self.garbage if k in PIEZO_GARBAGE),
+            "piezo_total": self.piezo_total,
+            "pressure": len(self.pressure),
+            "pressure_garbage": sum(1 for _, k in self.garbage if k in PRESSURE_GARBAGE),
+            "first_stamp_ns": stamps[0] if stamps else None,
+            "last_stamp_ns": stamps[-1] if stamps else None,
+        }
+
+
+class FakeInstrument:
+    """Publishers of a fake rig on an existing rclpy node.
+
+    joint: the name of the piezo's JointState entry; extra_joints: further
+    entries (name, position) put after it (before it with extra_first), the way a multi-axis stage
+    reports (position of an extra joint: 1 m, which a node reading the wrong
+    entry would make obvious).
+    """
+
+    def __init__(self, node, joint: str = "piezo", extra_joints: Sequence[str] = (),
+                 extra_first: bool = False, depth: int = 1000, frame_id: str = "piezo",
+                 pressure_frame_id: str = "pipette", clock: Callable[[], int] = wall_clock,
+                 namespace: str = ""):
+        from sensor_msgs.msg import FluidPressure, JointState
+
+        self._JointState, self._FluidPressure = JointState, FluidPressure
+        self.node = node
+        self.joint = joint
+        self.extra_joints = list(extra_joints)
+        self.extra_first = extra_first
+        self.frame_id = frame_id
+        self.pressure_frame_id = pressure_frame_id
+        self.clock = clock
+        # namespace: where the topics go ("" = relative to the node's own).
+        prefix = namespace.rstrip("/") + "/" if namespace else ""
+        self.piezo_pub = node.create_publisher(JointState, prefix + PIEZO_TOPIC, reliable_qos(depth))
+        self.pressure_pub = node.create_publisher(FluidPressure, prefix + PRESSURE_TOPIC, reliable_qos(depth))
+        self.published = Published()
+
+    # -- matching
+    def wait_for_subscribers(self, count: int = 1, timeout: float = 10.0, pressure: bool = True,
+                             spin: Optional[Callable[[float], None]] = None) -> bool:
+        """Wait until both publishers match `count` subscriptions (DDS
+        matching, not only the graph). spin: how to let callbacks run while
+        waiting, if nothing else spins the node."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            ok = self.piezo_pub.get_subscription_count() >= count
+            if pressure:
+                ok = ok and self.pressure_pub.get_subscription_count() >= count
+            if ok:
+                return True
+            if spin:
+                spin(0.02)
+            else:
+                time.sleep(0.02)
+        return False
+
+    # -- messages
+    def position_msg(self, x: float, stamp_ns: int):
+        m = self._JointState()
+        m.header.stamp = to_stamp(stamp_ns)
+        m.header.frame_id = self.frame_id
+        names = [self.joint]
+        positions = [float(x)]
+        if self.extra_joints:
+            extra_n = list(self.extra_joints)
+            extra_x = [1.0 + i for i in range(len(extra_n))]
+            if self.extra_first:
+                names, positions = extra_n + names, extra_x + positions
+            else:
+                names, positions = names + extra_n, positions + extra_x
+        m.name = names
+        m.position = positions
+        m.velocity = []
+        m.effort = []
+        return m
+
+    def garbage_msg(self, kind: str, stamp_ns: int):
+        if kind in PRESSURE_GARBAGE:
+            value = {"negative-pressure": -100.0, "zero-pressure": 0.0,
+                     "nan-pressure": float("nan"), "inf-pressure": float("inf")}[kind]
+            return self.pressure_msg(value, stamp_ns)
+        m = self._JointState()
+        m.header.stamp = to_stamp(stamp_ns)
+        m.header.frame_id = self.frame_id
+        if kind == "nan-position":
+            m.name, m.position = [self.joint], [float("nan")]
+        elif kind == "inf-position":
+            m.name, m.position = [self.joint], [float("inf")]
+        elif kind == "missing-joint":
+            m.name, m.position = ["not_" + self.joint], [1.0e-7]
+        elif kind == "empty":
+            m.name, m.position = [], []
+        elif kind == "no-positions":
+            m.name, m.position = [self.joint], []
+        else:
+            raise ValueError(f"unknown garbage {kind!r} (one of {', '.join(GARBAGE)})")
+        return m
+
+    def pressure_msg(self, value: float, stamp_ns: int):
+        m = self._FluidPressure()
+        m.header.stamp = to_stamp(stamp_ns)
+        m.header.frame_id = self.pressure_frame_id
+        m.fluid_pressure = float(value)
+        m.variance = 0.0
+        return m
+
+    # -- publishing
+    def publish_position(self, x: float, stamp_ns: Optional[int] = None) -> int:
+        ns = self.clock() if stamp_ns is None else stamp_ns
+        self.piezo_pub.publish(self.position_msg(x, ns))
+        self.published.piezo.append((ns, float(x)))
+        return ns
+
+    def _side_stamp(self) -> int:
+        """Stamp for a pressure message: the synthetic clock's next tick
+        without advancing it, so piezo stamps stay exactly start + i/rate."""
+        peek = getattr(self.clock, "peek", None)
+        return peek() if peek else self.clock()
+
+    def publish_pressure(self, value: float, stamp_ns: Optional[int] = None) -> int:
+        ns = self._side_stamp() if stamp_ns is None else stamp_ns
+        self.pressure_pub.publish(self.pressure_msg(value, ns))
+        self.published.pressure.append((ns, float(value)))
+        return ns
+
+    def publish_garbage(self, kind: str, stamp_ns: Optional[int] = None) -> int:
+        if stamp_ns is not None:
+            ns = stamp_ns
+        elif kind in PRESSURE_GARBAGE:
+            ns = self._side_stamp()
+        else:
+            ns = self.clock()
+        msg = self.garbage_msg(kind, ns)
+        (self.pressure_pub if kind in PRESSURE_GARBAGE else self.piezo_pub).publish(msg)
+        self.published.garbage.append((ns, kind))
+        return ns
+
+    def stream(self, positions: Iterable[float], rate: float,
+               garbage: Sequence[str] = (), garbage_every: int = 0,
+               pressure_at: Optional[Callable[[int], Optional[float]]] = None,
+               stop: Optional[Callable[[], bool]] = None,
+               max_burst: int = 50) -> List[int]:
+        """Publish the positions paced at `rate` Hz (an absolute schedule:
+        a late sample is sent at once, at most max_burst back to back).
+        Every garbage_every-th sample is replaced by the next garbage kind.
+        pressure_at(i) may return a pressure to publish before sample i.
+        Returns the stamps of the piezo messages, in order."""
+        stamps = []
+        period = 1.0 / rate
+        t0 = time.perf_counter()
+        g = 0
+        for i, x in enumerate(positions):
+            if stop is not None and stop():
+                break
+            due = t0 + i * period
+            now = time.perf_counter()
+            if now < due:
+                if due - now > 0.002:
+                    time.sleep(due - now - 0.001)
+                while time.perf_counter() < due:
+                    pass
+            elif now - due > max_burst * period:
+                t0 = now - i * period  # fell too far behind: re-anchor, no endless burst
+            if pressure_at is not None:
+                p = pressure_at(i)
+                if p is not None:
+                    if isinstance(p, str):
+                        self.publish_garbage(p)
+                    else:
+                        self.publish_pressure(p)
+            if garbage and garbage_every and (i + 1) % garbage_every == 0:
+                kind = garbage[g % len(garbage)]
+                g += 1
+                if kind in PRESSURE_GARBAGE:
+                    self.publish_garbage(kind)
+                    stamps.append(self.publish_position(x))
+                else:
+                    stamps.append(self.publish_garbage(kind))
+            else:
+                stamps.append(self.publish_position(x))
+        return stamps
+
+
+# ------------------------------------------------------------------ CLI
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(
+        prog="fake_instrument.py",
+        description="A fake force-probe rig: publishes piezo/position (JointState) and "
+                    "pipette/pressure (FluidPressure) the way a lab's drivers do, with "
+                    "optional garbage. Topics are relative to --namespace.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--namespace", default="/", help="namespace of the rig's node (and topics)")
+    p.add_argument("--node-name", default="fake_instrument", help="name of the rig's ROS node")
+    p.add_argument("--domain", type=int, default=None, help="ROS domain id (default: ROS_DOMAIN_ID)")
+    p.add_argument("--wave", choices=WAVES, default="triangle", help="piezo waveform")
+    p.add_argument("--rate", type=float, default=100.0, help="piezo samples per second")
+    p.add_argument("--duration", type=float, default=10.0, help="seconds of piezo samples")
+    p.add_argument("--count", type=int, default=None, help="number of piezo samples (overrides --duration)")
+    p.add_argument("--amplitude", type=float, default=1.0e-7, help="waveform amplitude (m)")
+    p.add_argument("--offset", type=float, default=0.0, help="waveform offset (m)")
+    p.add_argument("--period", type=float, default=2.0, help="waveform period, or dwell per step (s)")
+    p.add_argument("--levels", default=None, help="comma-separated step levels for --wave steps (m)")
+    p.add_argument("--joint", default="piezo", help="JointState entry of the piezo")
+    p.add_argument("--extra-joints", default="", help="comma-separated further JointState entries")
+    p.add_argument("--extra-first", action="store_true", help="put the extra joints before the piezo")
+    p.add_argument("--pressure-steps", default="245.16625",
+                   help="comma-separated suction pressures (Pa), cycled; empty = publish no pressure")
+    p.add_argument("--pressure-dwell", type=float, default=5.0, help="seconds per pressure step")
+    p.add_argument("--pressure-rate", type=float, default=10.0, help="pressure messages per second")
+    p.add_argument("--pressure-offset", type=float, default=0.0,
+                   help="added to every pressure (an absolute sensor: e.g. 101325)")
+    p.add_argument("--garbage", default="",
+                   help=f"comma-separated garbage kinds mixed in: {', '.join(GARBAGE)}")
+    p.add_argument("--garbage-every", type=int, default=0,
+                   help="replace every N-th piezo sample (or pressure message) with garbage")
+    p.add_argument("--stamp", choices=("wall", "synthetic"), default="wall",
+                   help="header stamps: wall clock, or start + i/rate exactly")
+    p.add_argument("--stamp-start", type=float, default=1.7e9,
+                   help="first synthetic stamp (s since the epoch)")
+    p.add_argument("--wait-subscribers", type=int, default=0,
+                   help="wait until this many subscribers match both topics before publishing")
+    p.add_argument("--wait-timeout", type=float, default=20.0, help="seconds to wait for them")
+    p.add_argument("--linger", type=float, default=1.0,
+                   help="seconds to keep the publishers up after the last sample (reliable repair)")
+    p.add_argument("--log", default=None, help="write a JSON line per published message to this file")
+    p.add_argument("--quiet", action="store_true", help="print only the JSON summary")
+    args = p.parse_args(argv)
+    args.garbage = [g for g in args.garbage.split(",") if g]
+    for g in args.garbage:
+        if g not in GARBAGE:
+            p.error(f"unknown garbage kind {g!r}; choose from {', '.join(GARBAGE)}")
+    if args.rate <= 0:
+        p.error("--rate must be > 0")
+    try:
+        args.pressure_steps = [float(v) for v in args.pressure_steps.split(",") if v.strip()]
+        args.levels = [float(v) for v in args.levels.split(",")] if args.levels else None
+    except ValueError as e:
+        p.error(str(e))
+    args.extra_joints = [j for j in args.extra_joints.split(",") if j]
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    stop = {"now": False}
+
+    def on_signal(signum, _frame):
+        stop["now"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(domain_id=args.domain, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node(args.node_name, namespace=args.namespace)
+    clock = SyntheticClock(int(args.stamp_start * 1e9), args.rate) if args.stamp == "synthetic" else wall_clock
+    inst = FakeInstrument(node, joint=args.joint, extra_joints=args.extra_joints,
+                          extra_first=args.extra_first, clock=clock)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    say = (lambda *_: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
+
+    rc = 0
+    if args.wait_subscribers > 0:
+        if not inst.wait_for_subscribers(args.wait_subscribers, args.wait_timeout,
+                                         pressure=bool(args.pressure_steps),
+                                         spin=lambda t: executor.spin_once(timeout_sec=t)):
+            say(f"fake_instrument: no {args.wait_subscribers} subscriber(s) within {args.wait_timeout} s")
+            rc = 3
+
+    n = args.count if args.count is not None else int(round(args.rate * args.duration))
+    positions = waveform(args.wave, args.rate, n / args.rate, args.amplitude, args.offset,
+                         args.period, args.levels)
+    # Pressure: one message before the first sample, then pressure_rate per s.
+    every = max(1, int(round(args.rate / args.pressure_rate))) if args.pressure_steps else 0
+    p_garbage = [g for g in args.garbage if g in PRESSURE_GARBAGE]
+    j_garbage = [g for g in args.garbage if g in PIEZO_GARBAGE]
+    p_count = {"n": 0}
+
+    def pressure_at(i):
+        if not every or i % every:
+            return None
+        k = p_count["n"]
+        p_count["n"] += 1
+        if p_garbage and args.garbage_every and (k + 1) % args.garbage_every == 0:
+            return p_garbage[(k // args.garbage_every) % len(p_garbage)]
+        step = int((i / args.rate) // args.pressure_dwell) % len(args.pressure_steps)
+        return args.pressure_steps[step] + args.pressure_offset
+
+    if rc == 0:
+        say(f"fake_instrument: {n} samples of {args.wave} at {args.rate:g} Hz on "
+            f"{node.get_namespace().rstrip('/')}/{PIEZO_TOPIC}")
+        inst.stream(positions, args.rate, garbage=j_garbage, garbage_every=args.garbage_every,
+                    pressure_at=pressure_at, stop=lambda: stop["now"])
+        deadline = time.monotonic() + args.linger
+        while time.monotonic() < deadline and not stop["now"]:
+            executor.spin_once(timeout_sec=0.05)
+
+    if args.log:
+        with open(args.log, "w") as f:
+            for ns, x in inst.published.piezo:
+                f.write(json.dumps({"topic": PIEZO_TOPIC, "stamp_ns": ns, "position": x}) + "\n")
+            for ns, v in inst.published.pressure:
+                f.write(json.dumps({"topic": PRESSURE_TOPIC, "stamp_ns": ns, "pressure": v}) + "\n")
+            for ns, k in inst.published.garbage:
+                topic = PRESSURE_TOPIC if k in PRESSURE_GARBAGE else PIEZO_TOPIC
+                f.write(json.dumps({"topic": topic, "stamp_ns": ns, "garbage": k}) + "\n")
+    summary = inst.published.summary()
+    summary["interrupted"] = stop["now"]
+    print(json.dumps(summary), flush=True)
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown()
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
