@@ -96,6 +96,18 @@ impl Estimate {
 const EXACT_RELATIVE_ERROR_PER_TOL: f64 = 100.0;
 const EXACT_FLOOR_PER_TOL: f64 = 10.0;
 
+/// The measured displacements with a solution: from the push (or
+/// indentation) limit to the end of the pulling branch (fixed contact), the
+/// unbinding bound (adhesion) or 0 (a free contact cannot pull).
+pub fn displacement_domain(solver: &Solver) -> (f64, f64) {
+    let lo = solver.push_limit().map(|l| l.state.displacement).unwrap_or(f64::NEG_INFINITY);
+    let hi = match solver.scene().contact {
+        Contact::Fixed => solver.pull_end().unwrap_or(f64::INFINITY),
+        Contact::Free => solver.force_limit().map(|l| l.state.displacement).unwrap_or(0.0),
+    };
+    (lo, hi)
+}
+
 /// A force-deflection curve of one scene from the exact solver, with the
 /// other outputs alongside, at the pressure it was built at.
 #[derive(Clone, Debug)]
@@ -485,6 +497,8 @@ pub struct Estimator {
     last: Option<State>,
     /// The f = 0 state's geometry, reported by the linear tier.
     zero: ZeroSummary,
+    /// The displacements with a solution: the linear tier answers only there.
+    domain: (f64, f64),
     table_options: TableOptions,
 }
 
@@ -523,6 +537,8 @@ impl Estimator {
         let solver = Solver::new(&params.model_scene(), params.pressure, solve_options)?;
         let k_linear = solver.zero_force_geometry().k_eq29();
         let zero = ZeroSummary::of(&solver);
+        let solver_for_domain = &solver;
+        let domain = displacement_domain(solver_for_domain);
         let mut estimator = Estimator {
             params: params.clone(),
             solver,
@@ -531,6 +547,7 @@ impl Estimator {
             series_nodes: Vec::new(),
             last: None,
             zero,
+            domain,
             table_options,
         };
         if params.tier != Tier::Exact {
@@ -576,6 +593,7 @@ impl Estimator {
             (t, _) => t.clone(),
         };
         self.zero = ZeroSummary::of(&solver);
+        self.domain = displacement_domain(&solver);
         self.solver = solver;
         self.k_linear = k_linear;
         self.table = table;
@@ -648,6 +666,16 @@ impl Estimator {
     }
 
     fn linear(&self, displacement: f64) -> Estimate {
+        let (lo, hi) = self.domain;
+        if !(displacement >= lo && displacement <= hi) {
+            return Estimate::invalid(
+                displacement,
+                self.solver.pressure(),
+                Tier::Linear,
+                Status::NoSolution,
+                format!("displacement {displacement:e} m is outside the scene's range [{lo:e}, {hi:e}] m"),
+            );
+        }
         // X = dD + f/k and f = k29 dD give dD = X / (1 + k29/k).
         let k = self.k_linear;
         let deflection = if self.params.series_stiffness > 0.0 {
