@@ -1,1 +1,96 @@
-fn main() {}
+//! `bfp_force_node`: the ROS 2 node. Argument parsing and wiring only; see
+//! `bfp_force::ros::node` for what it does and `--help` for how to run it.
+
+use std::io::IsTerminal;
+use std::process::ExitCode;
+
+use bfp_force::ros::args::{self, Command, Names};
+use bfp_force::ros::node::{self, NodeConfig};
+use bfp_force::ros::params;
+use bfp_force::ros::pipeline::Pipeline;
+
+/// Exit code of a command-line, environment or parameter error.
+const USAGE_EXIT: u8 = 2;
+
+fn fail(code: u8, msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("bfp_force_node: {msg}");
+    ExitCode::from(code)
+}
+
+fn main() -> ExitCode {
+    let parsed = match args::parse(std::env::args_os().skip(1)) {
+        Ok(Command::Run(a)) => a,
+        Ok(Command::Help) => {
+            print!("{}", args::USAGE);
+            return ExitCode::SUCCESS;
+        }
+        Ok(Command::Version) => {
+            println!("bfp_force_node {}", env!("CARGO_PKG_VERSION"));
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => return fail(USAGE_EXIT, format!("{e} (see --help)")),
+    };
+
+    let default_level = parsed.log_level.as_deref().unwrap_or("info");
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        tracing_subscriber::EnvFilter::new(format!(
+            "{default_level},rustdds=warn,rustdds::network::udp_sender=error,ros2_client=warn"
+        ))
+    });
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
+        .init();
+
+    let env = match args::ros_env(|k| std::env::var(k).ok()) {
+        Ok(e) => e,
+        Err(e) => return fail(USAGE_EXIT, e),
+    };
+    for w in &env.warnings {
+        tracing::warn!("{w}");
+    }
+    let names = match Names::new(&parsed) {
+        Ok(n) => n,
+        Err(e) => return fail(USAGE_EXIT, e),
+    };
+    let loaded = match params::load(
+        &parsed.params_files,
+        &parsed.overrides,
+        parsed.record.as_deref(),
+        &names,
+    ) {
+        Ok(l) => l,
+        Err(e) => return fail(USAGE_EXIT, e),
+    };
+    let config = match NodeConfig::new(names, env, loaded) {
+        Ok(c) => c,
+        Err(e) => return fail(USAGE_EXIT, e),
+    };
+    let pipeline = match Pipeline::new(&config.params) {
+        Ok(p) => p,
+        Err(e) => return fail(USAGE_EXIT, format!("the model refused the parameters: {e}")),
+    };
+    let recording = if config.params.record.is_empty() {
+        None
+    } else {
+        match node::start_recording(&config.params.record, &config.topics, &config.params) {
+            Ok(r) => Some(r),
+            Err(e) => return fail(USAGE_EXIT, e),
+        }
+    };
+
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .thread_name("bfp-tokio")
+        .enable_all()
+        .build()
+    {
+        Ok(r) => r,
+        Err(e) => return fail(1, format!("cannot start the async runtime: {e}")),
+    };
+    match runtime.block_on(node::run(config, pipeline, recording)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => fail(1, e),
+    }
+}

@@ -3,7 +3,7 @@
 //! `bfp analyze` both run it, so a recording re-analysed with the same
 //! parameters reproduces what the node published.
 
-use crate::model::ModelError;
+use crate::model::{ModelError, ModelScene, SolveOptions, Solver};
 use crate::ros::msgs::{
     DiagnosticStatus, FluidPressure, ForceEstimate, Header, JointState, KeyValue, Stiffness,
     Vector3, Wrench, WrenchStamped,
@@ -21,6 +21,39 @@ pub enum PressureUpdate {
     /// Unusable (NaN, infinite, not positive after the offset): the model
     /// keeps the pressure it had; the reason says why.
     Rejected(String),
+}
+
+/// What a pressure message did to the model, without the stiffness report
+/// (the live node computes that off the sample path, see [`CalibrationJob`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum PressureChange {
+    /// Within `pressure_tolerance` of the pressure in use: nothing changes.
+    Unchanged,
+    /// The model moved to this pressure (Pa), or this is the first pressure
+    /// message: the calibration should be published.
+    Moved(f64),
+    /// Unusable, or the model refused it; the model keeps its pressure.
+    Rejected(String),
+}
+
+/// The stiffness report of one scene at one pressure, as a job that needs
+/// nothing of the [`Pipeline`] (it is `Send`): the node runs it on a thread
+/// of its own so that samples never wait for it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CalibrationJob {
+    pub scene: ModelScene,
+    /// Suction dp (Pa).
+    pub pressure: f64,
+    pub options: SolveOptions,
+}
+
+impl CalibrationJob {
+    /// Solves the f = 0 state at the job's pressure and reports its springs
+    /// and limits (what the `stiffness` topic and the service carry).
+    pub fn run(&self) -> Result<Stiffness, ModelError> {
+        let solver = Solver::new(&self.scene, self.pressure, self.options)?;
+        stiffness_message(&solver.stiffness_report()?)
+    }
 }
 
 /// Counters for diagnostics.
@@ -45,6 +78,9 @@ pub struct Outputs {
 
 /// The node's state between messages.
 pub struct Pipeline {
+    /// The parameter set as given (the estimator keeps its own copy, with
+    /// the pressure in use and the reference pressure resolved).
+    params: Params,
     estimator: Estimator,
     /// A pressure message has been accepted.
     pressure_seen: bool,
@@ -59,7 +95,8 @@ pub struct Pipeline {
 impl Pipeline {
     pub fn new(params: &Params) -> Result<Pipeline, ModelError> {
         Ok(Pipeline {
-            estimator: Estimator::new(params)?,
+            params: params.clone(),
+            estimator: Estimator::new(&model_params(params, params.pressure))?,
             pressure_seen: false,
             latest_pressure: params.pressure,
             counters: Counters::default(),
@@ -69,8 +106,10 @@ impl Pipeline {
         })
     }
 
+    /// The parameters as set (`pressure` is the parameter, see
+    /// [`Pipeline::pressure`] for the one in use).
     pub fn params(&self) -> &Params {
-        self.estimator.params()
+        &self.params
     }
 
     pub fn estimator(&self) -> &Estimator {
@@ -90,16 +129,56 @@ impl Pipeline {
         self.estimator.pressure()
     }
 
-    /// New parameters (validated by [`Params::set`]): the model is rebuilt at
-    /// the pressure in use. On error the old model stays.
-    pub fn set_params(&mut self, params: &Params) -> Result<Stiffness, ModelError> {
-        let mut p = params.clone();
-        if self.pressure_seen {
-            p.pressure = self.estimator.pressure();
+    /// The last measured suction (Pa), or the `pressure` parameter before
+    /// the first pressure message: what a service request for "the latest
+    /// measured pressure" (0 or NaN) means.
+    pub fn latest_pressure(&self) -> f64 {
+        self.latest_pressure
+    }
+
+    /// New parameters (validated by [`Params::set`]). The model is rebuilt,
+    /// at the pressure in use, only when something it depends on changed
+    /// (the scene, the tier, the error budget, or `pressure` before the
+    /// first pressure message); the piezo and pressure conversions take
+    /// effect with the next message. On a model error nothing changes.
+    /// Returns whether the model was rebuilt.
+    pub fn set_params(&mut self, params: &Params) -> Result<bool, ModelError> {
+        let old = &self.params;
+        let rebuild = params.model_scene() != old.model_scene()
+            || params.tier != old.tier
+            || params.error_budget != old.error_budget
+            || (!self.pressure_seen && params.pressure != old.pressure);
+        if rebuild {
+            let dp = if self.pressure_seen {
+                self.estimator.pressure()
+            } else {
+                params.pressure
+            };
+            self.estimator = Estimator::new(&model_params(params, dp))?;
         }
-        let estimator = Estimator::new(&p)?;
-        self.estimator = estimator;
-        self.stiffness_now()
+        if !self.pressure_seen {
+            self.latest_pressure = params.pressure;
+        }
+        self.params = params.clone();
+        Ok(rebuild)
+    }
+
+    /// The stiffness report at the pressure in use, as a job to run anywhere.
+    pub fn calibration_now(&self) -> CalibrationJob {
+        self.calibration_at(self.estimator.pressure())
+    }
+
+    /// The stiffness report of this scene at suction `pressure` (Pa), as a
+    /// job to run anywhere (no check of the pressure here: the job's
+    /// [`CalibrationJob::run`] refuses an unusable one).
+    pub fn calibration_at(&self, pressure: f64) -> CalibrationJob {
+        CalibrationJob {
+            scene: self.estimator.params().model_scene(),
+            pressure,
+            options: SolveOptions {
+                tolerance: self.estimator.solver().tolerance(),
+            },
+        }
     }
 
     /// The calibration at the pressure in use.
@@ -119,53 +198,55 @@ impl Pipeline {
         if dp == self.estimator.pressure() {
             return self.stiffness_now();
         }
-        let solver = crate::model::Solver::new(
-            &self.params().model_scene(),
-            dp,
-            crate::model::SolveOptions {
-                tolerance: self.estimator.solver().tolerance(),
-            },
-        )?;
-        stiffness_message(&solver.stiffness_report()?)
+        self.calibration_at(dp).run()
     }
 
-    /// A FluidPressure message: suction = fluid_pressure - pressure_offset.
+    /// A FluidPressure message: suction = fluid_pressure - pressure_offset;
+    /// the new calibration is reported with it (computed here, inline).
     pub fn on_pressure(&mut self, msg: &FluidPressure) -> PressureUpdate {
-        let dp = msg.fluid_pressure - self.params().pressure_offset;
+        match self.apply_pressure(msg) {
+            PressureChange::Unchanged => PressureUpdate::Unchanged,
+            PressureChange::Rejected(why) => PressureUpdate::Rejected(why),
+            PressureChange::Moved(_) => match self.stiffness_now() {
+                Ok(s) => PressureUpdate::Recomputed(s),
+                Err(e) => PressureUpdate::Rejected(e.to_string()),
+            },
+        }
+    }
+
+    /// As [`Pipeline::on_pressure`], without the stiffness report (run
+    /// [`Pipeline::calibration_now`] for it where it does not hold up the
+    /// samples).
+    pub fn apply_pressure(&mut self, msg: &FluidPressure) -> PressureChange {
+        let dp = msg.fluid_pressure - self.params.pressure_offset;
         if !(dp.is_finite() && dp > 0.0) {
             self.counters.rejected_pressures += 1;
             let why = format!(
                 "pressure message rejected: fluid_pressure {} Pa - pressure_offset {} Pa = {dp} Pa is not a positive suction",
-                msg.fluid_pressure,
-                self.params().pressure_offset
+                msg.fluid_pressure, self.params.pressure_offset
             );
             self.last_pressure_problem = Some(why.clone());
-            return PressureUpdate::Rejected(why);
+            return PressureChange::Rejected(why);
         }
-        self.last_pressure_problem = None;
-        self.latest_pressure = dp;
         let current = self.estimator.pressure();
         let first = !self.pressure_seen;
-        self.pressure_seen = true;
-        if !first && (dp - current).abs() <= self.params().pressure_tolerance * current {
-            return PressureUpdate::Unchanged;
-        }
-        if dp == current {
-            return match self.stiffness_now() {
-                Ok(s) => PressureUpdate::Recomputed(s),
-                Err(e) => PressureUpdate::Rejected(e.to_string()),
-            };
+        if !first && (dp - current).abs() <= self.params.pressure_tolerance * current {
+            self.last_pressure_problem = None;
+            self.latest_pressure = dp;
+            return PressureChange::Unchanged;
         }
         match self.estimator.set_pressure(dp) {
-            Ok(()) => match self.stiffness_now() {
-                Ok(s) => PressureUpdate::Recomputed(s),
-                Err(e) => PressureUpdate::Rejected(e.to_string()),
-            },
+            Ok(()) => {
+                self.last_pressure_problem = None;
+                self.latest_pressure = dp;
+                self.pressure_seen = true;
+                PressureChange::Moved(dp)
+            }
             Err(e) => {
                 self.counters.rejected_pressures += 1;
                 let why = format!("pressure {dp} Pa: {e}");
                 self.last_pressure_problem = Some(why.clone());
-                PressureUpdate::Rejected(why)
+                PressureChange::Rejected(why)
             }
         }
     }
@@ -209,6 +290,7 @@ impl Pipeline {
             Ok(x) => self.bad_input(format!("piezo position {x} is not finite")),
             Err(why) => self.bad_input(why),
         };
+        let estimate = guard_finite(estimate);
         self.count(&estimate);
         let wrench = estimate.valid.then(|| WrenchStamped {
             header: header.clone(),
@@ -269,6 +351,20 @@ impl Pipeline {
         self.last_message.clone_from(&e.message);
     }
 
+    /// The level [`Pipeline::health`] would report, without building the
+    /// message (cheap enough to ask after every sample).
+    pub fn health_level(&self) -> u8 {
+        if self.last_pressure_problem.is_some() {
+            return DiagnosticStatus::ERROR;
+        }
+        match self.last_status {
+            Status::BadInput | Status::NoSolution => DiagnosticStatus::ERROR,
+            Status::PastForceMaximum | Status::TierFallback => DiagnosticStatus::WARN,
+            _ if !self.pressure_seen => DiagnosticStatus::WARN,
+            _ => DiagnosticStatus::OK,
+        }
+    }
+
     /// The node's health for /diagnostics: ERROR for no solution or bad
     /// input in the last sample or a rejected pressure, WARN for no pressure
     /// yet, past the force maximum or a tier fallback, OK otherwise.
@@ -324,6 +420,33 @@ impl Pipeline {
             ],
         }
     }
+}
+
+/// The parameters the estimator is built from: the pressure in use, and the
+/// reference pressure resolved (0 means "the `pressure` parameter", which must
+/// not follow the measured pressure as the model moves).
+fn model_params(params: &Params, pressure: f64) -> Params {
+    let mut p = params.clone();
+    p.reference_pressure = params.reference_pressure();
+    p.pressure = pressure;
+    p
+}
+
+/// Never a non-finite number marked valid, whatever a tier returned.
+fn guard_finite(mut e: Estimate) -> Estimate {
+    if e.valid && !(e.force.is_finite() && e.deflection.is_finite()) {
+        e.valid = false;
+        e.status = Status::NoSolution;
+        e.message = format!(
+            "the {} tier returned a non-finite result (force {} N, deflection {} m){}{}",
+            e.tier,
+            e.force,
+            e.deflection,
+            if e.message.is_empty() { "" } else { "; " },
+            e.message
+        );
+    }
+    e
 }
 
 /// The ForceEstimate message of an estimate, stamped with the input's header.

@@ -1,0 +1,698 @@
+//! `bfp_force_node` on ros2-client + RustDDS + tokio: a thin translation
+//! between DDS and the [`Pipeline`](crate::ros::pipeline::Pipeline).
+//!
+//! Tasks and threads:
+//! - two tokio tasks read `piezo/position` and `pipette/pressure` and hand
+//!   every message, stamped with its receipt time, to the sample worker's
+//!   unbounded queue ([`crate::ros::worker`]); they never wait on model work;
+//! - the sample worker thread computes and publishes `force/estimate`,
+//!   `force/wrench` and `/diagnostics`; the calibration thread publishes
+//!   `stiffness` (see the worker module);
+//! - the main task serves `recompute_stiffness` and the six parameter
+//!   services, starts and stops recordings, and waits for SIGINT/SIGTERM;
+//! - ros2-client's spinner task handles discovery.
+//!
+//! QoS: inputs reliable, volatile, keep last 1000 (the readers are drained
+//! at once into the worker's queue, which is what holds samples while the
+//! worker is busy); `force/estimate` and `force/wrench` reliable, volatile,
+//! keep last 1000, never blocking the worker (a full reliable send window,
+//! i.e. a subscriber that stopped acknowledging, fails the publish: counted
+//! and reported on /diagnostics); `stiffness` reliable, transient local,
+//! keep last 1; `/diagnostics` reliable, volatile, keep last 10; services
+//! reliable, keep last 100.
+
+use std::future::Future;
+use std::net::Ipv4Addr;
+use std::path::Path;
+use std::pin::Pin;
+use std::time::Duration;
+
+use futures::stream::FuturesUnordered;
+use futures::StreamExt;
+use ros2_client::parameters::raw;
+use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use ros2_client::rcl_interfaces as rcl;
+use ros2_client::{
+    Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, Server,
+    ServiceMapping, ServiceTypeName,
+};
+use rustdds::DomainParticipantBuilder;
+use tokio::signal::unix::{signal, SignalKind};
+use tokio::sync::oneshot;
+
+use crate::record::RecordError;
+use crate::ros::args::{DiscoveryRange, Mapping, Names, RosEnv};
+use crate::ros::msgs::{
+    DiagnosticArray, FluidPressure, ForceEstimate, JointState, RecomputeStiffness,
+    RecomputeStiffnessRequest, RecomputeStiffnessResponse, RosMessage, RosService, Stiffness,
+    WrenchStamped,
+};
+use crate::ros::params::{self, Changes, ParamView, USE_SIM_TIME};
+use crate::ros::pipeline::Pipeline;
+use crate::ros::recording::{
+    self, now_ns, NodeRecording, RecordingSlot, TopicNames, DIAGNOSTICS_DEPTH, INPUT_DEPTH,
+    OUTPUT_DEPTH,
+};
+use crate::ros::worker::{
+    Command, SampleOutlets, StiffnessOutlet, Worker, WorkerSender, WorkerSetup,
+};
+use crate::scene::Params;
+
+/// The line printed on stderr once everything is up (tests wait for it).
+pub const READY_LINE: &str = "bfp_force_node: ready";
+
+/// Everything the node needs, resolved before any DDS is opened.
+pub struct NodeConfig {
+    pub names: Names,
+    pub env: RosEnv,
+    pub params: Params,
+    pub use_sim_time: bool,
+    pub topics: TopicNames,
+    /// Fully qualified name of the `recompute_stiffness` service.
+    pub service: String,
+}
+
+impl NodeConfig {
+    /// Resolves the topic and service names (namespace, remapping).
+    pub fn new(names: Names, env: RosEnv, loaded: params::Loaded) -> Result<NodeConfig, String> {
+        let r = |n: &str| names.resolve(n);
+        let topics = TopicNames {
+            piezo: r("piezo/position")?,
+            pressure: r("pipette/pressure")?,
+            estimate: r("force/estimate")?,
+            wrench: r("force/wrench")?,
+            stiffness: r("stiffness")?,
+            diagnostics: r("/diagnostics")?,
+        };
+        let service = r("recompute_stiffness")?;
+        Ok(NodeConfig {
+            names,
+            env,
+            params: loaded.params,
+            use_sim_time: loaded.use_sim_time,
+            topics,
+            service,
+        })
+    }
+}
+
+/// Why the node could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error("DDS: {0}")]
+    Dds(String),
+    #[error("{0}")]
+    Setup(String),
+}
+
+fn dds(e: impl std::fmt::Debug) -> NodeError {
+    NodeError::Dds(format!("{e:?}"))
+}
+
+fn mapping(m: Mapping) -> ServiceMapping {
+    match m {
+        Mapping::Enhanced => ServiceMapping::Enhanced,
+        Mapping::Basic => ServiceMapping::Basic,
+        Mapping::Cyclone => ServiceMapping::Cyclone,
+    }
+}
+
+fn qos(depth: usize, when_full: WhenFull, durability: Durability) -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable { when_full })
+        .durability(durability)
+        .history(History::KeepLast { depth })
+}
+
+fn topic_name(full: &str) -> Result<Name, NodeError> {
+    Name::parse(full).map_err(|e| NodeError::Setup(format!("topic {full:?}: {e}")))
+}
+
+/// The ros2-client publishers of the sample worker.
+struct DdsSamples {
+    estimate: Publisher<ForceEstimate>,
+    wrench: Publisher<WrenchStamped>,
+    diagnostics: Publisher<DiagnosticArray>,
+}
+
+impl SampleOutlets for DdsSamples {
+    fn estimate(&self, msg: ForceEstimate) -> Result<(), String> {
+        self.estimate.publish(msg).map_err(|e| format!("{e:?}"))
+    }
+    fn wrench(&self, msg: WrenchStamped) -> Result<(), String> {
+        self.wrench.publish(msg).map_err(|e| format!("{e:?}"))
+    }
+    fn diagnostics(&self, msg: DiagnosticArray) -> Result<(), String> {
+        self.diagnostics.publish(msg).map_err(|e| format!("{e:?}"))
+    }
+}
+
+struct DdsStiffness(Publisher<Stiffness>);
+
+impl StiffnessOutlet for DdsStiffness {
+    fn stiffness(&self, msg: Stiffness) -> Result<(), String> {
+        self.0.publish(msg).map_err(|e| format!("{e:?}"))
+    }
+}
+
+/// Opens the recording `path` for `params`, saying which file failed how.
+pub fn start_recording(
+    path: &str,
+    topics: &TopicNames,
+    params: &Params,
+) -> Result<NodeRecording, String> {
+    NodeRecording::start(Path::new(path), topics, params).map_err(|e| match e {
+        RecordError::Io { path, source } => {
+            format!("cannot record to {}: {source}", path.display())
+        }
+        other => format!("cannot record to {path}: {other}"),
+    })
+}
+
+type Pending =
+    Pin<Box<dyn Future<Output = (ros2_client::RmwRequestId, Result<Stiffness, String>)> + Send>>;
+
+/// What the main task keeps between requests.
+struct Main<'a> {
+    node: &'a ros2_client::Node,
+    params: Params,
+    use_sim_time: bool,
+    worker: WorkerSender,
+    slot: RecordingSlot,
+    topics: &'a TopicNames,
+}
+
+impl Main<'_> {
+    fn view(&self) -> ParamView<'_> {
+        ParamView {
+            params: &self.params,
+            use_sim_time: self.use_sim_time,
+        }
+    }
+
+    /// Applies one set of changes as a whole, or refuses it with the reason
+    /// (nothing changes then): validation ([`Params::set_many`]), a new
+    /// recording if `record` changes, the model (rebuilt by the worker),
+    /// then the commit (stored values, /parameter_events, recording swap).
+    async fn apply(&mut self, changes: Changes) -> Result<(), String> {
+        let next = params::candidate(&self.params, &changes)?;
+        let record_changed = next.record != self.params.record;
+        let new_recording = if record_changed && !next.record.is_empty() {
+            Some(start_recording(&next.record, self.topics, &next)?)
+        } else {
+            None
+        };
+        let model = if changes.scene.is_empty() {
+            Ok(false)
+        } else {
+            let (tx, rx) = oneshot::channel();
+            self.worker.send(Command::SetParams {
+                params: Box::new(next.clone()),
+                reply: tx,
+            });
+            rx.await
+                .unwrap_or_else(|_| Err("the node is shutting down".to_string()))
+        };
+        if let Err(why) = model {
+            if let Some(rec) = new_recording {
+                let path = rec.path().to_path_buf();
+                let _ = tokio::task::spawn_blocking(move || {
+                    let _ = rec.finish();
+                    let _ = std::fs::remove_file(path);
+                })
+                .await;
+            }
+            return Err(why);
+        }
+        if let Some(b) = changes.use_sim_time {
+            self.use_sim_time = b;
+            let _ = self
+                .node
+                .set_parameter(USE_SIM_TIME, ros2_client::ParameterValue::Boolean(b));
+        }
+        for (name, _) in &changes.scene {
+            if let Ok(v) = next.get(name) {
+                // Mirrors the value in ros2-client's store, which publishes
+                // the /parameter_events entry.
+                if let Err(e) = self.node.set_parameter(name, params::to_ros(&v)) {
+                    tracing::debug!("parameter event for {name}: {e}");
+                }
+            }
+        }
+        for (name, v) in &changes.scene {
+            match v {
+                crate::scene::ParamValue::Double(x) => {
+                    tracing::info!("parameter {name} set to {x}")
+                }
+                other => tracing::info!("parameter {name} set to {other}"),
+            }
+        }
+        self.params = next;
+        if record_changed {
+            let old = self.slot.replace(new_recording);
+            if !self.params.record.is_empty() {
+                tracing::info!("recording to {}", self.params.record);
+            }
+            if let Some(old) = old {
+                let _ = tokio::task::spawn_blocking(move || {
+                    recording::finish(old, Duration::from_secs(5))
+                })
+                .await;
+            }
+        }
+        Ok(())
+    }
+
+    async fn set_parameters(
+        &mut self,
+        req: rcl::SetParametersRequest,
+    ) -> Vec<raw::SetParametersResult> {
+        let mut results = Vec::new();
+        for p in req.parameter {
+            let p = ros2_client::Parameter::from(p);
+            let r = match params::changes(&[(p.name.clone(), p.value)]) {
+                Ok(c) => self.apply(c).await,
+                Err(e) => Err(e),
+            };
+            if let Err(why) = &r {
+                tracing::warn!("parameter {} refused: {why}", p.name);
+            }
+            results.push(r.into());
+        }
+        results
+    }
+
+    async fn set_parameters_atomically(
+        &mut self,
+        req: rcl::SetParametersRequest,
+    ) -> raw::SetParametersResult {
+        let requested: Vec<(String, ros2_client::ParameterValue)> = req
+            .parameter
+            .into_iter()
+            .map(|p| {
+                let p = ros2_client::Parameter::from(p);
+                (p.name, p.value)
+            })
+            .collect();
+        let r = match params::changes(&requested) {
+            Ok(c) => self.apply(c).await,
+            Err(e) => Err(e),
+        };
+        if let Err(why) = &r {
+            tracing::warn!("parameters refused: {why}");
+        }
+        r.into()
+    }
+}
+
+fn server<Req, Resp>(
+    node: &mut ros2_client::Node,
+    mapping: ServiceMapping,
+    name: &str,
+    pkg: &str,
+    ty: &str,
+    depth: usize,
+) -> Result<Server<Req, Resp>, NodeError>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    let q = qos(depth, WhenFull::DEFAULT, Durability::Volatile);
+    node.create_server::<Req, Resp>(
+        mapping,
+        &topic_name(name)?,
+        &ServiceTypeName::new(pkg, ty),
+        q.clone(),
+        q,
+    )
+    .map_err(dds)
+}
+
+/// Runs the node until SIGINT or SIGTERM; `pipeline` is built from
+/// `config.params`, `recording` is the one `--record`/`record` asked for.
+pub async fn run(
+    config: NodeConfig,
+    pipeline: Pipeline,
+    recording: Option<NodeRecording>,
+) -> Result<(), NodeError> {
+    let NodeConfig {
+        names,
+        env,
+        params,
+        use_sim_time,
+        topics,
+        service,
+    } = config;
+    let mut sigint =
+        signal(SignalKind::interrupt()).map_err(|e| NodeError::Setup(e.to_string()))?;
+    let mut sigterm =
+        signal(SignalKind::terminate()).map_err(|e| NodeError::Setup(e.to_string()))?;
+
+    // ---------------------------------------------------------------- DDS
+    // Context::new() would ignore ROS_DOMAIN_ID: build the participant here.
+    let mut builder = DomainParticipantBuilder::new(env.domain_id);
+    if env.discovery == DiscoveryRange::Localhost {
+        builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
+    }
+    let participant = builder.build().map_err(dds)?;
+    let context = Context::from_domain_participant(participant).map_err(dds)?;
+
+    let mut options = NodeOptions::new()
+        .start_parameter_services(false)
+        .declare_parameter(
+            USE_SIM_TIME,
+            ros2_client::ParameterValue::Boolean(use_sim_time),
+        );
+    for (name, value) in params::declared_values(&params) {
+        options = options.declare_parameter(name, value);
+    }
+    let node_name = NodeName::new(&names.namespace, &names.node)
+        .map_err(|e| NodeError::Setup(e.to_string()))?;
+    let mut node = context.new_node(node_name, options).map_err(dds)?;
+    let spinner = node.spinner().map_err(dds)?;
+    let (spin_tx, spin_rx) = oneshot::channel::<()>();
+    let spinner = tokio::spawn(async move {
+        let _ = spin_tx.send(());
+        spinner.spin().await
+    });
+
+    let input = qos(
+        INPUT_DEPTH as usize,
+        WhenFull::DEFAULT,
+        Durability::Volatile,
+    );
+    let output = qos(OUTPUT_DEPTH as usize, WhenFull::Fail, Durability::Volatile);
+    let latched = qos(1, WhenFull::DEFAULT, Durability::TransientLocal);
+    let diag = qos(
+        DIAGNOSTICS_DEPTH as usize,
+        WhenFull::Fail,
+        Durability::Volatile,
+    );
+
+    fn topic<M: RosMessage>(
+        node: &ros2_client::Node,
+        name: &str,
+        q: &QosProfile,
+    ) -> Result<rustdds::Topic, NodeError> {
+        let t: MessageTypeName = M::message_type_name();
+        node.create_topic(&topic_name(name)?, t, q).map_err(dds)
+    }
+    let t = topic::<JointState>(&node, &topics.piezo, &input)?;
+    let sub_piezo = node
+        .create_subscription::<JointState>(&t, Some(input.clone()))
+        .map_err(dds)?;
+    let t = topic::<FluidPressure>(&node, &topics.pressure, &input)?;
+    let sub_pressure = node
+        .create_subscription::<FluidPressure>(&t, Some(input.clone()))
+        .map_err(dds)?;
+    let t = topic::<ForceEstimate>(&node, &topics.estimate, &output)?;
+    let pub_estimate = node
+        .create_publisher::<ForceEstimate>(&t, Some(output.clone()))
+        .map_err(dds)?;
+    let t = topic::<WrenchStamped>(&node, &topics.wrench, &output)?;
+    let pub_wrench = node
+        .create_publisher::<WrenchStamped>(&t, Some(output.clone()))
+        .map_err(dds)?;
+    let t = topic::<Stiffness>(&node, &topics.stiffness, &latched)?;
+    let pub_stiffness = node
+        .create_publisher::<Stiffness>(&t, Some(latched.clone()))
+        .map_err(dds)?;
+    let t = topic::<DiagnosticArray>(&node, &topics.diagnostics, &diag)?;
+    let pub_diagnostics = node
+        .create_publisher::<DiagnosticArray>(&t, Some(diag.clone()))
+        .map_err(dds)?;
+
+    let sm = mapping(env.mapping);
+    let recompute: Server<RecomputeStiffnessRequest, RecomputeStiffnessResponse> = {
+        let q = qos(100, WhenFull::DEFAULT, Durability::Volatile);
+        node.create_server(
+            sm,
+            &topic_name(&service)?,
+            &RecomputeStiffness::service_type_name(),
+            q.clone(),
+            q,
+        )
+        .map_err(dds)?
+    };
+    let fqn = names.fully_qualified();
+    let svc = |s: &str| format!("{fqn}/{s}");
+    let rcl_pkg = "rcl_interfaces";
+    let get_params: Server<rcl::GetParametersRequest, rcl::GetParametersResponse> = server(
+        &mut node,
+        sm,
+        &svc("get_parameters"),
+        rcl_pkg,
+        "GetParameters",
+        100,
+    )?;
+    let get_types: Server<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse> = server(
+        &mut node,
+        sm,
+        &svc("get_parameter_types"),
+        rcl_pkg,
+        "GetParameterTypes",
+        100,
+    )?;
+    let set_params: Server<rcl::SetParametersRequest, rcl::SetParametersResponse> = server(
+        &mut node,
+        sm,
+        &svc("set_parameters"),
+        rcl_pkg,
+        "SetParameters",
+        100,
+    )?;
+    let set_atomic: Server<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse> =
+        server(
+            &mut node,
+            sm,
+            &svc("set_parameters_atomically"),
+            rcl_pkg,
+            "SetParametersAtomically",
+            100,
+        )?;
+    let list_params: Server<rcl::ListParametersRequest, rcl::ListParametersResponse> = server(
+        &mut node,
+        sm,
+        &svc("list_parameters"),
+        rcl_pkg,
+        "ListParameters",
+        100,
+    )?;
+    let describe: Server<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse> = server(
+        &mut node,
+        sm,
+        &svc("describe_parameters"),
+        rcl_pkg,
+        "DescribeParameters",
+        100,
+    )?;
+
+    // ---------------------------------------------------------------- threads
+    let slot = RecordingSlot::default();
+    if let Some(rec) = recording {
+        tracing::info!("recording to {}", rec.path().display());
+        slot.replace(Some(rec));
+    }
+    let worker = Worker::start(WorkerSetup {
+        pipeline,
+        samples: DdsSamples {
+            estimate: pub_estimate,
+            wrench: pub_wrench,
+            diagnostics: pub_diagnostics,
+        },
+        stiffness: DdsStiffness(pub_stiffness),
+        recording: slot.clone(),
+        node_name: names.node.clone(),
+        node_fqn: fqn.clone(),
+        diagnostics_period: Duration::from_secs(1),
+    })
+    .map_err(|e| NodeError::Setup(format!("cannot start the worker threads: {e}")))?;
+
+    let to_worker = worker.sender();
+    let piezo_task = tokio::spawn(async move {
+        let mut stream = std::pin::pin!(sub_piezo.async_stream());
+        let mut errors = 0u64;
+        while let Some(r) = stream.next().await {
+            match r {
+                Ok((msg, _)) => {
+                    if !to_worker.send(Command::Piezo {
+                        msg,
+                        received_ns: now_ns(),
+                    }) {
+                        break;
+                    }
+                }
+                Err(e) => {
+                    errors += 1;
+                    if errors.is_power_of_two() {
+                        tracing::warn!(
+                            "piezo/position: unreadable message ({errors} so far): {e:?}"
+                        );
+                    }
+                }
+            }
+        }
+    });
+    let to_worker = worker.sender();
+    let pressure_task = tokio::spawn(async move {
+        let mut stream = std::pin::pin!(sub_pressure.async_stream());
+        let mut errors = 0u64;
+        while let Some(r) = stream.next().await {
+            match r {
+                Ok((msg, _)) => {
+                    if !to_worker.send(Command::Pressure {
+                        msg,
+                        received_ns: now_ns(),
+                    }) {
+                        break;
+                    }
+                }
+                Err(e) => {
+                    errors += 1;
+                    if errors.is_power_of_two() {
+                        tracing::warn!(
+                            "pipette/pressure: unreadable message ({errors} so far): {e:?}"
+                        );
+                    }
+                }
+            }
+        }
+    });
+
+    let _ = spin_rx.await;
+    tracing::info!(
+        "node {fqn} on domain {} ({}, {:?} service mapping, discovery {:?}); \
+         inputs {} and {}, outputs {}, {}, {}, {}; service {service}",
+        env.domain_id,
+        env.rmw,
+        sm,
+        env.discovery,
+        topics.piezo,
+        topics.pressure,
+        topics.estimate,
+        topics.wrench,
+        topics.stiffness,
+        topics.diagnostics,
+    );
+    eprintln!("{READY_LINE}");
+
+    // ---------------------------------------------------------------- requests
+    let mut main = Main {
+        node: &node,
+        params,
+        use_sim_time,
+        worker: worker.sender(),
+        slot: slot.clone(),
+        topics: &topics,
+    };
+    {
+        let mut s_recompute = std::pin::pin!(recompute.receive_request_stream());
+        let mut s_get = std::pin::pin!(get_params.receive_request_stream());
+        let mut s_types = std::pin::pin!(get_types.receive_request_stream());
+        let mut s_set = std::pin::pin!(set_params.receive_request_stream());
+        let mut s_atomic = std::pin::pin!(set_atomic.receive_request_stream());
+        let mut s_list = std::pin::pin!(list_params.receive_request_stream());
+        let mut s_describe = std::pin::pin!(describe.receive_request_stream());
+        let mut pending: FuturesUnordered<Pending> = FuturesUnordered::new();
+        let why = loop {
+            tokio::select! {
+                _ = sigint.recv() => break "SIGINT",
+                _ = sigterm.recv() => break "SIGTERM",
+                Some(r) = s_recompute.next() => match r {
+                    Ok((id, req)) => {
+                        let (tx, rx) = oneshot::channel();
+                        main.worker.send(Command::Stiffness { pressure: req.pressure, reply: tx });
+                        pending.push(Box::pin(async move {
+                            (id, rx.await.unwrap_or_else(|_| Err("the node is shutting down".into())))
+                        }));
+                    }
+                    Err(e) => tracing::warn!("recompute_stiffness: bad request: {e:?}"),
+                },
+                Some((id, result)) = pending.next(), if !pending.is_empty() => {
+                    let resp = match result {
+                        Ok(s) => RecomputeStiffnessResponse::from_stiffness(
+                            &s,
+                            format!(
+                                "dp = {} Pa: k_eq29 = {:.6e} N/m, linear range {:.3e} m",
+                                s.pressure, s.k_eq29, s.linear_range
+                            ),
+                        ),
+                        Err(why) => {
+                            tracing::warn!("recompute_stiffness: {why}");
+                            RecomputeStiffnessResponse::failure(why)
+                        }
+                    };
+                    if let Err(e) = recompute.async_send_response(id, resp).await {
+                        tracing::warn!("recompute_stiffness: sending the response: {e:?}");
+                    }
+                }
+                Some(r) = s_get.next() => if let Ok((id, req)) = r {
+                    let values = main.view().get(&req.names);
+                    let _ = get_params.async_send_response(id, rcl::GetParametersResponse { values }).await;
+                },
+                Some(r) = s_types.next() => if let Ok((id, req)) = r {
+                    let values = main.view().types(&req.names);
+                    let _ = get_types.async_send_response(id, rcl::GetParameterTypesResponse { values }).await;
+                },
+                Some(r) = s_list.next() => if let Ok((id, req)) = r {
+                    let result = main.view().list(&req.prefixes, req.depth);
+                    let _ = list_params.async_send_response(id, rcl::ListParametersResponse { result }).await;
+                },
+                Some(r) = s_describe.next() => if let Ok((id, req)) = r {
+                    let values = main.view().describe(&req.names);
+                    let _ = describe.async_send_response(id, rcl::DescribeParametersResponse { values }).await;
+                },
+                Some(r) = s_set.next() => if let Ok((id, req)) = r {
+                    let results = main.set_parameters(req).await;
+                    let _ = set_params.async_send_response(id, rcl::SetParametersResponse { results }).await;
+                },
+                Some(r) = s_atomic.next() => if let Ok((id, req)) = r {
+                    let result = main.set_parameters_atomically(req).await;
+                    let _ = set_atomic.async_send_response(id, rcl::SetParametersAtomicallyResponse { result }).await;
+                },
+            }
+        };
+        tracing::info!("{why}: shutting down");
+    }
+
+    // ---------------------------------------------------------------- shutdown
+    // A second signal while shutting down exits at once.
+    tokio::spawn(async move {
+        tokio::select! {
+            _ = sigint.recv() => {},
+            _ = sigterm.recv() => {},
+        }
+        eprintln!("bfp_force_node: second signal, exiting without a clean shutdown");
+        std::process::exit(130);
+    });
+    piezo_task.abort();
+    pressure_task.abort();
+    let _ = piezo_task.await;
+    let _ = pressure_task.await;
+    drop(main);
+    // The worker handles what it has queued, then stops (with the calibration thread).
+    let _ = tokio::task::spawn_blocking(move || worker.shutdown()).await;
+    if let Some(rec) = slot.replace(None) {
+        let _ = tokio::task::spawn_blocking(move || recording::finish(rec, Duration::from_secs(5)))
+            .await;
+    }
+    drop((
+        recompute,
+        get_params,
+        get_types,
+        set_params,
+        set_atomic,
+        list_params,
+        describe,
+    ));
+    drop(node);
+    match tokio::time::timeout(Duration::from_secs(3), spinner).await {
+        Ok(Ok(Ok(()))) => {}
+        Ok(Ok(Err(e))) => tracing::warn!("spinner: {e:?}"),
+        Ok(Err(e)) => tracing::warn!("spinner task: {e}"),
+        Err(_) => tracing::warn!("the spinner did not stop within 3 s"),
+    }
+    drop(context);
+    tracing::info!("stopped");
+    Ok(())
+}

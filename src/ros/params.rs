@@ -1,0 +1,519 @@
+//! The node's parameters: loading them from params files and `-p` rules,
+//! and what the six `rcl_interfaces` parameter services answer, all in
+//! terms of [`scene::Params`](crate::scene::Params), which validates every
+//! value (a refused value keeps the old set and says why).
+//!
+//! Why the node serves the parameter services itself: ros2-client 0.12.1 has
+//! per-parameter `NodeOptions::parameter_validator` / `parameter_set_action`
+//! callbacks, but its `describe_parameters` answers
+//! "(description missing, not implemented)" for every parameter and its
+//! `set_parameters_atomically` validates each value alone (a cell radius and
+//! a pipette radius that are only valid together would be refused). The
+//! parameters are still declared in `NodeOptions` (the node's own store
+//! mirrors them and publishes `/parameter_events`), with
+//! `start_parameter_services(false)`; the node's services answer from
+//! [`Params`] with the descriptions of [`PARAMS`].
+
+use std::path::{Path, PathBuf};
+
+use ros2_client::parameters::raw;
+use ros2_client::rcl_interfaces::ListParametersResult;
+use ros2_client::ParameterValue;
+use serde_yaml_ng::{Mapping, Value};
+
+use crate::ros::args::Names;
+use crate::scene::{ParamKind, ParamValue, Params, Reader, PARAMS};
+
+/// The built-in ROS parameter every node has; kept beside [`Params`].
+pub const USE_SIM_TIME: &str = "use_sim_time";
+
+/// Parameters as loaded at start.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Loaded {
+    pub params: Params,
+    pub use_sim_time: bool,
+}
+
+/// Reads the params files (in order; later files override earlier ones) and
+/// applies the `-p` rules and `--record` on top. Without any file: the
+/// built-in default scene. A node entry applies as [`Reader::Node`] says
+/// (`/**`, `/**/NAME`, `/NS/NAME`, or `NAME` in the root namespace).
+/// `use_sim_time` may appear in a file or a rule (it is no scene parameter).
+pub fn load(
+    files: &[PathBuf],
+    overrides: &[(String, String)],
+    record: Option<&Path>,
+    names: &Names,
+) -> Result<Loaded, String> {
+    let reader = || Reader::Node {
+        namespace: &names.namespace,
+        name: &names.node,
+    };
+    let mut use_sim_time = false;
+    let mut params = match files {
+        [] => Params::default(),
+        [file] => {
+            let (doc, sim) = read_doc(file, names)?;
+            if let Some(b) = sim {
+                use_sim_time = b;
+                let text = serde_yaml_ng::to_string(&doc).map_err(|e| e.to_string())?;
+                Params::from_yaml(&text, reader())
+                    .map_err(|e| format!("{}: {e}", file.display()))?
+            } else {
+                Params::load(file, reader()).map_err(|e| e.to_string())?
+            }
+        }
+        _ => {
+            // Several files: the entries that apply, file after file, merged
+            // into one `/**` entry (later values win), then read as one.
+            let mut merged = Mapping::new();
+            for file in files {
+                let (doc, sim) = read_doc(file, names)?;
+                if let Some(b) = sim {
+                    use_sim_time = b;
+                }
+                for entry in applicable_entries(&doc, names) {
+                    for (k, v) in entry {
+                        merged.insert(k.clone(), v.clone());
+                    }
+                }
+            }
+            let mut top = Mapping::new();
+            let mut entry = Mapping::new();
+            entry.insert(Value::from("ros__parameters"), Value::Mapping(merged));
+            top.insert(Value::from("/**"), Value::Mapping(entry));
+            let text = serde_yaml_ng::to_string(&Value::Mapping(top)).map_err(|e| e.to_string())?;
+            let shown: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+            Params::from_yaml(&text, reader())
+                .map_err(|e| format!("params files {}: {e}", shown.join(", ")))?
+        }
+    };
+    let mut values = Vec::new();
+    for (name, text) in overrides {
+        if name == USE_SIM_TIME {
+            use_sim_time = match text.trim() {
+                "true" | "True" | "TRUE" => true,
+                "false" | "False" | "FALSE" => false,
+                other => return Err(format!("-p use_sim_time:={other}: must be true or false")),
+            };
+            continue;
+        }
+        values.push((name.as_str(), value_from_text(name, text)?));
+    }
+    if let Some(path) = record {
+        values.push(("record", ParamValue::String(path.display().to_string())));
+    }
+    params
+        .set_many(values)
+        .map_err(|e| format!("command line: {e}"))?;
+    Ok(Loaded {
+        params,
+        use_sim_time,
+    })
+}
+
+/// A params file as YAML, with every `use_sim_time` taken out of it (and its
+/// value, if an entry that applies to this node sets it).
+fn read_doc(file: &Path, names: &Names) -> Result<(Value, Option<bool>), String> {
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| format!("params file {}: cannot read it: {e}", file.display()))?;
+    let mut doc: Value = serde_yaml_ng::from_str(&text)
+        .map_err(|e| format!("params file {}: {e}", file.display()))?;
+    let mut sim = None;
+    let keys = applicable_keys(names);
+    if let Value::Mapping(top) = &mut doc {
+        // In the order of `applicable_keys`, so that the most specific wins.
+        for key in keys.iter() {
+            if let Some(rp) = top
+                .get_mut(Value::from(key.as_str()))
+                .and_then(|e| e.get_mut("ros__parameters"))
+                .and_then(Value::as_mapping_mut)
+            {
+                if let Some(v) = rp.remove(USE_SIM_TIME) {
+                    sim = Some(v.as_bool().ok_or_else(|| {
+                        format!(
+                            "params file {}: use_sim_time must be true or false",
+                            file.display()
+                        )
+                    })?);
+                }
+            }
+        }
+        // Entries for other nodes may carry it too: not ours to judge.
+        for (_, entry) in top.iter_mut() {
+            if let Some(rp) = entry
+                .get_mut("ros__parameters")
+                .and_then(Value::as_mapping_mut)
+            {
+                rp.remove(USE_SIM_TIME);
+            }
+        }
+    }
+    Ok((doc, sim))
+}
+
+/// The node keys of a params file that apply to this node, least specific
+/// first (the rules of [`Reader::Node`]).
+fn applicable_keys(names: &Names) -> Vec<String> {
+    let fqn = names.fully_qualified();
+    let mut keys = vec![
+        "/**".to_string(),
+        format!("/**/{}", names.node),
+        fqn.clone(),
+    ];
+    if names.namespace == "/" {
+        keys.push(names.node.clone());
+    }
+    keys
+}
+
+fn applicable_entries<'a>(doc: &'a Value, names: &Names) -> Vec<&'a Mapping> {
+    applicable_keys(names)
+        .iter()
+        .filter_map(|k| {
+            doc.get(k.as_str())
+                .and_then(|e| e.get("ros__parameters"))
+                .and_then(Value::as_mapping)
+        })
+        .collect()
+}
+
+/// The value of a `-p name:=text` rule, typed as the parameter is declared
+/// (the text is YAML, as rcl reads it; a string parameter takes the text as
+/// written unless it is a quoted YAML string).
+pub fn value_from_text(name: &str, text: &str) -> Result<ParamValue, String> {
+    let spec = PARAMS.iter().find(|s| s.name == name).ok_or_else(|| {
+        let known: Vec<&str> = PARAMS.iter().map(|s| s.name).collect();
+        format!(
+            "-p {name}:={text}: unknown parameter {name:?} (known: {}, use_sim_time)",
+            known.join(", ")
+        )
+    })?;
+    let yaml: Value = serde_yaml_ng::from_str(text).unwrap_or(Value::String(text.to_string()));
+    match spec.kind {
+        ParamKind::String => Ok(ParamValue::String(match yaml {
+            Value::String(s) => s,
+            Value::Null => String::new(),
+            _ => text.to_string(),
+        })),
+        ParamKind::Double => match yaml {
+            Value::Number(n) if n.is_i64() => Ok(ParamValue::Integer(n.as_i64().unwrap_or(0))),
+            Value::Number(n) => Ok(ParamValue::Double(n.as_f64().unwrap_or(f64::NAN))),
+            _ => Err(format!("-p {name}:={text}: {name} must be a number")),
+        },
+    }
+}
+
+/// A [`ParamValue`] as a ROS parameter value.
+pub fn to_ros(v: &ParamValue) -> ParameterValue {
+    match v {
+        ParamValue::Bool(b) => ParameterValue::Boolean(*b),
+        ParamValue::Integer(i) => ParameterValue::Integer(*i),
+        ParamValue::Double(x) => ParameterValue::Double(*x),
+        ParamValue::String(s) => ParameterValue::String(s.clone()),
+    }
+}
+
+/// A ROS parameter value for parameter `name`, or why it cannot be one.
+pub fn from_ros(name: &str, v: &ParameterValue) -> Result<ParamValue, String> {
+    Ok(match v {
+        ParameterValue::Boolean(b) => ParamValue::Bool(*b),
+        ParameterValue::Integer(i) => ParamValue::Integer(*i),
+        ParameterValue::Double(x) => ParamValue::Double(*x),
+        ParameterValue::String(s) => ParamValue::String(s.clone()),
+        ParameterValue::NotSet => {
+            return Err(format!(
+                "parameter {name} cannot be undeclared (bfp_force_node's parameters are fixed)"
+            ))
+        }
+        other => {
+            return Err(format!(
+                "parameter {name}: an array ({:?}) is not a value this parameter takes",
+                other.to_parameter_type()
+            ))
+        }
+    })
+}
+
+/// The current value of every parameter of `PARAMS` (declared type: a
+/// double stays a double even if it was set from an integer).
+pub fn declared_values(params: &Params) -> Vec<(&'static str, ParameterValue)> {
+    PARAMS
+        .iter()
+        .map(|s| {
+            let v = params
+                .get(s.name)
+                .expect("every listed parameter has a value");
+            (s.name, to_ros(&v))
+        })
+        .collect()
+}
+
+/// Answers of the parameter services, from the parameters in force.
+pub struct ParamView<'a> {
+    pub params: &'a Params,
+    pub use_sim_time: bool,
+}
+
+impl ParamView<'_> {
+    /// The value of `name`, `NotSet` for a name the node does not have.
+    pub fn value(&self, name: &str) -> ParameterValue {
+        if name == USE_SIM_TIME {
+            return ParameterValue::Boolean(self.use_sim_time);
+        }
+        match self.params.get(name) {
+            Ok(v) => to_ros(&v),
+            Err(_) => ParameterValue::NotSet,
+        }
+    }
+
+    /// `GetParameters`.
+    pub fn get(&self, names: &[String]) -> Vec<raw::ParameterValue> {
+        names.iter().map(|n| self.value(n).into()).collect()
+    }
+
+    /// `GetParameterTypes`.
+    pub fn types(&self, names: &[String]) -> Vec<u8> {
+        names
+            .iter()
+            .map(|n| ParameterValue::to_parameter_type_raw(&self.value(n)))
+            .collect()
+    }
+
+    /// `ListParameters` (rclcpp's rules: no prefix = every name with fewer
+    /// than `depth` dots, depth 0 = any; else names equal to a prefix or under
+    /// `prefix.`). The names here have no dots.
+    pub fn list(&self, prefixes: &[String], _depth: u64) -> ListParametersResult {
+        let mut names: Vec<String> = PARAMS.iter().map(|s| s.name.to_string()).collect();
+        names.push(USE_SIM_TIME.to_string());
+        names.sort();
+        if !prefixes.is_empty() {
+            names.retain(|n| {
+                prefixes
+                    .iter()
+                    .any(|p| n == p || n.starts_with(&format!("{p}.")))
+            });
+        }
+        ListParametersResult {
+            names,
+            prefixes: Vec::new(),
+        }
+    }
+
+    /// `DescribeParameters`: type, description and constraints of each name.
+    pub fn describe(&self, names: &[String]) -> Vec<raw::ParameterDescriptor> {
+        names.iter().map(|n| self.descriptor(n)).collect()
+    }
+
+    fn descriptor(&self, name: &str) -> raw::ParameterDescriptor {
+        let ty = ParameterValue::to_parameter_type_raw(&self.value(name));
+        let (description, constraints) = if name == USE_SIM_TIME {
+            (
+                "built-in ROS parameter; bfp_force_node stamps its own messages \
+                 (stiffness, diagnostics) with the system clock either way",
+                "",
+            )
+        } else if let Some(spec) = PARAMS.iter().find(|s| s.name == name) {
+            (spec.description, constraints(name))
+        } else {
+            ("unknown parameter", "")
+        };
+        raw::ParameterDescriptor {
+            name: name.to_string(),
+            r#type: ty,
+            description: description.to_string(),
+            additional_constraints: constraints.to_string(),
+            read_only: false,
+            dynamic_typing: false,
+            floating_point_range: Vec::new(),
+            integer_range: Vec::new(),
+        }
+    }
+}
+
+/// The limits `Params::validate` enforces, in words, for `describe`.
+fn constraints(name: &str) -> &'static str {
+    match name {
+        "contact" => "fixed or free",
+        "pipette_radius" => "> 0 and < cell_radius",
+        "cell_radius" => "> 0",
+        "contact_radius" => ">= 0 and < cell_radius; > 0 with contact fixed",
+        "projection_length" => ">= pipette_radius",
+        "reference_pressure" => ">= 0 (0 = the pressure parameter)",
+        "pressure" => "> 0",
+        "area_modulus" | "series_stiffness" => ">= 0 (0 = off)",
+        "adhesion_energy" => ">= 0 (0 = off); > 0 needs contact free",
+        "tier" => "linear, table, exact or auto",
+        "error_budget" => "> 0",
+        "piezo_sign" => "+1 or -1",
+        "piezo_zero" | "pressure_offset" => "finite",
+        "pressure_tolerance" => ">= 0",
+        "record" => "a file path the node can create, or empty (no recording)",
+        _ => "",
+    }
+}
+
+/// One change of a `SetParameters` or `SetParametersAtomically` request,
+/// sorted into scene parameters and the built-in `use_sim_time`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Changes {
+    pub scene: Vec<(String, ParamValue)>,
+    pub use_sim_time: Option<bool>,
+}
+
+/// Sorts and converts the requested changes; the first unusable one is the error.
+pub fn changes(requested: &[(String, ParameterValue)]) -> Result<Changes, String> {
+    let mut out = Changes::default();
+    for (name, value) in requested {
+        if name == USE_SIM_TIME {
+            match value {
+                ParameterValue::Boolean(b) => out.use_sim_time = Some(*b),
+                _ => return Err("parameter use_sim_time must be a boolean".into()),
+            }
+            continue;
+        }
+        if !PARAMS.iter().any(|s| s.name == name) {
+            return Err(format!(
+                "parameter {name:?} is not declared by bfp_force_node"
+            ));
+        }
+        out.scene.push((name.clone(), from_ros(name, value)?));
+    }
+    Ok(out)
+}
+
+/// The parameter set that `changes` would give, validated as a whole, or
+/// the reason it is refused (the current set is not touched).
+pub fn candidate(current: &Params, changes: &Changes) -> Result<Params, String> {
+    let mut next = current.clone();
+    next.set_many(changes.scene.iter().map(|(n, v)| (n.as_str(), v.clone())))
+        .map_err(|e| e.to_string())?;
+    Ok(next)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ros::args::{parse, Command};
+
+    fn names(args: &[&str]) -> Names {
+        match parse(args.iter().copied()).unwrap() {
+            Command::Run(a) => Names::new(&a).unwrap(),
+            _ => unreachable!(),
+        }
+    }
+
+    fn tmp(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("bfp-params-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn defaults_files_overrides_and_sim_time() {
+        let n = names(&[]);
+        let l = load(&[], &[], None, &n).unwrap();
+        assert_eq!(l.params, Params::default());
+        let a = tmp(
+            "a.yaml",
+            "/**:\n  ros__parameters:\n    tier: exact\n    use_sim_time: true\n    pressure: 300.0\n",
+        );
+        let b = tmp(
+            "b.yaml",
+            "bfp_force_node:\n  ros__parameters:\n    pressure: 250.0\nother:\n  ros__parameters:\n    tier: bogus\n",
+        );
+        let l = load(
+            std::slice::from_ref(&a),
+            &[("pressure_offset".into(), "5".into())],
+            Some(Path::new("r.mcap")),
+            &n,
+        )
+        .unwrap();
+        assert!(l.use_sim_time);
+        assert_eq!(l.params.tier, crate::scene::Tier::Exact);
+        assert_eq!(l.params.pressure, 300.0);
+        assert_eq!(l.params.pressure_offset, 5.0);
+        assert_eq!(l.params.record, "r.mcap");
+        let l = load(&[a.clone(), b.clone()], &[], None, &n).unwrap();
+        assert_eq!(
+            (l.params.tier, l.params.pressure),
+            (crate::scene::Tier::Exact, 250.0)
+        );
+        // In a namespace, the bare name no longer applies.
+        let l = load(
+            &[a, b.clone()],
+            &[],
+            None,
+            &names(&["--ros-args", "-r", "__ns:=/rig"]),
+        )
+        .unwrap();
+        assert_eq!(l.params.pressure, 300.0);
+        // One file without use_sim_time goes through Params::load.
+        let l = load(std::slice::from_ref(&b), &[], None, &n).unwrap();
+        assert_eq!(l.params.pressure, 250.0);
+        assert!(!l.use_sim_time);
+    }
+
+    #[test]
+    fn refusals_say_why() {
+        let n = names(&[]);
+        let e = load(&[], &[("bogus".into(), "1".into())], None, &n).unwrap_err();
+        assert!(e.contains("unknown parameter"), "{e}");
+        let e = load(&[], &[("pressure".into(), "abc".into())], None, &n).unwrap_err();
+        assert!(e.contains("must be a number"), "{e}");
+        let e = load(&[], &[("pipette_radius".into(), "1e-5".into())], None, &n).unwrap_err();
+        assert!(e.contains("cell_radius"), "{e}");
+        let e = load(&[PathBuf::from("/nonexistent/x.yaml")], &[], None, &n).unwrap_err();
+        assert!(e.contains("/nonexistent/x.yaml"), "{e}");
+        assert_eq!(
+            value_from_text("piezo_joint", "123").unwrap(),
+            ParamValue::String("123".into())
+        );
+        assert_eq!(
+            value_from_text("piezo_joint", "").unwrap(),
+            ParamValue::String("".into())
+        );
+    }
+
+    #[test]
+    fn services_answer_from_params() {
+        let params = Params::default();
+        let view = ParamView {
+            params: &params,
+            use_sim_time: false,
+        };
+        let list = view.list(&[], 0);
+        assert_eq!(list.names.len(), PARAMS.len() + 1);
+        assert!(list.names.contains(&"use_sim_time".to_string()));
+        let d = view.describe(&["tier".into(), "nope".into()]);
+        assert_eq!(d[0].r#type, raw::ParameterType::STRING);
+        assert!(d[0].description.contains("linear"));
+        assert_eq!(d[1].r#type, raw::ParameterType::NOT_SET);
+        assert_eq!(
+            view.types(&["pressure".into()]),
+            vec![raw::ParameterType::DOUBLE]
+        );
+        let c = changes(&[
+            ("pressure".into(), ParameterValue::Integer(300)),
+            ("use_sim_time".into(), ParameterValue::Boolean(true)),
+        ])
+        .unwrap();
+        assert_eq!(c.use_sim_time, Some(true));
+        assert_eq!(candidate(&params, &c).unwrap().pressure, 300.0);
+        let bad = changes(&[("tier".into(), ParameterValue::String("fast".into()))]).unwrap();
+        assert!(candidate(&params, &bad).unwrap_err().contains("tier"));
+        assert!(changes(&[("x".into(), ParameterValue::Double(1.0))]).is_err());
+        assert!(changes(&[("tier".into(), ParameterValue::NotSet)]).is_err());
+        // Together valid, alone not: atomic sets judge the whole.
+        let both = changes(&[
+            ("cell_radius".into(), ParameterValue::Double(1.0e-6)),
+            ("pipette_radius".into(), ParameterValue::Double(0.5e-6)),
+            ("contact_radius".into(), ParameterValue::Double(0.25e-6)),
+            ("projection_length".into(), ParameterValue::Double(1.0e-6)),
+        ])
+        .unwrap();
+        assert!(candidate(&params, &both).is_ok());
+    }
+}

@@ -1,0 +1,881 @@
+//! The node's two compute threads, free of DDS types (the publishing goes
+//! through the [`SampleOutlets`] and [`StiffnessOutlet`] traits):
+//!
+//! - the **sample worker** owns the [`Pipeline`] and handles, strictly in
+//!   arrival order, every piezo sample, pressure message, parameter change
+//!   and stiffness request. The DDS reader tasks only hand messages over an
+//!   unbounded queue, so nothing waits for the worker and nothing is dropped
+//!   while it rebuilds a model (a K_A scene rebuilds its table on a pressure
+//!   change, ~40 ms): samples that arrive meanwhile queue up and are then
+//!   computed with the model of the new pressure. It publishes the estimate
+//!   and wrench of each sample and `/diagnostics` (1 Hz, and at most 10 Hz
+//!   on a change of level).
+//! - the **calibration thread** computes stiffness reports (~10-50 ms each:
+//!   the f = 0 solve, the linear range, the force maximum) from a
+//!   [`CalibrationJob`] and publishes them on `stiffness`, answering the
+//!   service where one asked. Reports nobody waits for are coalesced: of
+//!   several queued, only the latest is computed.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use tokio::sync::oneshot;
+
+use crate::ros::msgs::{
+    DiagnosticArray, DiagnosticStatus, FluidPressure, ForceEstimate, Header, JointState, KeyValue,
+    Stiffness, Time, WrenchStamped,
+};
+use crate::ros::pipeline::{CalibrationJob, Pipeline, PressureChange};
+use crate::ros::recording::{now_ns, RecordingSlot, Stream};
+use crate::scene::Params;
+
+/// Where the sample worker's outputs go (the node: ros2-client publishers).
+/// An `Err` is a message that could not be published (counted, reported).
+pub trait SampleOutlets: Send + 'static {
+    fn estimate(&self, msg: ForceEstimate) -> Result<(), String>;
+    fn wrench(&self, msg: WrenchStamped) -> Result<(), String>;
+    fn diagnostics(&self, msg: DiagnosticArray) -> Result<(), String>;
+}
+
+/// Where stiffness reports go.
+pub trait StiffnessOutlet: Send + 'static {
+    fn stiffness(&self, msg: Stiffness) -> Result<(), String>;
+}
+
+/// A reply to whoever asked (the service, a parameter set).
+pub type Reply<T> = oneshot::Sender<Result<T, String>>;
+
+/// What the sample worker is asked to do.
+pub enum Command {
+    Piezo {
+        msg: JointState,
+        received_ns: u64,
+    },
+    Pressure {
+        msg: FluidPressure,
+        received_ns: u64,
+    },
+    /// Validated parameters (`Params::set`); the reply says whether the model
+    /// was rebuilt, or why the model refused them (then nothing changed).
+    SetParams {
+        params: Box<Params>,
+        reply: Reply<bool>,
+    },
+    /// The calibration at `pressure` (Pa; 0 or NaN = the latest measured).
+    Stiffness {
+        pressure: f64,
+        reply: Reply<Stiffness>,
+    },
+    /// Handle what is queued before this, then stop.
+    Shutdown,
+}
+
+/// The sending side of the worker's queue (cheap to clone).
+#[derive(Clone)]
+pub struct WorkerSender {
+    tx: Sender<Command>,
+    queued: Arc<AtomicUsize>,
+}
+
+impl WorkerSender {
+    /// Queues `cmd`; false when the worker has stopped.
+    pub fn send(&self, cmd: Command) -> bool {
+        self.queued.fetch_add(1, Ordering::Relaxed);
+        if self.tx.send(cmd).is_err() {
+            self.queued.fetch_sub(1, Ordering::Relaxed);
+            return false;
+        }
+        true
+    }
+}
+
+/// What the worker needs besides its pipeline.
+pub struct WorkerSetup<S: SampleOutlets, T: StiffnessOutlet> {
+    pub pipeline: Pipeline,
+    pub samples: S,
+    pub stiffness: T,
+    pub recording: RecordingSlot,
+    /// The node's base name (the diagnostic status is `NAME: force estimation`).
+    pub node_name: String,
+    /// The node's fully qualified name (the status's hardware_id).
+    pub node_fqn: String,
+    /// Period of `/diagnostics`.
+    pub diagnostics_period: Duration,
+}
+
+/// The running worker (and its calibration thread).
+pub struct Worker {
+    sender: WorkerSender,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Worker {
+    /// Starts both threads; the calibration at the start pressure is queued
+    /// at once (`stiffness` is published at start).
+    pub fn start<S: SampleOutlets, T: StiffnessOutlet>(
+        setup: WorkerSetup<S, T>,
+    ) -> std::io::Result<Worker> {
+        let (tx, rx) = mpsc::channel();
+        let queued = Arc::new(AtomicUsize::new(0));
+        let calibration = Calibration::start(setup.stiffness, setup.recording.clone())?;
+        let state = State::new(
+            setup.pipeline,
+            setup.samples,
+            setup.recording,
+            setup.node_name,
+            setup.node_fqn,
+            setup.diagnostics_period,
+            queued.clone(),
+            calibration,
+        );
+        let thread = std::thread::Builder::new()
+            .name("bfp-samples".into())
+            .spawn(move || state.run(rx))?;
+        Ok(Worker {
+            sender: WorkerSender { tx, queued },
+            thread: Some(thread),
+        })
+    }
+
+    pub fn sender(&self) -> WorkerSender {
+        self.sender.clone()
+    }
+
+    /// Handles what is queued, stops both threads and waits for them.
+    pub fn shutdown(mut self) {
+        self.sender.send(Command::Shutdown);
+        if let Some(t) = self.thread.take() {
+            if t.join().is_err() {
+                tracing::error!("the sample worker panicked");
+            }
+        }
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        if let Some(t) = self.thread.take() {
+            self.sender.send(Command::Shutdown);
+            let _ = t.join();
+        }
+    }
+}
+
+// ------------------------------------------------------------------ calibration thread
+
+struct CalibrationRequest {
+    job: CalibrationJob,
+    reply: Option<Reply<Stiffness>>,
+}
+
+struct Calibration {
+    tx: Option<Sender<CalibrationRequest>>,
+    thread: Option<JoinHandle<()>>,
+    /// The last failure, for diagnostics (cleared by a success).
+    last_error: Arc<Mutex<Option<String>>>,
+    failed_publish: Arc<AtomicU64>,
+}
+
+impl Calibration {
+    fn start<T: StiffnessOutlet>(outlet: T, recording: RecordingSlot) -> std::io::Result<Self> {
+        let (tx, rx) = mpsc::channel::<CalibrationRequest>();
+        let last_error = Arc::new(Mutex::new(None));
+        let failed_publish = Arc::new(AtomicU64::new(0));
+        let (err, failed) = (last_error.clone(), failed_publish.clone());
+        let thread = std::thread::Builder::new()
+            .name("bfp-calibration".into())
+            .spawn(move || calibration_loop(rx, outlet, recording, err, failed))?;
+        Ok(Calibration {
+            tx: Some(tx),
+            thread: Some(thread),
+            last_error,
+            failed_publish,
+        })
+    }
+
+    fn submit(&self, job: CalibrationJob, reply: Option<Reply<Stiffness>>) {
+        let Some(tx) = &self.tx else { return };
+        if let Err(mpsc::SendError(req)) = tx.send(CalibrationRequest { job, reply }) {
+            if let Some(r) = req.reply {
+                let _ = r.send(Err("the node is shutting down".into()));
+            }
+        }
+    }
+
+    fn last_error(&self) -> Option<String> {
+        self.last_error
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
+    }
+
+    fn stop(&mut self) {
+        self.tx = None;
+        if let Some(t) = self.thread.take() {
+            if t.join().is_err() {
+                tracing::error!("the calibration thread panicked");
+            }
+        }
+    }
+}
+
+fn calibration_loop<T: StiffnessOutlet>(
+    rx: Receiver<CalibrationRequest>,
+    outlet: T,
+    recording: RecordingSlot,
+    last_error: Arc<Mutex<Option<String>>>,
+    failed_publish: Arc<AtomicU64>,
+) {
+    while let Ok(first) = rx.recv() {
+        let mut batch: Vec<CalibrationRequest> = vec![first];
+        batch.extend(rx.try_iter());
+        let n = batch.len();
+        for i in 0..n {
+            let later_unasked = batch[i + 1..].iter().any(|r| r.reply.is_none());
+            let req = &mut batch[i];
+            if req.reply.is_none() && later_unasked {
+                continue; // superseded by a later report nobody waits for either
+            }
+            let result = req.job.run().map_err(|e| {
+                format!(
+                    "stiffness report at dp = {} Pa failed: {e}",
+                    req.job.pressure
+                )
+            });
+            match &result {
+                Ok(s) => {
+                    *last_error.lock().unwrap_or_else(|e| e.into_inner()) = None;
+                    let mut s = s.clone();
+                    s.header = Header::new(Time::now(), "");
+                    publish_recorded(&recording, Stream::Stiffness, &s, |m| outlet.stiffness(m))
+                        .unwrap_or_else(|e| {
+                            failed_publish.fetch_add(1, Ordering::Relaxed);
+                            tracing::warn!("publishing the stiffness failed: {e}");
+                        });
+                    tracing::info!(
+                        "stiffness at dp = {:.6} Pa: k_eq29 = {:.6e} N/m, k_eq30 = {:.6e} N/m, k_evans = {:.6e} N/m",
+                        s.pressure,
+                        s.k_eq29,
+                        s.k_eq30,
+                        s.k_evans
+                    );
+                    if let Some(r) = req.reply.take() {
+                        let _ = r.send(Ok(s));
+                    }
+                }
+                Err(why) => {
+                    tracing::warn!("{why}");
+                    *last_error.lock().unwrap_or_else(|e| e.into_inner()) = Some(why.clone());
+                    if let Some(r) = req.reply.take() {
+                        let _ = r.send(Err(why.clone()));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Publishes `msg` through `publish`, recording it (log time = now) when a
+/// recording is on.
+fn publish_recorded<M>(
+    recording: &RecordingSlot,
+    stream: Stream,
+    msg: &M,
+    publish: impl FnOnce(M) -> Result<(), String>,
+) -> Result<(), String>
+where
+    M: crate::ros::msgs::RosMessage + serde::Serialize + HasStamp,
+{
+    let t = now_ns();
+    let result = publish(msg.clone());
+    if result.is_ok() {
+        if let Some(rec) = recording.current() {
+            rec.record(stream, t, msg.stamp(), msg);
+        }
+    }
+    result
+}
+
+/// The header stamp of an output message.
+pub trait HasStamp {
+    fn stamp(&self) -> Time;
+}
+
+impl HasStamp for ForceEstimate {
+    fn stamp(&self) -> Time {
+        self.header.stamp
+    }
+}
+impl HasStamp for WrenchStamped {
+    fn stamp(&self) -> Time {
+        self.header.stamp
+    }
+}
+impl HasStamp for Stiffness {
+    fn stamp(&self) -> Time {
+        self.header.stamp
+    }
+}
+impl HasStamp for DiagnosticArray {
+    fn stamp(&self) -> Time {
+        self.header.stamp
+    }
+}
+
+// ------------------------------------------------------------------ the sample worker
+
+/// At most one log line per kind of trouble in this interval.
+const LOG_INTERVAL: Duration = Duration::from_secs(5);
+/// Shortest interval between two /diagnostics messages sent for a level change.
+const LEVEL_CHANGE_MIN_INTERVAL: Duration = Duration::from_millis(100);
+/// Piezo windows remembered for the input-rate check.
+const RATE_HISTORY: usize = 10;
+
+#[derive(Default)]
+struct Limited {
+    last: Option<Instant>,
+    suppressed: u64,
+}
+
+impl Limited {
+    /// Some(number suppressed since the last line) when a line may be logged now.
+    fn allow(&mut self) -> Option<u64> {
+        match self.last {
+            Some(t) if t.elapsed() < LOG_INTERVAL => {
+                self.suppressed += 1;
+                None
+            }
+            _ => {
+                self.last = Some(Instant::now());
+                Some(std::mem::take(&mut self.suppressed))
+            }
+        }
+    }
+}
+
+struct State<S: SampleOutlets> {
+    pipeline: Pipeline,
+    out: S,
+    recording: RecordingSlot,
+    calibration: Calibration,
+    status_name: String,
+    node_fqn: String,
+    period: Duration,
+    queued: Arc<AtomicUsize>,
+    queued_max: usize,
+    // diagnostics bookkeeping
+    next_tick: Instant,
+    last_diag: Option<Instant>,
+    published_level: Option<u8>,
+    piezo_window: u64,
+    pressure_window: u64,
+    piezo_rates: VecDeque<f64>,
+    piezo_rate: f64,
+    pressure_rate: f64,
+    rate_problem: Option<String>,
+    publish_failed: u64,
+    publish_failed_window: u64,
+    // logging
+    log_bad_input: Limited,
+    log_no_solution: Limited,
+    log_pressure: Limited,
+    log_publish: Limited,
+}
+
+impl<S: SampleOutlets> State<S> {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        pipeline: Pipeline,
+        out: S,
+        recording: RecordingSlot,
+        node_name: String,
+        node_fqn: String,
+        period: Duration,
+        queued: Arc<AtomicUsize>,
+        calibration: Calibration,
+    ) -> Self {
+        State {
+            pipeline,
+            out,
+            recording,
+            calibration,
+            status_name: format!("{node_name}: force estimation"),
+            node_fqn,
+            period,
+            queued,
+            queued_max: 0,
+            next_tick: Instant::now() + period,
+            last_diag: None,
+            published_level: None,
+            piezo_window: 0,
+            pressure_window: 0,
+            piezo_rates: VecDeque::new(),
+            piezo_rate: 0.0,
+            pressure_rate: 0.0,
+            rate_problem: None,
+            publish_failed: 0,
+            publish_failed_window: 0,
+            log_bad_input: Limited::default(),
+            log_no_solution: Limited::default(),
+            log_pressure: Limited::default(),
+            log_publish: Limited::default(),
+        }
+    }
+
+    fn run(mut self, rx: Receiver<Command>) {
+        self.calibration
+            .submit(self.pipeline.calibration_now(), None);
+        self.publish_diagnostics();
+        loop {
+            let now = Instant::now();
+            let mut deadline = self.next_tick;
+            if self.level_change_pending() {
+                if let Some(t) = self.last_diag {
+                    deadline = deadline.min(t + LEVEL_CHANGE_MIN_INTERVAL);
+                }
+            }
+            let command = match rx.recv_timeout(deadline.saturating_duration_since(now)) {
+                Ok(c) => Some(c),
+                Err(RecvTimeoutError::Timeout) => None,
+                Err(RecvTimeoutError::Disconnected) => Some(Command::Shutdown),
+            };
+            if let Some(c) = command {
+                let depth = self.queued.fetch_sub(1, Ordering::Relaxed);
+                self.queued_max = self.queued_max.max(depth);
+                if matches!(c, Command::Shutdown) {
+                    break;
+                }
+                self.handle(c);
+            }
+            let now = Instant::now();
+            if now >= self.next_tick {
+                self.tick(now);
+            } else if self.level_change_pending()
+                && self
+                    .last_diag
+                    .is_none_or(|t| now >= t + LEVEL_CHANGE_MIN_INTERVAL)
+            {
+                self.publish_diagnostics();
+            }
+        }
+        // Whatever is still queued behind Shutdown is handled too (nothing
+        // the node received is dropped on the way out).
+        while let Ok(c) = rx.try_recv() {
+            if !matches!(c, Command::Shutdown) {
+                self.handle(c);
+            }
+        }
+        self.calibration.stop();
+        tracing::debug!(
+            "sample worker stopped after {} samples",
+            self.pipeline.counters().samples
+        );
+    }
+
+    fn handle(&mut self, command: Command) {
+        match command {
+            Command::Piezo { msg, received_ns } => self.on_piezo(msg, received_ns),
+            Command::Pressure { msg, received_ns } => self.on_pressure(msg, received_ns),
+            Command::SetParams { params, reply } => {
+                let result = self
+                    .pipeline
+                    .set_params(&params)
+                    .map_err(|e| format!("the model refused the new parameters: {e}"));
+                if result.is_ok() {
+                    self.calibration
+                        .submit(self.pipeline.calibration_now(), None);
+                }
+                let _ = reply.send(result);
+            }
+            Command::Stiffness { pressure, reply } => {
+                let dp = if pressure == 0.0 || pressure.is_nan() {
+                    self.pipeline.latest_pressure()
+                } else {
+                    pressure
+                };
+                if !(dp.is_finite() && dp > 0.0) {
+                    let _ = reply.send(Err(format!(
+                        "pressure {pressure} Pa: must be a positive suction (Pa), or 0/NaN for the latest measured one"
+                    )));
+                } else {
+                    self.calibration
+                        .submit(self.pipeline.calibration_at(dp), Some(reply));
+                }
+            }
+            Command::Shutdown => {}
+        }
+    }
+
+    fn on_piezo(&mut self, msg: JointState, received_ns: u64) {
+        self.piezo_window += 1;
+        let recording = self.recording.current();
+        if let Some(rec) = &recording {
+            rec.record(Stream::Piezo, received_ns, msg.header.stamp, &msg);
+        }
+        let out = self.pipeline.on_piezo(&msg);
+        let e = &out.estimate;
+        if !e.valid {
+            let limiter = if e.status == ForceEstimate::BAD_INPUT {
+                &mut self.log_bad_input
+            } else {
+                &mut self.log_no_solution
+            };
+            if let Some(n) = limiter.allow() {
+                tracing::warn!(
+                    "piezo sample at {}.{:09} s: no valid estimate (status {}): {}{}",
+                    e.header.stamp.sec,
+                    e.header.stamp.nanosec,
+                    e.status,
+                    e.message,
+                    suppressed(n)
+                );
+            }
+        }
+        let stamp = e.header.stamp;
+        self.emit(&recording, Stream::Estimate, stamp, out.estimate, |o, m| {
+            o.estimate(m)
+        });
+        if let Some(w) = out.wrench {
+            self.emit(&recording, Stream::Wrench, stamp, w, |o, m| o.wrench(m));
+        }
+        self.check_level();
+    }
+
+    fn on_pressure(&mut self, msg: FluidPressure, received_ns: u64) {
+        self.pressure_window += 1;
+        if let Some(rec) = self.recording.current() {
+            rec.record(Stream::Pressure, received_ns, msg.header.stamp, &msg);
+        }
+        match self.pipeline.apply_pressure(&msg) {
+            PressureChange::Unchanged => {}
+            PressureChange::Moved(dp) => {
+                tracing::debug!("model moved to dp = {dp} Pa");
+                self.calibration
+                    .submit(self.pipeline.calibration_now(), None);
+            }
+            PressureChange::Rejected(why) => {
+                if let Some(n) = self.log_pressure.allow() {
+                    tracing::warn!("{why}{}", suppressed(n));
+                }
+            }
+        }
+        self.check_level();
+    }
+
+    /// Publishes one output (recorded when a recording is on); a failure is
+    /// counted for diagnostics.
+    fn emit<M>(
+        &mut self,
+        recording: &Option<Arc<crate::ros::recording::NodeRecording>>,
+        stream: Stream,
+        stamp: Time,
+        msg: M,
+        publish: impl FnOnce(&S, M) -> Result<(), String>,
+    ) where
+        M: crate::ros::msgs::RosMessage + serde::Serialize,
+    {
+        let t = now_ns();
+        let result = match recording {
+            Some(rec) => {
+                let r = publish(&self.out, msg.clone());
+                rec.record(stream, t, stamp, &msg);
+                r
+            }
+            None => publish(&self.out, msg),
+        };
+        if let Err(e) = result {
+            self.publish_failed += 1;
+            self.publish_failed_window += 1;
+            if let Some(n) = self.log_publish.allow() {
+                tracing::warn!("publishing {stream:?} failed: {e}{}", suppressed(n));
+            }
+        }
+    }
+
+    /// The node's own problems (beside the pipeline's), as a level and a message.
+    fn node_problem(&self) -> (u8, String) {
+        let mut parts = Vec::new();
+        if let Some(r) = &self.rate_problem {
+            parts.push(r.clone());
+        }
+        if self.publish_failed_window > 0 {
+            parts.push(format!(
+                "{} outputs could not be published in the last period (a subscriber stopped acknowledging?)",
+                self.publish_failed_window
+            ));
+        }
+        if let Some(rec) = self.recording.current() {
+            let d = rec.dropped();
+            if d > 0 {
+                parts.push(format!(
+                    "recording {} dropped {d} messages (writer queue full)",
+                    rec.path().display()
+                ));
+            }
+        }
+        if let Some(e) = self.calibration.last_error() {
+            parts.push(e);
+        }
+        let level = if parts.is_empty() {
+            DiagnosticStatus::OK
+        } else {
+            DiagnosticStatus::WARN
+        };
+        (level, parts.join("; "))
+    }
+
+    fn level(&self) -> u8 {
+        let node = if self.rate_problem.is_some() || self.publish_failed_window > 0 {
+            DiagnosticStatus::WARN
+        } else {
+            DiagnosticStatus::OK
+        };
+        self.pipeline.health_level().max(node)
+    }
+
+    fn level_change_pending(&self) -> bool {
+        self.published_level.is_some_and(|l| l != self.level())
+    }
+
+    fn check_level(&mut self) {
+        if self.level_change_pending()
+            && self
+                .last_diag
+                .is_none_or(|t| t.elapsed() >= LEVEL_CHANGE_MIN_INTERVAL)
+        {
+            self.publish_diagnostics();
+        }
+    }
+
+    /// The end of a diagnostics period: input rates, then /diagnostics.
+    fn tick(&mut self, now: Instant) {
+        let secs = self.period.as_secs_f64();
+        self.piezo_rate = self.piezo_window as f64 / secs;
+        self.pressure_rate = self.pressure_window as f64 / secs;
+        self.piezo_window = 0;
+        self.pressure_window = 0;
+        let expected = self.piezo_rates.iter().copied().fold(0.0, f64::max);
+        self.rate_problem = (expected >= 5.0 && self.piezo_rate < 0.5 * expected).then(|| {
+            format!(
+                "piezo input rate dropped to {:.0} Hz (was {:.0} Hz)",
+                self.piezo_rate, expected
+            )
+        });
+        self.piezo_rates.push_back(self.piezo_rate);
+        while self.piezo_rates.len() > RATE_HISTORY {
+            self.piezo_rates.pop_front();
+        }
+        self.publish_diagnostics();
+        self.publish_failed_window = 0;
+        // Keep the 1 Hz grid; skip ticks missed while busy.
+        while self.next_tick <= now {
+            self.next_tick += self.period;
+        }
+    }
+
+    fn publish_diagnostics(&mut self) {
+        let mut status = self.pipeline.health(&self.status_name);
+        let (node_level, node_message) = self.node_problem();
+        if node_level > status.level {
+            status.level = node_level;
+            status.message = node_message;
+        } else if !node_message.is_empty() {
+            status.message = format!("{}; {node_message}", status.message);
+        }
+        status.hardware_id.clone_from(&self.node_fqn);
+        let rec = self.recording.current();
+        status.values.extend([
+            KeyValue::new("piezo_rate_hz", format!("{:.1}", self.piezo_rate)),
+            KeyValue::new("pressure_rate_hz", format!("{:.1}", self.pressure_rate)),
+            KeyValue::new("queue_depth", self.queued.load(Ordering::Relaxed)),
+            KeyValue::new("queue_depth_max", self.queued_max),
+            KeyValue::new("publish_failed", self.publish_failed),
+            KeyValue::new(
+                "stiffness_publish_failed",
+                self.calibration.failed_publish.load(Ordering::Relaxed),
+            ),
+            KeyValue::new(
+                "recording",
+                rec.as_ref()
+                    .map(|r| r.path().display().to_string())
+                    .unwrap_or_default(),
+            ),
+            KeyValue::new(
+                "recording_messages",
+                rec.as_ref().map(|r| r.accepted()).unwrap_or(0),
+            ),
+            KeyValue::new(
+                "recording_dropped",
+                rec.as_ref().map(|r| r.dropped()).unwrap_or(0),
+            ),
+        ]);
+        let level = status.level;
+        let msg = DiagnosticArray {
+            header: Header::new(Time::now(), ""),
+            status: vec![status],
+        };
+        let stamp = msg.header.stamp;
+        if self.published_level != Some(level) {
+            tracing::info!(
+                "diagnostics: level {} ({})",
+                level_name(level),
+                msg.status[0].message
+            );
+        }
+        self.emit(&rec, Stream::Diagnostics, stamp, msg, |o, m| {
+            o.diagnostics(m)
+        });
+        self.published_level = Some(level);
+        self.last_diag = Some(Instant::now());
+    }
+}
+
+fn level_name(level: u8) -> &'static str {
+    match level {
+        DiagnosticStatus::OK => "OK",
+        DiagnosticStatus::WARN => "WARN",
+        DiagnosticStatus::ERROR => "ERROR",
+        _ => "STALE",
+    }
+}
+
+fn suppressed(n: u64) -> String {
+    if n == 0 {
+        String::new()
+    } else {
+        format!(" ({n} more like it since the last report)")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::mpsc::Receiver as StdReceiver;
+
+    #[derive(Clone)]
+    struct Collect(mpsc::Sender<(String, String)>);
+
+    impl SampleOutlets for Collect {
+        fn estimate(&self, msg: ForceEstimate) -> Result<(), String> {
+            let _ = self.0.send((
+                "estimate".into(),
+                format!("{}|{}|{}", msg.valid, msg.status, msg.force),
+            ));
+            Ok(())
+        }
+        fn wrench(&self, msg: WrenchStamped) -> Result<(), String> {
+            let _ = self
+                .0
+                .send(("wrench".into(), format!("{}", msg.wrench.force.z)));
+            Ok(())
+        }
+        fn diagnostics(&self, msg: DiagnosticArray) -> Result<(), String> {
+            let _ = self
+                .0
+                .send(("diagnostics".into(), format!("{}", msg.status[0].level)));
+            Ok(())
+        }
+    }
+    impl StiffnessOutlet for Collect {
+        fn stiffness(&self, msg: Stiffness) -> Result<(), String> {
+            let _ = self
+                .0
+                .send(("stiffness".into(), format!("{}", msg.pressure)));
+            Ok(())
+        }
+    }
+
+    fn wait(rx: &StdReceiver<(String, String)>, kind: &str) -> String {
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while Instant::now() < deadline {
+            if let Ok((k, v)) = rx.recv_timeout(Duration::from_millis(100)) {
+                if k == kind {
+                    return v;
+                }
+            }
+        }
+        panic!("no {kind} within 20 s");
+    }
+
+    fn joint(x: f64) -> JointState {
+        JointState {
+            position: vec![x],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn samples_pressure_params_and_service() {
+        let (tx, rx) = mpsc::channel();
+        let c = Collect(tx);
+        let params = Params::default();
+        let worker = Worker::start(WorkerSetup {
+            pipeline: Pipeline::new(&params).unwrap(),
+            samples: c.clone(),
+            stiffness: c,
+            recording: RecordingSlot::default(),
+            node_name: "n".into(),
+            node_fqn: "/n".into(),
+            diagnostics_period: Duration::from_secs(1),
+        })
+        .unwrap();
+        let s = worker.sender();
+        // Stiffness at start, at the parameter pressure.
+        assert_eq!(wait(&rx, "stiffness"), format!("{}", params.pressure));
+        // Before the first pressure: valid, status NO_PRESSURE_YET.
+        s.send(Command::Piezo {
+            msg: joint(1e-7),
+            received_ns: 0,
+        });
+        let e = wait(&rx, "estimate");
+        assert!(e.starts_with("true|3|"), "{e}");
+        wait(&rx, "wrench");
+        // A bad sample: invalid, no wrench, the node goes on.
+        s.send(Command::Piezo {
+            msg: JointState::default(),
+            received_ns: 0,
+        });
+        assert!(wait(&rx, "estimate").starts_with("false|5|"));
+        // A pressure: the calibration follows.
+        s.send(Command::Pressure {
+            msg: FluidPressure {
+                fluid_pressure: 300.0,
+                ..Default::default()
+            },
+            received_ns: 0,
+        });
+        assert_eq!(wait(&rx, "stiffness"), "300");
+        s.send(Command::Piezo {
+            msg: joint(1e-7),
+            received_ns: 0,
+        });
+        assert!(wait(&rx, "estimate").starts_with("true|0|"));
+        // The service: a bad pressure is refused with a reason, 0 = latest.
+        let (t, r) = oneshot::channel();
+        s.send(Command::Stiffness {
+            pressure: -1.0,
+            reply: t,
+        });
+        assert!(r.blocking_recv().unwrap().unwrap_err().contains("positive"));
+        let (t, r) = oneshot::channel();
+        s.send(Command::Stiffness {
+            pressure: 0.0,
+            reply: t,
+        });
+        assert_eq!(r.blocking_recv().unwrap().unwrap().pressure, 300.0);
+        // Parameters: accepted ones rebuild the model.
+        let mut p = params.clone();
+        p.tier = crate::scene::Tier::Exact;
+        let (t, r) = oneshot::channel();
+        s.send(Command::SetParams {
+            params: Box::new(p),
+            reply: t,
+        });
+        assert!(r.blocking_recv().unwrap().unwrap());
+        worker.shutdown();
+    }
+}
