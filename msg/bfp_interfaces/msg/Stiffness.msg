@@ -1,6 +1,7 @@
 # Stiffness calibration of the force probe at one suction pressure, published
 # by bfp_force_node (transient local) at start, whenever the pressure moves by
-# more than pressure_tolerance, and when recompute_stiffness is called.
+# more than pressure_tolerance, when a parameter changes, and when
+# recompute_stiffness is called (then for the pressure asked for).
 # SI units throughout.
 
 # stamp: when this calibration was computed.
@@ -13,5 +14,5 @@ float64 k_evans            # stiffness of Evans et al. 1995 (N/m)
 float64 tension            # membrane tension sigma at f = 0 (N/m)
 float64 cell_radius        # radius R of the free spherical part at f = 0 (m)
 float64 projection_length  # projection length Lp at f = 0 (m)
-float64 linear_range       # deflection range where f = k_eq29 dD stays within the error budget (m)
-float64 force_maximum      # largest pulling force the scene allows, f_max or f* (N)
+float64 linear_range       # largest |deflection| within which k_eq29 * dD stays within 1 % of the exact force (m)
+float64 force_maximum      # f_max (glued contact) or f* (adhesion) (N); NaN when the scene has none (free contact without adhesion)
