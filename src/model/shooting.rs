@@ -177,7 +177,26 @@ impl ShapeProblem {
                 (x[2] - origin[2]).abs() / x[2].abs().max(origin[2].abs()).max(1e-9)
             }
         };
-        shape.max(edge)
+        // The meridian's curvature at the contact edge, psi' = 1/R - c/Rc^2:
+        // large where a small disk carries a force, and the mesh must follow.
+        let bend = |x: [f64; 3]| {
+            self.boundary(x[0], x[2])
+                .map(|(rc, _, c)| if rc > 0.0 { 1.0 / x[0] - c / (rc * rc) } else { 1.0 / x[0] })
+                .unwrap_or(f64::NAN)
+        };
+        let (ka, kb) = (bend(x), bend(origin));
+        let curvature = (ka - kb).abs() / ka.abs().max(kb.abs()).max(1.0);
+        // The force itself (c = f / 2 pi sigma): a mesh made at f = 0 has no
+        // steps where a small contact's boundary layer appears once f != 0,
+        // and the error that leaves is proportional to f: so c must not
+        // change by more than the reach either, relative to itself.
+        let c = |x: [f64; 3]| self.boundary(x[0], x[2]).map(|b| b.2).unwrap_or(f64::NAN);
+        let (ca, cb) = (c(x), c(origin));
+        let load = (ca - cb).abs() / ca.abs().max(cb.abs()).max(1e-300);
+        if curvature.is_nan() || load.is_nan() {
+            return f64::INFINITY;
+        }
+        shape.max(edge).max(curvature).max(if ca == cb { 0.0 } else { load })
     }
 
     /// Contact radius, contact angle and c = f / (2 pi sigma) for (R, p).

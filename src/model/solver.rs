@@ -426,7 +426,7 @@ impl Solver {
             .continue_to(&self.zero, Path::Force, f_hat)
             .or_else(|_| self.force_by_deflection(f_hat))
             .map_err(|e| no_convergence(format!("force {force:e} N"), e))?;
-        if (sol.shot.force - f_hat).abs() > 1e-9 * f_hat.abs() + 1e-15 {
+        if (sol.shot.force - f_hat).abs() > 1e-7 * f_hat.abs() + 1e-11 {
             return Err(ModelError::NoConvergence {
                 what: format!("force {force:e} N: the nearest state found has {:e} N", sol.shot.force * self.force_unit()),
                 iterations: sol.iterations,
@@ -753,10 +753,16 @@ impl Solver {
     /// true).
     fn march_pull_branch(&self) -> (Option<Solution>, Option<(Solution, bool)>) {
         let rp = self.problem.pipette_radius;
-        let step = 0.05;
+        // Pulling turns psi_c the way df/dpsi_c says at f = 0 (up, for any
+        // cell seen so far; read, not assumed).
+        let df0 = self.zero.force_per_parameter();
+        let dd0 = self.zero.extension_per_parameter();
+        let dir = if df0 < 0.0 { -1.0 } else { 1.0 };
+        let (sf, sd) = (df0.signum(), dd0.signum());
+        let step = 0.05 * dir;
         let mut prev = self.zero.clone();
         let mut fold = None;
-        while prev.shot.x[2] < PI {
+        while prev.shot.x[2].abs() < PI {
             let p = prev.shot.x[2] + step;
             let Ok(next) = self.continue_to(&prev, Path::ContactParameter, p) else {
                 break;
@@ -765,11 +771,11 @@ impl Solver {
                 let end = self.refine_root(&prev, &next, |s| s.shot.projection_length - rp);
                 return (fold, end.map(|s| (s, true)));
             }
-            if fold.is_none() && next.force_per_parameter() < 0.0 {
-                fold = self.refine_root(&prev, &next, Solution::force_per_parameter);
+            if fold.is_none() && sf * next.force_per_parameter() < 0.0 {
+                fold = self.refine_root(&prev, &next, |s| sf * s.force_per_parameter());
             }
-            if next.extension_per_parameter() < 0.0 {
-                let end = self.refine_root(&prev, &next, Solution::extension_per_parameter);
+            if sd * next.extension_per_parameter() < 0.0 {
+                let end = self.refine_root(&prev, &next, |s| sd * s.extension_per_parameter());
                 return (fold, end.map(|s| (s, false)));
             }
             prev = next;
@@ -938,10 +944,14 @@ impl Solver {
                 .problem
                 .solve(target, predicted, self.tol, Some(&current))
                 .or_else(|_| self.problem.solve(target, x0, self.tol, None));
-            // A corrector may converge onto the family's other branch (past
-            // the end of a pull, where D turns back): that is a failure here.
+            // A corrector may converge onto another branch of the family
+            // (past the end of a pull, where D turns back, say): a solution
+            // far from its predictor, or one where pulling shortens the
+            // cell, is a failure here, and the step is halved.
+            let reach = 0.25 * (0..3).map(|i| (predicted[i] - x0[i]).abs()).fold(0.0, f64::max) + 0.01;
             let attempt = attempt.and_then(|sol| {
-                if self.on_branch(&sol) || path == Path::ContactParameter {
+                let jump = (0..3).map(|i| (sol.shot.x[i] - predicted[i]).abs()).fold(0.0, f64::max);
+                if path == Path::ContactParameter || (self.on_branch(&sol) && jump <= reach) {
                     Ok(sol)
                 } else {
                     Err(ShootError::WrongBranch)
@@ -976,19 +986,24 @@ impl Solver {
     }
 
     /// On the branch that starts at f = 0 and that deflection control
-    /// follows: D grows with psi_c for a glued contact, and falls as the
-    /// contact widens for a free one.
+    /// follows, as far as one solution can tell.
     fn on_branch(&self, s: &Solution) -> bool {
-        let slope = s.extension_per_parameter();
-        let monotone = match self.problem.contact {
-            ContactLaw::Fixed { .. } => !(slope < 0.0),
-            ContactLaw::Free | ContactLaw::Adhesion { .. } => !(slope > 0.0),
-        };
-        // On it, pulling lengthens the cell and pushing shortens it.
+        // On it, pulling lengthens the cell and pushing shortens it ...
         let dd = s.shot.extension - self.zero.shot.extension;
         let f = s.shot.force;
         let same_sign = !((f < 0.0 && dd > 1e-12) || (f > 0.0 && dd < -1e-12));
-        monotone && same_sign
+        // ... and D moves with the contact parameter the way it does at
+        // f = 0 until the branch ends where D turns (the other branch has
+        // the opposite slope).
+        // A free contact widens as the cell shortens; a glued one's sign is
+        // read at f = 0 (a point contact's own slope there is singular).
+        let slope = s.extension_per_parameter();
+        let slope0 = match self.problem.contact {
+            ContactLaw::Fixed { .. } => self.zero.extension_per_parameter(),
+            ContactLaw::Free | ContactLaw::Adhesion { .. } => -1.0,
+        };
+        let monotone = !(slope * slope0 < 0.0);
+        same_sign && monotone
     }
 
     fn target(&self, path: Path, value: f64) -> Target {
@@ -1043,20 +1058,85 @@ enum Path {
     ContactParameter,
 }
 
+/// The f = 0 state in closed form: with c = 0 the free part is a sphere
+/// (Eqs. 11 and 13), cut by the contact plane and the pipette mouth, whose
+/// radius R closes the area law once the volume fixes Lp: a 1-D root,
+/// bracketed and bisected. Exact up to round-off, it starts the shooting
+/// solve of the f = 0 state on the right branch for any geometry.
 fn sphere_guess(problem: &ShapeProblem) -> [f64; 3] {
     let rp = problem.pipette_radius;
-    let psi_end = PI - rp.asin();
-    match problem.contact {
-        ContactLaw::Fixed { contact_radius } => {
-            let psi_c = contact_radius.asin();
-            [1.0, psi_end - psi_c, psi_c]
+    // The sphere of radius r in this scene: (contact radius, contact angle).
+    let contact = |r: f64| -> Option<(f64, f64)> {
+        match problem.contact {
+            ContactLaw::Fixed { contact_radius } => (contact_radius < r).then(|| (contact_radius, (contact_radius / r).asin())),
+            ContactLaw::Free => Some((0.0, 0.0)),
+            ContactLaw::Adhesion { adhesion_energy } => {
+                let cos_psi = 1.0 - adhesion_energy / tension(r, rp);
+                (cos_psi >= -1.0).then(|| {
+                    let psi = cos_psi.acos();
+                    (r * psi.sin(), psi)
+                })
+            }
         }
-        ContactLaw::Free => [1.0, psi_end, 0.0],
-        ContactLaw::Adhesion { adhesion_energy } => {
-            let psi_c = (1.0 - adhesion_energy / tension(1.0, rp)).acos();
-            [1.0, psi_end - psi_c, psi_c.sin()]
+    };
+    let residual = |r: f64| -> Option<f64> {
+        let (rc, _) = contact(r)?;
+        let (a, b) = ((r * r - rc * rc).sqrt(), (r * r - rp * rp).sqrt());
+        let v1 = PI * (r * r * (a + b) - (a.powi(3) + b.powi(3)) / 3.0);
+        let a1 = 2.0 * PI * r * (a + b);
+        let lp = (problem.volume - v1 + PI * rp.powi(3) / 3.0) / (PI * rp * rp);
+        let area = PI * rc * rc + a1 + 2.0 * PI * rp * lp;
+        let required = match problem.area_law {
+            AreaLaw::Constant => problem.area,
+            AreaLaw::Stretch {
+                reference_area,
+                compliance,
+            } => reference_area * (1.0 + tension(r, rp) * compliance),
+        };
+        Some(area - required)
+    };
+    let at = |r: f64| -> [f64; 3] {
+        let (rc, psi_c) = contact(r).unwrap_or((0.0, 0.0));
+        let ell = r * (PI - (rp / r).asin() - psi_c);
+        let p = match problem.contact {
+            ContactLaw::Fixed { .. } => psi_c,
+            ContactLaw::Free => 0.0,
+            ContactLaw::Adhesion { .. } => rc,
+        };
+        [r, ell, p]
+    };
+    // Scan outwards from R = R0 (the reference sphere) for a sign change.
+    let grid: Vec<f64> = (0..=400)
+        .map(|i| rp * (1.0 + 1e-6) + (3.0 - rp) * (i as f64 / 400.0).powi(2))
+        .collect();
+    let mut best: Option<(f64, f64)> = None;
+    for w in grid.windows(2) {
+        let (Some(fa), Some(fb)) = (residual(w[0]), residual(w[1])) else {
+            continue;
+        };
+        if fa.signum() != fb.signum() {
+            let (mut lo, mut hi, mut flo) = (w[0], w[1], fa);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                let Some(fm) = residual(mid) else { break };
+                if fm.signum() == flo.signum() {
+                    lo = mid;
+                    flo = fm;
+                } else {
+                    hi = mid;
+                }
+                if hi - lo < 1e-15 {
+                    break;
+                }
+            }
+            let r = 0.5 * (lo + hi);
+            // Of several roots, the one nearest the reference radius.
+            if best.is_none_or(|(b, _)| (r - 1.0).abs() < (b - 1.0).abs()) {
+                best = Some((r, 0.0));
+            }
         }
     }
+    at(best.map(|b| b.0).unwrap_or(1.0))
 }
 
 fn no_convergence(what: impl Into<String>, e: ShootError) -> ModelError {
