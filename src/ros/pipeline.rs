@@ -484,3 +484,142 @@ pub fn stiffness_message(r: &crate::model::StiffnessReport) -> Result<Stiffness,
         force_maximum: r.force_maximum.unwrap_or(f64::NAN),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ros::msgs::Time;
+
+    fn joint(names: &[&str], positions: &[f64]) -> JointState {
+        JointState {
+            header: Header::new(Time { sec: 7, nanosec: 9 }, "piezo"),
+            name: names.iter().map(|s| s.to_string()).collect(),
+            position: positions.to_vec(),
+            ..Default::default()
+        }
+    }
+
+    fn pressure(p: f64) -> FluidPressure {
+        FluidPressure {
+            fluid_pressure: p,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn bad_input_is_reported_never_valid_and_the_pipeline_goes_on() {
+        let params = Params {
+            piezo_joint: "z".into(),
+            ..Params::default()
+        };
+        let mut p = Pipeline::new(&params).unwrap();
+        for (m, why) in [
+            (joint(&["z"], &[f64::NAN]), "not finite"),
+            (joint(&["z"], &[f64::INFINITY]), "not finite"),
+            (joint(&["x"], &[1e-7]), "no joint"),
+            (joint(&[], &[]), "no joint"),
+            (joint(&["z"], &[]), "no position"),
+        ] {
+            let out = p.on_piezo(&m);
+            assert!(!out.estimate.valid && out.wrench.is_none());
+            assert_eq!(out.estimate.status, ForceEstimate::BAD_INPUT);
+            assert!(
+                out.estimate.message.contains(why),
+                "{}",
+                out.estimate.message
+            );
+            assert_eq!(out.estimate.header, m.header);
+            assert_eq!(p.health_level(), DiagnosticStatus::ERROR);
+        }
+        // Before any pressure: valid, flagged, WARN.
+        let out = p.on_piezo(&joint(&["a", "z"], &[0.0, 1e-7]));
+        assert!(out.estimate.valid && out.estimate.force > 0.0);
+        assert_eq!(out.estimate.status, ForceEstimate::NO_PRESSURE_YET);
+        assert_eq!(p.health_level(), DiagnosticStatus::WARN);
+        assert_eq!(out.wrench.unwrap().wrench.force.z, out.estimate.force);
+        // Pressures: bad ones are refused, the model keeps its pressure.
+        for bad in [f64::NAN, -1.0, 0.0, f64::INFINITY] {
+            assert!(matches!(
+                p.apply_pressure(&pressure(bad)),
+                PressureChange::Rejected(_)
+            ));
+            assert_eq!(p.health_level(), DiagnosticStatus::ERROR);
+        }
+        assert_eq!(p.pressure(), params.pressure);
+        assert_eq!(
+            p.apply_pressure(&pressure(300.0)),
+            PressureChange::Moved(300.0)
+        );
+        assert_eq!(
+            p.apply_pressure(&pressure(300.0 * (1.0 + 1e-4))),
+            PressureChange::Unchanged
+        );
+        let out = p.on_piezo(&joint(&["z"], &[1e-7]));
+        assert_eq!(out.estimate.status, ForceEstimate::OK);
+        assert_eq!(p.health_level(), DiagnosticStatus::OK);
+        assert_eq!(p.health("n").level, DiagnosticStatus::OK);
+    }
+
+    #[test]
+    fn set_params_rebuilds_only_for_the_model_and_refuses_keeping_the_old() {
+        let params = Params::default();
+        let mut p = Pipeline::new(&params).unwrap();
+        let mut next = params.clone();
+        next.piezo_sign = -1.0;
+        assert!(!p.set_params(&next).unwrap());
+        let out = p.on_piezo(&joint(&[], &[-1e-7]));
+        assert!(out.estimate.deflection > 0.0);
+        next.tier = crate::scene::Tier::Exact;
+        assert!(p.set_params(&next).unwrap());
+        assert_eq!(p.on_piezo(&joint(&[], &[-1e-7])).estimate.tier, "exact");
+        // The pressure parameter only matters before the first message.
+        p.apply_pressure(&pressure(300.0));
+        next.pressure = 200.0;
+        assert!(!p.set_params(&next).unwrap());
+        assert_eq!(p.pressure(), 300.0);
+        // Reference pressure 0 = the pressure parameter, not the measured one.
+        let mut ka = params.clone();
+        ka.area_modulus = 0.5;
+        ka.reference_pressure = 0.0;
+        let mut q = Pipeline::new(&ka).unwrap();
+        assert_eq!(q.estimator().params().reference_pressure, ka.pressure);
+        q.apply_pressure(&pressure(400.0));
+        q.apply_pressure(&pressure(500.0));
+        assert_eq!(
+            q.estimator().params().model_scene().reference_pressure,
+            ka.pressure
+        );
+    }
+
+    #[test]
+    fn a_non_finite_force_is_never_valid() {
+        let e = Estimate {
+            displacement: 1.0,
+            deflection: 1.0,
+            force: f64::NAN,
+            contact_radius: 0.0,
+            stiffness: 0.0,
+            tension: 0.0,
+            curvature_radius: 0.0,
+            projection_length: 0.0,
+            pressure: 1.0,
+            tier: crate::scene::Tier::Table,
+            error_bound: 0.0,
+            valid: true,
+            status: Status::Ok,
+            message: String::new(),
+        };
+        let g = guard_finite(e);
+        assert!(!g.valid && g.status == Status::NoSolution && g.message.contains("non-finite"));
+    }
+
+    #[test]
+    fn calibration_jobs_match_the_pipeline() {
+        let p = Pipeline::new(&Params::default()).unwrap();
+        let now = p.stiffness_now().unwrap();
+        assert_eq!(p.calibration_now().run().unwrap(), now);
+        assert!(p.calibration_at(-1.0).run().is_err());
+        assert_eq!(p.stiffness_at(0.0).unwrap(), now);
+        assert_eq!(p.stiffness_at(300.0).unwrap().pressure, 300.0);
+    }
+}

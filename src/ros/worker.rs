@@ -332,8 +332,8 @@ impl HasStamp for DiagnosticArray {
 const LOG_INTERVAL: Duration = Duration::from_secs(5);
 /// Shortest interval between two /diagnostics messages sent for a level change.
 const LEVEL_CHANGE_MIN_INTERVAL: Duration = Duration::from_millis(100);
-/// Piezo windows remembered for the input-rate check.
-const RATE_HISTORY: usize = 10;
+/// Piezo periods remembered for the input-rate check.
+const RATE_HISTORY: usize = 12;
 
 #[derive(Default)]
 struct Limited {
@@ -379,6 +379,7 @@ struct State<S: SampleOutlets> {
     rate_problem: Option<String>,
     publish_failed: u64,
     publish_failed_window: u64,
+    node_level: u8,
     // logging
     log_bad_input: Limited,
     log_no_solution: Limited,
@@ -419,6 +420,7 @@ impl<S: SampleOutlets> State<S> {
             rate_problem: None,
             publish_failed: 0,
             publish_failed_window: 0,
+            node_level: DiagnosticStatus::OK,
             log_bad_input: Limited::default(),
             log_no_solution: Limited::default(),
             log_pressure: Limited::default(),
@@ -590,6 +592,7 @@ impl<S: SampleOutlets> State<S> {
         if let Err(e) = result {
             self.publish_failed += 1;
             self.publish_failed_window += 1;
+            self.node_level = self.node_level.max(DiagnosticStatus::WARN);
             if let Some(n) = self.log_publish.allow() {
                 tracing::warn!("publishing {stream:?} failed: {e}{}", suppressed(n));
             }
@@ -628,13 +631,11 @@ impl<S: SampleOutlets> State<S> {
         (level, parts.join("; "))
     }
 
+    /// The level /diagnostics would report now: the pipeline's (cheap, asked
+    /// after every message) and the node's own, as of the last report (or
+    /// WARN since a publish failed).
     fn level(&self) -> u8 {
-        let node = if self.rate_problem.is_some() || self.publish_failed_window > 0 {
-            DiagnosticStatus::WARN
-        } else {
-            DiagnosticStatus::OK
-        };
-        self.pipeline.health_level().max(node)
+        self.pipeline.health_level().max(self.node_level)
     }
 
     fn level_change_pending(&self) -> bool {
@@ -658,17 +659,11 @@ impl<S: SampleOutlets> State<S> {
         self.pressure_rate = self.pressure_window as f64 / secs;
         self.piezo_window = 0;
         self.pressure_window = 0;
-        let expected = self.piezo_rates.iter().copied().fold(0.0, f64::max);
-        self.rate_problem = (expected >= 5.0 && self.piezo_rate < 0.5 * expected).then(|| {
-            format!(
-                "piezo input rate dropped to {:.0} Hz (was {:.0} Hz)",
-                self.piezo_rate, expected
-            )
-        });
         self.piezo_rates.push_back(self.piezo_rate);
         while self.piezo_rates.len() > RATE_HISTORY {
             self.piezo_rates.pop_front();
         }
+        self.rate_problem = rate_drop(&self.piezo_rates);
         self.publish_diagnostics();
         self.publish_failed_window = 0;
         // Keep the 1 Hz grid; skip ticks missed while busy.
@@ -680,6 +675,7 @@ impl<S: SampleOutlets> State<S> {
     fn publish_diagnostics(&mut self) {
         let mut status = self.pipeline.health(&self.status_name);
         let (node_level, node_message) = self.node_problem();
+        self.node_level = node_level;
         if node_level > status.level {
             status.level = node_level;
             status.message = node_message;
@@ -732,6 +728,21 @@ impl<S: SampleOutlets> State<S> {
         self.published_level = Some(level);
         self.last_diag = Some(Instant::now());
     }
+}
+
+/// A piezo stream that still flows but at less than half its usual rate, two
+/// periods running (a stream that stops, or ends in the middle of a period, is
+/// a pause, not a drop); the usual rate is the highest of the periods before.
+fn rate_drop(rates: &VecDeque<f64>) -> Option<String> {
+    let n = rates.len();
+    if n < 3 {
+        return None;
+    }
+    let expected = rates.iter().take(n - 2).copied().fold(0.0, f64::max);
+    let (prev, cur) = (rates[n - 2], rates[n - 1]);
+    let low = |r: f64| r > 0.0 && r < 0.5 * expected;
+    (expected >= 5.0 && low(prev) && low(cur))
+        .then(|| format!("piezo input rate dropped to {cur:.0} Hz (was {expected:.0} Hz)"))
 }
 
 fn level_name(level: u8) -> &'static str {
@@ -806,6 +817,16 @@ mod tests {
             position: vec![x],
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn rate_drop_needs_two_low_periods_of_a_flowing_stream() {
+        let r = |v: &[f64]| rate_drop(&v.iter().copied().collect());
+        assert!(r(&[1000.0, 1000.0, 300.0, 200.0]).is_some());
+        assert!(r(&[1000.0, 1000.0, 1000.0, 200.0]).is_none());
+        assert!(r(&[1000.0, 1000.0, 400.0, 0.0]).is_none());
+        assert!(r(&[1000.0, 0.0, 0.0]).is_none());
+        assert!(r(&[3.0, 1.0, 1.0]).is_none());
     }
 
     #[test]
