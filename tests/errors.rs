@@ -726,7 +726,6 @@ fn projection_running_out() {
 }
 
 #[test]
-#[ignore = "bug: a glued rod pushed until the projection runs out is refused with PushLimit, whose message says the contact radius reaches Rp (the contact is glued); expected ProjectionExhausted"]
 fn rod_push_until_the_projection_runs_out() {
     let p = short_projection();
     let s = solver(&p);

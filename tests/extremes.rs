@@ -524,10 +524,12 @@ mod property {
         let limit = solver.push_limit();
         if let Some(l) = limit {
             // Where Rc reaches Rp, or, first, where the projection runs out (Lp = Rp).
+            // Or where the push branch itself ends (D turns back), reported as such.
             let at_rp = (l.state.contact_radius - sc.rp).abs() <= 1e-6 * sc.rp;
             let at_cap = (l.state.projection_length - sc.rp).abs() <= 1e-6 * sc.rp;
+            let branch_end = l.kind == bfp_force::model::LimitKind::BranchEnd;
             prop_assert!(
-                at_rp || at_cap,
+                at_rp || at_cap || branch_end,
                 "push limit at Rc = {:e}, Lp = {:e}",
                 l.state.contact_radius,
                 l.state.projection_length
@@ -1354,7 +1356,6 @@ proptest! {
 }
 
 #[test]
-#[ignore = "bug: a rod push at 0.95 of the indentation limit force is refused with BeyondDomain { quantity: force, limit: 1.87e-5 (a length) }: R0 10 um, Rp 5.34 um, Rc 4.54 um, Lp0 61.5 um, dp 1 Pa"]
 fn rod_push_near_the_indentation_limit() {
     let scenes = [
         Scene {
@@ -1473,7 +1474,6 @@ fn exact_tier_retraces_after_the_fold() {
 }
 
 #[test]
-#[ignore = "bug: force_limit() is a ForceMaximum at a negative force (-1149 pN at dD = -428 nm), so solve_force(1e-13) is refused as beyond f_max: R0 4.21 um, Rp 2.85 um, Rc 3.74 um, Lp0 9.06 um, dp 192.4 Pa, reference 126.1 Pa, K_A 0.011 N/m"]
 fn force_maximum_is_a_pull() {
     let sc = Scene {
         contact: Contact::Fixed,

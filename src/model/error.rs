@@ -36,7 +36,7 @@ pub enum ModelError {
     },
     #[error("a free contact without adhesion cannot pull: {quantity} = {value:e} {u} must be <= 0", u = unit(quantity))]
     FreeContactCannotPull { quantity: &'static str, value: f64 },
-    #[error("{quantity} {value:e} m is beyond the largest one with a solution ({limit:e} m)")]
+    #[error("{quantity} {value:e} {u} is beyond the largest one with a solution ({limit:e} {u}): the branch ends there", u = unit(quantity))]
     BeyondDomain {
         quantity: &'static str,
         value: f64,

@@ -181,7 +181,13 @@ impl ShapeProblem {
         // large where a small disk carries a force, and the mesh must follow.
         let bend = |x: [f64; 3]| {
             self.boundary(x[0], x[2])
-                .map(|(rc, _, c)| if rc > 0.0 { 1.0 / x[0] - c / (rc * rc) } else { 1.0 / x[0] })
+                .map(|(rc, _, c)| {
+                    if rc > 0.0 {
+                        1.0 / x[0] - c / (rc * rc)
+                    } else {
+                        1.0 / x[0]
+                    }
+                })
                 .unwrap_or(f64::NAN)
         };
         let (ka, kb) = (bend(x), bend(origin));
@@ -196,7 +202,10 @@ impl ShapeProblem {
         if curvature.is_nan() || load.is_nan() {
             return f64::INFINITY;
         }
-        shape.max(edge).max(curvature).max(if ca == cb { 0.0 } else { load })
+        shape
+            .max(edge)
+            .max(curvature)
+            .max(if ca == cb { 0.0 } else { load })
     }
 
     /// Contact radius, contact angle and c = f / (2 pi sigma) for (R, p).
@@ -331,6 +340,7 @@ impl ShapeProblem {
             // A free contact's p = Rc^2 can be tiny: step relative to it.
             let h = match (col, self.contact) {
                 (2, ContactLaw::Free) => FD_STEP * xp[2].abs().max(1e-4),
+                (2, ContactLaw::Adhesion { .. }) => FD_STEP * xp[2].abs().max(1e-2),
                 _ => FD_STEP * (1.0 + xp[col].abs()),
             };
             xp[col] += h;

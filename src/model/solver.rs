@@ -92,6 +92,8 @@ pub enum LimitKind {
     /// The projection inside the pipette runs out (Lp = Rp) before any of
     /// the above: the cell leaves the pipette.
     ProjectionEnd,
+    /// The pushing branch ends (the deflection turns) before any of the above.
+    BranchEnd,
 }
 
 #[derive(Debug)]
@@ -428,7 +430,10 @@ impl Solver {
             .map_err(|e| no_convergence(format!("force {force:e} N"), e))?;
         if (sol.shot.force - f_hat).abs() > 1e-7 * f_hat.abs() + 1e-11 {
             return Err(ModelError::NoConvergence {
-                what: format!("force {force:e} N: the nearest state found has {:e} N", sol.shot.force * self.force_unit()),
+                what: format!(
+                    "force {force:e} N: the nearest state found has {:e} N",
+                    sol.shot.force * self.force_unit()
+                ),
                 iterations: sol.iterations,
                 residual: (sol.shot.force - f_hat).abs(),
             });
@@ -595,12 +600,23 @@ impl Solver {
     /// A solution the equations allow but the experiment does not: the
     /// projection run out of the pipette, a free contact wider than the
     /// pipette, a rod wrapped by the membrane, an adhesive contact below R_c*.
-    fn check_domain(&self, sol: &Solution, quantity: &'static str, value: f64) -> Result<(), ModelError> {
+    fn check_domain(
+        &self,
+        sol: &Solution,
+        quantity: &'static str,
+        value: f64,
+    ) -> Result<(), ModelError> {
         let s = &sol.shot;
         let rp = self.problem.pipette_radius;
         let at = |l: Option<&Limit>| {
-            l.map(|l| if quantity == "force" { l.state.force } else { l.state.displacement })
-                .unwrap_or(f64::NAN)
+            l.map(|l| {
+                if quantity == "force" {
+                    l.state.force
+                } else {
+                    l.state.displacement
+                }
+            })
+            .unwrap_or(f64::NAN)
         };
         if s.projection_length < rp {
             return Err(ModelError::ProjectionExhausted {
@@ -611,27 +627,40 @@ impl Solver {
             });
         }
         match self.problem.contact {
-            ContactLaw::Fixed { .. } if s.contact_angle < -0.5 * PI => Err(ModelError::IndentationLimit {
-                quantity,
-                value,
-                limit: at(self.push_limit()),
-            }),
+            ContactLaw::Fixed { .. } if s.contact_angle < -0.5 * PI => {
+                Err(ModelError::IndentationLimit {
+                    quantity,
+                    value,
+                    limit: at(self.push_limit()),
+                })
+            }
             ContactLaw::Fixed { .. } if s.contact_angle > PI => Err(ModelError::BeyondDomain {
                 quantity,
                 value,
-                limit: self.pull_end().unwrap_or(f64::NAN),
+                limit: if quantity == "force" {
+                    at(self.force_limit())
+                } else {
+                    self.pull_end().unwrap_or(f64::NAN)
+                },
             }),
             ContactLaw::Fixed { .. } => Ok(()),
-            ContactLaw::Free | ContactLaw::Adhesion { .. } if s.contact_radius > rp => Err(ModelError::PushLimit {
-                quantity,
-                value,
-                limit: at(self.push_limit()),
-                pipette_radius: self.scene.cell.pipette_radius,
-            }),
-            ContactLaw::Adhesion { .. } if s.contact_radius < 0.5 * s.x[0] * s.contact_angle.sin() => {
+            ContactLaw::Free | ContactLaw::Adhesion { .. } if s.contact_radius > rp => {
+                Err(ModelError::PushLimit {
+                    quantity,
+                    value,
+                    limit: at(self.push_limit()),
+                    pipette_radius: self.scene.cell.pipette_radius,
+                })
+            }
+            ContactLaw::Adhesion { .. }
+                if s.contact_radius < 0.5 * s.x[0] * s.contact_angle.sin() =>
+            {
                 Err(ModelError::BeyondUnbinding {
                     force: s.force * self.force_unit(),
-                    unbinding_force: self.force_limit().map(|l| l.state.force).unwrap_or(f64::NAN),
+                    unbinding_force: self
+                        .force_limit()
+                        .map(|l| l.state.force)
+                        .unwrap_or(f64::NAN),
                 })
             }
             _ => Ok(()),
@@ -646,6 +675,17 @@ impl Solver {
         };
         match limit.kind {
             LimitKind::IndentationLimit => ModelError::IndentationLimit {
+                quantity,
+                value,
+                limit: at,
+            },
+            LimitKind::ProjectionEnd => ModelError::ProjectionExhausted {
+                quantity,
+                value,
+                projection_length: limit.state.projection_length,
+                pipette_radius: self.scene.cell.pipette_radius,
+            },
+            LimitKind::BranchEnd => ModelError::BeyondDomain {
                 quantity,
                 value,
                 limit: at,
@@ -680,18 +720,20 @@ impl Solver {
     }
 
     fn find_limits(&self) -> Limits {
-        let rp = self.problem.pipette_radius;
         let limit = |(s, exhausted): (Solution, bool), kind| Limit {
-            kind: if exhausted { LimitKind::ProjectionEnd } else { kind },
+            kind: if exhausted {
+                LimitKind::ProjectionEnd
+            } else {
+                kind
+            },
             state: self.state(&s),
         };
-        let (push_p, push_kind) = match self.problem.contact {
-            ContactLaw::Fixed { .. } => (-0.5 * PI, LimitKind::IndentationLimit),
-            ContactLaw::Free => (rp * rp, LimitKind::PushLimit),
-            ContactLaw::Adhesion { .. } => (rp, LimitKind::PushLimit),
+        let push_kind = match self.problem.contact {
+            ContactLaw::Fixed { .. } => LimitKind::IndentationLimit,
+            ContactLaw::Free | ContactLaw::Adhesion { .. } => LimitKind::PushLimit,
         };
         let mut limits = Limits {
-            push: self.walk_to(push_p).map(|w| limit(w, push_kind)),
+            push: self.walk_push(push_kind),
             pull: None,
             pull_end: None,
         };
@@ -724,6 +766,91 @@ impl Solver {
             }
         }
         limits
+    }
+
+    /// Walks the pushing branch in deflection (which, unlike p, does not
+    /// turn before the branch ends) until the first limit: the rod wrapped
+    /// (glued, psi_c = -90 deg), the contact as wide as the pipette (free),
+    /// the projection run out (Lp = Rp), or the end of the branch; each
+    /// refined by bisection in D.
+    fn walk_push(&self, kind: LimitKind) -> Option<Limit> {
+        let rp = self.problem.pipette_radius;
+        let edge = |s: &Solution| match self.problem.contact {
+            ContactLaw::Fixed { .. } => s.shot.contact_angle + 0.5 * PI,
+            ContactLaw::Free | ContactLaw::Adhesion { .. } => rp - s.shot.contact_radius,
+        };
+        let projection = |s: &Solution| s.shot.projection_length - rp;
+        let d0 = self.zero.shot.extension;
+        let step = 0.02;
+        let mut prev = self.zero.clone();
+        for k in 1..=400 {
+            let d = d0 - step * k as f64;
+            // Where D is a poor path parameter, p may carry on.
+            let by_parameter = || {
+                let dp = if prev.tangent[2] > 0.0 { -0.01 } else { 0.01 };
+                self.continue_to(&prev, Path::ContactParameter, prev.shot.x[2] + dp)
+                    .ok()
+                    .filter(|s| s.shot.extension < prev.shot.extension)
+            };
+            let next = match self
+                .continue_to(&prev, Path::Extension, d)
+                .ok()
+                .or_else(by_parameter)
+            {
+                Some(n) => n,
+                None => {
+                    // The branch ends between prev and d: the deepest solvable D.
+                    let (mut ok, mut bad) = (prev.clone(), d);
+                    for _ in 0..40 {
+                        let mid = 0.5 * (ok.shot.extension + bad);
+                        match self.continue_to(&ok, Path::Extension, mid) {
+                            Ok(s) if edge(&s) >= 0.0 && projection(&s) >= 0.0 => ok = s,
+                            _ => bad = mid,
+                        }
+                        if (ok.shot.extension - bad).abs() < 1e-10 {
+                            break;
+                        }
+                    }
+                    return Some(Limit {
+                        kind: LimitKind::BranchEnd,
+                        state: self.state(&ok),
+                    });
+                }
+            };
+            let crossed = [
+                (edge(&next) < 0.0, kind),
+                (projection(&next) < 0.0, LimitKind::ProjectionEnd),
+            ];
+            if crossed.iter().any(|c| c.0) {
+                // Bisect in D for the first of the crossings.
+                let (mut lo, mut hi) = (prev.clone(), next);
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo.shot.extension + hi.shot.extension);
+                    let Ok(s) = self.continue_to(&lo, Path::Extension, mid) else {
+                        break;
+                    };
+                    if edge(&s) < 0.0 || projection(&s) < 0.0 {
+                        hi = s;
+                    } else {
+                        lo = s;
+                    }
+                    if (hi.shot.extension - lo.shot.extension).abs() < 1e-13 {
+                        break;
+                    }
+                }
+                let which = if projection(&hi) < 0.0 && edge(&hi) >= 0.0 {
+                    LimitKind::ProjectionEnd
+                } else {
+                    kind
+                };
+                return Some(Limit {
+                    kind: which,
+                    state: self.state(&lo),
+                });
+            }
+            prev = next;
+        }
+        None
     }
 
     /// Continues in p from the f = 0 state to `p_target`; if the projection
@@ -889,7 +1016,10 @@ impl Solver {
             let [r, ell, _] = from.shot.x;
             let two_pi_sigma = 2.0 * PI * tension(r, self.problem.pipette_radius);
             let guess = [r, ell, -value * r / two_pi_sigma];
-            if let Ok(sol) = self.problem.solve(Target::Force(value), guess, self.tol, None) {
+            if let Ok(sol) = self
+                .problem
+                .solve(Target::Force(value), guess, self.tol, None)
+            {
                 if self.on_branch(&sol) {
                     return Ok(sol);
                 }
@@ -948,9 +1078,15 @@ impl Solver {
             // (past the end of a pull, where D turns back, say): a solution
             // far from its predictor, or one where pulling shortens the
             // cell, is a failure here, and the step is halved.
-            let reach = 0.25 * (0..3).map(|i| (predicted[i] - x0[i]).abs()).fold(0.0, f64::max) + 0.01;
+            let reach = 0.25
+                * (0..3)
+                    .map(|i| (predicted[i] - x0[i]).abs())
+                    .fold(0.0, f64::max)
+                + 0.01;
             let attempt = attempt.and_then(|sol| {
-                let jump = (0..3).map(|i| (sol.shot.x[i] - predicted[i]).abs()).fold(0.0, f64::max);
+                let jump = (0..3)
+                    .map(|i| (sol.shot.x[i] - predicted[i]).abs())
+                    .fold(0.0, f64::max);
                 if path == Path::ContactParameter || (self.on_branch(&sol) && jump <= reach) {
                     Ok(sol)
                 } else {
@@ -988,9 +1124,16 @@ impl Solver {
     /// On the branch that starts at f = 0 and that deflection control
     /// follows, as far as one solution can tell.
     fn on_branch(&self, s: &Solution) -> bool {
-        // On it, pulling lengthens the cell and pushing shortens it ...
+        // On it, pulling lengthens the cell and pushing shortens it (the
+        // other way round if the f = 0 state itself is unstable, k0 < 0) ...
         let dd = s.shot.extension - self.zero.shot.extension;
-        let f = s.shot.force;
+        let unstable =
+            matches!(self.problem.contact, ContactLaw::Fixed { .. }) && self.zero.stiffness < 0.0;
+        let f = if unstable {
+            -s.shot.force
+        } else {
+            s.shot.force
+        };
         let same_sign = !((f < 0.0 && dd > 1e-12) || (f > 0.0 && dd < -1e-12));
         // ... and D moves with the contact parameter the way it does at
         // f = 0 until the branch ends where D turns (the other branch has
@@ -1068,7 +1211,9 @@ fn sphere_guess(problem: &ShapeProblem) -> [f64; 3] {
     // The sphere of radius r in this scene: (contact radius, contact angle).
     let contact = |r: f64| -> Option<(f64, f64)> {
         match problem.contact {
-            ContactLaw::Fixed { contact_radius } => (contact_radius < r).then(|| (contact_radius, (contact_radius / r).asin())),
+            ContactLaw::Fixed { contact_radius } => {
+                (contact_radius < r).then(|| (contact_radius, (contact_radius / r).asin()))
+            }
             ContactLaw::Free => Some((0.0, 0.0)),
             ContactLaw::Adhesion { adhesion_energy } => {
                 let cos_psi = 1.0 - adhesion_energy / tension(r, rp);
