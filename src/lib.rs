@@ -8,6 +8,7 @@
 // `!(x > limit)` is how this crate rejects NaN together with out-of-range values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod bench;
 pub mod curve;
 pub mod model;
 pub mod plot;
@@ -17,4 +18,3 @@ pub mod record;
 pub mod ros;
 pub mod scene;
 pub mod tiers;
-pub mod bench;

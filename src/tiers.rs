@@ -100,10 +100,16 @@ const EXACT_FLOOR_PER_TOL: f64 = 10.0;
 /// indentation) limit to the end of the pulling branch (fixed contact), the
 /// unbinding bound (adhesion) or 0 (a free contact cannot pull).
 pub fn displacement_domain(solver: &Solver) -> (f64, f64) {
-    let lo = solver.push_limit().map(|l| l.state.displacement).unwrap_or(f64::NEG_INFINITY);
+    let lo = solver
+        .push_limit()
+        .map(|l| l.state.displacement)
+        .unwrap_or(f64::NEG_INFINITY);
     let hi = match solver.scene().contact {
         Contact::Fixed => solver.pull_end().unwrap_or(f64::INFINITY),
-        Contact::Free => solver.force_limit().map(|l| l.state.displacement).unwrap_or(0.0),
+        Contact::Free => solver
+            .force_limit()
+            .map(|l| l.state.displacement)
+            .unwrap_or(0.0),
     };
     (lo, hi)
 }

@@ -17,7 +17,7 @@ use bfp_force::scene::{Params, Reader, CMH2O};
 #[command(
     name = "bfp",
     version,
-    about = "Force versus axial deflection of pipette-aspirated closed membranes (BFP), exact and linear models",
+    about = "Force versus axial deflection of pipette-aspirated closed membranes (BFP), exact and linear models"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -150,7 +150,11 @@ fn main() -> ExitCode {
             }
             // One line, as every other error: clap's first, without its usage text.
             let rendered = e.render().to_string();
-            let line = rendered.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: ");
+            let line = rendered
+                .lines()
+                .next()
+                .unwrap_or("invalid arguments")
+                .trim_start_matches("error: ");
             eprintln!("bfp: {line} (see bfp --help)");
             if std::env::args().any(|a| a == "--json") {
                 println!("{}", json!({ "error": line }));
