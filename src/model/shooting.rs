@@ -335,14 +335,29 @@ impl ShapeProblem {
             contact_angle: Vector3::zeros(),
         };
         let required = |s: &Shot| s.area - self.area_required(s.tension);
+        let step = |col: usize, x: f64| match (col, self.contact) {
+            // A free contact's p = Rc^2 can be tiny: step relative to it.
+            (2, ContactLaw::Free) => FD_STEP * x.abs().max(1e-4),
+            (2, ContactLaw::Adhesion { .. }) => FD_STEP * x.abs().max(1e-2),
+            _ => FD_STEP * (1.0 + x.abs()),
+        };
+        // At f = 0 (c = 0) the mesh has no steps for the boundary layer that
+        // any change of p brings at the contact: difference on a mesh made
+        // for the perturbed shape instead, base and perturbed alike.
+        let mut own_mesh = Vec::new();
+        let rebased;
+        let (shot, mesh) = if shot.c.abs() < 1e-12 {
+            let mut xp = shot.x;
+            xp[2] += step(2, xp[2]);
+            self.shoot(xp, tol, Mesh::Adaptive(&mut own_mesh), evaluations)?;
+            rebased = self.shoot(shot.x, tol, Mesh::Replay(&own_mesh), evaluations)?;
+            (&rebased, own_mesh.as_slice())
+        } else {
+            (shot, mesh)
+        };
         for col in [0usize, 2] {
             let mut xp = shot.x;
-            // A free contact's p = Rc^2 can be tiny: step relative to it.
-            let h = match (col, self.contact) {
-                (2, ContactLaw::Free) => FD_STEP * xp[2].abs().max(1e-4),
-                (2, ContactLaw::Adhesion { .. }) => FD_STEP * xp[2].abs().max(1e-2),
-                _ => FD_STEP * (1.0 + xp[col].abs()),
-            };
+            let h = step(col, xp[col]);
             xp[col] += h;
             let s = self
                 .shoot(xp, tol, Mesh::Replay(mesh), evaluations)
