@@ -214,20 +214,44 @@ impl Pipeline {
         }
     }
 
+    /// A pressure message that a later one supersedes before any sample
+    /// uses it (the live node coalesces a backlog of them): checked and
+    /// counted like any other, remembered as the latest measured pressure,
+    /// but the model does not move for it.
+    pub fn note_pressure(&mut self, msg: &FluidPressure) -> PressureChange {
+        match self.checked_suction(msg) {
+            Ok(dp) => {
+                self.latest_pressure = dp;
+                PressureChange::Unchanged
+            }
+            Err(why) => PressureChange::Rejected(why),
+        }
+    }
+
+    /// The suction of a pressure message, or why it is unusable (counted,
+    /// and kept for diagnostics until a usable one arrives).
+    fn checked_suction(&mut self, msg: &FluidPressure) -> Result<f64, String> {
+        let dp = msg.fluid_pressure - self.params.pressure_offset;
+        if dp.is_finite() && dp > 0.0 {
+            return Ok(dp);
+        }
+        self.counters.rejected_pressures += 1;
+        let why = format!(
+            "pressure message rejected: fluid_pressure {} Pa - pressure_offset {} Pa = {dp} Pa is not a positive suction",
+            msg.fluid_pressure, self.params.pressure_offset
+        );
+        self.last_pressure_problem = Some(why.clone());
+        Err(why)
+    }
+
     /// As [`Pipeline::on_pressure`], without the stiffness report (run
     /// [`Pipeline::calibration_now`] for it where it does not hold up the
     /// samples).
     pub fn apply_pressure(&mut self, msg: &FluidPressure) -> PressureChange {
-        let dp = msg.fluid_pressure - self.params.pressure_offset;
-        if !(dp.is_finite() && dp > 0.0) {
-            self.counters.rejected_pressures += 1;
-            let why = format!(
-                "pressure message rejected: fluid_pressure {} Pa - pressure_offset {} Pa = {dp} Pa is not a positive suction",
-                msg.fluid_pressure, self.params.pressure_offset
-            );
-            self.last_pressure_problem = Some(why.clone());
-            return PressureChange::Rejected(why);
-        }
+        let dp = match self.checked_suction(msg) {
+            Ok(dp) => dp,
+            Err(why) => return PressureChange::Rejected(why),
+        };
         let current = self.estimator.pressure();
         let first = !self.pressure_seen;
         if !first && (dp - current).abs() <= self.params.pressure_tolerance * current {

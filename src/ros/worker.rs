@@ -332,6 +332,8 @@ impl HasStamp for DiagnosticArray {
 const LOG_INTERVAL: Duration = Duration::from_secs(5);
 /// Shortest interval between two /diagnostics messages sent for a level change.
 const LEVEL_CHANGE_MIN_INTERVAL: Duration = Duration::from_millis(100);
+/// Most commands taken off the queue at once.
+const MAX_BATCH: usize = 4096;
 /// Piezo periods remembered for the input-rate check.
 const RATE_HISTORY: usize = 12;
 
@@ -380,6 +382,15 @@ struct State<S: SampleOutlets> {
     publish_failed: u64,
     publish_failed_window: u64,
     node_level: u8,
+    /// Receipt -> published, per piezo sample, this period (ns): sum and max.
+    latency_sum: u64,
+    latency_max: u64,
+    latency_last: (f64, f64),
+    /// Model moves for a pressure change: count and time, this period.
+    rebuilds: u64,
+    rebuild_time: Duration,
+    rebuild_problem: Option<String>,
+    pressure_coalesced: u64,
     // logging
     log_bad_input: Limited,
     log_no_solution: Limited,
@@ -421,6 +432,13 @@ impl<S: SampleOutlets> State<S> {
             publish_failed: 0,
             publish_failed_window: 0,
             node_level: DiagnosticStatus::OK,
+            latency_sum: 0,
+            latency_max: 0,
+            latency_last: (0.0, 0.0),
+            rebuilds: 0,
+            rebuild_time: Duration::ZERO,
+            rebuild_problem: None,
+            pressure_coalesced: 0,
             log_bad_input: Limited::default(),
             log_no_solution: Limited::default(),
             log_pressure: Limited::default(),
@@ -432,7 +450,8 @@ impl<S: SampleOutlets> State<S> {
         self.calibration
             .submit(self.pipeline.calibration_now(), None);
         self.publish_diagnostics();
-        loop {
+        let mut stop = false;
+        while !stop {
             let now = Instant::now();
             let mut deadline = self.next_tick;
             if self.level_change_pending() {
@@ -440,28 +459,40 @@ impl<S: SampleOutlets> State<S> {
                     deadline = deadline.min(t + LEVEL_CHANGE_MIN_INTERVAL);
                 }
             }
-            let command = match rx.recv_timeout(deadline.saturating_duration_since(now)) {
+            let first = match rx.recv_timeout(deadline.saturating_duration_since(now)) {
                 Ok(c) => Some(c),
                 Err(RecvTimeoutError::Timeout) => None,
-                Err(RecvTimeoutError::Disconnected) => Some(Command::Shutdown),
-            };
-            if let Some(c) = command {
-                let depth = self.queued.fetch_sub(1, Ordering::Relaxed);
-                self.queued_max = self.queued_max.max(depth);
-                if matches!(c, Command::Shutdown) {
-                    break;
+                Err(RecvTimeoutError::Disconnected) => {
+                    stop = true;
+                    None
                 }
-                self.handle(c);
-            }
-            let now = Instant::now();
-            if now >= self.next_tick {
-                self.tick(now);
-            } else if self.level_change_pending()
-                && self
-                    .last_diag
-                    .is_none_or(|t| now >= t + LEVEL_CHANGE_MIN_INTERVAL)
-            {
-                self.publish_diagnostics();
+            };
+            let Some(first) = first else {
+                self.periodic();
+                continue;
+            };
+            // Everything queued now, in order. Of the pressure messages in it,
+            // only the last moves the model (each move costs 10-60 ms): the
+            // samples queued before it keep the pressure in use, those after
+            // it get the new one, and a backlog never costs more than one
+            // rebuild.
+            let mut batch = Vec::with_capacity(16);
+            batch.push(first);
+            batch.extend(rx.try_iter().take(MAX_BATCH - 1));
+            let depth = self.queued.fetch_sub(batch.len(), Ordering::Relaxed);
+            self.queued_max = self.queued_max.max(depth);
+            let last_pressure = batch
+                .iter()
+                .rposition(|c| matches!(c, Command::Pressure { .. }));
+            for (i, c) in batch.into_iter().enumerate() {
+                match c {
+                    Command::Shutdown => stop = true,
+                    Command::Pressure { msg, received_ns } => {
+                        self.on_pressure(msg, received_ns, Some(i) == last_pressure)
+                    }
+                    other => self.handle(other),
+                }
+                self.periodic();
             }
         }
         // Whatever is still queued behind Shutdown is handled too (nothing
@@ -478,10 +509,24 @@ impl<S: SampleOutlets> State<S> {
         );
     }
 
+    /// The 1 Hz report, and a report on a change of level (at most 10 Hz).
+    fn periodic(&mut self) {
+        let now = Instant::now();
+        if now >= self.next_tick {
+            self.tick(now);
+        } else if self.level_change_pending()
+            && self
+                .last_diag
+                .is_none_or(|t| now >= t + LEVEL_CHANGE_MIN_INTERVAL)
+        {
+            self.publish_diagnostics();
+        }
+    }
+
     fn handle(&mut self, command: Command) {
         match command {
             Command::Piezo { msg, received_ns } => self.on_piezo(msg, received_ns),
-            Command::Pressure { msg, received_ns } => self.on_pressure(msg, received_ns),
+            Command::Pressure { msg, received_ns } => self.on_pressure(msg, received_ns, true),
             Command::SetParams { params, reply } => {
                 let result = self
                     .pipeline
@@ -544,18 +589,32 @@ impl<S: SampleOutlets> State<S> {
         if let Some(w) = out.wrench {
             self.emit(&recording, Stream::Wrench, stamp, w, |o, m| o.wrench(m));
         }
+        let latency = now_ns().saturating_sub(received_ns);
+        self.latency_sum += latency;
+        self.latency_max = self.latency_max.max(latency);
         self.check_level();
     }
 
-    fn on_pressure(&mut self, msg: FluidPressure, received_ns: u64) {
+    /// A pressure message; `apply` is false for one that a later queued one
+    /// supersedes (checked and recorded, but the model does not move).
+    fn on_pressure(&mut self, msg: FluidPressure, received_ns: u64, apply: bool) {
         self.pressure_window += 1;
         if let Some(rec) = self.recording.current() {
             rec.record(Stream::Pressure, received_ns, msg.header.stamp, &msg);
         }
-        match self.pipeline.apply_pressure(&msg) {
+        let started = Instant::now();
+        let change = if apply {
+            self.pipeline.apply_pressure(&msg)
+        } else {
+            self.pressure_coalesced += 1;
+            self.pipeline.note_pressure(&msg)
+        };
+        match change {
             PressureChange::Unchanged => {}
             PressureChange::Moved(dp) => {
-                tracing::debug!("model moved to dp = {dp} Pa");
+                self.rebuilds += 1;
+                self.rebuild_time += started.elapsed();
+                tracing::debug!("model moved to dp = {dp} Pa in {:?}", started.elapsed());
                 self.calibration
                     .submit(self.pipeline.calibration_now(), None);
             }
@@ -603,6 +662,9 @@ impl<S: SampleOutlets> State<S> {
     fn node_problem(&self) -> (u8, String) {
         let mut parts = Vec::new();
         if let Some(r) = &self.rate_problem {
+            parts.push(r.clone());
+        }
+        if let Some(r) = &self.rebuild_problem {
             parts.push(r.clone());
         }
         if self.publish_failed_window > 0 {
@@ -657,6 +719,27 @@ impl<S: SampleOutlets> State<S> {
         let secs = self.period.as_secs_f64();
         self.piezo_rate = self.piezo_window as f64 / secs;
         self.pressure_rate = self.pressure_window as f64 / secs;
+        self.latency_last = if self.piezo_window > 0 {
+            (
+                self.latency_sum as f64 / self.piezo_window as f64 * 1e-6,
+                self.latency_max as f64 * 1e-6,
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        self.latency_sum = 0;
+        self.latency_max = 0;
+        let busy = self.rebuild_time.as_secs_f64() / secs;
+        self.rebuild_problem = (busy > 0.5).then(|| {
+            format!(
+                "the model moved {} times for pressure changes in the last {secs:.0} s, {:.0} % of the time: \
+                 raise pressure_tolerance (a noisy pressure signal?)",
+                self.rebuilds,
+                busy * 100.0
+            )
+        });
+        self.rebuilds = 0;
+        self.rebuild_time = Duration::ZERO;
         self.piezo_window = 0;
         self.pressure_window = 0;
         self.piezo_rates.push_back(self.piezo_rate);
@@ -687,6 +770,15 @@ impl<S: SampleOutlets> State<S> {
         status.values.extend([
             KeyValue::new("piezo_rate_hz", format!("{:.1}", self.piezo_rate)),
             KeyValue::new("pressure_rate_hz", format!("{:.1}", self.pressure_rate)),
+            KeyValue::new(
+                "sample_latency_mean_ms",
+                format!("{:.3}", self.latency_last.0),
+            ),
+            KeyValue::new(
+                "sample_latency_max_ms",
+                format!("{:.3}", self.latency_last.1),
+            ),
+            KeyValue::new("pressure_coalesced", self.pressure_coalesced),
             KeyValue::new("queue_depth", self.queued.load(Ordering::Relaxed)),
             KeyValue::new("queue_depth_max", self.queued_max),
             KeyValue::new("publish_failed", self.publish_failed),
