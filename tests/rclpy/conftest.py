@@ -77,6 +77,15 @@ def reference(binaries):
     return nh.Reference(binaries["bfp"])
 
 
+@pytest.fixture(scope="session")
+def scenes(tmp_path_factory):
+    """launch_config/<scene>.yaml rewritten under the `/**` key, so a node in
+    any namespace takes them (the launch files' bare `bfp_force_node:` key
+    applies only in the root namespace, by the ROS 2 rules)."""
+    d = tmp_path_factory.mktemp("scenes")
+    return {p.stem: nh.write_params(d / p.name, p.stem) for p in sorted(nh.SCENES.glob("*.yaml"))}
+
+
 @pytest.fixture(scope="module")
 def domain(request):
     d = getattr(request.module, "DOMAIN", None)

@@ -205,6 +205,7 @@ class FakeInstrument:
         self.piezo_pub = node.create_publisher(JointState, prefix + PIEZO_TOPIC, reliable_qos(depth))
         self.pressure_pub = node.create_publisher(FluidPressure, prefix + PRESSURE_TOPIC, reliable_qos(depth))
         self.published = Published()
+        self.last_stream_seconds = 0.0  # wall time of the last stream()
 
     # -- matching
     def wait_for_subscribers(self, count: int = 1, timeout: float = 10.0, pressure: bool = True,
@@ -311,26 +312,28 @@ class FakeInstrument:
                pressure_at: Optional[Callable[[int], Optional[float]]] = None,
                stop: Optional[Callable[[], bool]] = None,
                max_burst: int = 50) -> List[int]:
-        """Publish the positions paced at `rate` Hz (an absolute schedule:
-        a late sample is sent at once, at most max_burst back to back).
-        Every garbage_every-th sample is replaced by the next garbage kind.
+        """Publish the positions paced at `rate` Hz on an absolute schedule
+        (a late sample goes at once; a schedule more than max(max_burst
+        samples, 0.1 s) behind is re-anchored, and the rate falls short:
+        see last_stream_seconds). Every garbage_every-th sample is replaced
+        by the next garbage kind.
         pressure_at(i) may return a pressure to publish before sample i.
         Returns the stamps of the piezo messages, in order."""
         stamps = []
         period = 1.0 / rate
-        t0 = time.perf_counter()
+        t0 = t_start = time.perf_counter()
         g = 0
         for i, x in enumerate(positions):
             if stop is not None and stop():
                 break
             due = t0 + i * period
             now = time.perf_counter()
-            if now < due:
-                if due - now > 0.002:
-                    time.sleep(due - now - 0.001)
-                while time.perf_counter() < due:
-                    pass
-            elif now - due > max_burst * period:
+            if due - now > 0.0005:
+                # Sleep only when 0.5 ms ahead: no busy wait (at 10 kHz it
+                # would eat a core) and no sleep per sample (a sleep costs
+                # more than 100 us); the average rate stays exact.
+                time.sleep(due - now)
+            elif now - due > max(max_burst, 0.1 * rate) * period:
                 t0 = now - i * period  # fell too far behind: re-anchor, no endless burst
             if pressure_at is not None:
                 p = pressure_at(i)
@@ -349,6 +352,7 @@ class FakeInstrument:
                     stamps.append(self.publish_garbage(kind))
             else:
                 stamps.append(self.publish_position(x))
+        self.last_stream_seconds = time.perf_counter() - t_start
         return stamps
 
 
@@ -483,6 +487,7 @@ def main(argv=None) -> int:
                 f.write(json.dumps({"topic": topic, "stamp_ns": ns, "garbage": k}) + "\n")
     summary = inst.published.summary()
     summary["interrupted"] = stop["now"]
+    summary["stream_seconds"] = round(inst.last_stream_seconds, 6)
     print(json.dumps(summary), flush=True)
     executor.shutdown()
     node.destroy_node()

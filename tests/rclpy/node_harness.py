@@ -33,7 +33,16 @@ class HarnessError(AssertionError):
 
 def build_binaries(timeout: float = 1800.0) -> Dict[str, Path]:
     """cargo build --release of both binaries (once per session: cargo is
-    incremental, a no-op build takes a fraction of a second)."""
+    incremental, a no-op build takes a fraction of a second). With
+    BFP_BIN_DIR set, the binaries there are used as they are (no build)."""
+    global NODE_BIN, BFP_BIN
+    given = os.environ.get("BFP_BIN_DIR")
+    if given:
+        NODE_BIN, BFP_BIN = Path(given) / "bfp_force_node", Path(given) / "bfp"
+        for b in (NODE_BIN, BFP_BIN):
+            if not os.access(b, os.X_OK):
+                raise HarnessError(f"BFP_BIN_DIR={given}: no executable {b.name} there")
+        return {"node": NODE_BIN, "bfp": BFP_BIN}
     r = subprocess.run(
         ["cargo", "build", "--release", "--quiet", "--bin", "bfp_force_node", "--bin", "bfp"],
         cwd=ROOT, capture_output=True, text=True, timeout=timeout,
@@ -86,8 +95,9 @@ class NodeProcess:
     """
 
     def __init__(self, args: Sequence[str], domain: int, env: Optional[dict] = None,
-                 binary: Path = NODE_BIN, log_path: Optional[Path] = None):
-        self.args = [str(binary), *map(str, args)]
+                 binary: Optional[Path] = None, log_path: Optional[Path] = None, ready_line: str = READY_LINE):
+        self.args = [str(binary or NODE_BIN), *map(str, args)]
+        self.ready_line = ready_line
         e = dict(os.environ)
         e.update({
             "ROS_DOMAIN_ID": str(domain),
@@ -118,7 +128,7 @@ class NodeProcess:
                 if log:
                     log.write(line)
                     log.flush()
-                if READY_LINE in line:
+                if self.ready_line in line:
                     self.ready.set()
         finally:
             if log:
@@ -139,9 +149,9 @@ class NodeProcess:
                 return self
             if self.proc.poll() is not None:
                 self._reader.join(2)
-                raise HarnessError(f"bfp_force_node exited with {self.proc.returncode} before "
-                                   f"'{READY_LINE}':\n{self.output()}")
-        raise HarnessError(f"bfp_force_node not ready within {timeout} s:\n{self.output()}")
+                raise HarnessError(f"{self.args[0]} exited with {self.proc.returncode} before "
+                                   f"'{self.ready_line}':\n{self.output()}")
+        raise HarnessError(f"{self.args[0]} not ready within {timeout} s:\n{self.output()}")
 
     def alive(self) -> bool:
         return self.proc.poll() is None
@@ -257,17 +267,24 @@ class Peer:
         self._thread.start()
 
     def _spin(self):
+        # An entity destroyed while the executor waits on it makes spin_once
+        # raise once (rclpy InvalidHandle and kin): keep spinning, or every
+        # later test of the module would hear nothing. Errors are kept.
+        self.spin_errors: List[str] = []
         while not self._stop and self.context.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # shutting down
+            except Exception as e:
                 if self._stop or not self.context.ok():
                     return
-                raise
+                self.spin_errors.append(repr(e))
 
-    def collect(self, msg_type, topic: str, qos=None, keep: Optional[Callable] = None) -> Collector:
+    def collect(self, msg_type, topic: str, qos=None, keep: Optional[Callable] = None,
+                raw: bool = False) -> Collector:
+        """raw: keep() gets the serialized CDR bytes (no deserialisation: the
+        cheapest receiver rclpy has, for high rates)."""
         c = Collector(topic, keep)
-        c.sub = self.node.create_subscription(msg_type, topic, c, qos or reliable_qos())
+        c.sub = self.node.create_subscription(msg_type, topic, c, qos or reliable_qos(), raw=raw)
         return c
 
     def publisher(self, msg_type, topic: str, qos=None):
@@ -287,18 +304,32 @@ class Peer:
         else:
             self.node.destroy_subscription(entity)
 
-    def call(self, srv_type, name: str, request, timeout: float = 10.0):
-        """Call a service, waiting (with deadlines) for it and for the answer."""
+    def call(self, srv_type, name: str, request, timeout: float = 10.0, attempt_timeout: float = 3.0):
+        """Call a service, waiting (with deadlines) for it and for the answer.
+
+        A request sent right after wait_for_service() can still be lost: the
+        graph shows the server before every DDS endpoint pair of the service
+        has matched (requests and responses are volatile). So an unanswered
+        request is sent again after attempt_timeout, until `timeout`; the
+        requests here are idempotent. `self.retries` counts the resends."""
         client = self.node.create_client(srv_type, name)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
                 raise HarnessError(f"service {name} not available within {timeout} s")
-            done = threading.Event()
-            future = client.call_async(request)
-            future.add_done_callback(lambda _f: done.set())
-            if not done.wait(timeout):
-                raise HarnessError(f"service {name}: no response within {timeout} s")
-            return future.result()
+            deadline = time.monotonic() + timeout
+            attempts = 0
+            while True:
+                attempts += 1
+                done = threading.Event()
+                future = client.call_async(request)
+                future.add_done_callback(lambda _f: done.set())
+                left = deadline - time.monotonic()
+                if done.wait(max(0.0, min(attempt_timeout, left))):
+                    self.retries = getattr(self, "retries", 0) + attempts - 1
+                    return future.result()
+                client.remove_pending_request(future)
+                if time.monotonic() >= deadline:
+                    raise HarnessError(f"service {name}: no response within {timeout} s ({attempts} requests)")
         finally:
             self.node.destroy_client(client)
 
@@ -340,8 +371,8 @@ class Reference:
     """`bfp solve --json` for given params file, deflection and pressure,
     cached and run on a small thread pool."""
 
-    def __init__(self, bfp: Path = BFP_BIN):
-        self.bfp = bfp
+    def __init__(self, bfp: Optional[Path] = None):
+        self.bfp = bfp or BFP_BIN
         self._cache: Dict[tuple, dict] = {}
 
     def _run(self, params: Path, deflection: float, pressure: Optional[float]) -> dict:
@@ -379,6 +410,16 @@ def close_rel(a: float, b: float, rel: float, abs_floor: float = 0.0) -> bool:
 OK, PAST_FORCE_MAXIMUM, TIER_FALLBACK, NO_PRESSURE_YET, NO_SOLUTION, BAD_INPUT = range(6)
 ESTIMATE_FIELDS = ("deflection", "force", "contact_radius", "stiffness", "tension", "curvature_radius",
                    "projection_length", "pressure", "tier", "error_bound", "valid", "status", "message")
+
+
+def cdr_header_stamp_ns(data: bytes) -> int:
+    """The header stamp of a serialized message that starts with a
+    std_msgs/Header (after the 4-byte encapsulation header, little endian)."""
+    import struct
+
+    assert data[:2] in (b"\x00\x01", b"\x00\x03"), data[:4]
+    sec, nanosec = struct.unpack_from("<iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 def estimate_record(m) -> dict:
@@ -420,8 +461,12 @@ class Rig:
         self.wrenches = peer.collect(WrenchStamped, f"{self.ns}/force/wrench", keep=wrench_record)
 
     def wait_matched(self, timeout: float = 15.0) -> "Rig":
+        """DDS matches on every topic, then an end-to-end probe: a reader that
+        sees the node's writer does not mean the writer sees the reader yet
+        (a volatile sample written before that match is gone for good)."""
         self.peer.wait_matched(timeout, publishers=[self.inst.piezo_pub, self.inst.pressure_pub],
                                subscriptions=[self.estimates, self.wrenches])
+        probe_until_answered(self.inst, [self.estimates, self.wrenches], timeout)
         return self
 
     def estimates_for(self, stamps: Sequence[int], timeout: float = 20.0) -> List[dict]:
@@ -450,6 +495,26 @@ class Rig:
         s = self.inst.publish_position(position)
         return self.estimates_for([s], timeout)[0]
 
+    def set_pressure(self, fluid_pressure: float, expect: Optional[float] = None, timeout: float = 10.0,
+                     probe: float = 0.0) -> dict:
+        """Publish a pressure and wait until the node uses it: the two topics
+        are separate DDS streams with no order between them, so a piezo
+        sample sent right after may be estimated before the pressure arrives.
+        Probes with piezo samples at `probe` until an estimate has pressure
+        `expect` (default: fluid_pressure) and no NO_PRESSURE_YET; returns it."""
+        want = fluid_pressure if expect is None else expect
+        self.inst.publish_pressure(fluid_pressure)
+        deadline = time.monotonic() + timeout
+        seen = []
+        while time.monotonic() < deadline:
+            e = self.send_one(probe, timeout=max(0.1, deadline - time.monotonic()))
+            seen.append((e["pressure"], e["status"]))
+            if abs(e["pressure"] - want) <= 1e-9 * abs(want) and e["status"] != NO_PRESSURE_YET:
+                return e
+            time.sleep(0.01)
+        raise HarnessError(f"pressure {fluid_pressure} not in use after {timeout} s "
+                           f"(expected dp {want}); (pressure, status) seen: {seen[-5:]}")
+
     def garbage(self, kind: str, timeout: float = 10.0) -> Optional[dict]:
         """Publish one garbage message; its estimate for piezo garbage."""
         import fake_instrument as fi
@@ -467,6 +532,61 @@ class Rig:
                 pass
 
 
+PROBE_SEC = 1  # probe samples carry stamps 1 s + k ns: outside every stream's stamps
+
+
+def is_probe(stamp_ns: int) -> bool:
+    return stamp_ns // 1_000_000_000 == PROBE_SEC
+
+
+def stamp_of(item) -> int:
+    """The stamp of a collected item: an estimate record, a (stamp, ...)
+    tuple or a bare stamp."""
+    if isinstance(item, dict):
+        return item["stamp_ns"]
+    if isinstance(item, tuple):
+        return item[0]
+    return item
+
+
+def probe_until_answered(inst, collectors, timeout: float = 15.0, position: float = 0.0) -> int:
+    """Publish probe piezo samples (stamps PROBE_SEC s + k ns) every 0.25 s
+    until every collector (of the node's per-sample outputs) got one of them.
+    Returns the probes sent. After it, the node's writers have matched those
+    readers."""
+    if isinstance(collectors, Collector):
+        collectors = [collectors]
+    deadline = time.monotonic() + timeout
+    sent = set()
+    while time.monotonic() < deadline:
+        st = PROBE_SEC * 1_000_000_000 + len(sent)
+        inst.publish_position(position, stamp_ns=st)
+        sent.add(st)
+        end = time.monotonic() + min(0.25, max(0.01, deadline - time.monotonic()))
+        while time.monotonic() < end:
+            if all(any(stamp_of(x) in sent for x in c.snapshot()) for c in collectors):
+                return len(sent)
+            time.sleep(0.01)
+    raise HarnessError(f"not every output answered any of {len(sent)} probe samples within {timeout} s: "
+                       + ", ".join(f"{c.name}: {sum(1 for x in c.snapshot() if stamp_of(x) in sent)}"
+                                   for c in collectors))
+
+
+def probe(peer: Peer, namespace: str, collectors, timeout: float = 15.0) -> int:
+    """probe_until_answered() from a temporary publisher of the peer (for
+    tests whose stream comes from a fake-instrument process)."""
+    import fake_instrument as fi
+
+    inst = fi.FakeInstrument(peer.node, namespace=namespace)
+    try:
+        if not inst.wait_for_subscribers(timeout=timeout, pressure=False):
+            raise HarnessError(f"nobody subscribes {namespace}/piezo/position")
+        return probe_until_answered(inst, collectors, timeout)
+    finally:
+        peer.destroy(inst.piezo_pub)
+        peer.destroy(inst.pressure_pub)
+
+
 def tolerance(ref_force: float, estimate: dict) -> float:
     """Allowed |force - reference|: relative 1e-6 or the estimate's
     error_bound (relative, ForceEstimate.msg), whichever is larger; an
@@ -477,11 +597,12 @@ def tolerance(ref_force: float, estimate: dict) -> float:
 
 
 def compare_with_reference(estimates: Sequence[dict], displacements: Sequence[float], refs: Sequence[dict],
-                           series_stiffness: float = 0.0) -> List[str]:
+                           series_stiffness: float = 0.0, contact: bool = True) -> List[str]:
     """Problems (empty = none) of estimates against `bfp solve` results for
-    the same displacements: valid ones must match force, contact radius and
-    deflection; where bfp solve finds no solution the estimate must be invalid;
-    past the force maximum the status must say so."""
+    the same displacements: valid ones must match the force and the cell's
+    own deflection (and the contact radius, unless contact=False) within
+    tolerance(); where bfp solve finds no solution the estimate must be
+    invalid; past the force maximum the status must say so."""
     problems = []
     for e, x, r in zip(estimates, displacements, refs):
         where = f"X={x!r}"
@@ -507,12 +628,30 @@ def compare_with_reference(estimates: Sequence[dict], displacements: Sequence[fl
             problems.append(f"{where}: force {e['force']!r} vs bfp solve {r['force']!r} "
                             f"(|diff| {abs(e['force'] - r['force']):.3e} > {tol:.3e}; tier {e['tier']}, "
                             f"error_bound {e['error_bound']!r})")
-        rel = max(1e-6, e["error_bound"] if math.isfinite(e["error_bound"]) else 0.0)
-        if not abs(e["contact_radius"] - r["contact_radius"]) <= max(rel * abs(r["contact_radius"]), 1e-15):
-            problems.append(f"{where}: contact_radius {e['contact_radius']!r} vs bfp solve "
-                            f"{r['contact_radius']!r} (tier {e['tier']})")
+        if contact:
+            rel = max(1e-6, e["error_bound"] if math.isfinite(e["error_bound"]) else 0.0)
+            if not abs(e["contact_radius"] - r["contact_radius"]) <= max(rel * abs(r["contact_radius"]), 1e-15):
+                problems.append(f"{where}: contact_radius {e['contact_radius']!r} vs bfp solve "
+                                f"{r['contact_radius']!r} (relative {abs(e['contact_radius'] / r['contact_radius'] - 1) if r['contact_radius'] else math.inf:.2e}; "
+                                f"tier {e['tier']}, error_bound {e['error_bound']!r})")
         # The cell's own deflection: X - f/k with a series transducer.
         dtol = max(1e-6 * abs(r["deflection"]), 1e-15) + (tol / series_stiffness if series_stiffness else 0.0)
         if not abs(e["deflection"] - r["deflection"]) <= dtol:
             problems.append(f"{where}: deflection {e['deflection']!r} vs bfp solve {r['deflection']!r}")
+    return problems
+
+
+def error_bound_problems(estimates: Sequence[dict], refs: Sequence[dict], slack: float = 2e-8) -> List[str]:
+    """ForceEstimate.error_bound is "a bound on the relative force error of
+    the tier used" (ForceEstimate.msg): for every valid estimate,
+    |force - exact| / |exact| <= error_bound (+ slack for the reference's own
+    solver tolerance, 1e-10 x 100)."""
+    problems = []
+    for e, r in zip(estimates, refs):
+        if not e["valid"] or "force" not in r or abs(r["force"]) < 1e-18:  # relative: undefined at 0
+            continue
+        rel = abs(e["force"] - r["force"]) / abs(r["force"])
+        if not rel <= e["error_bound"] + slack:
+            problems.append(f"tier {e['tier']}: relative force error {rel:.3e} > error_bound "
+                            f"{e['error_bound']:.3e} (force {e['force']!r}, exact {r['force']!r})")
     return problems
