@@ -195,7 +195,13 @@ impl Main<'_> {
     /// recording if `record` changes, the model (rebuilt by the worker),
     /// then the commit (stored values, /parameter_events, recording swap).
     async fn apply(&mut self, changes: Changes) -> Result<(), String> {
+        tracing::debug!("parameter request: {:?}", changes);
         let next = params::candidate(&self.params, &changes)?;
+        let sim_time_same = changes.use_sim_time.is_none_or(|b| b == self.use_sim_time);
+        if next == self.params && sim_time_same {
+            // Nothing changes (a repeated request, say): no rebuild, no events.
+            return Ok(());
+        }
         let record_changed = next.record != self.params.record;
         let new_recording = if record_changed && !next.record.is_empty() {
             Some(start_recording(&next.record, self.topics, &next)?)
@@ -263,23 +269,58 @@ impl Main<'_> {
         Ok(())
     }
 
+    /// `SetParameters`: each parameter is judged on its own, in order, on top
+    /// of the ones accepted before it (as rclcpp does); the accepted ones are
+    /// then applied together, so that the model is rebuilt once. Should the
+    /// model refuse them together, they are applied one at a time instead.
     async fn set_parameters(
         &mut self,
         req: rcl::SetParametersRequest,
     ) -> Vec<raw::SetParametersResult> {
-        let mut results = Vec::new();
-        for p in req.parameter {
-            let p = ros2_client::Parameter::from(p);
-            let r = match params::changes(&[(p.name.clone(), p.value)]) {
-                Ok(c) => self.apply(c).await,
-                Err(e) => Err(e),
-            };
-            if let Err(why) = &r {
-                tracing::warn!("parameter {} refused: {why}", p.name);
+        let requested: Vec<ros2_client::Parameter> = req
+            .parameter
+            .into_iter()
+            .map(ros2_client::Parameter::from)
+            .collect();
+        let mut results: Vec<Option<Result<(), String>>> = vec![None; requested.len()];
+        let mut accepted = Changes::default();
+        let mut candidate = self.params.clone();
+        for (i, p) in requested.iter().enumerate() {
+            let judged = params::changes(&[(p.name.clone(), p.value.clone())])
+                .and_then(|c| params::candidate(&candidate, &c).map(|next| (c, next)));
+            match judged {
+                Ok((c, next)) => {
+                    candidate = next;
+                    accepted.scene.extend(c.scene);
+                    if c.use_sim_time.is_some() {
+                        accepted.use_sim_time = c.use_sim_time;
+                    }
+                }
+                Err(why) => results[i] = Some(Err(why)),
             }
-            results.push(r.into());
         }
-        results
+        if self.apply(accepted).await.is_err() {
+            for (i, p) in requested.iter().enumerate() {
+                if results[i].is_none() {
+                    let c = params::changes(&[(p.name.clone(), p.value.clone())]);
+                    results[i] = Some(match c {
+                        Ok(c) => self.apply(c).await,
+                        Err(e) => Err(e),
+                    });
+                }
+            }
+        }
+        requested
+            .iter()
+            .zip(results)
+            .map(|(p, r)| {
+                let r = r.unwrap_or(Ok(()));
+                if let Err(why) = &r {
+                    tracing::warn!("parameter {} refused: {why}", p.name);
+                }
+                r.into()
+            })
+            .collect()
     }
 
     async fn set_parameters_atomically(

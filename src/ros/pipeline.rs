@@ -473,7 +473,25 @@ fn guard_finite(mut e: Estimate) -> Estimate {
     e
 }
 
-/// The ForceEstimate message of an estimate, stamped with the input's header.
+/// The estimate's bound on |force - exact force| (N) relative to |force|, as
+/// ForceEstimate.msg defines `error_bound` (0 for an exact zero force, NaN
+/// for an invalid estimate).
+fn relative_bound(e: &Estimate) -> f64 {
+    if !e.valid {
+        return f64::NAN;
+    }
+    let f = e.force.abs();
+    if f > 0.0 {
+        e.error_bound / f
+    } else if e.error_bound == 0.0 {
+        0.0
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The ForceEstimate message of an estimate, stamped with the input's header
+/// (`error_bound` made relative, as the message defines it).
 pub fn estimate_message(header: Header, e: &Estimate) -> ForceEstimate {
     ForceEstimate {
         header,
@@ -486,7 +504,7 @@ pub fn estimate_message(header: Header, e: &Estimate) -> ForceEstimate {
         projection_length: e.projection_length,
         pressure: e.pressure,
         tier: e.tier.as_str().to_string(),
-        error_bound: e.error_bound,
+        error_bound: relative_bound(e),
         valid: e.valid,
         status: e.status as u8,
         message: e.message.clone(),
@@ -558,6 +576,9 @@ mod tests {
         // Before any pressure: valid, flagged, WARN.
         let out = p.on_piezo(&joint(&["a", "z"], &[0.0, 1e-7]));
         assert!(out.estimate.valid && out.estimate.force > 0.0);
+        // Relative, as ForceEstimate.msg has it.
+        let rel = out.estimate.error_bound;
+        assert!((0.0..1e-2).contains(&rel), "{rel}");
         assert_eq!(out.estimate.status, ForceEstimate::NO_PRESSURE_YET);
         assert_eq!(p.health_level(), DiagnosticStatus::WARN);
         assert_eq!(out.wrench.unwrap().wrench.force.z, out.estimate.force);
@@ -613,6 +634,45 @@ mod tests {
             q.estimator().params().model_scene().reference_pressure,
             ka.pressure
         );
+    }
+
+    #[test]
+    fn absurd_deflections_in_every_scene_are_invalid_never_a_crash() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/launch_config");
+        let mut scenes = vec![Params::default()];
+        for f in ["bfp_pull.yaml", "push_cantilever.yaml", "adhesion.yaml"] {
+            let path = std::path::Path::new(dir).join(f);
+            if let Ok(p) = Params::load(&path, crate::scene::Reader::Cli) {
+                scenes.push(p);
+            }
+        }
+        for params in scenes {
+            for tier in ["linear", "table", "exact", "auto"] {
+                let mut p = params.clone();
+                p.tier = tier.parse().unwrap();
+                let Ok(mut pipe) = Pipeline::new(&p) else {
+                    continue; // the model refuses the scene: the node would not start
+                };
+                for x in [
+                    1.0,
+                    -1.0,
+                    1e300,
+                    -1e300,
+                    -5e-6,
+                    5e-6,
+                    f64::MIN_POSITIVE,
+                    0.0,
+                ] {
+                    let out = pipe.on_piezo(&joint(&[], &[x]));
+                    let e = &out.estimate;
+                    assert!(!e.valid || e.force.is_finite(), "{tier} x={x}: {e:?}");
+                    assert_eq!(out.wrench.is_some(), e.valid);
+                    if x.abs() >= 1.0 {
+                        assert!(!e.valid, "{tier} x={x}: {e:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -528,10 +528,20 @@ impl<S: SampleOutlets> State<S> {
             Command::Piezo { msg, received_ns } => self.on_piezo(msg, received_ns),
             Command::Pressure { msg, received_ns } => self.on_pressure(msg, received_ns, true),
             Command::SetParams { params, reply } => {
+                let started = Instant::now();
                 let result = self
                     .pipeline
                     .set_params(&params)
                     .map_err(|e| format!("the model refused the new parameters: {e}"));
+                tracing::debug!(
+                    "parameters applied in {:?} ({})",
+                    started.elapsed(),
+                    match &result {
+                        Ok(true) => "model rebuilt",
+                        Ok(false) => "no rebuild needed",
+                        Err(_) => "refused",
+                    }
+                );
                 if result.is_ok() {
                     self.calibration
                         .submit(self.pipeline.calibration_now(), None);
@@ -563,7 +573,36 @@ impl<S: SampleOutlets> State<S> {
         if let Some(rec) = &recording {
             rec.record(Stream::Piezo, received_ns, msg.header.stamp, &msg);
         }
-        let out = self.pipeline.on_piezo(&msg);
+        // A panic in the model would be a bug; it must not take the node
+        // with it: that sample is reported as having no solution.
+        let out = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            self.pipeline.on_piezo(&msg)
+        })) {
+            Ok(out) => out,
+            Err(panic) => {
+                let what = panic_text(&panic);
+                tracing::error!("the model panicked on a piezo sample: {what}");
+                crate::ros::pipeline::Outputs {
+                    estimate: ForceEstimate {
+                        header: msg.header.clone(),
+                        deflection: f64::NAN,
+                        force: f64::NAN,
+                        contact_radius: f64::NAN,
+                        stiffness: f64::NAN,
+                        tension: f64::NAN,
+                        curvature_radius: f64::NAN,
+                        projection_length: f64::NAN,
+                        pressure: self.pipeline.pressure(),
+                        tier: self.pipeline.params().tier.as_str().to_string(),
+                        error_bound: f64::NAN,
+                        valid: false,
+                        status: ForceEstimate::NO_SOLUTION,
+                        message: format!("internal error in the model: {what}"),
+                    },
+                    wrench: None,
+                }
+            }
+        };
         let e = &out.estimate;
         if !e.valid {
             let limiter = if e.status == ForceEstimate::BAD_INPUT {
@@ -604,7 +643,16 @@ impl<S: SampleOutlets> State<S> {
         }
         let started = Instant::now();
         let change = if apply {
-            self.pipeline.apply_pressure(&msg)
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                self.pipeline.apply_pressure(&msg)
+            }))
+            .unwrap_or_else(|panic| {
+                PressureChange::Rejected(format!(
+                    "internal error in the model at fluid_pressure {} Pa: {}",
+                    msg.fluid_pressure,
+                    panic_text(&panic)
+                ))
+            })
         } else {
             self.pressure_coalesced += 1;
             self.pipeline.note_pressure(&msg)
@@ -844,6 +892,14 @@ fn level_name(level: u8) -> &'static str {
         DiagnosticStatus::ERROR => "ERROR",
         _ => "STALE",
     }
+}
+
+fn panic_text(panic: &Box<dyn std::any::Any + Send>) -> String {
+    panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic".to_string())
 }
 
 fn suppressed(n: u64) -> String {
