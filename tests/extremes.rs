@@ -1393,7 +1393,14 @@ fn rod_push_near_the_indentation_limit() {
         },
     ];
     for sc in scenes {
-        let s = sc.solver().unwrap();
+        // A membrane stretched by more than 100 % (K_A below the tension) is refused.
+        let s = match sc.solver() {
+            Ok(s) => s,
+            Err(e) => {
+                assert!(e.to_string().contains("area_modulus"), "{e}");
+                continue;
+            }
+        };
         let limit = s.push_limit().expect("an indentation limit").state.clone();
         for frac in [0.9, 0.95, 0.98, 0.99, 0.999] {
             let f = frac * limit.force;

@@ -413,7 +413,7 @@ impl ShapeProblem {
         tol: Tolerance,
         warm: Option<&Solution>,
     ) -> Result<Solution, ShootError> {
-        const MAX_ITER: usize = 30;
+        const MAX_ITER: usize = 20;
         const MESH_REACH: f64 = 0.02;
         // Residuals are in units of R0 (and relative area): far below the
         // integrator's own error, and above the round-off of the sums.

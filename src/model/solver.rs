@@ -212,6 +212,19 @@ impl Solver {
             // A_ref = A0 / (1 + sigma0 / K_A), sigma0 of the reference sphere.
             let sigma0 = 0.5 * scene.reference_pressure * a * cell.pipette_radius
                 / (a - cell.pipette_radius);
+            let sigma = 0.5 * pressure * a * cell.pipette_radius / (a - cell.pipette_radius);
+            if sigma0.max(sigma) > scene.area_modulus {
+                // Eq. 16 would stretch the membrane by more than 100 %: no
+                // membrane survives that (lysis comes at a few per cent).
+                return geometry_limit(
+                    "area_modulus",
+                    scene.area_modulus,
+                    format!(
+                        "is below the tension {:e} N/m of this scene's sphere: the area would stretch by more than 100 % (Eq. 16)",
+                        sigma0.max(sigma)
+                    ),
+                );
+            }
             AreaLaw::Stretch {
                 reference_area: area / (1.0 + sigma0 / scene.area_modulus),
                 compliance: pressure * a / scene.area_modulus,
@@ -402,6 +415,40 @@ impl Solver {
                 }
                 _ => {}
             }
+        }
+        // The limits cost a walk along the branch: consult them only when
+        // the direct way fails or ends past the fold.
+        let direct = self
+            .continue_to(&self.zero, Path::Force, f_hat)
+            .ok()
+            .filter(|s| force <= 0.0 || s.stiffness > 0.0);
+        if direct.is_none() {
+            self.check_force_limits(force)?;
+        }
+        let sol = match direct {
+            Some(s) => s,
+            None => self
+                .force_by_deflection(f_hat)
+                .map_err(|e| no_convergence(format!("force {force:e} N"), e))?,
+        };
+        if (sol.shot.force - f_hat).abs() > 1e-7 * f_hat.abs() + 1e-11 {
+            return Err(ModelError::NoConvergence {
+                what: format!(
+                    "force {force:e} N: the nearest state found has {:e} N",
+                    sol.shot.force * self.force_unit()
+                ),
+                iterations: sol.iterations,
+                residual: (sol.shot.force - f_hat).abs(),
+            });
+        }
+        self.check_domain(&sol, "force", force)?;
+        Ok(self.state(&sol))
+    }
+
+    /// The scene's force range: errors for a force beyond f_max, f* or the
+    /// push limit; the limit state itself for a force exactly at one.
+    fn check_force_limits(&self, force: f64) -> Result<(), ModelError> {
+        if force > 0.0 {
             if let Some(limit) = self.force_limit() {
                 if force > limit.state.force {
                     return Err(match limit.kind {
@@ -415,31 +462,13 @@ impl Solver {
                         },
                     });
                 }
-                if force == limit.state.force {
-                    return Ok(limit.state.clone());
-                }
             }
         } else if let Some(limit) = self.push_limit() {
             if force < limit.state.force {
                 return Err(self.push_limit_error("force", force, limit));
             }
         }
-        let sol = self
-            .continue_to(&self.zero, Path::Force, f_hat)
-            .or_else(|_| self.force_by_deflection(f_hat))
-            .map_err(|e| no_convergence(format!("force {force:e} N"), e))?;
-        if (sol.shot.force - f_hat).abs() > 1e-7 * f_hat.abs() + 1e-11 {
-            return Err(ModelError::NoConvergence {
-                what: format!(
-                    "force {force:e} N: the nearest state found has {:e} N",
-                    sol.shot.force * self.force_unit()
-                ),
-                iterations: sol.iterations,
-                residual: (sol.shot.force - f_hat).abs(),
-            });
-        }
-        self.check_domain(&sol, "force", force)?;
-        Ok(self.state(&sol))
+        Ok(())
     }
 
     /// Near a fold the force is a poor path parameter: find the deflection
@@ -803,11 +832,11 @@ impl Solver {
                     let (mut ok, mut bad) = (prev.clone(), d);
                     for _ in 0..40 {
                         let mid = 0.5 * (ok.shot.extension + bad);
-                        match self.continue_to(&ok, Path::Extension, mid) {
+                        match self.step_to(&ok, Path::Extension, mid) {
                             Ok(s) if edge(&s) >= 0.0 && projection(&s) >= 0.0 => ok = s,
                             _ => bad = mid,
                         }
-                        if (ok.shot.extension - bad).abs() < 1e-10 {
+                        if (ok.shot.extension - bad).abs() < 1e-9 {
                             break;
                         }
                     }
@@ -1000,6 +1029,37 @@ impl Solver {
         Ok(range)
     }
 
+    /// One predictor-corrector step from `from` to `value` of `path`, no
+    /// subdivision: for bisections, where the way is short and a failure
+    /// means there is no solution there.
+    fn step_to(&self, from: &Solution, path: Path, value: f64) -> Result<Solution, ShootError> {
+        let rate = self.path_rate(from, path);
+        let step = value - self.path_value(from, path);
+        let ds = if rate.is_finite() && rate.abs() > 1e-12 {
+            step / rate
+        } else {
+            0.0
+        };
+        let (x0, t) = (from.shot.x, from.tangent);
+        let predicted = [x0[0] + t[0] * ds, x0[1] + t[1] * ds, x0[2] + t[2] * ds];
+        let sol = self
+            .problem
+            .solve(self.target(path, value), predicted, self.tol, Some(from))?;
+        let jump = (0..3)
+            .map(|i| (sol.shot.x[i] - predicted[i]).abs())
+            .fold(0.0, f64::max);
+        let reach = 0.25
+            * (0..3)
+                .map(|i| (predicted[i] - x0[i]).abs())
+                .fold(0.0, f64::max)
+            + 0.01;
+        if path == Path::ContactParameter || (self.on_branch(&sol) && jump <= reach) {
+            Ok(sol)
+        } else {
+            Err(ShootError::WrongBranch)
+        }
+    }
+
     /// Predictor-corrector continuation from `from` to `value` of `path`,
     /// subdividing the way when a corrector fails.
     ///
@@ -1050,6 +1110,7 @@ impl Solver {
         let mut remaining = value - self.path_value(&current, path);
         let mut step = remaining;
         let mut last_err = ShootError::BadGuess;
+        let mut failures = 0;
         for _ in 0..64 {
             if remaining == 0.0 {
                 return Ok(current);
@@ -1095,6 +1156,7 @@ impl Solver {
             });
             match attempt {
                 Ok(sol) => {
+                    failures = 0;
                     remaining = value - self.path_value(&sol, path);
                     current = sol;
                     if goal == value {
@@ -1110,9 +1172,12 @@ impl Solver {
                     }
                 }
                 Err(e) => {
+                    // A way that fails ten times running (a step 1000 times
+                    // shorter) has no solution ahead: give up, cheaply.
                     last_err = e;
                     step *= 0.5;
-                    if step.abs() < 1e-12 {
+                    failures += 1;
+                    if step.abs() < 1e-12 || failures >= 10 {
                         break;
                     }
                 }
