@@ -50,7 +50,7 @@ use crate::ros::msgs::{
 use crate::ros::params::{self, Changes, ParamView, USE_SIM_TIME};
 use crate::ros::pipeline::Pipeline;
 use crate::ros::recording::{
-    self, now_ns, NodeRecording, RecordingSlot, TopicNames, DIAGNOSTICS_DEPTH, INPUT_DEPTH,
+    self, now_ns, NodeRecording, RecordingSlot, Stream, TopicNames, DIAGNOSTICS_DEPTH, INPUT_DEPTH,
     OUTPUT_DEPTH,
 };
 use crate::ros::worker::{
@@ -550,16 +550,18 @@ pub async fn run(
     .map_err(|e| NodeError::Setup(format!("cannot start the worker threads: {e}")))?;
 
     let to_worker = worker.sender();
+    let recording = slot.clone();
     let piezo_task = tokio::spawn(async move {
         let mut stream = std::pin::pin!(sub_piezo.async_stream());
         let mut errors = 0u64;
         while let Some(r) = stream.next().await {
             match r {
                 Ok((msg, _)) => {
-                    if !to_worker.send(Command::Piezo {
-                        msg,
-                        received_ns: now_ns(),
-                    }) {
+                    let received_ns = now_ns();
+                    if let Some(rec) = recording.current() {
+                        rec.record(Stream::Piezo, received_ns, msg.header.stamp, &msg);
+                    }
+                    if !to_worker.send(Command::Piezo { msg, received_ns }) {
                         break;
                     }
                 }
@@ -575,16 +577,18 @@ pub async fn run(
         }
     });
     let to_worker = worker.sender();
+    let recording = slot.clone();
     let pressure_task = tokio::spawn(async move {
         let mut stream = std::pin::pin!(sub_pressure.async_stream());
         let mut errors = 0u64;
         while let Some(r) = stream.next().await {
             match r {
                 Ok((msg, _)) => {
-                    if !to_worker.send(Command::Pressure {
-                        msg,
-                        received_ns: now_ns(),
-                    }) {
+                    let received_ns = now_ns();
+                    if let Some(rec) = recording.current() {
+                        rec.record(Stream::Pressure, received_ns, msg.header.stamp, &msg);
+                    }
+                    if !to_worker.send(Command::Pressure { msg, received_ns }) {
                         break;
                     }
                 }

@@ -570,9 +570,6 @@ impl<S: SampleOutlets> State<S> {
     fn on_piezo(&mut self, msg: JointState, received_ns: u64) {
         self.piezo_window += 1;
         let recording = self.recording.current();
-        if let Some(rec) = &recording {
-            rec.record(Stream::Piezo, received_ns, msg.header.stamp, &msg);
-        }
         // A panic in the model would be a bug; it must not take the node
         // with it: that sample is reported as having no solution.
         let out = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -635,12 +632,11 @@ impl<S: SampleOutlets> State<S> {
     }
 
     /// A pressure message; `apply` is false for one that a later queued one
-    /// supersedes (checked and recorded, but the model does not move).
-    fn on_pressure(&mut self, msg: FluidPressure, received_ns: u64, apply: bool) {
+    /// supersedes (checked, but the model does not move). Inputs are
+    /// recorded where they are received (the node's reader tasks), so the
+    /// file follows the log times even when the worker has a backlog.
+    fn on_pressure(&mut self, msg: FluidPressure, _received_ns: u64, apply: bool) {
         self.pressure_window += 1;
-        if let Some(rec) = self.recording.current() {
-            rec.record(Stream::Pressure, received_ns, msg.header.stamp, &msg);
-        }
         let started = Instant::now();
         let change = if apply {
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
