@@ -97,16 +97,19 @@ def percentile(xs, q):
     return xs[i]
 
 
-def node_samples(diag, fqn):
-    """The node's own count of piezo samples (its /diagnostics 'samples'),
-    from the latest status whose hardware_id is the node."""
+def node_values(diag, fqn):
+    """The latest /diagnostics key-values of the node (hardware_id = its name)."""
     for arr in reversed(diag.snapshot()):
         for st in arr.status:
             if st.hardware_id == fqn:
-                v = {kv.key: kv.value for kv in st.values}.get("samples")
-                if v is not None:
-                    return int(float(v))
-    return None
+                return {kv.key: kv.value for kv in st.values}
+    return {}
+
+
+def node_samples(diag, fqn):
+    """The node's own count of piezo samples (its /diagnostics 'samples')."""
+    v = node_values(diag, fqn).get("samples")
+    return int(float(v)) if v is not None else None
 
 
 def run_one(peer, target, namespace, pid, rate, seconds, domain, diag=None):
@@ -168,7 +171,9 @@ def run_one(peer, target, namespace, pid, rate, seconds, domain, diag=None):
     peer.destroy(est)
     after = node_samples(diag, fqn) if before is not None else None
     lat = [(r - s) / 1e6 for s, r in zip(stamps, recv)]
-    skip = min(len(lat) // 20, int(rate * 0.2))  # warm-up: the first 200 ms
+    # Warm-up: the first 200 ms (DDS repair of samples sent while the reader
+    # was still matching arrives at the next 100 ms heartbeat).
+    skip = int(rate * 0.2) if len(lat) > 4 * rate * 0.2 else 0
     lat = lat[skip:]
     sent = summary["piezo_total"]
     return {
@@ -176,6 +181,10 @@ def run_one(peer, target, namespace, pid, rate, seconds, domain, diag=None):
         "lost": sent - len(set(stamps)),
         # Of those lost, how many never reached the node (its own sample count):
         "lost_before_node": (sent - (after - before)) if before is not None and after is not None else None,
+        # What the node says of itself (its /diagnostics values after the run).
+        "node_diagnostics": {k: v for k, v in node_values(diag, fqn).items()
+                             if k in ("samples", "queue_depth_max", "publish_failed")}
+        if before is not None else None,
         "p50_ms": statistics.median(lat) if lat else float("nan"),
         "p99_ms": percentile(lat, 99), "max_ms": max(lat) if lat else float("nan"),
         "cpu_percent": 100.0 * (c1 - c0) / (t1 - t0) if t1 > t0 else float("nan"),
@@ -249,6 +258,10 @@ def main(argv=None) -> int:
                   f"{r['p50_ms']:>9.3f}{r['p99_ms']:>9.3f}{r['max_ms']:>9.2f}{r['cpu_percent']:>8.1f}"
                   f"{r['achieved_hz']:>9.0f}{r['publisher_cpu_percent']:>9.1f}{r['receiver_cpu_percent']:>9.1f}"
                   f"{'' if r['lost_before_node'] is None else r['lost_before_node']:>9}")
+        for r in rows:
+            if r["node_diagnostics"]:
+                print(f"  {r['target']} at {r['rate_hz'] / 1000:.0f}k, its own diagnostics: "
+                      + ", ".join(f"{k} {v}" for k, v in r["node_diagnostics"].items()))
         print("latency: rclpy publish (stamp) -> echoing node -> rclpy receipt of ForceEstimate; "
               "CPU: % of one core while streaming, of the echoing process (and of the publisher, the receiver); "
               "lost in: samples that never reached bfp_force_node (its diagnostics 'samples' count)")

@@ -170,8 +170,9 @@ def test_error_bound_is_a_relative_bound_that_holds(request, scene):
     problems = nh.error_bound_problems(run["estimates"], run["refs"])
     assert problems == [], "\n".join(problems[:10])
     for e in run["estimates"]:
-        if e["valid"] and e["status"] == nh.OK:
-            assert e["error_bound"] <= 1e-3, e  # auto met the budget (else TIER_FALLBACK)
+        # auto met the budget (else TIER_FALLBACK); relative: undefined at f = 0
+        if e["valid"] and e["status"] == nh.OK and abs(e["force"]) > 1e-18:
+            assert e["error_bound"] <= 1e-3, e
 
 
 @pytest.mark.timeout(90)
