@@ -275,6 +275,11 @@ impl Params {
                 let name = k
                     .as_str()
                     .ok_or_else(|| ParamError::File("parameter names must be strings".into()))?;
+                // Every ROS 2 node has it; lab params files carry it. No scene
+                // parameter: the node reads it, the model has no clock.
+                if name == "use_sim_time" {
+                    continue;
+                }
                 let value = match v {
                     serde_yaml_ng::Value::Bool(b) => ParamValue::Bool(*b),
                     serde_yaml_ng::Value::Number(n) if n.is_i64() => {

@@ -126,6 +126,9 @@ pub struct Table {
     tension: Vec<f64>,
     curvature_radius: Vec<f64>,
     projection_length: Vec<f64>,
+    /// Node slopes d/dD of contact radius, tension, curvature radius and
+    /// projection length (three-point), for their cubic Hermite interpolants.
+    slopes: [Vec<f64>; 4],
     /// Per interval: |Hermite - exact| at its midpoint (N).
     midpoint_error: Vec<f64>,
     /// Per interval: max relative error of k_eq29 dD at its ends and midpoint.
@@ -187,6 +190,27 @@ pub fn table_range(solver: &Solver) -> (f64, f64) {
 
 struct Node {
     state: State,
+}
+
+/// Slopes at the nodes of (x, y) from the parabola through each node and its
+/// neighbours (one-sided at the ends).
+fn three_point_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    (0..n)
+        .map(|i| {
+            if n < 2 {
+                0.0
+            } else if i == 0 {
+                (y[1] - y[0]) / (x[1] - x[0])
+            } else if i == n - 1 {
+                (y[n - 1] - y[n - 2]) / (x[n - 1] - x[n - 2])
+            } else {
+                let (h0, h1) = (x[i] - x[i - 1], x[i + 1] - x[i]);
+                let (s0, s1) = ((y[i] - y[i - 1]) / h0, (y[i + 1] - y[i]) / h1);
+                (h1 * s0 + h0 * s1) / (h0 + h1)
+            }
+        })
+        .collect()
 }
 
 fn hermite(x: f64, x0: f64, x1: f64, y0: f64, y1: f64, d0: f64, d1: f64) -> (f64, f64) {
@@ -308,6 +332,7 @@ impl Table {
             tension: col(|s| s.tension),
             curvature_radius: col(|s| s.curvature_radius),
             projection_length: col(|s| s.projection_length),
+            slopes: Default::default(),
             midpoint_error: errors.iter().map(|e| e.0).collect(),
             linear_error: Vec::new(),
             node_error: EXACT_RELATIVE_ERROR_PER_TOL * solver.tolerance(),
@@ -317,6 +342,12 @@ impl Table {
                 * solver.scene().cell.cell_radius,
             build_time: started.elapsed(),
         };
+        table.slopes = [
+            three_point_slopes(&table.deflection, &table.contact_radius),
+            three_point_slopes(&table.deflection, &table.tension),
+            three_point_slopes(&table.deflection, &table.curvature_radius),
+            three_point_slopes(&table.deflection, &table.projection_length),
+        ];
         table.linear_error = table.linear_errors(k_linear);
         table.build_time = started.elapsed();
         Ok(table)
@@ -449,7 +480,8 @@ impl Table {
             self.stiffness[i + 1],
         );
         let t = (deflection - x0) / (x1 - x0);
-        let lerp = |v: &[f64]| v[i] + t * (v[i + 1] - v[i]);
+        let cubic =
+            |v: &[f64], d: &[f64]| hermite(deflection, x0, x1, v[i], v[i + 1], d[i], d[i + 1]).0;
         // The cubic Hermite error is f''''(xi)/4! (x-x0)^2 (x-x1)^2, largest
         // mid-interval; scale the measured midpoint error by that shape and
         // a safety factor of 2, and add the nodes' own (exact-tier) error.
@@ -461,10 +493,10 @@ impl Table {
             index: i,
             force: force * scale,
             stiffness: stiffness * scale,
-            contact_radius: lerp(&self.contact_radius),
-            tension: lerp(&self.tension) * scale,
-            curvature_radius: lerp(&self.curvature_radius),
-            projection_length: lerp(&self.projection_length),
+            contact_radius: cubic(&self.contact_radius, &self.slopes[0]),
+            tension: cubic(&self.tension, &self.slopes[1]) * scale,
+            curvature_radius: cubic(&self.curvature_radius, &self.slopes[2]),
+            projection_length: cubic(&self.projection_length, &self.slopes[3]),
             error_bound: bound * scale,
         })
     }
@@ -540,6 +572,12 @@ impl Estimator {
         table_options: TableOptions,
         solve_options: SolveOptions,
     ) -> Result<Estimator, ModelError> {
+        // The reference state is where the geometry was measured: "same as
+        // pressure" means the pressure given now, not every later one.
+        let params = &Params {
+            reference_pressure: params.reference_pressure(),
+            ..params.clone()
+        };
         let solver = Solver::new(&params.model_scene(), params.pressure, solve_options)?;
         let k_linear = solver.zero_force_geometry().k_eq29();
         let zero = ZeroSummary::of(&solver);

@@ -146,3 +146,41 @@ fn past_the_fold_is_flagged_and_beyond_the_branch_is_no_solution() {
     let beyond = e.estimate(1.01 * end);
     assert!(!beyond.valid && beyond.status == Status::NoSolution && beyond.force.is_nan());
 }
+
+#[test]
+fn table_contact_radius_and_geometry_follow_the_exact_solve() {
+    let p = Params {
+        contact: Contact::Free,
+        area_modulus: 0.5,
+        series_stiffness: 7.1e-3,
+        tier: Tier::Table,
+        ..Params::default()
+    };
+    let mut e = Estimator::new(&p).expect("estimator");
+    let s = Solver::new(
+        &p.model_scene(),
+        p.pressure,
+        SolveOptions { tolerance: 1e-12 },
+    )
+    .expect("scene");
+    let limit = s.push_limit().expect("push limit").state.displacement;
+    let mut worst: f64 = 0.0;
+    for i in 1..=60 {
+        let x = 0.95 * limit * i as f64 / 60.0;
+        let t = e.estimate(x);
+        if t.tier != Tier::Table {
+            continue;
+        }
+        let x_exact = s.solve_displacement(x, None).expect("exact");
+        for (a, b) in [
+            (t.contact_radius, x_exact.contact_radius),
+            (t.curvature_radius, x_exact.curvature_radius),
+            (t.projection_length, x_exact.projection_length),
+            (t.tension, x_exact.tension),
+        ] {
+            worst = worst.max((a - b).abs() / b.abs());
+        }
+    }
+    // Cubic Hermite with three-point slopes (linear interpolation was 5e-4 off).
+    assert!(worst < 1e-5, "table geometry off by {worst:e} relative");
+}
