@@ -284,6 +284,11 @@ impl Table {
         let mut midpoint_error: Vec<Option<(f64, State)>> = vec![None; nodes.len() - 1];
         loop {
             let mut split = Vec::new();
+            // The contact radius, interpolated as `interpolate` will: it must
+            // meet 2 x target too (it is reported beside the force).
+            let xs: Vec<f64> = nodes.iter().map(|n| n.state.deflection).collect();
+            let rcs: Vec<f64> = nodes.iter().map(|n| n.state.contact_radius).collect();
+            let rc_slopes = three_point_slopes(&xs, &rcs);
             for i in 0..nodes.len() - 1 {
                 if midpoint_error[i].is_none() {
                     let (a, b) = (&nodes[i].state, &nodes[i + 1].state);
@@ -302,7 +307,18 @@ impl Table {
                 }
                 let (err, exact) = midpoint_error[i].as_ref().expect("just filled");
                 let width = nodes[i + 1].state.deflection - nodes[i].state.deflection;
-                if *err > options.target * scale(exact) && width > 1e-6 * (hi - lo) {
+                let (rc, _) = hermite(
+                    exact.deflection,
+                    xs[i],
+                    xs[i + 1],
+                    rcs[i],
+                    rcs[i + 1],
+                    rc_slopes[i],
+                    rc_slopes[i + 1],
+                );
+                let rc_off = (rc - exact.contact_radius).abs()
+                    > 2.0 * options.target * exact.contact_radius.abs();
+                if (*err > options.target * scale(exact) || rc_off) && width > 1e-6 * (hi - lo) {
                     split.push(i);
                 }
             }

@@ -182,5 +182,5 @@ fn table_contact_radius_and_geometry_follow_the_exact_solve() {
         }
     }
     // Cubic Hermite with three-point slopes (linear interpolation was 5e-4 off).
-    assert!(worst < 1e-5, "table geometry off by {worst:e} relative");
+    assert!(worst < 5e-6, "table geometry off by {worst:e} relative");
 }
