@@ -1,6 +1,6 @@
 # Cell adhering to a flat surface (adhesion energy 2 uJ/m^2): Young-Dupre
 # contact angle, pulling allowed up to the unbinding bound f* (Eq. 20).
-bfp_force_node:
+/**:  # every node that reads this file, in any namespace (ROS 2 rules); the CLI takes it too
   ros__parameters:
     contact: free
     pipette_radius: 1.25e-6

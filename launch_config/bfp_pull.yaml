@@ -1,5 +1,5 @@
 # BFP pull with a glued bead: the paper's example cell (Fig. 3), 2.5 cmH2O.
-bfp_force_node:
+/**:  # every node that reads this file, in any namespace (ROS 2 rules); the CLI takes it too
   ros__parameters:
     contact: fixed
     pipette_radius: 1.25e-6

@@ -2,7 +2,7 @@
 # free contact radius, area stretch (the same cell is used at several
 # pressures, K_A = 500 mN/m), and the cantilever (k = 7.1 pN/nm) in series,
 # so the piezo displacement is dD + f/k.
-bfp_force_node:
+/**:  # every node that reads this file, in any namespace (ROS 2 rules); the CLI takes it too
   ros__parameters:
     contact: free
     pipette_radius: 1.25e-6
