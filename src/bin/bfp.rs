@@ -482,21 +482,18 @@ fn print_report(r: &StiffnessReport, solver: &Solver) {
     println!("area A0             {:12.6} um^2", r.area * 1e12);
     println!("volume V0           {:12.6} um^3", r.volume * 1e18);
     println!("linear range (1 %)  {:12.4} nm", r.linear_range * 1e9);
-    if let Some(limit) = solver.force_limit() {
-        println!(
-            "force limit         {:12.4} pN at dD = {:.4} nm ({:?})",
-            limit.state.force * 1e12,
-            limit.state.deflection * 1e9,
-            limit.kind
-        );
-    }
-    if let Some(limit) = solver.push_limit() {
-        println!(
-            "push limit          {:12.4} pN at dD = {:.4} nm ({:?})",
-            limit.state.force * 1e12,
-            limit.state.deflection * 1e9,
-            limit.kind
-        );
+    for (label, limit) in [
+        ("force limit", solver.force_limit()),
+        ("push limit", solver.push_limit()),
+    ] {
+        if let Some(limit) = limit {
+            println!(
+                "{label:<19} {:12.4} pN at dD = {:.4} nm ({:?})",
+                limit.state.force * 1e12,
+                limit.state.deflection * 1e9,
+                limit.kind
+            );
+        }
     }
     if let Some(end) = solver.pull_end() {
         println!(

@@ -1045,6 +1045,19 @@ impl Solver {
         let sol = self
             .problem
             .solve(self.target(path, value), predicted, self.tol, Some(from))?;
+        self.accept(path, x0, predicted, sol)
+    }
+
+    /// A corrector may converge onto another branch of the family (past the
+    /// end of a pull, where D turns back, say): a solution far from its
+    /// predictor, or off the branch by [`Solver::on_branch`], is refused.
+    fn accept(
+        &self,
+        path: Path,
+        x0: [f64; 3],
+        predicted: [f64; 3],
+        sol: Solution,
+    ) -> Result<Solution, ShootError> {
         let jump = (0..3)
             .map(|i| (sol.shot.x[i] - predicted[i]).abs())
             .fold(0.0, f64::max);
@@ -1135,25 +1148,8 @@ impl Solver {
                 .problem
                 .solve(target, predicted, self.tol, Some(&current))
                 .or_else(|_| self.problem.solve(target, x0, self.tol, None));
-            // A corrector may converge onto another branch of the family
-            // (past the end of a pull, where D turns back, say): a solution
-            // far from its predictor, or one where pulling shortens the
-            // cell, is a failure here, and the step is halved.
-            let reach = 0.25
-                * (0..3)
-                    .map(|i| (predicted[i] - x0[i]).abs())
-                    .fold(0.0, f64::max)
-                + 0.01;
-            let attempt = attempt.and_then(|sol| {
-                let jump = (0..3)
-                    .map(|i| (sol.shot.x[i] - predicted[i]).abs())
-                    .fold(0.0, f64::max);
-                if path == Path::ContactParameter || (self.on_branch(&sol) && jump <= reach) {
-                    Ok(sol)
-                } else {
-                    Err(ShootError::WrongBranch)
-                }
-            });
+            // Halved when the corrector lands off the branch (see accept).
+            let attempt = attempt.and_then(|sol| self.accept(path, x0, predicted, sol));
             match attempt {
                 Ok(sol) => {
                     failures = 0;
