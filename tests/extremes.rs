@@ -876,7 +876,7 @@ proptest! {
     #![proptest_config(bug_config(16))]
 
     #[test]
-    #[ignore = "bug: near dD = 0 the exact tier and the table differ by ~4e-4 relative, far beyond their bounds: R0 3 um, Rp 0.75 um, Rc 0.15 um, Lp0 12.75 um, dp 10 Pa, dD = -0.56 nm: table -3.6809e-15 N, exact -3.6824e-15 N, bound 2.0e-20 N"]
+    #[ignore = "bug: for a small disk on a small pipette (R0 3 um, Rp 0.75 um, Rc 0.15 um, Lp0 12.75 um, dp 10 Pa) the pull march finds no force maximum, so the table covers the push side only and pulls fall back to exact (the 4e-4 exact-tier error near dD = 0 this test found is fixed)"]
     fn tiers_agree_near_zero_deflection(sc in tier_scene(), us in prop::collection::vec(0.0..1.0f64, 24)) {
         check_tiers(&sc, &us, false, SolveOptions::default().tolerance, Window::NearZero)?;
     }
@@ -896,7 +896,7 @@ proptest! {
     /// The bounds hold against the true force, i.e. a solve 1000 times
     /// tighter, near dD = 0.
     #[test]
-    #[ignore = "bug: near dD = 0 the exact tier (default tolerance) is off by ~4e-4 relative from a 1e-13-tolerance solve, beyond its bound (1e-8 relative + 1e-9 k R0): same scene, dD = -0.56 nm: -3.6824e-15 N vs -3.6809e-15 N, bound 2.0e-20 N"]
+    #[ignore = "bug: for a small disk on a small pipette (R0 3 um, Rp 0.75 um, Rc 0.15 um, Lp0 12.75 um, dp 10 Pa) the pull march finds no force maximum, so the table covers the push side only and pulls fall back to exact (the 4e-4 exact-tier error near dD = 0 this test found is fixed)"]
     fn tiers_within_their_bounds_of_the_true_force(sc in tier_scene(), us in prop::collection::vec(0.0..1.0f64, 24)) {
         check_tiers(&sc, &us, false, 1e-13, Window::NearZero)?;
     }
