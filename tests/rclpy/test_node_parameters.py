@@ -192,12 +192,14 @@ def test_a_bad_params_file_is_refused_at_start_with_a_reason(binaries, domain, t
 
 
 @pytest.mark.timeout(60)
-def test_the_launch_files_bare_node_key_applies_in_the_root_namespace_only(start_node, peer):
-    """launch_config/*.yaml use the bare key `bfp_force_node:`: by the ROS 2
-    rules it selects the node in the root namespace, not one in /other."""
+def test_the_launch_files_wildcard_key_applies_in_every_namespace(start_node, peer):
+    """launch_config/*.yaml use the key `/**`: by the ROS 2 rules it selects
+    every node that reads the file, in the root namespace and in /other
+    alike (a bare `bfp_force_node:` key would silently skip /other)."""
     start_node(nh.SCENES / "push_cantilever.yaml")
     start_node(nh.SCENES / "push_cantilever.yaml", namespace="/other")
+    want = {"contact": "free", "piezo_sign": -1.0, "series_stiffness": 7.1e-3, "area_modulus": 0.5}
     root = Params(peer, "/bfp_force_node").get("contact", "piezo_sign", "series_stiffness", "area_modulus")
-    assert root == {"contact": "free", "piezo_sign": -1.0, "series_stiffness": 7.1e-3, "area_modulus": 0.5}
-    other = Params(peer, "/other/bfp_force_node").get("contact", "piezo_sign", "series_stiffness")
-    assert other == {"contact": "fixed", "piezo_sign": 1.0, "series_stiffness": 0.0}
+    assert root == want
+    other = Params(peer, "/other/bfp_force_node").get("contact", "piezo_sign", "series_stiffness", "area_modulus")
+    assert other == want
