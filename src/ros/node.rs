@@ -549,60 +549,24 @@ pub async fn run(
     })
     .map_err(|e| NodeError::Setup(format!("cannot start the worker threads: {e}")))?;
 
-    let to_worker = worker.sender();
-    let recording = slot.clone();
-    let piezo_task = tokio::spawn(async move {
-        let mut stream = std::pin::pin!(sub_piezo.async_stream());
-        let mut errors = 0u64;
-        while let Some(r) = stream.next().await {
-            match r {
-                Ok((msg, _)) => {
-                    let received_ns = now_ns();
-                    if let Some(rec) = recording.current() {
-                        rec.record(Stream::Piezo, received_ns, msg.header.stamp, &msg);
-                    }
-                    if !to_worker.send(Command::Piezo { msg, received_ns }) {
-                        break;
-                    }
-                }
-                Err(e) => {
-                    errors += 1;
-                    if errors.is_power_of_two() {
-                        tracing::warn!(
-                            "piezo/position: unreadable message ({errors} so far): {e:?}"
-                        );
-                    }
-                }
-            }
-        }
-    });
-    let to_worker = worker.sender();
-    let recording = slot.clone();
-    let pressure_task = tokio::spawn(async move {
-        let mut stream = std::pin::pin!(sub_pressure.async_stream());
-        let mut errors = 0u64;
-        while let Some(r) = stream.next().await {
-            match r {
-                Ok((msg, _)) => {
-                    let received_ns = now_ns();
-                    if let Some(rec) = recording.current() {
-                        rec.record(Stream::Pressure, received_ns, msg.header.stamp, &msg);
-                    }
-                    if !to_worker.send(Command::Pressure { msg, received_ns }) {
-                        break;
-                    }
-                }
-                Err(e) => {
-                    errors += 1;
-                    if errors.is_power_of_two() {
-                        tracing::warn!(
-                            "pipette/pressure: unreadable message ({errors} so far): {e:?}"
-                        );
-                    }
-                }
-            }
-        }
-    });
+    let piezo_task = spawn_reader(
+        sub_piezo,
+        "piezo/position",
+        Stream::Piezo,
+        slot.clone(),
+        worker.sender(),
+        |msg: &JointState| msg.header.stamp,
+        |msg, received_ns| Command::Piezo { msg, received_ns },
+    );
+    let pressure_task = spawn_reader(
+        sub_pressure,
+        "pipette/pressure",
+        Stream::Pressure,
+        slot.clone(),
+        worker.sender(),
+        |msg: &FluidPressure| msg.header.stamp,
+        |msg, received_ns| Command::Pressure { msg, received_ns },
+    );
 
     let _ = spin_rx.await;
     tracing::info!(
@@ -740,4 +704,44 @@ pub async fn run(
     drop(context);
     tracing::info!("stopped");
     Ok(())
+}
+
+/// An input's reader task: stamp the receipt time, record the message, hand
+/// it to the worker; never waits on model work. Unreadable messages are
+/// counted and logged (at 1, 2, 4, ... of them), not fatal.
+fn spawn_reader<M>(
+    sub: ros2_client::Subscription<M>,
+    label: &'static str,
+    stream: Stream,
+    recording: RecordingSlot,
+    to_worker: WorkerSender,
+    stamp: fn(&M) -> crate::ros::msgs::Time,
+    command: fn(M, u64) -> Command,
+) -> tokio::task::JoinHandle<()>
+where
+    M: RosMessage + serde::Serialize + serde::de::DeserializeOwned + 'static,
+{
+    tokio::spawn(async move {
+        let mut messages = std::pin::pin!(sub.async_stream());
+        let mut errors = 0u64;
+        while let Some(r) = messages.next().await {
+            match r {
+                Ok((msg, _)) => {
+                    let received_ns = now_ns();
+                    if let Some(rec) = recording.current() {
+                        rec.record(stream, received_ns, stamp(&msg), &msg);
+                    }
+                    if !to_worker.send(command(msg, received_ns)) {
+                        break;
+                    }
+                }
+                Err(e) => {
+                    errors += 1;
+                    if errors.is_power_of_two() {
+                        tracing::warn!("{label}: unreadable message ({errors} so far): {e:?}");
+                    }
+                }
+            }
+        }
+    })
 }
