@@ -459,18 +459,25 @@ impl ShapeProblem {
                 true
             } else {
                 let jac = self.jacobian(&lin, &shot, target);
+                // A stale Jacobian gets one more chance, refreshed; a fresh
+                // one that fails ends the solve.
+                macro_rules! refresh_or_fail {
+                    ($error:expr) => {{
+                        if !fresh {
+                            lin = self
+                                .linearize(&shot, tol, &mesh, &mut evaluations)
+                                .ok_or(ShootError::BadGuess)?;
+                            fresh = true;
+                            continue;
+                        }
+                        return Err($error);
+                    }};
+                }
                 let Some(inv) = jac.try_inverse() else {
-                    if !fresh {
-                        lin = self
-                            .linearize(&shot, tol, &mesh, &mut evaluations)
-                            .ok_or(ShootError::BadGuess)?;
-                        fresh = true;
-                        continue;
-                    }
-                    return Err(ShootError::Singular {
+                    refresh_or_fail!(ShootError::Singular {
                         iterations: iteration,
                         residual: norm,
-                    });
+                    })
                 };
                 let dx = -(inv * r);
                 let mut lambda = 1.0;
@@ -491,17 +498,10 @@ impl ShapeProblem {
                     lambda *= 0.5;
                 }
                 let Some((xt, st, rt)) = accepted else {
-                    if !fresh {
-                        lin = self
-                            .linearize(&shot, tol, &mesh, &mut evaluations)
-                            .ok_or(ShootError::BadGuess)?;
-                        fresh = true;
-                        continue;
-                    }
-                    return Err(ShootError::NoConvergence {
+                    refresh_or_fail!(ShootError::NoConvergence {
                         iterations: iteration,
                         residual: norm,
-                    });
+                    })
                 };
                 let contraction = rt.amax() / norm;
                 let step = lambda * dx.amax();
