@@ -62,7 +62,8 @@ pub struct Estimate {
 }
 
 impl Estimate {
-    fn invalid(
+    /// An estimate that must not be used: every number NaN, `valid` false.
+    pub fn invalid(
         displacement: f64,
         pressure: f64,
         tier: Tier,
@@ -597,8 +598,7 @@ impl Estimator {
         let solver = Solver::new(&params.model_scene(), params.pressure, solve_options)?;
         let k_linear = solver.zero_force_geometry().k_eq29();
         let zero = ZeroSummary::of(&solver);
-        let solver_for_domain = &solver;
-        let domain = displacement_domain(solver_for_domain);
+        let domain = displacement_domain(&solver);
         let mut estimator = Estimator {
             params: params.clone(),
             solver,
@@ -648,15 +648,19 @@ impl Estimator {
             },
         )?;
         let k_linear = solver.zero_force_geometry().k_eq29();
-        let table = match (&self.table, self.params.area_modulus > 0.0) {
+        // Constant area: the table is kept (interpolation rescales with dp);
+        // with K_A the f = 0 geometry moved and it is built anew.
+        let rebuilt = match (&self.table, self.params.area_modulus > 0.0) {
             (Some(_), true) => Some(Table::build(&solver, k_linear, self.table_options)?),
-            (t, _) => t.clone(),
+            _ => None,
         };
         self.zero = ZeroSummary::of(&solver);
         self.domain = displacement_domain(&solver);
         self.solver = solver;
         self.k_linear = k_linear;
-        self.table = table;
+        if rebuilt.is_some() {
+            self.table = rebuilt;
+        }
         self.params.pressure = pressure;
         self.update_series_nodes();
         Ok(())

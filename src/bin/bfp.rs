@@ -88,39 +88,7 @@ enum Command {
     },
     /// Re-compute every force of a recording (MCAP) with any tier
     #[cfg(feature = "ros")]
-    Analyze {
-        /// The recording: the node's --record file, or a `ros2 bag record` MCAP with the input topics
-        input: PathBuf,
-        /// Tier to re-analyse with
-        #[arg(long, default_value = "exact")]
-        tier: String,
-        /// Scene to use instead of the one stored in the bag
-        #[arg(long, value_name = "FILE")]
-        params: Option<PathBuf>,
-        /// Write a new bag (same layout) with the re-analysed estimates
-        #[arg(
-            short = 'o',
-            long = "output",
-            value_name = "OUT.mcap",
-            conflicts_with = "csv"
-        )]
-        output: Option<PathBuf>,
-        /// Write the re-analysed samples as CSV
-        #[arg(long, value_name = "OUT.csv")]
-        csv: Option<PathBuf>,
-        /// Draw force against time and against deflection into FILE.svg or FILE.png
-        #[arg(long, value_name = "FILE")]
-        plot: Option<PathBuf>,
-        /// Topic (suffix) of the piezo JointState
-        #[arg(long, default_value = "piezo/position")]
-        piezo_topic: String,
-        /// Topic (suffix) of the pipette FluidPressure
-        #[arg(long, default_value = "pipette/pressure")]
-        pressure_topic: String,
-        /// Print the summary as JSON
-        #[arg(long)]
-        json: bool,
-    },
+    Analyze(AnalyzeArgs),
     /// Cost and error of every tier on standard scenes (pull, cantilever push with K_A, stretch)
     Bench {
         /// Samples per sweep
@@ -168,7 +136,7 @@ fn main() -> ExitCode {
         | Command::Curve { scene, .. } => scene.json,
         Command::Bench { json, .. } => *json,
         #[cfg(feature = "ros")]
-        Command::Analyze { json, .. } => *json,
+        Command::Analyze(a) => a.json,
     };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -265,27 +233,7 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         #[cfg(feature = "ros")]
-        Command::Analyze {
-            input,
-            tier,
-            params,
-            output,
-            csv,
-            plot,
-            piezo_topic,
-            pressure_topic,
-            json,
-        } => analyze(AnalyzeArgs {
-            input,
-            tier,
-            params,
-            output,
-            csv,
-            plot,
-            piezo_topic,
-            pressure_topic,
-            json,
-        })?,
+        Command::Analyze(a) => analyze(a)?,
         #[cfg(feature = "ros")]
         Command::Bench {
             samples,
@@ -636,15 +584,38 @@ fn draw_curve(
 }
 
 #[cfg(feature = "ros")]
+#[derive(Args)]
 struct AnalyzeArgs {
+    /// The recording: the node's --record file, or a `ros2 bag record` MCAP with the input topics
     input: PathBuf,
+    /// Tier to re-analyse with
+    #[arg(long, default_value = "exact")]
     tier: String,
+    /// Scene to use instead of the one stored in the bag
+    #[arg(long, value_name = "FILE")]
     params: Option<PathBuf>,
+    /// Write a new bag (same layout) with the re-analysed estimates
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "OUT.mcap",
+        conflicts_with = "csv"
+    )]
     output: Option<PathBuf>,
+    /// Write the re-analysed samples as CSV
+    #[arg(long, value_name = "OUT.csv")]
     csv: Option<PathBuf>,
+    /// Draw force against time and against deflection into FILE.svg or FILE.png
+    #[arg(long, value_name = "FILE")]
     plot: Option<PathBuf>,
+    /// Topic (suffix) of the piezo JointState
+    #[arg(long, default_value = "piezo/position")]
     piezo_topic: String,
+    /// Topic (suffix) of the pipette FluidPressure
+    #[arg(long, default_value = "pipette/pressure")]
     pressure_topic: String,
+    /// Print the summary as JSON
+    #[arg(long)]
     json: bool,
 }
 

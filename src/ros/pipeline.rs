@@ -334,28 +334,13 @@ impl Pipeline {
     }
 
     fn bad_input(&self, why: String) -> Estimate {
-        let mut e = self.estimator_invalid(why);
-        e.status = Status::BadInput;
-        e
-    }
-
-    fn estimator_invalid(&self, why: String) -> Estimate {
-        Estimate {
-            displacement: f64::NAN,
-            deflection: f64::NAN,
-            force: f64::NAN,
-            contact_radius: f64::NAN,
-            stiffness: f64::NAN,
-            tension: f64::NAN,
-            curvature_radius: f64::NAN,
-            projection_length: f64::NAN,
-            pressure: self.estimator.pressure(),
-            tier: self.params().tier,
-            error_bound: f64::NAN,
-            valid: false,
-            status: Status::BadInput,
-            message: why,
-        }
+        Estimate::invalid(
+            f64::NAN,
+            self.estimator.pressure(),
+            self.params().tier,
+            Status::BadInput,
+            why,
+        )
     }
 
     fn count(&mut self, e: &Estimate) {
