@@ -177,11 +177,11 @@ pub fn table_range(solver: &Solver) -> (f64, f64) {
     let hi = match (
         solver.scene().contact,
         solver.force_limit(),
-        solver.pull_end(),
+        solver.pull_end_state(),
     ) {
         (Contact::Fixed, Some(fold), Some(end)) => {
             let fold_d = fold.state.deflection;
-            fold_d + 0.8 * (end - fold_d)
+            fold_d + 0.8 * (end.deflection - fold_d)
         }
         (Contact::Free, Some(unbinding), _) => 0.999 * unbinding.state.deflection,
         _ => 0.0,
@@ -640,18 +640,13 @@ impl Estimator {
         if pressure == self.solver.pressure() {
             return Ok(());
         }
-        let solver = Solver::new(
-            &self.params.model_scene(),
-            pressure,
-            SolveOptions {
-                tolerance: self.solver.tolerance(),
-            },
-        )?;
+        let solver = self.solver.at_pressure(pressure)?;
         let k_linear = solver.zero_force_geometry().k_eq29();
-        // Constant area: the table is kept (interpolation rescales with dp);
-        // with K_A the f = 0 geometry moved and it is built anew.
-        let rebuilt = match (&self.table, self.params.area_modulus > 0.0) {
-            (Some(_), true) => Some(Table::build(&solver, k_linear, self.table_options)?),
+        // Where the shape depends on f/dp alone the table is kept (its
+        // interpolation rescales with dp); otherwise the curve moved with
+        // the pressure and it is built anew.
+        let rebuilt = match (&self.table, solver.scene().shape_scales_with_pressure()) {
+            (Some(_), false) => Some(Table::build(&solver, k_linear, self.table_options)?),
             _ => None,
         };
         self.zero = ZeroSummary::of(&solver);

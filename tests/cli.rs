@@ -592,7 +592,7 @@ fn errors_exit_2_with_one_line_and_json() {
 
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["solve", "--force", "1e-9"], "f_max"),
-        (vec!["solve", "--force=-5e-9"], "indentation"),
+        (vec!["solve", "--force=-5e-9"], "pipette's front face"),
         (vec!["solve", "--deflection", "4e-6"], "largest"),
         (vec!["solve", "--deflection=-3e-6"], "deflection"),
         (

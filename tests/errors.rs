@@ -493,19 +493,37 @@ fn free_contact_cannot_pull() {
     }
 }
 
+/// sin(psi_p) by Eq. 11 at the pipette, from a state's force, tension and
+/// curvature radius alone: Rp/R + c/Rp with c = f / (2 pi sigma). The
+/// solver finds the face limit from the integrated meridian angle instead,
+/// so the two meet only if the meridian is right.
+fn face_sine(st: &bfp_force::model::State, rp: f64) -> f64 {
+    let c = st.force / (2.0 * std::f64::consts::PI * st.tension);
+    rp / st.curvature_radius + c / rp
+}
+
 fn assert_push_limit(p: &Params) {
     let s = solver(p);
     let rp = p.pipette_radius;
     let limit = s.push_limit().expect("free contact has a push limit");
+    assert_eq!(limit.kind, bfp_force::model::LimitKind::PushLimit);
     assert!(
-        (limit.state.contact_radius - rp).abs() <= 1e-6 * rp,
-        "the push limit is where Rc = Rp: {:e}",
-        limit.state.contact_radius
+        face_sine(&limit.state, rp).abs() <= 1e-7,
+        "the push limit is the pipette face, sin(psi_p) = 0: {:e}",
+        face_sine(&limit.state, rp)
     );
+    if p.adhesion_energy == 0.0 {
+        // psi_c = 0: the face is reached exactly where Rc = Rp.
+        assert!(
+            (limit.state.contact_radius - rp).abs() <= 1e-6 * rp,
+            "the push limit is where Rc = Rp: {:e}",
+            limit.state.contact_radius
+        );
+    }
     let (fl, dl) = (limit.state.force, limit.state.displacement);
     assert!(fl < 0.0 && dl < 0.0);
     let inside = s.solve_force(0.99 * fl).expect("inside the push range");
-    assert!(inside.contact_radius < rp);
+    assert!(face_sine(&inside, rp) > 0.0);
     for f in [1.01 * fl, 10.0 * fl] {
         match s.solve_force(f) {
             Err(
@@ -565,15 +583,75 @@ fn adhesive_contact_reaches_pipette_radius() {
     assert_push_limit(&adhesive());
 }
 
+/// The example cell on a flat rod (glued, f < 0): the membrane reaches the
+/// pipette face (sin psi_p = 0) at psi_c near -29 deg, long before the rod
+/// would wrap (psi_c = -90 deg).
+#[test]
+fn glued_push_stops_at_the_pipette_face() {
+    let p = example();
+    let s = solver(&p);
+    let limit = s.push_limit().expect("a flat rod has a push limit");
+    assert_eq!(limit.kind, bfp_force::model::LimitKind::PushLimit);
+    assert!(
+        face_sine(&limit.state, p.pipette_radius).abs() < 1e-7,
+        "sin(psi_p) = {:e} at the limit",
+        face_sine(&limit.state, p.pipette_radius)
+    );
+    assert!(
+        limit.state.contact_angle > -std::f64::consts::FRAC_PI_2,
+        "the face comes before the rod wraps: psi_c = {}",
+        limit.state.contact_angle
+    );
+    let (fl, dl) = (limit.state.force, limit.state.displacement);
+    assert!(fl < 0.0 && dl < 0.0);
+    let inside = s.solve_force(0.99 * fl).expect("inside");
+    assert!(face_sine(&inside, p.pipette_radius) > 0.0);
+    assert!(s.solve_displacement(0.99 * dl, None).is_ok());
+    // The force the issue found accepted past the face (-1.2 nN).
+    for f in [1.01 * fl, -1.2e-9, 5.0 * fl] {
+        match s.solve_force(f) {
+            Err(
+                e @ ModelError::PushLimit {
+                    quantity: "force", ..
+                },
+            ) => assert!(e.to_string().contains(&format!("{fl:e}")), "{e}"),
+            other => panic!("f = {f:e}: expected PushLimit, got {}", brief(&other)),
+        }
+    }
+    for d in [1.01 * dl, 2.0 * dl] {
+        match s.solve_displacement(d, None) {
+            Err(
+                e @ (ModelError::PushLimit {
+                    quantity: "deflection",
+                    ..
+                }
+                | ModelError::BeyondDomain {
+                    quantity: "deflection",
+                    ..
+                }),
+            ) => assert!(e.to_string().contains("deflection"), "{e}"),
+            other => panic!("dD = {d:e}: expected PushLimit, got {}", brief(&other)),
+        }
+    }
+}
+
+/// A thin rod (Rc 0.3 um on the example cell) wraps before the face: by
+/// Eq. 11 at psi_c = -90 deg, sin(psi_p) = ((Rp^2 - Rc^2)/R - Rc)/Rp > 0.
 #[test]
 fn indentation_past_rod_limit() {
-    let s = solver(&example());
+    let p = Params {
+        contact_radius: 0.3e-6,
+        ..example()
+    };
+    let s = solver(&p);
     let limit = s.push_limit().expect("a flat rod has an indentation limit");
+    assert_eq!(limit.kind, bfp_force::model::LimitKind::IndentationLimit);
     assert!(
         (limit.state.contact_angle + std::f64::consts::FRAC_PI_2).abs() < 1e-6,
         "the rod limit is psi_c = -90 deg, got {}",
         limit.state.contact_angle
     );
+    assert!(face_sine(&limit.state, p.pipette_radius) > 0.0);
     let (fl, dl) = (limit.state.force, limit.state.displacement);
     assert!(fl < 0.0 && dl < 0.0);
     assert!(s.solve_force(0.99 * fl).is_ok());
@@ -596,10 +674,14 @@ fn indentation_past_rod_limit() {
     for d in [1.01 * dl, 2.0 * dl] {
         match s.solve_displacement(d, None) {
             Err(
-                e @ ModelError::IndentationLimit {
+                e @ (ModelError::IndentationLimit {
                     quantity: "deflection",
                     ..
-                },
+                }
+                | ModelError::BeyondDomain {
+                    quantity: "deflection",
+                    ..
+                }),
             ) => {
                 assert!(e.to_string().contains("deflection"), "{e}");
             }
@@ -736,8 +818,12 @@ fn rod_push_until_the_projection_runs_out() {
                 "f = {f:e}: {}",
                 brief(&Ok(st.clone()))
             ),
+            // With Rc > Rp the face comes at a tiny push (c = -Rp^2/R,
+            // -0.35 pN here), before the projection or the rod.
             Err(
-                e @ (ModelError::ProjectionExhausted { .. } | ModelError::IndentationLimit { .. }),
+                e @ (ModelError::ProjectionExhausted { .. }
+                | ModelError::IndentationLimit { .. }
+                | ModelError::PushLimit { .. }),
             ) => {
                 assert!(e.to_string().contains(&format!("{f:e}")), "{e}");
             }

@@ -522,7 +522,7 @@ mod property {
             "a free contact is a point at f = 0"
         );
         let limit = solver.push_limit();
-        if let Some(l) = limit {
+        if let Some(l) = &limit {
             // Where Rc reaches Rp, or, first, where the projection runs out (Lp = Rp).
             // Or where the push branch itself ends (D turns back), reported as such.
             let at_rp = (l.state.contact_radius - sc.rp).abs() <= 1e-6 * sc.rp;
@@ -1279,36 +1279,53 @@ fn projection_running_out_is_an_error() {
     }
 }
 
+/// Strong adhesion spreads the cell wider than the pipette (Rc > Rp, up to
+/// psi_c = 70 deg at 1.6e-4 J/m^2): a valid truncated sphere, since at f = 0
+/// sin(psi_p) = Rp/R > 0 whatever the contact. 3e-5 J/m^2 used to be
+/// refused ("the f = 0 contact radius exceeds the pipette radius"). Only
+/// where the spread cell pulls its projection out of the pipette is there
+/// no f = 0 state.
 #[test]
-fn adhesive_zero_state_outside_the_domain() {
+fn adhesive_zero_state_wider_than_the_pipette() {
     let ex = example();
-    let sigma0 = 0.5 * ex.pressure * ex.cell_radius * ex.pipette_radius
-        / (ex.cell_radius - ex.pipette_radius);
-    for g in [0.1, 0.5] {
-        let p = Params {
-            contact: Contact::Free,
-            adhesion_energy: g * 2.0 * sigma0,
-            ..ex.clone()
-        };
-        if let Ok(s) = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()) {
-            let z = s.zero_force();
-            assert!(
-                z.contact_radius <= p.pipette_radius,
-                "gamma/(2 sigma0) = {g}: f = 0 state {}",
-                brief(&z)
-            );
-            assert!(
-                z.projection_length >= p.pipette_radius,
-                "gamma/(2 sigma0) = {g}: f = 0 state {}",
-                brief(&z)
-            );
-            if let Some(push) = s.push_limit() {
-                assert!(
-                    push.state.force < 0.0,
-                    "gamma/(2 sigma0) = {g}: push limit at {}",
-                    brief(&push.state)
-                );
-            }
+    let adhesive = |g: f64| Params {
+        contact: Contact::Free,
+        adhesion_energy: g,
+        ..ex.clone()
+    };
+    match Solver::new(
+        &adhesive(2e-4).model_scene(),
+        ex.pressure,
+        SolveOptions::default(),
+    ) {
+        Err(e) => assert!(e.to_string().contains("projection"), "{e}"),
+        Ok(s) => panic!("2e-4 J/m^2: {}", brief(&s.zero_force())),
+    }
+    for g in [3e-5, 8e-5, 1.6e-4] {
+        let p = adhesive(g);
+        let s = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default())
+            .unwrap_or_else(|e| panic!("gamma = {g}: refused: {e}"));
+        let z = s.zero_force();
+        assert!(
+            z.contact_radius > p.pipette_radius,
+            "gamma = {g}: f = 0 state {}",
+            brief(&z)
+        );
+        assert!(z.projection_length >= p.pipette_radius);
+        let push = s.push_limit().expect("a push limit");
+        assert!(
+            push.state.force < 0.0,
+            "gamma = {g}: push limit at {}",
+            brief(&push.state)
+        );
+        let pull = s.force_limit().expect("an unbinding bound");
+        assert!(pull.state.force > 0.0);
+        // Inside both, states exist and are pushes and pulls of the right sign.
+        for f in [0.5 * push.state.force, 0.5 * pull.state.force] {
+            let st = s
+                .solve_force(f)
+                .unwrap_or_else(|e| panic!("gamma = {g}, f = {f:e}: {e}"));
+            assert!(st.deflection * f > 0.0, "{}", brief(&st));
         }
     }
 }

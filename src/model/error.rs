@@ -14,7 +14,7 @@ pub enum ModelError {
     BeyondForceMaximum { force: f64, force_maximum: f64 },
     #[error("{} is beyond the unbinding bound f* = {unbinding_force:e} N (Eq. 20): the contact cannot hold it", if force.is_nan() { "the deflection".to_string() } else { format!("force {force:e} N") })]
     BeyondUnbinding { force: f64, unbinding_force: f64 },
-    #[error("{quantity} {value:e} {u} is past the push limit {limit:e} {u}, where the contact radius reaches the pipette radius Rp = {pipette_radius:e} m", u = unit(quantity))]
+    #[error("{quantity} {value:e} {u} is past the push limit {limit:e} {u}, where the membrane meets the pipette's front face (psi_p = 180 deg; for a free contact, where the contact radius reaches the pipette radius Rp = {pipette_radius:e} m)", u = unit(quantity))]
     PushLimit {
         quantity: &'static str,
         value: f64,

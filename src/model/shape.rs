@@ -9,15 +9,17 @@ use std::f64::consts::PI;
 
 use nalgebra::SVector;
 
-/// State along the meridian: [rho, cos psi, sin psi, A1, V1, z]: the paper's
-/// ODE table with psi carried as its unit tangent, which spares a sine and a
-/// cosine per evaluation.
-pub type Meridian = SVector<f64, 6>;
+/// State along the meridian: [rho, cos psi, sin psi, A1, V1, z, psi]: the
+/// paper's ODE table with psi carried as its unit tangent, which spares a
+/// sine and a cosine per evaluation, and psi itself, unwrapped, so that a
+/// meridian that turns past the pipette face (psi_p > 180 deg) or loops
+/// (psi_p past 360 deg, where sin psi_p looks harmless again) is seen.
+pub type Meridian = SVector<f64, 7>;
 
 /// The state at the contact edge.
 pub fn start(contact_radius: f64, contact_angle: f64) -> Meridian {
     let (s, c) = contact_angle.sin_cos();
-    Meridian::from([contact_radius, c, s, 0.0, 0.0, 0.0])
+    Meridian::from([contact_radius, c, s, 0.0, 0.0, 0.0, contact_angle])
 }
 
 /// sigma from Eq. 12: sigma = (dp / 2) R Rp / (R - Rp), in units of dp R0.
@@ -59,6 +61,7 @@ impl ShapeEquation {
             2.0 * PI * rho,
             PI * rho * rho * sin_psi,
             -sin_psi,
+            dpsi,
         ]))
     }
 }

@@ -103,6 +103,15 @@ pub struct Linearization {
 }
 
 impl Shot {
+    /// psi_p, unwrapped: the meridian's angle where it meets the pipette.
+    /// A push turns it up to 180 deg, where the membrane lies flat on the
+    /// pipette's front face (by Eq. 11 sin(psi_p) = Rp/R + c/Rp = 0 there;
+    /// with psi_c = 0 that is exactly Rc = Rp, with a glued or adhesive
+    /// contact it is not); past it the meridian would run behind the face.
+    pub fn pipette_angle(&self) -> f64 {
+        self.end[6]
+    }
+
     /// (cos psi, sin psi) at the pipette end, renormalised.
     pub fn end_tangent(&self) -> (f64, f64) {
         let n = self.end[1].hypot(self.end[2]);
@@ -569,10 +578,14 @@ impl ShapeProblem {
             dd = -dd;
         }
         let df = lin.force.dot(&t);
+        // A free point contact (f = 0): D ~ Rc^2 ln(Rc) makes dD/dp infinite
+        // while df/dp stays finite, so df/dD is exactly 0 there; a finite
+        // difference would report a small number of either sign instead.
+        let point_contact = self.contact == ContactLaw::Free && shot.x[2] <= 0.0;
         Solution {
             shot,
             linearization: lin,
-            stiffness: df / dd,
+            stiffness: if point_contact { 0.0 } else { df / dd },
             tangent: [t[0], t[1], t[2]],
             extension_rate: dd,
             mesh,

@@ -2,7 +2,7 @@
 //! inverse (deflection, displacement) solves, and the scene's limits.
 
 use std::f64::consts::PI;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use serde::Serialize;
 
@@ -27,6 +27,18 @@ pub struct ModelScene {
     pub adhesion_energy: f64,
     /// k of a transducer in series (N/m), 0 = none.
     pub series_stiffness: f64,
+}
+
+impl ModelScene {
+    /// What a scene's curve depends on, written once: only with constant
+    /// area and no adhesion does the shape depend on f/dp alone (in units of
+    /// R0 and dp nothing else is left), so one solution in those units
+    /// serves every pressure. With K_A the tension moves the area, with
+    /// gamma the ratio gamma/dp sets the contact angle (Eq. 18): a pressure
+    /// change moves the whole curve.
+    pub fn shape_scales_with_pressure(&self) -> bool {
+        self.area_modulus == 0.0 && self.adhesion_energy == 0.0
+    }
 }
 
 /// Accuracy of the exact solve.
@@ -84,7 +96,9 @@ pub enum LimitKind {
     ForceMaximum,
     /// Adhesion: f* of Eq. 20, where Rc reaches R_c* of Eq. 21.
     Unbinding,
-    /// Free contact: the contact radius reaches the pipette radius.
+    /// The membrane meets the pipette's front face: psi_p reaches 180 deg,
+    /// sin(psi_p) = Rp/R + c/Rp = 0 by Eq. 11 (for a free contact, psi_c =
+    /// 0, exactly where the contact radius reaches the pipette radius).
     PushLimit,
     /// Fixed contact pushed (a flat-tipped rod): psi_c reaches -90 deg, the
     /// membrane runs along the rod's side.
@@ -96,13 +110,15 @@ pub enum LimitKind {
     BranchEnd,
 }
 
+/// The limits in model units, so that every pressure of a scene whose shape
+/// scales with dp shares them.
 #[derive(Debug)]
 struct Limits {
-    pull: Option<Limit>,
-    push: Option<Limit>,
-    /// The largest displacement with a solution on the pulling side past
+    pull: Option<(LimitKind, Solution)>,
+    push: Option<(LimitKind, Solution)>,
+    /// The largest deflection with a solution on the pulling side past
     /// the fold (fixed contact only).
-    pull_end: Option<f64>,
+    pull_end: Option<Solution>,
 }
 
 /// A scene at one pressure, ready to solve.
@@ -115,7 +131,9 @@ pub struct Solver {
     problem: ShapeProblem,
     tol: Tolerance,
     zero: Solution,
-    limits: OnceLock<Limits>,
+    /// Walked once, on first use; shared by the rescaled copies of
+    /// [`Solver::at_pressure`].
+    limits: Arc<OnceLock<Limits>>,
 }
 
 fn finite_positive(quantity: &'static str, value: f64) -> Result<(), ModelError> {
@@ -273,18 +291,9 @@ impl Solver {
                 ),
             );
         }
-        if let ContactLaw::Adhesion { .. } = contact {
-            if zero.shot.contact_radius * a > rp {
-                return geometry_limit(
-                    "adhesion_energy",
-                    scene.adhesion_energy,
-                    format!(
-                        "too large: the f = 0 contact radius R sin(psi_c) = {:e} m exceeds the pipette radius",
-                        zero.shot.contact_radius * a
-                    ),
-                );
-            }
-        }
+        // A wide adhesive contact (Rc > Rp, even psi_c > 90 deg) is a valid
+        // truncated sphere: at f = 0, sin(psi_p) = Rp/R > 0, the membrane
+        // clears the pipette face whatever the contact.
         Ok(Solver {
             scene: *scene,
             pressure,
@@ -292,7 +301,34 @@ impl Solver {
             problem,
             tol,
             zero,
-            limits: OnceLock::new(),
+            limits: Arc::new(OnceLock::new()),
+        })
+    }
+
+    /// The same scene at another suction pressure. Where the shape depends
+    /// on f/dp alone ([`ModelScene::shape_scales_with_pressure`]) this is a
+    /// rescaling: the f = 0 state, the limits and every solution in model
+    /// units are the same, and nothing is solved. Otherwise the scene is set
+    /// up anew (one f = 0 solve; the limits are walked again when asked for).
+    pub fn at_pressure(&self, pressure: f64) -> Result<Solver, ModelError> {
+        if !self.scene.shape_scales_with_pressure() {
+            return Solver::new(
+                &self.scene,
+                pressure,
+                SolveOptions {
+                    tolerance: self.tol.rtol,
+                },
+            );
+        }
+        finite_positive("pressure", pressure)?;
+        Ok(Solver {
+            scene: self.scene,
+            pressure,
+            length: self.length,
+            problem: self.problem,
+            tol: self.tol,
+            zero: self.zero.clone(),
+            limits: Arc::clone(&self.limits),
         })
     }
 
@@ -372,6 +408,7 @@ impl Solver {
             volume: zero.volume,
             linear_range: self.linear_range(k29, 0.01)?,
             force_maximum: self.force_limit().map(|l| l.state.force),
+            force_minimum: self.push_limit().map(|l| l.state.force),
         })
     }
 
@@ -465,7 +502,7 @@ impl Solver {
             }
         } else if let Some(limit) = self.push_limit() {
             if force < limit.state.force {
-                return Err(self.push_limit_error("force", force, limit));
+                return Err(self.push_limit_error("force", force, &limit));
             }
         }
         Ok(())
@@ -475,15 +512,9 @@ impl Solver {
     /// whose force is f on the branch from f = 0, by bisection-secant in D.
     fn force_by_deflection(&self, f_hat: f64) -> Result<Solution, ShootError> {
         let end = if f_hat > 0.0 {
-            self.limits()
-                .pull
-                .as_ref()
-                .map(|l| l.state.solution.clone())
+            self.limits().pull.as_ref().map(|l| l.1.clone())
         } else {
-            self.limits()
-                .push
-                .as_ref()
-                .map(|l| l.state.solution.clone())
+            self.limits().push.as_ref().map(|l| l.1.clone())
         };
         let Some(end) = end else {
             return Err(ShootError::BadGuess);
@@ -562,7 +593,7 @@ impl Solver {
                 if displacement < 0.0 {
                     if let Some(limit) = self.push_limit() {
                         if displacement < limit.state.displacement {
-                            return Err(self.push_limit_error("deflection", displacement, limit));
+                            return Err(self.push_limit_error("deflection", displacement, &limit));
                         }
                     }
                 }
@@ -627,8 +658,9 @@ impl Solver {
     }
 
     /// A solution the equations allow but the experiment does not: the
-    /// projection run out of the pipette, a free contact wider than the
-    /// pipette, a rod wrapped by the membrane, an adhesive contact below R_c*.
+    /// projection run out of the pipette, the membrane past the pipette's
+    /// front face, a rod wrapped by the membrane, an adhesive contact below
+    /// R_c*.
     fn check_domain(
         &self,
         sol: &Solution,
@@ -637,7 +669,7 @@ impl Solver {
     ) -> Result<(), ModelError> {
         let s = &sol.shot;
         let rp = self.problem.pipette_radius;
-        let at = |l: Option<&Limit>| {
+        let at = |l: Option<Limit>| {
             l.map(|l| {
                 if quantity == "force" {
                     l.state.force
@@ -652,6 +684,14 @@ impl Solver {
                 quantity,
                 value,
                 projection_length: s.projection_length * self.length,
+                pipette_radius: self.scene.cell.pipette_radius,
+            });
+        }
+        if s.pipette_angle() > PI {
+            return Err(ModelError::PushLimit {
+                quantity,
+                value,
+                limit: at(self.push_limit()),
                 pipette_radius: self.scene.cell.pipette_radius,
             });
         }
@@ -673,14 +713,6 @@ impl Solver {
                 },
             }),
             ContactLaw::Fixed { .. } => Ok(()),
-            ContactLaw::Free | ContactLaw::Adhesion { .. } if s.contact_radius > rp => {
-                Err(ModelError::PushLimit {
-                    quantity,
-                    value,
-                    limit: at(self.push_limit()),
-                    pipette_radius: self.scene.cell.pipette_radius,
-                })
-            }
             ContactLaw::Adhesion { .. }
                 if s.contact_radius < 0.5 * s.x[0] * s.contact_angle.sin() =>
             {
@@ -729,19 +761,31 @@ impl Solver {
     }
 
     /// f_max (fixed contact) or f* (adhesion), with the state there.
-    pub fn force_limit(&self) -> Option<&Limit> {
-        self.limits().pull.as_ref()
+    pub fn force_limit(&self) -> Option<Limit> {
+        self.limits().pull.as_ref().map(|(kind, s)| Limit {
+            kind: *kind,
+            state: self.state(s),
+        })
     }
 
-    /// Free contact: where the contact radius reaches the pipette radius.
-    pub fn push_limit(&self) -> Option<&Limit> {
-        self.limits().push.as_ref()
+    /// The most negative force with a solution: the first of the pipette
+    /// face, the rod wrap (glued), the projection's end and the branch's end.
+    pub fn push_limit(&self) -> Option<Limit> {
+        self.limits().push.as_ref().map(|(kind, s)| Limit {
+            kind: *kind,
+            state: self.state(s),
+        })
     }
 
     /// The largest displacement with a solution on the pulling side
     /// (fixed contact, past the fold), if the scene has one.
     pub fn pull_end(&self) -> Option<f64> {
-        self.limits().pull_end
+        self.pull_end_state().map(|s| s.displacement)
+    }
+
+    /// The state at [`Solver::pull_end`].
+    pub fn pull_end_state(&self) -> Option<State> {
+        self.limits().pull_end.as_ref().map(|s| self.state(s))
     }
 
     fn limits(&self) -> &Limits {
@@ -749,33 +793,28 @@ impl Solver {
     }
 
     fn find_limits(&self) -> Limits {
-        let limit = |(s, exhausted): (Solution, bool), kind| Limit {
-            kind: if exhausted {
+        let pull_kind = |exhausted: bool, kind| {
+            if exhausted {
                 LimitKind::ProjectionEnd
             } else {
                 kind
-            },
-            state: self.state(&s),
-        };
-        let push_kind = match self.problem.contact {
-            ContactLaw::Fixed { .. } => LimitKind::IndentationLimit,
-            ContactLaw::Free | ContactLaw::Adhesion { .. } => LimitKind::PushLimit,
+            }
         };
         let mut limits = Limits {
-            push: self.walk_push(push_kind),
+            push: self.walk_push(),
             pull: None,
             pull_end: None,
         };
         match self.problem.contact {
             ContactLaw::Fixed { .. } => {
                 let (fold, end) = self.march_pull_branch();
-                limits.pull_end = end.as_ref().map(|(s, _)| self.state(s).displacement);
-                limits.pull = match (fold, end) {
-                    (Some(f), _) => Some(limit((f, false), LimitKind::ForceMaximum)),
+                limits.pull = match (fold, &end) {
+                    (Some(f), _) => Some((LimitKind::ForceMaximum, f)),
                     // The projection ran out before the fold: the largest force is there.
-                    (None, Some((s, true))) => Some(limit((s, true), LimitKind::ForceMaximum)),
+                    (None, Some((s, true))) => Some((LimitKind::ProjectionEnd, s.clone())),
                     _ => None,
                 };
+                limits.pull_end = end.map(|(s, _)| s);
             }
             ContactLaw::Free => {}
             ContactLaw::Adhesion { adhesion_energy } => {
@@ -785,30 +824,43 @@ impl Solver {
                 let rc_star = zero.x[0] * (ratio * (1.0 - ratio)).sqrt();
                 limits.pull = self.walk_to(rc_star).and_then(|(s, exhausted)| {
                     if exhausted {
-                        return Some(limit((s, true), LimitKind::Unbinding));
+                        return Some((pull_kind(true, LimitKind::Unbinding), s));
                     }
                     self.problem
                         .solve(Target::UnbindingBound, s.shot.x, self.tol, Some(&s))
                         .ok()
-                        .map(|u| limit((u, false), LimitKind::Unbinding))
+                        .map(|u| (LimitKind::Unbinding, u))
                 });
             }
         }
         limits
     }
 
-    /// Walks the pushing branch in deflection (which, unlike p, does not
-    /// turn before the branch ends) until the first limit: the rod wrapped
-    /// (glued, psi_c = -90 deg), the contact as wide as the pipette (free),
-    /// the projection run out (Lp = Rp), or the end of the branch; each
-    /// refined by bisection in D.
-    fn walk_push(&self, kind: LimitKind) -> Option<Limit> {
+    /// How far a pushed state is from each push limit (all >= 0 inside):
+    /// the pipette face (psi_p up to 180 deg), the rod wrap
+    /// (glued: psi_c + 90 deg) and the projection (Lp - Rp).
+    fn push_margins(&self, s: &Solution) -> [(f64, LimitKind); 3] {
         let rp = self.problem.pipette_radius;
-        let edge = |s: &Solution| match self.problem.contact {
+        let wrap = match self.problem.contact {
             ContactLaw::Fixed { .. } => s.shot.contact_angle + 0.5 * PI,
-            ContactLaw::Free | ContactLaw::Adhesion { .. } => rp - s.shot.contact_radius,
+            ContactLaw::Free | ContactLaw::Adhesion { .. } => f64::INFINITY,
         };
-        let projection = |s: &Solution| s.shot.projection_length - rp;
+        [
+            (PI - s.shot.pipette_angle(), LimitKind::PushLimit),
+            (wrap, LimitKind::IndentationLimit),
+            (s.shot.projection_length - rp, LimitKind::ProjectionEnd),
+        ]
+    }
+
+    fn inside_push_limits(&self, s: &Solution) -> bool {
+        self.push_margins(s).iter().all(|m| m.0 >= 0.0)
+    }
+
+    /// Walks the pushing branch in deflection (which, unlike p, does not
+    /// turn before the branch ends) until the first limit: the pipette face,
+    /// the rod wrapped (glued, psi_c = -90 deg), the projection run out (Lp =
+    /// Rp), or the end of the branch; each refined by bisection in D.
+    fn walk_push(&self) -> Option<(LimitKind, Solution)> {
         let d0 = self.zero.shot.extension;
         let step = 0.02;
         let mut prev = self.zero.clone();
@@ -833,24 +885,17 @@ impl Solver {
                     for _ in 0..40 {
                         let mid = 0.5 * (ok.shot.extension + bad);
                         match self.step_to(&ok, Path::Extension, mid) {
-                            Ok(s) if edge(&s) >= 0.0 && projection(&s) >= 0.0 => ok = s,
+                            Ok(s) if self.inside_push_limits(&s) => ok = s,
                             _ => bad = mid,
                         }
                         if (ok.shot.extension - bad).abs() < 1e-9 {
                             break;
                         }
                     }
-                    return Some(Limit {
-                        kind: LimitKind::BranchEnd,
-                        state: self.state(&ok),
-                    });
+                    return Some((LimitKind::BranchEnd, ok));
                 }
             };
-            let crossed = [
-                (edge(&next) < 0.0, kind),
-                (projection(&next) < 0.0, LimitKind::ProjectionEnd),
-            ];
-            if crossed.iter().any(|c| c.0) {
+            if !self.inside_push_limits(&next) {
                 // Bisect in D for the first of the crossings.
                 let (mut lo, mut hi) = (prev.clone(), next);
                 for _ in 0..60 {
@@ -858,24 +903,23 @@ impl Solver {
                     let Ok(s) = self.continue_to(&lo, Path::Extension, mid) else {
                         break;
                     };
-                    if edge(&s) < 0.0 || projection(&s) < 0.0 {
-                        hi = s;
-                    } else {
+                    if self.inside_push_limits(&s) {
                         lo = s;
+                    } else {
+                        hi = s;
                     }
                     if (hi.shot.extension - lo.shot.extension).abs() < 1e-13 {
                         break;
                     }
                 }
-                let which = if projection(&hi) < 0.0 && edge(&hi) >= 0.0 {
-                    LimitKind::ProjectionEnd
-                } else {
-                    kind
-                };
-                return Some(Limit {
-                    kind: which,
-                    state: self.state(&lo),
-                });
+                // The limit crossed is the one most negative just past it.
+                let kind = self
+                    .push_margins(&hi)
+                    .into_iter()
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|m| m.1)
+                    .unwrap_or(LimitKind::BranchEnd);
+                return Some((kind, lo));
             }
             prev = next;
         }
@@ -884,20 +928,38 @@ impl Solver {
 
     /// Continues in p from the f = 0 state to `p_target`; if the projection
     /// runs out on the way (Lp < Rp), returns the state where Lp = Rp
-    /// instead, flagged true.
+    /// instead, flagged true. The steps shrink where a corrector fails: a
+    /// strongly adhesive cell's projection runs out just before the family
+    /// turns in p, and a fixed step would fail there without seeing it.
     fn walk_to(&self, p_target: f64) -> Option<(Solution, bool)> {
         let rp = self.problem.pipette_radius;
         let p0 = self.zero.shot.x[2];
-        let steps = 16;
+        let full = (p_target - p0) / 16.0;
+        let mut h = full;
         let mut prev = self.zero.clone();
-        for i in 1..=steps {
-            let p = p0 + (p_target - p0) * i as f64 / steps as f64;
-            let next = self.continue_to(&prev, Path::ContactParameter, p).ok()?;
-            if next.shot.projection_length < rp {
-                let end = self.refine_root(&prev, &next, |s| s.shot.projection_length - rp)?;
-                return Some((end, true));
+        while (p_target - prev.shot.x[2]) * full.signum() > 0.0 {
+            let p = if (p_target - prev.shot.x[2]).abs() <= h.abs() {
+                p_target
+            } else {
+                prev.shot.x[2] + h
+            };
+            match self.continue_to(&prev, Path::ContactParameter, p) {
+                Ok(next) => {
+                    if next.shot.projection_length < rp {
+                        let end =
+                            self.refine_root(&prev, &next, |s| s.shot.projection_length - rp)?;
+                        return Some((end, true));
+                    }
+                    prev = next;
+                    h = (2.0 * h).clamp(-full.abs(), full.abs());
+                }
+                Err(_) => {
+                    h *= 0.5;
+                    if h.abs() < 1e-9 * full.abs() {
+                        return None;
+                    }
+                }
             }
-            prev = next;
         }
         Some((prev, false))
     }
@@ -1112,7 +1174,8 @@ impl Solver {
             let f_hat = match path {
                 Path::ContactParameter => -two_pi_sigma * value / r,
                 Path::Extension => 0.5 * k_hat * (value - from.shot.extension),
-                _ => 0.5 * k_hat * value,
+                // X = dD + f/k: the cell and the transducer in series.
+                _ => 0.5 * value / (1.0 / k_hat + self.series_compliance()),
             };
             if f_hat < 0.0 {
                 let seed = self.continue_to(from, Path::Force, f_hat)?;
@@ -1207,7 +1270,12 @@ impl Solver {
             ContactLaw::Free | ContactLaw::Adhesion { .. } => -1.0,
         };
         let monotone = !(slope * slope0 < 0.0);
-        same_sign && monotone
+        // ... and the meridian does not loop: the same equations have
+        // solutions whose meridian turns a full circle more (psi_p past 360
+        // deg, sin psi_p harmless again), found by a corrector from a poor
+        // guess; the branch itself ends at the face (psi_p = 180 deg).
+        let simple = s.shot.pipette_angle() < 1.5 * PI;
+        same_sign && monotone && simple
     }
 
     fn target(&self, path: Path, value: f64) -> Target {

@@ -67,4 +67,8 @@ pub struct StiffnessReport {
     /// without adhesion.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub force_maximum: Option<f64>,
+    /// The most negative force with a solution: the push limit (the pipette
+    /// face, the rod wrap or the projection's end, whichever comes first).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub force_minimum: Option<f64>,
 }
