@@ -62,6 +62,25 @@ pub struct Estimate {
 }
 
 impl Estimate {
+    /// The bound on |force - exact force| relative to |force|, as
+    /// ForceEstimate.msg and `bfp solve --json` define `error_bound`: 0 for
+    /// an exact zero force, infinite for a zero force with a nonzero bound
+    /// (where a relative bound says nothing: see the absolute one), NaN for
+    /// an invalid estimate.
+    pub fn relative_error_bound(&self) -> f64 {
+        if !self.valid {
+            return f64::NAN;
+        }
+        let f = self.force.abs();
+        if f > 0.0 {
+            self.error_bound / f
+        } else if self.error_bound == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// An estimate that must not be used: every number NaN, `valid` false.
     pub fn invalid(
         displacement: f64,
@@ -97,6 +116,14 @@ impl Estimate {
 const EXACT_RELATIVE_ERROR_PER_TOL: f64 = 100.0;
 const EXACT_FLOOR_PER_TOL: f64 = 10.0;
 
+/// The exact tier's bound on |force - exact force| (N) at force `force`.
+pub fn exact_error_bound(solver: &Solver, force: f64) -> f64 {
+    let tol = solver.tolerance();
+    let k_linear = solver.zero_force_geometry().k_eq29();
+    EXACT_RELATIVE_ERROR_PER_TOL * tol * force.abs()
+        + EXACT_FLOOR_PER_TOL * tol * k_linear * solver.scene().cell.cell_radius
+}
+
 /// The measured displacements with a solution: from the push (or
 /// indentation) limit to the end of the pulling branch (fixed contact), the
 /// unbinding bound (adhesion) or 0 (a free contact cannot pull).
@@ -106,7 +133,10 @@ pub fn displacement_domain(solver: &Solver) -> (f64, f64) {
         .map(|l| l.state.displacement)
         .unwrap_or(f64::NEG_INFINITY);
     let hi = match solver.scene().contact {
-        Contact::Fixed => solver.pull_end().unwrap_or(f64::INFINITY),
+        Contact::Fixed => match solver.snap_through() {
+            Some(snap) => snap.state.displacement,
+            None => solver.pull_end().unwrap_or(f64::INFINITY),
+        },
         Contact::Free => solver
             .force_limit()
             .map(|l| l.state.displacement)
@@ -180,8 +210,14 @@ pub fn table_range(solver: &Solver) -> (f64, f64) {
         solver.pull_end_state(),
     ) {
         (Contact::Fixed, Some(fold), Some(end)) => {
+            // With a transducer in series X turns at the snap: the table
+            // stops short of it, where X is still monotone in dD.
+            let end_d = solver
+                .snap_through()
+                .map(|s| s.state.deflection)
+                .unwrap_or(end.deflection);
             let fold_d = fold.state.deflection;
-            fold_d + 0.8 * (end.deflection - fold_d)
+            fold_d + 0.8 * (end_d - fold_d)
         }
         (Contact::Free, Some(unbinding), _) => 0.999 * unbinding.state.deflection,
         _ => 0.0,
@@ -629,6 +665,12 @@ impl Estimator {
         self.table.as_ref()
     }
 
+    /// The full state of the last exact solve (the exact tier's estimates
+    /// carry only the reported quantities).
+    pub fn last_exact_state(&self) -> Option<&State> {
+        self.last.as_ref()
+    }
+
     pub fn pressure(&self) -> f64 {
         self.solver.pressure()
     }
@@ -822,8 +864,6 @@ impl Estimator {
         {
             Ok(s) => {
                 let past = s.past_force_maximum;
-                let tol = self.solver.tolerance();
-                let floor = EXACT_FLOOR_PER_TOL * tol * self.k_linear * self.params.cell_radius;
                 let e = Estimate {
                     displacement,
                     deflection: s.deflection,
@@ -835,7 +875,7 @@ impl Estimator {
                     projection_length: s.projection_length,
                     pressure,
                     tier: Tier::Exact,
-                    error_bound: EXACT_RELATIVE_ERROR_PER_TOL * tol * s.force.abs() + floor,
+                    error_bound: exact_error_bound(&self.solver, s.force),
                     valid: true,
                     status: if past {
                         Status::PastForceMaximum

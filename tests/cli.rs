@@ -145,6 +145,26 @@ const SOLVE_KEYS: &[&str] = &[
     "past_force_maximum",
 ];
 
+/// What every `solve --json` adds: the tier that answered and its bound.
+const TIER_KEYS: &[&str] = &["pressure", "tier", "error_bound", "force_error", "status"];
+
+/// What a table or linear answer has (no meridian behind it).
+const ESTIMATE_KEYS: &[&str] = &[
+    "force",
+    "deflection",
+    "displacement",
+    "curvature_radius",
+    "projection_length",
+    "tension",
+    "contact_radius",
+    "stiffness",
+    "past_force_maximum",
+];
+
+fn with_tier_keys(base: &[&'static str]) -> BTreeSet<String> {
+    set(&base.iter().chain(TIER_KEYS).copied().collect::<Vec<_>>())
+}
+
 const STIFFNESS_KEYS: &[&str] = &[
     "k_eq29",
     "k_eq30",
@@ -163,7 +183,8 @@ const STIFFNESS_KEYS: &[&str] = &[
 #[test]
 fn solve_force_json_has_exactly_the_documented_keys() {
     let v = json(&["solve", "--force", "1e-11", "--json"]);
-    assert_eq!(keys(&v), set(SOLVE_KEYS));
+    assert_eq!(keys(&v), with_tier_keys(SOLVE_KEYS));
+    assert_eq!(v["tier"], "exact", "a force is solved exactly");
     assert!(v["past_force_maximum"].is_boolean());
     for k in SOLVE_KEYS.iter().filter(|k| **k != "past_force_maximum") {
         assert!(num(&v, k).is_finite(), "{k}");
@@ -181,8 +202,25 @@ fn solve_force_json_has_exactly_the_documented_keys() {
 #[test]
 fn solve_deflection_json_has_exactly_the_documented_keys() {
     for x in ["1e-7", "-1e-7"] {
+        // The default scene's tier is auto: the table answers here.
         let v = json(&["solve", &format!("--deflection={x}"), "--json"]);
-        assert_eq!(keys(&v), set(SOLVE_KEYS));
+        assert_eq!(keys(&v), with_tier_keys(ESTIMATE_KEYS));
+        assert_eq!(v["tier"], "table");
+        let exact = json(&[
+            "solve",
+            &format!("--deflection={x}"),
+            "--tier",
+            "exact",
+            "--json",
+        ]);
+        assert_eq!(keys(&exact), with_tier_keys(SOLVE_KEYS));
+        assert_eq!(exact["tier"], "exact");
+        // The table's answer is within its own bound of the exact one.
+        let bound = num(&v, "force_error") + num(&exact, "force_error");
+        assert!(
+            (num(&v, "force") - num(&exact, "force")).abs() <= bound,
+            "table {v} against exact {exact}"
+        );
         let x: f64 = x.parse().unwrap();
         assert!(close(num(&v, "deflection"), x, 1e-9), "{v}");
         assert_eq!(
@@ -220,7 +258,7 @@ fn solve_with_series_stiffness_reports_displacement_and_deflection() {
         "1e-7",
         "--json",
     ]);
-    assert_eq!(keys(&v), set(SOLVE_KEYS));
+    assert_eq!(keys(&v), with_tier_keys(ESTIMATE_KEYS));
     assert!(
         close(num(&v, "displacement"), 1e-7, 1e-9),
         "X is what went in: {v}"

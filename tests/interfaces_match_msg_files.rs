@@ -569,6 +569,7 @@ fn cdr_layout_and_round_trip_of_every_type() {
         pressure: 8.0,
         tier: "exact".into(),
         error_bound: 9.0e-4,
+        force_error: 1.8e-15,
         valid: true,
         status: ForceEstimate::TIER_FALLBACK,
         message: "ok".into(),
@@ -591,6 +592,7 @@ fn cdr_layout_and_round_trip_of_every_type() {
         projection_length: 7.0,
         linear_range: 8.0,
         force_maximum: 9.0,
+        force_minimum: -10.0,
     });
     check_layout(&RecomputeStiffnessRequest { pressure: 245.0 });
     check_layout(&RecomputeStiffnessResponse {
@@ -605,6 +607,7 @@ fn cdr_layout_and_round_trip_of_every_type() {
         projection_length: 7.0,
         linear_range: 8.0,
         force_maximum: 9.0,
+        force_minimum: -10.0,
     });
 }
 
@@ -635,13 +638,14 @@ fn force_estimate_offsets_by_hand() {
     // 7 more float64 up to pressure: 24 + 56 = 80; tier at 80: len 6 "exact\0" -> 90
     assert_eq!(&b[80..84], &6u32.to_le_bytes());
     assert_eq!(&b[84..90], b"exact\0");
-    // error_bound aligned to 96, valid at 104, status at 105, message len at 108
+    // error_bound aligned to 96, force_error at 104, valid at 112, status at
+    // 113, message len at 116
     assert_eq!(&b[90..96], &[0; 6]);
-    assert_eq!(b[104], 1);
-    assert_eq!(b[105], ForceEstimate::BAD_INPUT);
-    assert_eq!(&b[108..112], &1u32.to_le_bytes());
-    assert_eq!(b[112], 0);
-    assert_eq!(b.len(), 113);
+    assert_eq!(b[112], 1);
+    assert_eq!(b[113], ForceEstimate::BAD_INPUT);
+    assert_eq!(&b[116..120], &1u32.to_le_bytes());
+    assert_eq!(b[120], 0);
+    assert_eq!(b.len(), 121);
 }
 
 #[test]

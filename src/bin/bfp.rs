@@ -11,7 +11,8 @@ use bfp_force::bench::{self, BenchRow};
 use bfp_force::curve::{self, CurvePoint, Sweep};
 use bfp_force::model::{SolveOptions, Solver, State, StiffnessReport};
 use bfp_force::plot::{self, Panel, Series};
-use bfp_force::scene::{Params, Reader, CMH2O};
+use bfp_force::scene::{Params, Reader, Tier, CMH2O};
+use bfp_force::tiers::{Estimate, Estimator};
 
 #[derive(Parser)]
 #[command(
@@ -57,6 +58,10 @@ enum Command {
         /// Measured deflection in m: dD, or dD + f/k with a series transducer
         #[arg(long, allow_hyphen_values = true)]
         deflection: Option<f64>,
+        /// Model tier for --deflection (default: the params file's `tier`);
+        /// a --force is always solved exactly
+        #[arg(long, value_name = "linear|table|exact|auto")]
+        tier: Option<Tier>,
     },
     /// The linear spring constants (Eq. 29, Eq. 30, Evans) and the scene's limits
     Stiffness {
@@ -177,23 +182,8 @@ fn run(cli: Cli) -> Result<()> {
             scene,
             force,
             deflection,
-        } => {
-            let (_, solver) = load(&scene)?;
-            let state = match (force, deflection) {
-                (Some(f), None) => solver.solve_force(f)?,
-                (None, Some(x)) => solver.solve_displacement(x, None)?,
-                _ => bail!("give exactly one of --force and --deflection"),
-            };
-            if scene.json {
-                println!("{}", serde_json::to_string_pretty(&state)?);
-            } else {
-                print_state(
-                    &state,
-                    solver.pressure(),
-                    solver.scene().series_stiffness > 0.0,
-                );
-            }
-        }
+            tier,
+        } => solve(&scene, force, deflection, tier)?,
         Command::Stiffness { scene } => {
             let (_, solver) = load(&scene)?;
             let report = solver.stiffness_report()?;
@@ -368,6 +358,141 @@ fn draw_bench(path: &std::path::Path, rows: &[BenchRow]) -> Result<()> {
         "max relative force error",
         &groups,
     )
+}
+
+/// `bfp solve`: a force is solved exactly; a measured deflection goes
+/// through the tier asked for (or the params file's), as the node would
+/// answer it, with the tier's bound.
+fn solve(
+    scene: &SceneArgs,
+    force: Option<f64>,
+    deflection: Option<f64>,
+    tier: Option<Tier>,
+) -> Result<()> {
+    let (mut params, solver) = load(scene)?;
+    let series = solver.scene().series_stiffness > 0.0;
+    let (state, estimate) = match (force, deflection) {
+        (Some(f), None) => {
+            if matches!(tier, Some(Tier::Linear | Tier::Table)) {
+                bail!("--tier linear and table answer a measured --deflection; a --force is solved exactly");
+            }
+            (Some(solver.solve_force(f)?), None)
+        }
+        (None, Some(x)) => {
+            if let Some(t) = tier {
+                params.tier = t;
+            }
+            let mut estimator = Estimator::with_options(
+                &params,
+                Default::default(),
+                SolveOptions {
+                    tolerance: scene.tolerance,
+                },
+            )?;
+            let e = estimator.estimate(x);
+            if !e.valid {
+                bail!("{}", e.message);
+            }
+            let state = (e.tier == Tier::Exact)
+                .then(|| estimator.last_exact_state().cloned())
+                .flatten();
+            (state, Some(e))
+        }
+        _ => bail!("give exactly one of --force and --deflection"),
+    };
+    if scene.json {
+        let mut v = match (&state, &estimate) {
+            (Some(s), _) => serde_json::to_value(s)?,
+            (None, Some(e)) => json!({
+                "force": e.force,
+                "deflection": e.deflection,
+                "displacement": e.displacement,
+                "curvature_radius": e.curvature_radius,
+                "projection_length": e.projection_length,
+                "tension": e.tension,
+                "contact_radius": e.contact_radius,
+                "stiffness": e.stiffness,
+                "past_force_maximum": e.status == bfp_force::tiers::Status::PastForceMaximum,
+            }),
+            (None, None) => unreachable!("a solve gives a state or an estimate"),
+        };
+        let (tier, bound, force_error, status) = match &estimate {
+            Some(e) => (e.tier, e.relative_error_bound(), e.error_bound, e.status),
+            None => {
+                let s = state.as_ref().expect("a force solve gives a state");
+                let e = exact_bound(&solver, s.force);
+                let rel = if s.force != 0.0 {
+                    e / s.force.abs()
+                } else {
+                    f64::INFINITY
+                };
+                (Tier::Exact, rel, e, bfp_force::tiers::Status::Ok)
+            }
+        };
+        let o = v.as_object_mut().expect("an object");
+        o.insert("pressure".into(), json!(solver.pressure()));
+        o.insert("tier".into(), json!(tier));
+        // serde_json writes a non-finite number as null: say so in words.
+        o.insert(
+            "error_bound".into(),
+            if bound.is_finite() {
+                json!(bound)
+            } else {
+                json!("inf")
+            },
+        );
+        o.insert("force_error".into(), json!(force_error));
+        o.insert("status".into(), json!(status));
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        match (&state, &estimate) {
+            (Some(s), _) => print_state(s, solver.pressure(), series),
+            (None, Some(e)) => print_estimate(e, series),
+            (None, None) => {}
+        }
+        let (tier, force_error) = match &estimate {
+            Some(e) => (e.tier, e.error_bound),
+            None => {
+                let f = state.as_ref().map(|s| s.force).unwrap_or(0.0);
+                (Tier::Exact, exact_bound(&solver, f))
+            }
+        };
+        println!(
+            "tier                {:>12} (error bound {:.3e} pN)",
+            tier.as_str(),
+            force_error * 1e12
+        );
+    }
+    Ok(())
+}
+
+/// The exact tier's bound for a force solve: the one the estimator gives.
+fn exact_bound(solver: &Solver, force: f64) -> f64 {
+    bfp_force::tiers::exact_error_bound(solver, force)
+}
+
+fn print_estimate(e: &Estimate, series: bool) {
+    println!(
+        "pressure            {:12.4} Pa = {:.4} cmH2O",
+        e.pressure,
+        e.pressure / CMH2O
+    );
+    println!("force               {:12.4} pN", e.force * 1e12);
+    println!("deflection dD       {:12.4} nm", e.deflection * 1e9);
+    if series {
+        println!(
+            "displacement X      {:12.4} nm (dD + f/k)",
+            e.displacement * 1e9
+        );
+    }
+    println!("stiffness df/dD     {:12.6} pN/nm", e.stiffness * 1e3);
+    println!("curvature radius R  {:12.6} um", e.curvature_radius * 1e6);
+    println!("projection Lp       {:12.6} um", e.projection_length * 1e6);
+    println!("contact radius Rc   {:12.6} um", e.contact_radius * 1e6);
+    println!("tension sigma       {:12.6} mN/m", e.tension * 1e3);
+    if !e.message.is_empty() {
+        println!("{}", e.message);
+    }
 }
 
 fn print_state(s: &State, pressure: f64, series: bool) {

@@ -42,6 +42,12 @@ pub enum ModelError {
         value: f64,
         limit: f64,
     },
+    #[error("displacement {displacement:e} m is past {limit:e} m, where the cell and the transducer in series (k = {series_stiffness:e} N/m) snap through: past the force maximum 1 + (df/dD)/k reaches 0 and X = dD + f/k turns, so no state nearby holds a larger X")]
+    SnapThrough {
+        displacement: f64,
+        limit: f64,
+        series_stiffness: f64,
+    },
     #[error("the shape solve did not converge ({what}) after {iterations} iterations, residual {residual:e}")]
     NoConvergence {
         what: String,

@@ -108,6 +108,11 @@ pub enum LimitKind {
     ProjectionEnd,
     /// The pushing branch ends (the deflection turns) before any of the above.
     BranchEnd,
+    /// A glued pull with a transducer of stiffness k in series: past the
+    /// force maximum the cell softens until 1 + (df/dD)/k = 0, where the
+    /// measured X = dD + f/k itself turns; a larger X snaps through to a
+    /// state far away (unbinding, in practice).
+    SnapThrough,
 }
 
 /// The limits in model units, so that every pressure of a scene whose shape
@@ -134,6 +139,9 @@ pub struct Solver {
     /// Walked once, on first use; shared by the rescaled copies of
     /// [`Solver::at_pressure`].
     limits: Arc<OnceLock<Limits>>,
+    /// [`Solver::snap_through`]: its own, since the series compliance in
+    /// model units (dp R0 / k) moves with the pressure.
+    snap: OnceLock<Option<Solution>>,
 }
 
 fn finite_positive(quantity: &'static str, value: f64) -> Result<(), ModelError> {
@@ -302,6 +310,7 @@ impl Solver {
             tol,
             zero,
             limits: Arc::new(OnceLock::new()),
+            snap: OnceLock::new(),
         })
     }
 
@@ -329,6 +338,7 @@ impl Solver {
             tol: self.tol,
             zero: self.zero.clone(),
             limits: Arc::clone(&self.limits),
+            snap: OnceLock::new(),
         })
     }
 
@@ -587,9 +597,22 @@ impl Solver {
         match solved {
             Ok(sol) => {
                 self.check_domain(&sol, "deflection", displacement)?;
+                // Past the snap, X falls as dD grows: no state of the
+                // branch that a growing X reaches.
+                let compliance = self.series_compliance();
+                if compliance > 0.0 && 1.0 + sol.stiffness * compliance <= 0.0 {
+                    return Err(self.snap_error(displacement));
+                }
                 Ok(self.state(&sol))
             }
             Err(e) => {
+                if !free && displacement > 0.0 && self.series_compliance() > 0.0 {
+                    if let Some(snap) = self.snap_through() {
+                        if displacement > snap.state.displacement {
+                            return Err(self.snap_error(displacement));
+                        }
+                    }
+                }
                 if displacement < 0.0 {
                     if let Some(limit) = self.push_limit() {
                         if displacement < limit.state.displacement {
@@ -728,6 +751,17 @@ impl Solver {
         }
     }
 
+    fn snap_error(&self, displacement: f64) -> ModelError {
+        ModelError::SnapThrough {
+            displacement,
+            limit: self
+                .snap_through()
+                .map(|l| l.state.displacement)
+                .unwrap_or(f64::NAN),
+            series_stiffness: self.scene.series_stiffness,
+        }
+    }
+
     fn push_limit_error(&self, quantity: &'static str, value: f64, limit: &Limit) -> ModelError {
         let at = if quantity == "force" {
             limit.state.force
@@ -786,6 +820,50 @@ impl Solver {
     /// The state at [`Solver::pull_end`].
     pub fn pull_end_state(&self) -> Option<State> {
         self.limits().pull_end.as_ref().map(|s| self.state(s))
+    }
+
+    /// A glued pull with a transducer in series: where X = dD + f/k turns,
+    /// past the force maximum (1 + (df/dD)/k = 0); the largest measured
+    /// displacement with a state reached continuously from f = 0.
+    pub fn snap_through(&self) -> Option<Limit> {
+        self.snap
+            .get_or_init(|| self.find_snap())
+            .as_ref()
+            .map(|s| Limit {
+                kind: LimitKind::SnapThrough,
+                state: self.state(s),
+            })
+    }
+
+    fn find_snap(&self) -> Option<Solution> {
+        let compliance = self.series_compliance();
+        if compliance == 0.0 || !matches!(self.problem.contact, ContactLaw::Fixed { .. }) {
+            return None;
+        }
+        let limits = self.limits();
+        let (LimitKind::ForceMaximum, fold) = limits.pull.as_ref()? else {
+            return None;
+        };
+        let end = limits.pull_end.as_ref()?;
+        // dX/dp = dD/dp + (df/dp)/k: independent of the tangent's
+        // orientation, > 0 at the fold (df/dp = 0), < 0 at the end of the
+        // branch (dD/dp = 0, df/dp of the other sign).
+        let sd = self.zero.extension_per_parameter().signum();
+        let rate = |s: &Solution| {
+            sd * (s.extension_per_parameter() + compliance * s.force_per_parameter())
+        };
+        let (p0, p1) = (fold.shot.x[2], end.shot.x[2]);
+        let n = 32;
+        let mut prev = fold.clone();
+        for i in 1..n {
+            let p = p0 + (p1 - p0) * i as f64 / n as f64;
+            let next = self.continue_to(&prev, Path::ContactParameter, p).ok()?;
+            if rate(&next) < 0.0 {
+                return self.refine_root(&prev, &next, rate);
+            }
+            prev = next;
+        }
+        self.refine_root(&prev, end, rate)
     }
 
     fn limits(&self) -> &Limits {

@@ -624,6 +624,7 @@ pub struct ForceEstimate {
     pub pressure: f64,
     pub tier: String,
     pub error_bound: f64,
+    pub force_error: f64,
     pub valid: bool,
     /// One of [`ForceEstimate::OK`] .. [`ForceEstimate::BAD_INPUT`].
     pub status: u8,
@@ -633,7 +634,7 @@ ros_message!(ForceEstimate, "bfp_interfaces/msg/ForceEstimate", FORCE_ESTIMATE_M
     [header: "std_msgs/Header", deflection: "float64", force: "float64",
      contact_radius: "float64", stiffness: "float64", tension: "float64",
      curvature_radius: "float64", projection_length: "float64", pressure: "float64",
-     tier: "string", error_bound: "float64", valid: "bool", status: "uint8",
+     tier: "string", error_bound: "float64", force_error: "float64", valid: "bool", status: "uint8",
      message: "string"],
     ["uint8", "OK", "0"; "uint8", "PAST_FORCE_MAXIMUM", "1"; "uint8", "TIER_FALLBACK", "2";
      "uint8", "NO_PRESSURE_YET", "3"; "uint8", "NO_SOLUTION", "4"; "uint8", "BAD_INPUT", "5"]);
@@ -660,11 +661,13 @@ pub struct Stiffness {
     pub projection_length: f64,
     pub linear_range: f64,
     pub force_maximum: f64,
+    pub force_minimum: f64,
 }
 ros_message!(Stiffness, "bfp_interfaces/msg/Stiffness", STIFFNESS_MSG,
     [header: "std_msgs/Header", pressure: "float64", k_eq29: "float64", k_eq30: "float64",
      k_evans: "float64", tension: "float64", cell_radius: "float64",
-     projection_length: "float64", linear_range: "float64", force_maximum: "float64"], []);
+     projection_length: "float64", linear_range: "float64", force_maximum: "float64",
+     force_minimum: "float64"], []);
 
 /// Request of `bfp_interfaces/srv/RecomputeStiffness`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -690,12 +693,14 @@ pub struct RecomputeStiffnessResponse {
     pub projection_length: f64,
     pub linear_range: f64,
     pub force_maximum: f64,
+    pub force_minimum: f64,
 }
 ros_message!(RecomputeStiffnessResponse, "bfp_interfaces/srv/RecomputeStiffness_Response",
     RECOMPUTE_STIFFNESS_RESPONSE_MSG,
     [success: "bool", message: "string", pressure: "float64", k_eq29: "float64",
      k_eq30: "float64", k_evans: "float64", tension: "float64", cell_radius: "float64",
-     projection_length: "float64", linear_range: "float64", force_maximum: "float64"], []);
+     projection_length: "float64", linear_range: "float64", force_maximum: "float64",
+     force_minimum: "float64"], []);
 
 impl RecomputeStiffnessResponse {
     /// A successful response carrying `s`'s values.
@@ -712,6 +717,7 @@ impl RecomputeStiffnessResponse {
             projection_length: s.projection_length,
             linear_range: s.linear_range,
             force_maximum: s.force_maximum,
+            force_minimum: s.force_minimum,
         }
     }
 
@@ -729,6 +735,7 @@ impl RecomputeStiffnessResponse {
             projection_length: f64::NAN,
             linear_range: f64::NAN,
             force_maximum: f64::NAN,
+            force_minimum: f64::NAN,
         }
     }
 }

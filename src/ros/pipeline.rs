@@ -458,23 +458,6 @@ fn guard_finite(mut e: Estimate) -> Estimate {
     e
 }
 
-/// The estimate's bound on |force - exact force| (N) relative to |force|, as
-/// ForceEstimate.msg defines `error_bound` (0 for an exact zero force, NaN
-/// for an invalid estimate).
-fn relative_bound(e: &Estimate) -> f64 {
-    if !e.valid {
-        return f64::NAN;
-    }
-    let f = e.force.abs();
-    if f > 0.0 {
-        e.error_bound / f
-    } else if e.error_bound == 0.0 {
-        0.0
-    } else {
-        f64::INFINITY
-    }
-}
-
 /// The ForceEstimate message of an estimate, stamped with the input's header
 /// (`error_bound` made relative, as the message defines it).
 pub fn estimate_message(header: Header, e: &Estimate) -> ForceEstimate {
@@ -489,14 +472,16 @@ pub fn estimate_message(header: Header, e: &Estimate) -> ForceEstimate {
         projection_length: e.projection_length,
         pressure: e.pressure,
         tier: e.tier.as_str().to_string(),
-        error_bound: relative_bound(e),
+        error_bound: e.relative_error_bound(),
+        force_error: e.error_bound,
         valid: e.valid,
         status: e.status as u8,
         message: e.message.clone(),
     }
 }
 
-/// The Stiffness message of a report (force_maximum NaN when the scene has none).
+/// The Stiffness message of a report (force_maximum / force_minimum NaN when
+/// the scene has none).
 pub fn stiffness_message(r: &crate::model::StiffnessReport) -> Result<Stiffness, ModelError> {
     Ok(Stiffness {
         header: Header::default(),
@@ -509,6 +494,7 @@ pub fn stiffness_message(r: &crate::model::StiffnessReport) -> Result<Stiffness,
         projection_length: r.projection_length,
         linear_range: r.linear_range,
         force_maximum: r.force_maximum.unwrap_or(f64::NAN),
+        force_minimum: r.force_minimum.unwrap_or(f64::NAN),
     })
 }
 

@@ -580,22 +580,16 @@ impl<S: SampleOutlets> State<S> {
                 let what = panic_text(&panic);
                 tracing::error!("the model panicked on a piezo sample: {what}");
                 crate::ros::pipeline::Outputs {
-                    estimate: ForceEstimate {
-                        header: msg.header.clone(),
-                        deflection: f64::NAN,
-                        force: f64::NAN,
-                        contact_radius: f64::NAN,
-                        stiffness: f64::NAN,
-                        tension: f64::NAN,
-                        curvature_radius: f64::NAN,
-                        projection_length: f64::NAN,
-                        pressure: self.pipeline.pressure(),
-                        tier: self.pipeline.params().tier.as_str().to_string(),
-                        error_bound: f64::NAN,
-                        valid: false,
-                        status: ForceEstimate::NO_SOLUTION,
-                        message: format!("internal error in the model: {what}"),
-                    },
+                    estimate: crate::ros::pipeline::estimate_message(
+                        msg.header.clone(),
+                        &crate::tiers::Estimate::invalid(
+                            f64::NAN,
+                            self.pipeline.pressure(),
+                            self.pipeline.params().tier,
+                            crate::tiers::Status::NoSolution,
+                            format!("internal error in the model: {what}"),
+                        ),
+                    ),
                     wrench: None,
                 }
             }

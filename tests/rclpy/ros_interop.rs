@@ -113,6 +113,7 @@ fn print_cdr_samples() -> anyhow::Result<()> {
         pressure: 8.0,
         tier: "exact".into(),
         error_bound: 9.0e-4,
+        force_error: 1.8e-15,
         valid: true,
         status: ForceEstimate::TIER_FALLBACK,
         message: "ok".into(),
@@ -136,6 +137,7 @@ fn print_cdr_samples() -> anyhow::Result<()> {
         projection_length: 7.0,
         linear_range: 8.0,
         force_maximum: 9.0,
+        force_minimum: -10.0,
     };
     cdr_line(&st)?;
     cdr_line(&RecomputeStiffnessRequest { pressure: 245.0 })?;
@@ -209,6 +211,7 @@ async fn main() -> anyhow::Result<()> {
                 pressure: 245.16625,
                 tier: "exact".into(),
                 error_bound: 1.0e-6,
+                force_error: 2.0e-18 * i as f64,
                 valid: i.is_multiple_of(2),
                 status: (i % 6) as u8,
                 message: format!("sample {i}"),

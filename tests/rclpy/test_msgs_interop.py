@@ -75,6 +75,7 @@ def test_force_estimate_and_fluid_pressure_cross_between_rust_and_rclpy(interop_
         assert (m["contact_radius"], m["stiffness"], m["tension"]) == (7.5e-7, 2.0e-4, 5.0e-5)
         assert (m["curvature_radius"], m["projection_length"]) == (3.0e-6, 4.0e-6)
         assert (m["pressure"], m["tier"], m["error_bound"]) == (245.16625, "exact", 1.0e-6)
+        assert m["force_error"] == 2.0e-18 * i
         assert m["valid"] == (i % 2 == 0)
         assert m["status"] == i % 6
         assert m["message"] == f"sample {i}"

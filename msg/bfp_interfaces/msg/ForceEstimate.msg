@@ -22,7 +22,8 @@ float64 curvature_radius   # radius R of the free spherical part of the cell (m)
 float64 projection_length  # projection length Lp of the aspirated part (m)
 float64 pressure           # suction pressure dp used (Pa), positive when sucking
 string tier                # model tier used: linear, table or exact
-float64 error_bound        # bound on the relative force error of the tier used (1)
+float64 error_bound        # bound on the relative force error of the tier used (1): force_error / |force|
+float64 force_error        # bound on the absolute force error of the tier used (N); near f = 0 the relative bound says nothing
 bool valid                 # true when force is finite and trustworthy
 uint8 status               # one of the constants above
 string message             # human-readable detail when status is not OK
