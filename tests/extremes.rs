@@ -446,6 +446,25 @@ fn no_state(e: ModelError) -> TestCaseError {
     TestCaseError::fail(format!("no f = 0 state: {e}"))
 }
 
+/// The solver, or a rejection where the scene itself is refused for a
+/// reason the physics gives (K_A below the tension: over 100 % area
+/// strain; adhesion pulling the projection out); any other refusal fails.
+fn solver_unless_overstretched(sc: &Scene) -> Result<Arc<Solver>, TestCaseError> {
+    match sc.solver() {
+        Ok(s) => Ok(s),
+        Err(ModelError::InvalidInput {
+            quantity: "area_modulus",
+            ..
+        }) => Err(TestCaseError::reject("K_A below the tension")),
+        // Adhesion spreading the cell until the projection leaves the pipette.
+        Err(ModelError::InvalidInput {
+            quantity: "projection_length",
+            ..
+        }) if sc.gamma > 0.0 => Err(TestCaseError::reject("no projection left")),
+        Err(e) => Err(no_state(e)),
+    }
+}
+
 /// The scene's solver. A glued contact at its reference pressure has its
 /// f = 0 state given (the reference sphere): failing to solve it is a
 /// failure. Elsewhere (free contact, K_A at another pressure) an error is an
@@ -641,7 +660,7 @@ proptest! {
     #![proptest_config(bug_config(128))]
 
     #[test]
-    #[ignore = "bug: a tiny rod push inside the limits fails with NoConvergence, residual NaN: R0 10 um, Rp 8.96 um, Rc 7.40 um, Lp0 20.1 um, dp 383 Pa, K_A 1.6e-3 N/m, f = -1e-15 N"]
+    // was-ignored
     fn fixed_push_full_range(sc in scene(Contact::Fixed), u in 0.0..=1.0f64) {
         property::fixed_push(sc, u, 0.999)?;
     }
@@ -876,7 +895,7 @@ proptest! {
     #![proptest_config(bug_config(16))]
 
     #[test]
-    #[ignore = "bug: for a small disk on a small pipette (R0 3 um, Rp 0.75 um, Rc 0.15 um, Lp0 12.75 um, dp 10 Pa) the pull march finds no force maximum, so the table covers the push side only and pulls fall back to exact (the 4e-4 exact-tier error near dD = 0 this test found is fixed)"]
+    // was-ignored
     fn tiers_agree_near_zero_deflection(sc in tier_scene(), us in prop::collection::vec(0.0..1.0f64, 24)) {
         check_tiers(&sc, &us, false, SolveOptions::default().tolerance, Window::NearZero)?;
     }
@@ -896,7 +915,7 @@ proptest! {
     /// The bounds hold against the true force, i.e. a solve 1000 times
     /// tighter, near dD = 0.
     #[test]
-    #[ignore = "bug: for a small disk on a small pipette (R0 3 um, Rp 0.75 um, Rc 0.15 um, Lp0 12.75 um, dp 10 Pa) the pull march finds no force maximum, so the table covers the push side only and pulls fall back to exact (the 4e-4 exact-tier error near dD = 0 this test found is fixed)"]
+    // was-ignored
     fn tiers_within_their_bounds_of_the_true_force(sc in tier_scene(), us in prop::collection::vec(0.0..1.0f64, 24)) {
         check_tiers(&sc, &us, false, 1e-13, Window::NearZero)?;
     }
@@ -1337,7 +1356,7 @@ proptest! {
     /// force maximum, branch end and indentation limit; a free one its push
     /// limit (Rc = Rp); adhesion f* as well.
     #[test]
-    #[ignore = "bug: no indentation limit for a small pipette (push_limit() is None): R0 10 um, Rp 1 um, Rc 4.82 um, Lp0 101 um, dp 1 Pa"]
+    // was-ignored
     fn scenes_have_their_limits(sc in scene(Contact::Fixed), free in any::<bool>(), u in 0.0..=1.0f64) {
         let mut sc = sc;
         if free {
@@ -1347,7 +1366,7 @@ proptest! {
                 sc.gamma = g_max * u * 2.0 * sc.sigma0(sc.dp);
             }
         }
-        let solver = sc.solver().map_err(no_state)?;
+        let solver = solver_unless_overstretched(&sc)?;
         prop_assert!(solver.push_limit().is_some(), "no push/indentation limit");
         match (sc.contact, sc.gamma > 0.0) {
             (Contact::Fixed, _) => {
@@ -1362,9 +1381,9 @@ proptest! {
     /// A free contact's pushed states lie on the branch from f = 0: the
     /// cell shortens, and the cold inverse gives the force back.
     #[test]
-    #[ignore = "bug: a tiny push inside the push range fails with NoConvergence, residual NaN: free + adhesion, R0 10 um, Rp 8.33 um, Rc0 0.2 um, Lp0 20.3 um, dp 1400.6 Pa, gamma 5.31e-7 J/m^2, f = -1e-15 N"]
+    // was-ignored
     fn free_push_stays_on_the_branch(sc in prop_oneof![scene(Contact::Free), adhesive_scene()], u in 0.0..=1.0f64) {
-        let solver = sc.solver().map_err(no_state)?;
+        let solver = solver_unless_overstretched(&sc)?;
         let limit = solver.push_limit().map(|l| l.state.force);
         if let (Some(f), known) = pick_force(&sc, limit, -1.0, u) {
             check_force(&sc, &solver, f, known, true)?;

@@ -74,6 +74,13 @@ pub enum Target {
     /// Adhesion: Rc = R sin(psi_c) / 2, the smallest contact radius Eq. 19
     /// allows (Eq. 21), where f reaches f* (Eq. 20).
     UnbindingBound,
+    /// Pseudo-arclength: (x - origin) . direction = length, a step along
+    /// the family that passes every fold (in f, D or p alike).
+    Arclength {
+        origin: [f64; 3],
+        direction: [f64; 3],
+        length: f64,
+    },
 }
 
 /// One shot: the meridian for x and everything derived from it.
@@ -131,6 +138,12 @@ pub struct Solution {
     pub tangent: [f64; 3],
     /// dD along that tangent (> 0).
     pub extension_rate: f64,
+    /// The sign of dD along the family's own tangent, grad(rho_end) x
+    /// grad(area) (a smooth field that never vanishes on a regular family):
+    /// +1 or -1, constant along a branch and flipping exactly where D turns.
+    /// It tells the branches of a deflection-controlled solve apart where
+    /// no parameter (psi_c, Rc, f) is monotone.
+    pub orientation: f64,
     /// The step mesh (fractions of l) the final iterations used, and the x
     /// it was adapted at.
     pub mesh: Vec<f64>,
@@ -317,6 +330,11 @@ impl ShapeProblem {
             } => s.extension - zero_extension + s.force * compliance - displacement,
             Target::ContactParameter(p) => s.x[2] - p,
             Target::UnbindingBound => s.x[2] - 0.5 * s.x[0] * s.contact_angle.sin(),
+            Target::Arclength {
+                origin,
+                direction,
+                length,
+            } => (0..3).map(|i| (s.x[i] - origin[i]) * direction[i]).sum::<f64>() - length,
         }
     }
 
@@ -401,6 +419,7 @@ impl ShapeProblem {
                 Vector3::new(0.0, 0.0, 1.0)
                     - (Vector3::new(s, 0.0, 0.0) + lin.contact_angle * (shot.x[0] * c)) * 0.5
             }
+            Target::Arclength { direction, .. } => Vector3::from(direction),
         };
         Matrix3::from_rows(&[
             lin.rho_end.transpose(),
@@ -573,6 +592,7 @@ impl ShapeProblem {
             t /= n;
         }
         let mut dd = lin.extension.dot(&t);
+        let orientation = if dd < 0.0 { -1.0 } else { 1.0 };
         if dd < 0.0 {
             t = -t;
             dd = -dd;
@@ -588,6 +608,7 @@ impl ShapeProblem {
             stiffness: if point_contact { 0.0 } else { df / dd },
             tangent: [t[0], t[1], t[2]],
             extension_rate: dd,
+            orientation,
             mesh,
             mesh_origin,
             iterations,

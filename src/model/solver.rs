@@ -13,6 +13,7 @@ use super::shape::tension;
 use super::shooting::{AreaLaw, ContactLaw, ShapeProblem, ShootError, Solution, Target};
 use super::stiffness::{StiffnessReport, ZeroForceGeometry};
 use super::Contact;
+use nalgebra::Vector3;
 
 /// The physics of an experiment, independent of the current pressure (SI).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -106,7 +107,8 @@ pub enum LimitKind {
     /// The projection inside the pipette runs out (Lp = Rp) before any of
     /// the above: the cell leaves the pipette.
     ProjectionEnd,
-    /// The pushing branch ends (the deflection turns) before any of the above.
+    /// The pushing branch ends (the deflection or the force turns) before
+    /// any of the above.
     BranchEnd,
     /// A glued pull with a transducer of stiffness k in series: past the
     /// force maximum the cell softens until 1 + (df/dD)/k = 0, where the
@@ -541,7 +543,18 @@ impl Solver {
             }
             let (dl, dh) = (lo.shot.extension, hi.shot.extension);
             if (dh - dl).abs() < 1e-15 {
-                return Ok(if fl.abs() < fh.abs() { lo } else { hi });
+                // D resolves no further; where f is steep in D (a push
+                // with R near Rp) that leaves f short of its target: polish
+                // in f itself from the nearer end (refused near a fold).
+                let near = if fl.abs() < fh.abs() { lo } else { hi };
+                return Ok(self
+                    .problem
+                    .solve(Target::Force(f_hat), near.shot.x, self.tol, Some(&near))
+                    .ok()
+                    .filter(|s| {
+                        self.on_branch(s) && distance(&s.shot.x, &near.shot.x) < 1e-6
+                    })
+                    .unwrap_or(near));
             }
             let secant = dl - fl * (dh - dl) / (fh - fl);
             let mid = 0.5 * (dl + dh);
@@ -840,44 +853,73 @@ impl Solver {
         if compliance == 0.0 || !matches!(self.problem.contact, ContactLaw::Fixed { .. }) {
             return None;
         }
-        let limits = self.limits();
-        let (LimitKind::ForceMaximum, fold) = limits.pull.as_ref()? else {
+        let (LimitKind::ForceMaximum, fold) = self.limits().pull.as_ref()? else {
             return None;
         };
-        let end = limits.pull_end.as_ref()?;
-        // dX/dp = dD/dp + (df/dp)/k: independent of the tangent's
-        // orientation, > 0 at the fold (df/dp = 0), < 0 at the end of the
-        // branch (dD/dp = 0, df/dp of the other sign).
-        let sd = self.zero.extension_per_parameter().signum();
-        let rate = |s: &Solution| {
-            sd * (s.extension_per_parameter() + compliance * s.force_per_parameter())
+        // From the fold on, along the way D grows; dX/ds = dD/ds + (df/ds)/k
+        // is > 0 at the fold (df/ds = 0) and < 0 where D itself turns.
+        let dir = fold.tangent;
+        let snap = |s: &Solution, d: &[f64; 3]| {
+            rate(
+                &(s.linearization.extension + s.linearization.force * compliance),
+                d,
+            )
         };
-        let (p0, p1) = (fold.shot.x[2], end.shot.x[2]);
-        let n = 32;
-        let mut prev = fold.clone();
-        for i in 1..n {
-            let p = p0 + (p1 - p0) * i as f64 / n as f64;
-            let next = self.continue_to(&prev, Path::ContactParameter, p).ok()?;
-            if rate(&next) < 0.0 {
-                return self.refine_root(&prev, &next, rate);
-            }
-            prev = next;
+        let grows = |s: &Solution, d: &[f64; 3]| rate(&s.linearization.extension, d);
+        match self.march(fold, dir, &[&snap, &grows], &[]).end {
+            MarchEnd::Crossed(_, s) => Some(s),
+            _ => None,
         }
-        self.refine_root(&prev, end, rate)
     }
 
     fn limits(&self) -> &Limits {
         self.limits.get_or_init(|| self.find_limits())
     }
 
-    fn find_limits(&self) -> Limits {
-        let pull_kind = |exhausted: bool, kind| {
-            if exhausted {
-                LimitKind::ProjectionEnd
-            } else {
-                kind
+    /// +1 when pulling lengthens the cell at f = 0 (k0 >= 0), -1 for an
+    /// unstable f = 0 state. Read from the stiffness, not from dD/ds there:
+    /// at a free point contact the linearization is singular.
+    fn lengthens_when_pulled(&self) -> f64 {
+        if self.zero.stiffness < 0.0 {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+
+    /// The direction along the family at f = 0 in which the force grows
+    /// (`pull`) or falls: read off a short step, since at f = 0 the force's
+    /// gradient can be as small as its finite-difference noise (a tiny
+    /// adhesive contact, a point contact).
+    fn direction_from_zero(&self, pull: bool) -> [f64; 3] {
+        let t = self.zero.tangent;
+        let minus = [-t[0], -t[1], -t[2]];
+        let mut ds = 1e-3;
+        while ds > 1e-9 {
+            for d in [t, minus] {
+                if let Ok(s) = self.arc_step(&self.zero, d, ds) {
+                    if s.shot.force != 0.0 {
+                        return if (s.shot.force > 0.0) == pull {
+                            d
+                        } else {
+                            d.map(|v| -v)
+                        };
+                    }
+                }
             }
-        };
+            ds *= 0.1;
+        }
+        let up = rate(&self.zero.linearization.force, &t) >= 0.0;
+        if up == pull {
+            t
+        } else {
+            minus
+        }
+    }
+
+    fn find_limits(&self) -> Limits {
+        let rp = self.problem.pipette_radius;
+        let projection = |s: &Solution, _: &[f64; 3]| s.shot.projection_length - rp;
         let mut limits = Limits {
             push: self.walk_push(),
             pull: None,
@@ -885,234 +927,229 @@ impl Solver {
         };
         match self.problem.contact {
             ContactLaw::Fixed { .. } => {
-                let (fold, end) = self.march_pull_branch();
-                limits.pull = match (fold, &end) {
-                    (Some(f), _) => Some((LimitKind::ForceMaximum, f)),
-                    // The projection ran out before the fold: the largest force is there.
-                    (None, Some((s, true))) => Some((LimitKind::ProjectionEnd, s.clone())),
-                    _ => None,
-                };
-                limits.pull_end = end.map(|(s, _)| s);
+                // The pull: f rises to the fold (f_max, a note), the march
+                // goes on to where D turns (the end of deflection control),
+                // or the projection runs out, or psi_c passes 180 deg.
+                let dir = self.direction_from_zero(true);
+                let sd = self.lengthens_when_pulled();
+                let fold = |s: &Solution, d: &[f64; 3]| rate(&s.linearization.force, d);
+                let end =
+                    move |s: &Solution, d: &[f64; 3]| sd * rate(&s.linearization.extension, d);
+                let turned = |s: &Solution, _: &[f64; 3]| PI - s.shot.contact_angle;
+                let m = self.march(&self.zero, dir, &[&end, &projection, &turned], &[&fold]);
+                let fold = m.notes.into_iter().next().flatten();
+                match m.end {
+                    MarchEnd::Crossed(0, s) => {
+                        limits.pull = fold.map(|f| (LimitKind::ForceMaximum, f));
+                        limits.pull_end = Some(s);
+                    }
+                    MarchEnd::Crossed(1, s) => {
+                        // The projection ran out: the largest force is the
+                        // fold's if it came first, else there.
+                        limits.pull = Some(match fold {
+                            Some(f) => (LimitKind::ForceMaximum, f),
+                            None => (LimitKind::ProjectionEnd, s.clone()),
+                        });
+                        limits.pull_end = Some(s);
+                    }
+                    _ => limits.pull = fold.map(|f| (LimitKind::ForceMaximum, f)),
+                }
             }
             ContactLaw::Free => {}
-            ContactLaw::Adhesion { adhesion_energy } => {
-                // Predict Rc* from Eq. 21 at the f = 0 tension, then solve it exactly.
-                let zero = &self.zero.shot;
-                let ratio = adhesion_energy / (2.0 * zero.tension);
-                let rc_star = zero.x[0] * (ratio * (1.0 - ratio)).sqrt();
-                limits.pull = self.walk_to(rc_star).and_then(|(s, exhausted)| {
-                    if exhausted {
-                        return Some((pull_kind(true, LimitKind::Unbinding), s));
+            ContactLaw::Adhesion { .. } => {
+                // The pull ends at R_c* (Eq. 21: Rc = R sin(psi_c) / 2, the
+                // two roots of Eq. 19 meet and f = f*), or where the
+                // projection runs out first.
+                let dir = self.direction_from_zero(true);
+                let unbinding = |s: &Solution, _: &[f64; 3]| {
+                    s.shot.x[2] - 0.5 * s.shot.x[0] * s.shot.contact_angle.sin()
+                };
+                let m = self.march(&self.zero, dir, &[&unbinding, &projection], &[]);
+                limits.pull = match m.end {
+                    MarchEnd::Crossed(0, s) => {
+                        // Polish onto Eq. 21 itself.
+                        let u = self
+                            .problem
+                            .solve(Target::UnbindingBound, s.shot.x, self.tol, Some(&s))
+                            .unwrap_or(s);
+                        Some((LimitKind::Unbinding, u))
                     }
-                    self.problem
-                        .solve(Target::UnbindingBound, s.shot.x, self.tol, Some(&s))
-                        .ok()
-                        .map(|u| (LimitKind::Unbinding, u))
-                });
+                    MarchEnd::Crossed(_, s) => Some((LimitKind::ProjectionEnd, s)),
+                    _ => None,
+                };
             }
         }
         limits
     }
 
-    /// How far a pushed state is from each push limit (all >= 0 inside):
-    /// the pipette face (psi_p up to 180 deg), the rod wrap
-    /// (glued: psi_c + 90 deg) and the projection (Lp - Rp).
-    fn push_margins(&self, s: &Solution) -> [(f64, LimitKind); 3] {
-        let rp = self.problem.pipette_radius;
-        let wrap = match self.problem.contact {
-            ContactLaw::Fixed { .. } => s.shot.contact_angle + 0.5 * PI,
-            ContactLaw::Free | ContactLaw::Adhesion { .. } => f64::INFINITY,
-        };
-        [
-            (PI - s.shot.pipette_angle(), LimitKind::PushLimit),
-            (wrap, LimitKind::IndentationLimit),
-            (s.shot.projection_length - rp, LimitKind::ProjectionEnd),
-        ]
-    }
-
-    fn inside_push_limits(&self, s: &Solution) -> bool {
-        self.push_margins(s).iter().all(|m| m.0 >= 0.0)
-    }
-
-    /// Walks the pushing branch in deflection (which, unlike p, does not
-    /// turn before the branch ends) until the first limit: the pipette face,
-    /// the rod wrapped (glued, psi_c = -90 deg), the projection run out (Lp =
-    /// Rp), or the end of the branch; each refined by bisection in D.
+    /// Walks the pushing branch until the first limit: the pipette face
+    /// (psi_p = 180 deg), the rod wrapped (glued, psi_c = -90 deg), the
+    /// projection run out (Lp = Rp), or the end of the branch (D or f turns).
     fn walk_push(&self) -> Option<(LimitKind, Solution)> {
-        let d0 = self.zero.shot.extension;
-        let step = 0.02;
-        let mut prev = self.zero.clone();
-        for k in 1..=400 {
-            let d = d0 - step * k as f64;
-            // Where D is a poor path parameter, p may carry on.
-            let by_parameter = || {
-                let dp = if prev.tangent[2] > 0.0 { -0.01 } else { 0.01 };
-                self.continue_to(&prev, Path::ContactParameter, prev.shot.x[2] + dp)
-                    .ok()
-                    .filter(|s| s.shot.extension < prev.shot.extension)
-            };
-            let next = match self
-                .continue_to(&prev, Path::Extension, d)
-                .ok()
-                .or_else(by_parameter)
-            {
-                Some(n) => n,
-                None => {
-                    // The branch ends between prev and d: the deepest solvable D.
-                    let (mut ok, mut bad) = (prev.clone(), d);
-                    for _ in 0..40 {
-                        let mid = 0.5 * (ok.shot.extension + bad);
-                        match self.step_to(&ok, Path::Extension, mid) {
-                            Ok(s) if self.inside_push_limits(&s) => ok = s,
-                            _ => bad = mid,
-                        }
-                        if (ok.shot.extension - bad).abs() < 1e-9 {
-                            break;
-                        }
-                    }
-                    return Some((LimitKind::BranchEnd, ok));
-                }
-            };
-            if !self.inside_push_limits(&next) {
-                // Bisect in D for the first of the crossings.
-                let (mut lo, mut hi) = (prev.clone(), next);
-                for _ in 0..60 {
-                    let mid = 0.5 * (lo.shot.extension + hi.shot.extension);
-                    let Ok(s) = self.continue_to(&lo, Path::Extension, mid) else {
-                        break;
-                    };
-                    if self.inside_push_limits(&s) {
-                        lo = s;
-                    } else {
-                        hi = s;
-                    }
-                    if (hi.shot.extension - lo.shot.extension).abs() < 1e-13 {
-                        break;
-                    }
-                }
-                // The limit crossed is the one most negative just past it.
-                let kind = self
-                    .push_margins(&hi)
-                    .into_iter()
-                    .min_by(|a, b| a.0.total_cmp(&b.0))
-                    .map(|m| m.1)
-                    .unwrap_or(LimitKind::BranchEnd);
-                return Some((kind, lo));
-            }
-            prev = next;
-        }
-        None
-    }
-
-    /// Continues in p from the f = 0 state to `p_target`; if the projection
-    /// runs out on the way (Lp < Rp), returns the state where Lp = Rp
-    /// instead, flagged true. The steps shrink where a corrector fails: a
-    /// strongly adhesive cell's projection runs out just before the family
-    /// turns in p, and a fixed step would fail there without seeing it.
-    fn walk_to(&self, p_target: f64) -> Option<(Solution, bool)> {
         let rp = self.problem.pipette_radius;
-        let p0 = self.zero.shot.x[2];
-        let full = (p_target - p0) / 16.0;
-        let mut h = full;
-        let mut prev = self.zero.clone();
-        while (p_target - prev.shot.x[2]) * full.signum() > 0.0 {
-            let p = if (p_target - prev.shot.x[2]).abs() <= h.abs() {
-                p_target
+        let dir = self.direction_from_zero(false);
+        let face = |s: &Solution, _: &[f64; 3]| PI - s.shot.pipette_angle();
+        let glued = matches!(self.problem.contact, ContactLaw::Fixed { .. });
+        let wrap = move |s: &Solution, _: &[f64; 3]| {
+            if glued {
+                s.shot.contact_angle + 0.5 * PI
             } else {
-                prev.shot.x[2] + h
-            };
-            match self.continue_to(&prev, Path::ContactParameter, p) {
-                Ok(next) => {
-                    if next.shot.projection_length < rp {
-                        let end =
-                            self.refine_root(&prev, &next, |s| s.shot.projection_length - rp)?;
-                        return Some((end, true));
-                    }
-                    prev = next;
-                    h = (2.0 * h).clamp(-full.abs(), full.abs());
-                }
+                f64::INFINITY
+            }
+        };
+        let projection = |s: &Solution, _: &[f64; 3]| s.shot.projection_length - rp;
+        let sd = self.lengthens_when_pulled();
+        let end = move |s: &Solution, d: &[f64; 3]| -sd * rate(&s.linearization.extension, d);
+        // Where the pushing force itself turns (a soft, wide cell can do
+        // that before D turns) the most negative force is reached.
+        let turns = |s: &Solution, d: &[f64; 3]| -rate(&s.linearization.force, d);
+        let kinds = [
+            LimitKind::PushLimit,
+            LimitKind::IndentationLimit,
+            LimitKind::ProjectionEnd,
+            LimitKind::BranchEnd,
+            LimitKind::BranchEnd,
+        ];
+        match self
+            .march(&self.zero, dir, &[&face, &wrap, &projection, &end, &turns], &[])
+            .end
+        {
+            MarchEnd::Crossed(i, s) => Some((kinds[i], s)),
+            // The march could go no further: the branch ends there.
+            MarchEnd::Stuck(s) if s.shot.x != self.zero.shot.x => {
+                Some((LimitKind::BranchEnd, s))
+            }
+            _ => None,
+        }
+    }
+
+    /// A pseudo-arclength step of length `ds` from `from` along the unit
+    /// direction `dir`. Refused when the corrector lands far from its
+    /// predictor (another branch) or on a looped meridian.
+    fn arc_step(&self, from: &Solution, dir: [f64; 3], ds: f64) -> Result<Solution, ShootError> {
+        let x0 = from.shot.x;
+        let predicted: [f64; 3] = std::array::from_fn(|i| x0[i] + dir[i] * ds);
+        let target = Target::Arclength {
+            origin: x0,
+            direction: dir,
+            length: ds,
+        };
+        let sol = self
+            .problem
+            .solve(target, predicted, self.tol, Some(from))
+            .or_else(|_| self.problem.solve(target, predicted, self.tol, None))?;
+        let jump = distance(&sol.shot.x, &predicted);
+        if jump <= 0.25 * ds.abs() + 1e-4 && sol.shot.pipette_angle() < 1.5 * PI {
+            Ok(sol)
+        } else {
+            Err(ShootError::WrongBranch)
+        }
+    }
+
+    /// Marches along the family from `from` (its tangent oriented along
+    /// `dir`) in pseudo-arclength steps, which pass folds in f, D and p
+    /// alike, until the first of `stops` turns negative (each is >= 0
+    /// inside), refined along the step where it does. Each of `notes` is
+    /// refined and recorded where it first turns negative, and the march
+    /// goes on.
+    fn march(&self, from: &Solution, dir: [f64; 3], stops: &[Gauge], notes: &[Gauge]) -> March {
+        const MAX_STEP: f64 = 0.05;
+        const MAX_LENGTH: f64 = 40.0;
+        let mut prev = from.clone();
+        let mut dir = dir;
+        let mut ds = 0.5 * MAX_STEP;
+        let mut travelled = 0.0;
+        let mut recorded: Vec<Option<Solution>> = vec![None; notes.len()];
+        while travelled < MAX_LENGTH {
+            let next = match self.arc_step(&prev, dir, ds) {
+                Ok(n) => n,
                 Err(_) => {
-                    h *= 0.5;
-                    if h.abs() < 1e-9 * full.abs() {
-                        return None;
+                    ds *= 0.5;
+                    if ds < 1e-7 {
+                        return March {
+                            end: MarchEnd::Stuck(prev),
+                            notes: recorded,
+                        };
                     }
+                    continue;
+                }
+            };
+            let next_dir = oriented(next.tangent, dir);
+            for (k, g) in notes.iter().enumerate() {
+                if recorded[k].is_none() && g(&next, &next_dir) < 0.0 {
+                    recorded[k] = Some(self.refine_crossing(&prev, dir, &next, *g));
                 }
             }
-        }
-        Some((prev, false))
-    }
-
-    /// Walks the fixed-contact pulling branch in psi_c (regular through
-    /// both folds) until df/dpsi_c changes sign (the force maximum) and then
-    /// dD/dpsi_c (the largest deflection with a solution), refining each.
-    /// The branch also ends where the projection runs out (Lp = Rp; flagged
-    /// true).
-    fn march_pull_branch(&self) -> (Option<Solution>, Option<(Solution, bool)>) {
-        let rp = self.problem.pipette_radius;
-        // Pulling turns psi_c the way df/dpsi_c says at f = 0 (up, for any
-        // cell seen so far; read, not assumed).
-        let df0 = self.zero.force_per_parameter();
-        let dd0 = self.zero.extension_per_parameter();
-        let dir = if df0 < 0.0 { -1.0 } else { 1.0 };
-        let (sf, sd) = (df0.signum(), dd0.signum());
-        let step = 0.05 * dir;
-        let mut prev = self.zero.clone();
-        let mut fold = None;
-        while prev.shot.x[2].abs() < PI {
-            let p = prev.shot.x[2] + step;
-            let Ok(next) = self.continue_to(&prev, Path::ContactParameter, p) else {
-                break;
-            };
-            if next.shot.projection_length < rp {
-                let end = self.refine_root(&prev, &next, |s| s.shot.projection_length - rp);
-                return (fold, end.map(|s| (s, true)));
+            // Of the stops crossed along the step, the one whose root comes first.
+            let first = (0..stops.len())
+                .filter(|&k| stops[k](&next, &next_dir) < 0.0)
+                .map(|k| (k, self.refine_crossing(&prev, dir, &next, stops[k])))
+                .min_by(|a, b| {
+                    let da = distance(&a.1.shot.x, &prev.shot.x);
+                    let db = distance(&b.1.shot.x, &prev.shot.x);
+                    da.total_cmp(&db)
+                });
+            if let Some((k, at)) = first {
+                return March {
+                    end: MarchEnd::Crossed(k, at),
+                    notes: recorded,
+                };
             }
-            if fold.is_none() && sf * next.force_per_parameter() < 0.0 {
-                fold = self.refine_root(&prev, &next, |s| sf * s.force_per_parameter());
-            }
-            if sd * next.extension_per_parameter() < 0.0 {
-                let end = self.refine_root(&prev, &next, |s| sd * s.extension_per_parameter());
-                return (fold, end.map(|s| (s, false)));
-            }
+            travelled += ds;
             prev = next;
+            dir = next_dir;
+            ds = (2.0 * ds).min(MAX_STEP);
         }
-        (fold, None)
+        March {
+            end: MarchEnd::Exhausted,
+            notes: recorded,
+        }
     }
 
-    /// The root of `g` along the family between two solutions bracketing it
-    /// (g > 0 at `lo`, < 0 at `hi`), by safeguarded secant in p.
-    fn refine_root(
-        &self,
-        lo: &Solution,
-        hi: &Solution,
-        g: impl Fn(&Solution) -> f64,
-    ) -> Option<Solution> {
-        let (mut lo, mut hi) = (lo.clone(), hi.clone());
-        for _ in 0..60 {
-            let (gl, gh) = (g(&lo), g(&hi));
-            let (pl, ph) = (lo.shot.x[2], hi.shot.x[2]);
-            if (ph - pl).abs() < 1e-11 {
+    /// Where `g` turns negative between `a` (g >= 0, tangent oriented along
+    /// `dir`) and `b` (g < 0): bisection-secant along the chord, each point
+    /// a pseudo-arclength solve from `a`. Returns the last state inside.
+    fn refine_crossing(&self, a: &Solution, dir: [f64; 3], b: &Solution, g: Gauge) -> Solution {
+        let chord: [f64; 3] = std::array::from_fn(|i| b.shot.x[i] - a.shot.x[i]);
+        let length = distance(&b.shot.x, &a.shot.x);
+        if !(length > 0.0) {
+            return a.clone();
+        }
+        let u = chord.map(|c| c / length);
+        let value = |s: &Solution| g(s, &oriented(s.tangent, dir));
+        let (mut lo, mut hi) = ((0.0, a.clone()), (1.0, b.clone()));
+        let (mut glo, mut ghi) = (value(a), value(b));
+        for _ in 0..80 {
+            if (hi.0 - lo.0) * length < 1e-13 {
                 break;
             }
-            let secant = pl - gl * (ph - pl) / (gh - gl);
-            let mid = 0.5 * (pl + ph);
-            let p = if secant.is_finite() && (secant - mid).abs() < 0.45 * (ph - pl).abs() {
+            let secant = lo.0 - glo * (hi.0 - lo.0) / (ghi - glo);
+            let mid = 0.5 * (lo.0 + hi.0);
+            let theta = if secant.is_finite() && (secant - mid).abs() < 0.4 * (hi.0 - lo.0) {
                 secant
             } else {
                 mid
             };
-            let s = self.continue_to(&lo, Path::ContactParameter, p).ok()?;
-            let gs = g(&s);
-            if gs.abs() < 1e-12 * (1.0 + gl.abs()) {
-                return Some(s);
-            }
-            if gs > 0.0 {
-                lo = s;
+            let target = Target::Arclength {
+                origin: a.shot.x,
+                direction: u,
+                length: theta * length,
+            };
+            let guess: [f64; 3] = std::array::from_fn(|i| a.shot.x[i] + chord[i] * theta);
+            let Ok(s) = self.problem.solve(target, guess, self.tol, Some(&lo.1)) else {
+                break;
+            };
+            let gs = value(&s);
+            if gs >= 0.0 {
+                (lo, glo) = ((theta, s), gs);
             } else {
-                hi = s;
+                (hi, ghi) = ((theta, s), gs);
+            }
+            if gs.abs() < 1e-14 {
+                break;
             }
         }
-        Some(if g(&lo).abs() < g(&hi).abs() { lo } else { hi })
+        lo.1
     }
 
     /// Largest |dD| within which k * dD stays within `rel` of the exact force,
@@ -1167,25 +1204,6 @@ impl Solver {
             range = range.min(lo * self.length);
         }
         Ok(range)
-    }
-
-    /// One predictor-corrector step from `from` to `value` of `path`, no
-    /// subdivision: for bisections, where the way is short and a failure
-    /// means there is no solution there.
-    fn step_to(&self, from: &Solution, path: Path, value: f64) -> Result<Solution, ShootError> {
-        let rate = self.path_rate(from, path);
-        let step = value - self.path_value(from, path);
-        let ds = if rate.is_finite() && rate.abs() > 1e-12 {
-            step / rate
-        } else {
-            0.0
-        };
-        let (x0, t) = (from.shot.x, from.tangent);
-        let predicted = [x0[0] + t[0] * ds, x0[1] + t[1] * ds, x0[2] + t[2] * ds];
-        let sol = self
-            .problem
-            .solve(self.target(path, value), predicted, self.tol, Some(from))?;
-        self.accept(path, x0, predicted, sol)
     }
 
     /// A corrector may converge onto another branch of the family (past the
@@ -1329,25 +1347,25 @@ impl Solver {
         // On it, pulling lengthens the cell and pushing shortens it (the
         // other way round if the f = 0 state itself is unstable, k0 < 0) ...
         let dd = s.shot.extension - self.zero.shot.extension;
-        let unstable =
-            matches!(self.problem.contact, ContactLaw::Fixed { .. }) && self.zero.stiffness < 0.0;
+        let unstable = self.zero.stiffness < 0.0;
         let f = if unstable {
             -s.shot.force
         } else {
             s.shot.force
         };
         let same_sign = !((f < 0.0 && dd > 1e-12) || (f > 0.0 && dd < -1e-12));
-        // ... and D moves with the contact parameter the way it does at
-        // f = 0 until the branch ends where D turns (the other branch has
-        // the opposite slope).
-        // A free contact widens as the cell shortens; a glued one's sign is
-        // read at f = 0 (a point contact's own slope there is singular).
-        let slope = s.extension_per_parameter();
-        let slope0 = match self.problem.contact {
-            ContactLaw::Fixed { .. } => self.zero.extension_per_parameter(),
-            ContactLaw::Free | ContactLaw::Adhesion { .. } => -1.0,
+        // ... and D moves along the family's own tangent the way it does
+        // at f = 0: that sign flips exactly where D turns, where the other
+        // branch of a deflection-controlled solve begins, whichever of psi_c,
+        // Rc and f turn on the way.
+        // A free contact's zero is a point contact, where D ~ Rc^2 ln(Rc) and
+        // no linearization holds: there the contact widens as the cell
+        // shortens all the way (p = Rc^2 grows, D falls).
+        let monotone = if self.problem.contact == ContactLaw::Free {
+            !(s.extension_per_parameter() > 0.0)
+        } else {
+            s.orientation == self.zero.orientation
         };
-        let monotone = !(slope * slope0 < 0.0);
         // ... and the meridian does not loop: the same equations have
         // solutions whose meridian turns a full circle more (psi_p past 360
         // deg, sin psi_p harmless again), found by a corrector from a poor
@@ -1400,6 +1418,44 @@ impl Solver {
     }
 }
 
+/// A quantity along the family, >= 0 inside, for [`Solver::march`]: of a
+/// solution and the unit tangent there, oriented along the march.
+type Gauge<'a> = &'a dyn Fn(&Solution, &[f64; 3]) -> f64;
+
+/// How a [`Solver::march`] ended.
+enum MarchEnd {
+    /// Stop `k` turned negative: the last state inside.
+    Crossed(usize, Solution),
+    /// No step went further.
+    Stuck(Solution),
+    /// The march ran its whole length.
+    Exhausted,
+}
+
+struct March {
+    end: MarchEnd,
+    /// Per note, where it first turned negative.
+    notes: Vec<Option<Solution>>,
+}
+
+/// d/ds of a quantity with gradient `grad` along the unit tangent `t`.
+fn rate(grad: &Vector3<f64>, t: &[f64; 3]) -> f64 {
+    grad[0] * t[0] + grad[1] * t[1] + grad[2] * t[2]
+}
+
+/// `t` or `-t`, whichever points along `along`.
+fn oriented(t: [f64; 3], along: [f64; 3]) -> [f64; 3] {
+    if t[0] * along[0] + t[1] * along[1] + t[2] * along[2] < 0.0 {
+        [-t[0], -t[1], -t[2]]
+    } else {
+        t
+    }
+}
+
+fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Path {
     Force,
@@ -1432,8 +1488,11 @@ fn sphere_guess(problem: &ShapeProblem) -> [f64; 3] {
         }
     };
     let residual = |r: f64| -> Option<f64> {
-        let (rc, _) = contact(r)?;
-        let (a, b) = ((r * r - rc * rc).sqrt(), (r * r - rp * rp).sqrt());
+        let (rc, psi_c) = contact(r)?;
+        // Heights of the contact plane below and the pipette mouth above
+        // the equator; a contact past the equator (strong adhesion, psi_c >
+        // 90 deg) lies above it, a < 0.
+        let (a, b) = (r * psi_c.cos(), (r * r - rp * rp).sqrt());
         let v1 = PI * (r * r * (a + b) - (a.powi(3) + b.powi(3)) / 3.0);
         let a1 = 2.0 * PI * r * (a + b);
         let lp = (problem.volume - v1 + PI * rp.powi(3) / 3.0) / (PI * rp * rp);
