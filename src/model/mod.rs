@@ -17,6 +17,7 @@
 pub mod dopri5;
 pub mod error;
 pub mod geometry;
+pub mod roulette;
 pub mod shape;
 pub mod shooting;
 pub mod solver;

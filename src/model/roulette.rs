@@ -1,0 +1,1825 @@
+//! A second exact solver, independent of the ODE shooting: the meridian from
+//! its first integral.
+//!
+//! Eq. 11 is a first integral of the shape equation Eq. 13,
+//! `rho sin(psi) = rho^2 / R + c` with `c = f / (2 pi sigma)`, so once the
+//! curvature radius R (and with it sigma, Eq. 12) is known the whole free
+//! meridian is a Delaunay roulette (unduloid for c > 0, sphere for c = 0,
+//! nodoid for c < 0) and its arc length, axial extension (Eq. 3), area
+//! (Eq. 1) and volume (Eq. 2) are one-dimensional quadratures. What is left
+//! is one equation in R (the area condition, or Eq. 16 with K_A) for every
+//! value of a contact parameter p, and the branch in p that starts at the
+//! f = 0 sphere.
+//!
+//! # The quadrature
+//!
+//! `sin(psi) <= 1` confines the meridian to `a <= rho <= b`, with
+//! `b = (R + sqrt(R^2 - 4 c R)) / 2` the equator (psi = 90 deg) and
+//! `a = |c| R / b` the neck (psi = 90 deg, c > 0) or the nodoid's inner
+//! turning point (psi = -90 deg, c < 0); for c = 0 (a sphere) a = 0. Both
+//! cases give `(R rho cos psi)^2 = (rho^2 - a^2)(b^2 - rho^2)`. With
+//! `rho = a + (b - a) sin^2(phi / 2)` the factor `(rho - a)(b - rho)`
+//! cancels against `drho`, and with `w = 1 / sqrt((rho + a)(rho + b))`
+//!
+//! ```text
+//! ds = R rho w dphi,  dD = (rho^2 + c R) w dphi,
+//! dA = 2 pi R rho^2 w dphi,  dV = pi rho^2 (rho^2 + c R) w dphi,
+//! ```
+//!
+//! smooth through the equator, the neck and (unlike the signed-neck form
+//! `rho_- = c R / rho_+`, which agrees with this one for c >= 0) through
+//! psi = -90 deg, the rod wrap of a glued push. phi runs in the direction of
+//! the arc length: (0, pi) where rho grows (cos psi > 0), (pi, 2 pi) or
+//! (-pi, 0) where it shrinks. The pipette is reached with rho shrinking,
+//! phi_p in (pi, 2 pi]; the contact edge lies where rho = Rc with the sign
+//! of cos(psi_c) carried explicitly (`sin phi_c ~ cos psi_c`), so a glued
+//! contact passes psi_c = 90 deg (at the neck, phi_c = 0) without losing
+//! the branch. The interval is split at phi = 0 and pi and integrated by
+//! adaptive Gauss-Kronrod (7/15 points, bisection where the two orders
+//! disagree).
+//!
+//! # Derivatives
+//!
+//! Every evaluation carries exact first derivatives with respect to R and p
+//! (forward-mode dual numbers through the quadrature, the integration limits
+//! included). The 1-D root in R is Newton's method; along the branch,
+//! `dR/dp = -F_p / F_R` (F the area residual), which gives the outer Newton
+//! steps in p and the stiffness `df/dD = (df/dp) / (dD/dp)` without finite
+//! differences.
+//!
+//! Model units: lengths in R0 (the reference `cell_radius`), pressures in
+//! the current suction pressure dp, so tension is in dp R0 and force in
+//! dp R0^2. Everything public is SI.
+
+use std::f64::consts::PI;
+use std::ops::{Add, Div, Mul, Neg, Sub};
+use std::sync::OnceLock;
+
+use serde::Serialize;
+
+use super::error::ModelError;
+use super::solver::ModelScene;
+use super::Contact;
+
+const TAU: f64 = 2.0 * PI;
+
+/// Default relative tolerance of the quadrature: a panel is accepted when
+/// its 7- and 15-point results differ by less than `tol` times the natural
+/// scale (R, R, R^2, R^3) per unit of phi / (2 pi). The 15-point result is
+/// then far more accurate than that difference (about 1e-16 relative).
+pub const DEFAULT_TOLERANCE: f64 = 1e-10;
+
+/// Newton on R stops when the step falls below this (in R0); the last step
+/// is applied to every quantity to first order, leaving O(step^2).
+const NEWTON_STEP: f64 = 1e-9;
+const NEWTON_ITERATIONS: usize = 30;
+/// Deepest bisection of a quadrature panel (the integrands are never
+/// singular on the path, so this is a safety net only).
+const MAX_DEPTH: u32 = 48;
+
+// ---------------------------------------------------------------------------
+// Numbers with exact first derivatives.
+
+/// What the evaluation needs of a number: plain `f64`, or [`Dual`] carrying
+/// d/dR and d/dp.
+trait Num:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+{
+    fn cst(x: f64) -> Self;
+    fn v(self) -> f64;
+    fn sqrt(self) -> Self;
+    fn sin(self) -> Self;
+    fn cos(self) -> Self;
+    fn atan2(self, x: Self) -> Self;
+    fn recip(self) -> Self;
+}
+
+impl Num for f64 {
+    fn cst(x: f64) -> Self {
+        x
+    }
+    fn v(self) -> f64 {
+        self
+    }
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    fn sin(self) -> Self {
+        f64::sin(self)
+    }
+    fn cos(self) -> Self {
+        f64::cos(self)
+    }
+    fn atan2(self, x: Self) -> Self {
+        f64::atan2(self, x)
+    }
+    fn recip(self) -> Self {
+        1.0 / self
+    }
+}
+
+/// A value with its derivatives with respect to R (`r`) and the contact
+/// parameter (`p`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Dual {
+    v: f64,
+    r: f64,
+    p: f64,
+}
+
+impl Dual {
+    fn new(v: f64, r: f64, p: f64) -> Dual {
+        Dual { v, r, p }
+    }
+    /// The same number with its value moved by a step `dr` in R, to first order.
+    fn shift_r(self, dr: f64) -> Dual {
+        Dual::new(self.v + self.r * dr, self.r, self.p)
+    }
+    fn chain(self, v: f64, d: f64) -> Dual {
+        Dual::new(v, self.r * d, self.p * d)
+    }
+}
+
+impl Add for Dual {
+    type Output = Dual;
+    fn add(self, o: Dual) -> Dual {
+        Dual::new(self.v + o.v, self.r + o.r, self.p + o.p)
+    }
+}
+impl Sub for Dual {
+    type Output = Dual;
+    fn sub(self, o: Dual) -> Dual {
+        Dual::new(self.v - o.v, self.r - o.r, self.p - o.p)
+    }
+}
+impl Mul for Dual {
+    type Output = Dual;
+    fn mul(self, o: Dual) -> Dual {
+        Dual::new(
+            self.v * o.v,
+            self.r * o.v + self.v * o.r,
+            self.p * o.v + self.v * o.p,
+        )
+    }
+}
+impl Div for Dual {
+    type Output = Dual;
+    fn div(self, o: Dual) -> Dual {
+        let q = self.v / o.v;
+        Dual::new(q, (self.r - q * o.r) / o.v, (self.p - q * o.p) / o.v)
+    }
+}
+impl Neg for Dual {
+    type Output = Dual;
+    fn neg(self) -> Dual {
+        Dual::new(-self.v, -self.r, -self.p)
+    }
+}
+impl Add<f64> for Dual {
+    type Output = Dual;
+    fn add(self, o: f64) -> Dual {
+        Dual::new(self.v + o, self.r, self.p)
+    }
+}
+impl Sub<f64> for Dual {
+    type Output = Dual;
+    fn sub(self, o: f64) -> Dual {
+        Dual::new(self.v - o, self.r, self.p)
+    }
+}
+impl Mul<f64> for Dual {
+    type Output = Dual;
+    fn mul(self, o: f64) -> Dual {
+        Dual::new(self.v * o, self.r * o, self.p * o)
+    }
+}
+impl Div<f64> for Dual {
+    type Output = Dual;
+    fn div(self, o: f64) -> Dual {
+        Dual::new(self.v / o, self.r / o, self.p / o)
+    }
+}
+
+impl Num for Dual {
+    fn cst(x: f64) -> Self {
+        Dual::new(x, 0.0, 0.0)
+    }
+    fn v(self) -> f64 {
+        self.v
+    }
+    fn sqrt(self) -> Self {
+        let s = self.v.sqrt();
+        self.chain(s, 0.5 / s)
+    }
+    fn sin(self) -> Self {
+        let (s, c) = self.v.sin_cos();
+        self.chain(s, c)
+    }
+    fn cos(self) -> Self {
+        let (s, c) = self.v.sin_cos();
+        self.chain(c, -s)
+    }
+    fn atan2(self, x: Self) -> Self {
+        let n = x.v * x.v + self.v * self.v;
+        Dual::new(
+            self.v.atan2(x.v),
+            (x.v * self.r - self.v * x.r) / n,
+            (x.v * self.p - self.v * x.p) / n,
+        )
+    }
+    fn recip(self) -> Self {
+        let q = 1.0 / self.v;
+        self.chain(q, -q * q)
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Gauss-Kronrod 7/15 (nodes on [-1, 1]; odd indices are the Gauss nodes).
+
+const GK_NODES: [f64; 8] = [
+    0.991_455_371_120_812_639_206_854_697_526_329,
+    0.949_107_912_342_758_524_526_189_684_047_851,
+    0.864_864_423_359_769_072_789_712_788_640_926,
+    0.741_531_185_599_394_439_863_864_773_280_788,
+    0.586_087_235_467_691_130_294_144_845_693_013,
+    0.405_845_151_377_397_166_906_606_412_076_961,
+    0.207_784_955_007_898_467_600_689_403_773_245,
+    0.0,
+];
+const GK_KRONROD: [f64; 8] = [
+    0.022_935_322_010_529_224_963_732_008_058_970,
+    0.063_092_092_629_978_553_290_700_663_189_204,
+    0.104_790_010_322_250_183_839_876_322_541_518,
+    0.140_653_259_715_525_918_745_189_590_510_238,
+    0.169_004_726_639_267_902_826_583_426_598_550,
+    0.190_350_578_064_785_409_913_256_402_421_014,
+    0.204_432_940_075_298_892_414_161_999_234_649,
+    0.209_482_141_084_727_828_012_999_174_891_714,
+];
+const GK_GAUSS: [f64; 4] = [
+    0.129_484_966_168_869_693_270_611_432_679_082,
+    0.279_705_391_489_276_667_901_467_771_423_780,
+    0.381_830_050_505_118_944_950_369_775_488_975,
+    0.417_959_183_673_469_387_755_102_040_816_327,
+];
+
+/// One 15-point Kronrod panel on [x0, x1] of `f(x) dx` (before scaling by
+/// the half-width) and the magnitude of its difference to the 7-point Gauss
+/// result.
+fn gk15<N: Num, F: Fn(N) -> [N; 4]>(f: &F, x0: N, x1: N) -> ([N; 4], [f64; 4]) {
+    let half = (x1 - x0) * 0.5;
+    let mid = (x0 + x1) * 0.5;
+    let mut k = [N::cst(0.0); 4];
+    let mut g = [0.0; 4];
+    for (j, (&x, &wk)) in GK_NODES.iter().zip(GK_KRONROD.iter()).enumerate() {
+        let pts: &[N] = if j == 7 {
+            &[mid]
+        } else {
+            &[mid - half * x, mid + half * x]
+        };
+        for &u in pts {
+            let y = f(u);
+            for i in 0..4 {
+                k[i] = k[i] + y[i] * wk;
+                if j % 2 == 1 {
+                    g[i] += y[i].v() * GK_GAUSS[j / 2];
+                }
+            }
+        }
+    }
+    let mut err = [0.0; 4];
+    for i in 0..4 {
+        err[i] = ((k[i].v() - g[i]) * half.v()).abs();
+        k[i] = k[i] * half;
+    }
+    (k, err)
+}
+
+/// Adaptive Gauss-Kronrod of `f` over [x0, x1], added to `acc`. A panel is
+/// accepted when every component's 7/15-point difference is below
+/// `tol * scale[i] * width / (2 pi)`, otherwise bisected (depth-first, no
+/// allocation). Returns the number of panels evaluated.
+fn integrate<N: Num, F: Fn(N) -> [N; 4]>(
+    f: &F,
+    x0: N,
+    x1: N,
+    tol: f64,
+    scale: [f64; 4],
+    acc: &mut [N; 4],
+) -> usize {
+    // Panels are sub-intervals u in [0, 1] of the piece, mapped linearly
+    // (so the derivatives of x0 and x1 flow into every node).
+    let len = x1 - x0;
+    let mut stack = [(0.0f64, 1.0f64, 0u32); MAX_DEPTH as usize + 2];
+    let mut top = 1;
+    let mut panels = 0;
+    while top > 0 {
+        top -= 1;
+        let (u0, u1, depth) = stack[top];
+        let (k, err) = gk15(f, x0 + len * u0, x0 + len * u1);
+        panels += 1;
+        let width = (u1 - u0) * len.v().abs() / TAU;
+        let ok = depth >= MAX_DEPTH || (0..4).all(|i| err[i] <= tol * scale[i] * width);
+        if ok {
+            for i in 0..4 {
+                acc[i] = acc[i] + k[i];
+            }
+        } else {
+            let um = 0.5 * (u0 + u1);
+            stack[top] = (um, u1, depth + 1);
+            stack[top + 1] = (u0, um, depth + 1);
+            top += 2;
+        }
+    }
+    panels
+}
+
+// ---------------------------------------------------------------------------
+// The scene in model units.
+
+/// Contact law with the model's contact parameter p.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Law {
+    /// Glued contact of constant radius rc: p = psi_c.
+    Fixed { rc: f64 },
+    /// Flat surface, no adhesion: psi_c = 0; p = Rc^2 (so that f is
+    /// linear in p near f = 0; the public parameter is Rc).
+    Free,
+    /// Flat surface with adhesion energy gamma (in dp R0): Young-Dupre
+    /// psi_c (Eq. 18); p = Rc.
+    Adhesion { gamma: f64 },
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Model {
+    rp: f64,
+    v0: f64,
+    a0: f64,
+    /// K_A in dp R0, 0 = constant area.
+    ka: f64,
+    /// A_ref of Eq. 16 (A0 / (1 + sigma0 / K_A)).
+    a_ref: f64,
+    /// k of a series transducer in dp R0, 0 = none.
+    k_series: f64,
+    law: Law,
+    tol: f64,
+}
+
+/// Why an evaluation has no meridian (internal; callers turn it into a
+/// [`ModelError`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Fail {
+    /// R <= Rp: no positive tension (Eq. 12).
+    Radius,
+    /// c >= R/4: no real meridian.
+    NoMeridian,
+    /// The meridian does not reach rho = Rp (or Rc).
+    Unreachable,
+    /// gamma > 2 sigma: Young-Dupre has no angle (complete wetting).
+    Wetting,
+    /// Free contact with p < 0 or adhesion with p <= 0.
+    Parameter,
+    /// Newton on R did not converge.
+    NoConvergence,
+}
+
+/// One evaluation at (p, R): every quantity of the free part and the area
+/// residual (model units).
+#[derive(Clone, Copy, Debug)]
+struct Eval<N> {
+    r: N,
+    sigma: N,
+    c: N,
+    rc: N,
+    sin_c: N,
+    cos_c: N,
+    s_free: N,
+    d: N,
+    a_free: N,
+    v_free: N,
+    lp: N,
+    area: N,
+    residual: N,
+    force: N,
+    face: N,
+}
+
+impl Eval<Dual> {
+    fn map(self, g: impl Fn(Dual) -> Dual) -> Eval<Dual> {
+        Eval {
+            r: g(self.r),
+            sigma: g(self.sigma),
+            c: g(self.c),
+            rc: g(self.rc),
+            sin_c: g(self.sin_c),
+            cos_c: g(self.cos_c),
+            s_free: g(self.s_free),
+            d: g(self.d),
+            a_free: g(self.a_free),
+            v_free: g(self.v_free),
+            lp: g(self.lp),
+            area: g(self.area),
+            residual: g(self.residual),
+            force: g(self.force),
+            face: g(self.face),
+        }
+    }
+}
+
+impl Model {
+    /// Eq. 12: sigma = (dp / 2) R Rp / (R - Rp), in units of dp R0.
+    fn tension<N: Num>(&self, r: N) -> N {
+        r * self.rp / ((r - self.rp) * 2.0)
+    }
+
+    /// The area the cell must have at tension sigma: A0, or with K_A Eq. 16
+    /// solved for A: A_ref (1 + sigma / K_A).
+    fn required_area<N: Num>(&self, sigma: N) -> N {
+        if self.ka > 0.0 {
+            (sigma / self.ka + 1.0) * self.a_ref
+        } else {
+            N::cst(self.a0)
+        }
+    }
+
+    /// Eq. 2 solved for Lp: V0 = V_free + pi Rp^2 Lp - pi Rp^3 / 3.
+    fn projection<N: Num>(&self, v_free: N) -> N {
+        let rp = self.rp;
+        (-v_free + (self.v0 + PI * rp.powi(3) / 3.0)) / (PI * rp * rp)
+    }
+
+    /// The contact edge for parameter p at radius R: (Rc, sin psi_c,
+    /// cos psi_c, c), all from Eq. 11 at rho = Rc.
+    fn contact<N: Num>(&self, p: N, r: N, sigma: N) -> Result<(N, N, N, N), Fail> {
+        Ok(match self.law {
+            Law::Fixed { rc } => {
+                // c = Rc (sin psi_c - Rc / R).
+                let (s, c) = (p.sin(), p.cos());
+                (N::cst(rc), s, c, (s - r.recip() * rc) * rc)
+            }
+            Law::Free => {
+                // psi_c = 0 (Eq. 14): c = -Rc^2 / R, the corrected Eq. 15.
+                if !(p.v() >= 0.0) {
+                    return Err(Fail::Parameter);
+                }
+                let rc = if p.v() == 0.0 { N::cst(0.0) } else { p.sqrt() };
+                (rc, N::cst(0.0), N::cst(1.0), -p / r)
+            }
+            Law::Adhesion { gamma } => {
+                // Eq. 18: cos psi_c = 1 - gamma / sigma; c = Rc sin psi_c - Rc^2 / R.
+                if !(p.v() > 0.0) {
+                    return Err(Fail::Parameter);
+                }
+                let g = sigma.recip() * gamma;
+                if !(g.v() <= 2.0) {
+                    return Err(Fail::Wetting);
+                }
+                let cos = -g + 1.0;
+                let sin = (g * (-g + 2.0)).sqrt();
+                (p, sin, cos, p * sin - p * p / r)
+            }
+        })
+    }
+
+    /// The free part at contact parameter p and curvature radius R.
+    fn eval<N: Num>(&self, p: N, r: N) -> Result<Eval<N>, Fail> {
+        let rp = self.rp;
+        if !(r.v() > rp) {
+            return Err(Fail::Radius);
+        }
+        let sigma = self.tension(r);
+        let (rc, sin_c, cos_c, c) = self.contact(p, r, sigma)?;
+        // Roots of rho^2 - R rho + c R (sin psi = 1): b = equator, a = |c| R / b.
+        let disc = r * (r - c * 4.0);
+        if !(disc.v() > 0.0) {
+            return Err(Fail::NoMeridian);
+        }
+        let b = (r + disc.sqrt()) * 0.5;
+        let a = if c.v() >= 0.0 {
+            c * r / b
+        } else {
+            -(c * r / b)
+        };
+        if !(rp > a.v() && rp < b.v()) || !(rc.v() >= a.v() && rc.v() <= b.v()) {
+            return Err(Fail::Unreachable);
+        }
+        // The pipette, reached with rho shrinking: phi_p in (pi, 2 pi).
+        let phi_p = -(N::cst(rp) - a).sqrt().atan2((b - rp).sqrt()) * 2.0 + TAU;
+        // The contact edge: cos phi = (a + b - 2 rho) / (b - a),
+        // sin phi = 2 R rho cos psi / ((b - a) sqrt((rho + a)(rho + b))).
+        let phi_c = if rc.v() == 0.0 {
+            N::cst(0.0)
+        } else {
+            let y = rc * cos_c * r * 2.0 / ((rc + a) * (rc + b)).sqrt();
+            let x = a + b - rc * 2.0;
+            let phi = y.atan2(x);
+            // Shrinking rho at the contact: before the neck (-pi, 0) when the
+            // contact lies inside the pipette radius (it came through the
+            // neck), past the equator (pi, 2 pi) when outside (it came
+            // through the equator, e.g. a strongly adhering truncated sphere).
+            if y.v() < 0.0 && sin_c.v() > 0.0 && rc.v() > rp {
+                phi + TAU
+            } else {
+                phi
+            }
+        };
+        if !(phi_c.v() < phi_p.v()) {
+            return Err(Fail::Unreachable);
+        }
+        let cr = c * r;
+        let width = b - a;
+        let integrand = |phi: N| -> [N; 4] {
+            let s = (phi * 0.5).sin();
+            let rho = a + width * (s * s);
+            let w = ((rho + a) * (rho + b)).sqrt().recip();
+            let rho2 = rho * rho;
+            // R rho sin(psi) = rho^2 + c R (Eq. 11).
+            let lift = rho2 + cr;
+            [r * rho * w, lift * w, rho2 * w, rho2 * lift * w]
+        };
+        let rv = r.v();
+        let scale = [rv, rv, rv * rv, rv * rv * rv];
+        let mut acc = [N::cst(0.0); 4];
+        let mut from = phi_c;
+        for knot in [0.0, PI] {
+            if from.v() < knot && knot < phi_p.v() {
+                integrate(&integrand, from, N::cst(knot), self.tol, scale, &mut acc);
+                from = N::cst(knot);
+            }
+        }
+        integrate(&integrand, from, phi_p, self.tol, scale, &mut acc);
+        let [s_free, d, a_sum, v_sum] = acc;
+        let a_free = r * a_sum * TAU; // Eq. 1, free part
+        let v_free = v_sum * PI; // Eq. 2, free part
+        let lp = self.projection(v_free);
+        // Eq. 1: A = pi Rc^2 + A_free + 2 pi Rp Lp.
+        let area = rc * rc * PI + a_free + lp * (TAU * rp);
+        let residual = area - self.required_area(sigma);
+        Ok(Eval {
+            r,
+            sigma,
+            c,
+            rc,
+            sin_c,
+            cos_c,
+            s_free,
+            d,
+            a_free,
+            v_free,
+            lp,
+            area,
+            residual,
+            // c = f / (2 pi sigma).
+            force: sigma * c * TAU,
+            // Eq. 11 at rho = Rp.
+            face: r.recip() * rp + c / rp,
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The f = 0 state in closed form.
+
+/// The f = 0 free part: a spherical zone of radius R (c = 0 in Eq. 11).
+#[derive(Clone, Copy, Debug)]
+struct Sphere {
+    r: f64,
+    sigma: f64,
+    rc: f64,
+    psi_c: f64,
+    d: f64,
+    s_free: f64,
+    v_free: f64,
+    lp: f64,
+    area: f64,
+    residual: f64,
+}
+
+impl Model {
+    /// The zone from the contact edge to the pipette on a sphere of radius
+    /// R. Fixed: psi_c = asin(Rc / R); free: a point (Rc = 0); adhesion:
+    /// psi_c = acos(1 - gamma / sigma) (Eq. 18), Rc = R sin psi_c (Eq. 19 at
+    /// f = 0), past the equator when psi_c > 90 deg.
+    fn sphere(&self, r: f64) -> Result<Sphere, Fail> {
+        let rp = self.rp;
+        if !(r > rp) {
+            return Err(Fail::Radius);
+        }
+        let sigma = self.tension(r);
+        // hc: signed height of the contact edge below the equator (R cos psi_c).
+        let (rc, psi_c, hc) = match self.law {
+            Law::Fixed { rc } => {
+                if !(rc < r) {
+                    return Err(Fail::Unreachable);
+                }
+                (rc, (rc / r).asin(), ((r - rc) * (r + rc)).sqrt())
+            }
+            Law::Free => (0.0, 0.0, r),
+            Law::Adhesion { gamma } => {
+                let cos = 1.0 - gamma / sigma;
+                if !(cos >= -1.0) {
+                    return Err(Fail::Wetting);
+                }
+                let psi = cos.acos();
+                let rc = r * psi.sin();
+                if cos < 0.0 && !(rc > rp) {
+                    return Err(Fail::Unreachable);
+                }
+                (rc, psi, r * cos)
+            }
+        };
+        let hp = ((r - rp) * (r + rp)).sqrt();
+        let d = hc + hp;
+        // Arc length R (psi_p - psi_c), psi_p = pi - asin(Rp / R).
+        let s_free = r * (PI - (rp / r).asin() - psi_c);
+        let a_free = TAU * r * d;
+        let v_free = PI * (r * r * d - (hc.powi(3) + hp.powi(3)) / 3.0);
+        let lp = self.projection(v_free);
+        let area = PI * rc * rc + a_free + TAU * rp * lp;
+        Ok(Sphere {
+            r,
+            sigma,
+            rc,
+            psi_c,
+            d,
+            s_free,
+            v_free,
+            lp,
+            area,
+            residual: area - self.required_area(sigma),
+        })
+    }
+
+    /// The root in R of the f = 0 area condition nearest R0 = 1 (with K_A a
+    /// second root sits near R = Rp, where the tension diverges).
+    fn zero_radius(&self) -> Result<f64, Fail> {
+        let f = |r: f64| self.sphere(r).map(|s| s.residual);
+        let mut up: Option<(f64, f64)> = f(1.0).ok().map(|v| (1.0, v));
+        let mut down = up;
+        if let Some((_, v)) = up {
+            if v == 0.0 {
+                return Ok(1.0);
+            }
+        }
+        let (mut up_alive, mut down_alive) = (true, true);
+        for k in 0..120 {
+            let delta = 1e-6 * 1.35f64.powi(k);
+            let mut found: Option<f64> = None;
+            for (side, alive, sign) in [
+                (&mut up, &mut up_alive, 1.0),
+                (&mut down, &mut down_alive, -1.0),
+            ] {
+                if !*alive {
+                    continue;
+                }
+                let r = if sign > 0.0 {
+                    1.0 + delta
+                } else {
+                    1.0 / (1.0 + delta)
+                };
+                if r <= self.rp * (1.0 + 1e-12) || r > 1e6 {
+                    *alive = false;
+                    continue;
+                }
+                match f(r) {
+                    Ok(v) => {
+                        if let Some((r1, v1)) = *side {
+                            if v1 * v <= 0.0 {
+                                let root = brent(&f, r1, v1, r, v)?;
+                                let nearer =
+                                    found.is_none_or(|g| (root - 1.0).abs() < (g - 1.0).abs());
+                                if nearer {
+                                    found = Some(root);
+                                }
+                            }
+                        }
+                        *side = Some((r, v));
+                    }
+                    Err(_) if side.is_some() => *alive = false,
+                    Err(_) => {}
+                }
+            }
+            if let Some(root) = found {
+                return Ok(root);
+            }
+            if !up_alive && !down_alive {
+                break;
+            }
+        }
+        Err(Fail::NoConvergence)
+    }
+}
+
+/// Brent's root finder on a sign-changing bracket, to full precision.
+fn brent(
+    f: &impl Fn(f64) -> Result<f64, Fail>,
+    a0: f64,
+    fa0: f64,
+    b0: f64,
+    fb0: f64,
+) -> Result<f64, Fail> {
+    let (mut a, mut fa, mut b, mut fb) = (a0, fa0, b0, fb0);
+    if fa == 0.0 {
+        return Ok(a);
+    }
+    let (mut c, mut fc) = (a, fa);
+    let mut d = b - a;
+    let mut e = d;
+    for _ in 0..200 {
+        if fb == 0.0 {
+            return Ok(b);
+        }
+        if fb * fc > 0.0 {
+            c = a;
+            fc = fa;
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        let tol = 2.0 * f64::EPSILON * b.abs();
+        let m = 0.5 * (c - b);
+        if m.abs() <= tol {
+            return Ok(b);
+        }
+        if e.abs() >= tol && fa.abs() > fb.abs() {
+            let s = fb / fa;
+            let (mut p, mut q);
+            if a == c {
+                p = 2.0 * m * s;
+                q = 1.0 - s;
+            } else {
+                let qq = fa / fc;
+                let r = fb / fc;
+                p = s * (2.0 * m * qq * (qq - r) - (b - a) * (r - 1.0));
+                q = (qq - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if p > 0.0 {
+                q = -q;
+            } else {
+                p = -p;
+            }
+            if 2.0 * p < (3.0 * m * q - (tol * q).abs()).min((e * q).abs()) {
+                e = d;
+                d = p / q;
+            } else {
+                d = m;
+                e = m;
+            }
+        } else {
+            d = m;
+            e = m;
+        }
+        a = b;
+        fa = fb;
+        b += if d.abs() > tol { d } else { tol * m.signum() };
+        fb = f(b)?;
+    }
+    Err(Fail::NoConvergence)
+}
+
+// ---------------------------------------------------------------------------
+// Points on the branch.
+
+/// A solved state at contact parameter p: the area condition holds, all
+/// quantities carry their derivatives, `dr_dp` is the branch's dR/dp.
+#[derive(Clone, Copy, Debug)]
+struct Point {
+    p: f64,
+    dr_dp: f64,
+    e: Eval<Dual>,
+    /// The f = 0 point of a free contact, where d/dp diverges (Rc = sqrt(p)).
+    singular: bool,
+}
+
+impl Point {
+    /// The derivative of q along the branch: dq/dp = q_p + q_R dR/dp.
+    fn total(&self, q: Dual) -> f64 {
+        q.p + q.r * self.dr_dp
+    }
+
+    /// The point moved by dp along the branch, to first order.
+    fn along(&self, dp: f64) -> Point {
+        let mut e = self
+            .e
+            .map(|q| Dual::new(q.v + (q.p + q.r * self.dr_dp) * dp, q.r, q.p));
+        e.r.v = self.e.r.v + self.dr_dp * dp;
+        Point {
+            p: self.p + dp,
+            e,
+            ..*self
+        }
+    }
+}
+
+impl Model {
+    /// Newton on the area residual in R at fixed p, from `r`.
+    fn correct(&self, p: f64, mut r: f64) -> Result<Point, Fail> {
+        let mut last_good: Option<f64> = None;
+        for _ in 0..NEWTON_ITERATIONS {
+            let e = match self.eval(Dual::new(p, 0.0, 1.0), Dual::new(r, 1.0, 0.0)) {
+                Ok(e) => e,
+                Err(err) => match last_good {
+                    Some(g) => {
+                        r = 0.5 * (r + g);
+                        continue;
+                    }
+                    None => return Err(err),
+                },
+            };
+            let f = e.residual;
+            let dr = -f.v / f.r;
+            if !dr.is_finite() {
+                return Err(Fail::NoConvergence);
+            }
+            if dr.abs() <= NEWTON_STEP {
+                return Ok(Point {
+                    p,
+                    dr_dp: -f.p / f.r,
+                    e: e.map(|q| q.shift_r(dr)),
+                    singular: false,
+                });
+            }
+            last_good = Some(r);
+            // Stay above R = Rp, where the tension diverges.
+            let room = r - self.rp;
+            r += dr.clamp(-0.5 * room, room);
+        }
+        Err(Fail::NoConvergence)
+    }
+
+    /// Continuation from a branch point to parameter `p`: tangent predictor,
+    /// Newton corrector, the step halved where the corrector fails or
+    /// lands far from the prediction.
+    fn track(&self, from: &Point, p: f64) -> Result<Point, Fail> {
+        let mut cur = *from;
+        let mut h = p - from.p;
+        let mut err = Fail::NoConvergence;
+        for _ in 0..200 {
+            if cur.p == p {
+                return Ok(cur);
+            }
+            let next = if (p - cur.p).abs() <= h.abs() {
+                p
+            } else {
+                cur.p + h
+            };
+            let guess = cur.e.r.v + cur.dr_dp * (next - cur.p);
+            match self.correct(next, guess) {
+                Ok(pt) if (pt.e.r.v - guess).abs() <= 0.05 * (guess - self.rp) => {
+                    cur = pt;
+                    h *= 2.0;
+                }
+                Ok(_) => h *= 0.5,
+                Err(e) => {
+                    err = e;
+                    h *= 0.5;
+                }
+            }
+            if h.abs() <= 1e-13 * (1.0 + p.abs()) {
+                return Err(err);
+            }
+        }
+        Err(err)
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The public solver.
+
+/// What ends a branch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RouletteLimit {
+    /// sin(psi_p) = Rp/R + c/Rp reaches 0 (Eq. 11 at the pipette): the
+    /// membrane lies on the pipette's front face. For a free contact without
+    /// adhesion (psi_c = 0) this is exactly Rc = Rp.
+    PipetteFace,
+    /// Glued contact pushed (a flat-tipped rod): psi_c = -90 deg.
+    RodWrap,
+    /// Lp = Rp: the projection inside the pipette runs out.
+    ProjectionExhausted,
+    /// Glued pull: the fold df/dpsi_c = 0 (f_max).
+    ForceMaximum,
+    /// Adhesion: Rc = R sin(psi_c) / 2 (Eq. 21), the force there is f* (Eq. 20).
+    Unbinding,
+    /// The controlled quantity turns, the contact angle passes 180 deg, or
+    /// the meridian ceases to exist.
+    BranchEnd,
+}
+
+/// The quantity a solve controls.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Target {
+    Force,
+    Deflection,
+    Displacement,
+}
+
+impl Target {
+    fn name(self) -> &'static str {
+        match self {
+            Target::Force => "force",
+            Target::Deflection => "deflection",
+            Target::Displacement => "displacement",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Side {
+    Push,
+    Pull(Target),
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Limit {
+    kind: RouletteLimit,
+    point: Point,
+}
+
+type Cached = OnceLock<Result<Option<Limit>, ModelError>>;
+
+/// A solved state (SI; angles in rad), with the keys of `bfp solve --json`
+/// plus the pipette-face sine, the local stiffness and the contact parameter.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RouletteState {
+    /// f (N), > 0 pulls.
+    pub force: f64,
+    /// dD = D - D0 (m).
+    pub deflection: f64,
+    /// X = dD + f / k with a series transducer of stiffness k, else dD (m).
+    pub displacement: f64,
+    /// D, Eq. 3: the axial extension of the free part (m).
+    pub extension: f64,
+    /// D0: D at f = 0 in the same scene and pressure (m).
+    pub extension_at_zero_force: f64,
+    /// R of Eq. 12 (m).
+    pub curvature_radius: f64,
+    /// Arc length from the axis to the pipette mouth, contact disk included:
+    /// Rc + the free arc length (m).
+    pub contour_length: f64,
+    /// Lp from the volume condition, Eq. 2 (m).
+    pub projection_length: f64,
+    /// sigma, Eq. 12 (N/m).
+    pub tension: f64,
+    /// Rc (m).
+    pub contact_radius: f64,
+    /// psi_c at the contact edge (rad).
+    pub contact_angle: f64,
+    /// A, Eq. 1 (m^2).
+    pub area: f64,
+    /// V, Eq. 2 (m^3).
+    pub volume: f64,
+    /// sin(psi_p) = Rp/R + c/Rp (Eq. 11 at the pipette); >= 0 in the domain.
+    pub face_sine: f64,
+    /// df/dD along the branch (N/m), from the exact derivatives of the
+    /// quadrature (0 at f = 0 for a free point contact, where dD/df diverges
+    /// logarithmically).
+    pub stiffness: f64,
+    /// The contact parameter: psi_c (rad) for a fixed contact, Rc (m) for a
+    /// free one.
+    pub contact_parameter: f64,
+}
+
+/// One scene at one suction pressure, solved by quadrature of the Delaunay
+/// meridian (see the module documentation). Its f = 0 state is solved in
+/// [`Roulette::new`]; the limits are found on first use and cached.
+#[derive(Debug)]
+pub struct Roulette {
+    m: Model,
+    /// The unit of length, R0 of the reference state (m).
+    length: f64,
+    /// dp (Pa), the unit of pressure.
+    pressure: f64,
+    zero: Sphere,
+    zero_point: Point,
+    /// [push, pull(force), pull(deflection), pull(displacement)].
+    limits: [Cached; 4],
+}
+
+fn positive(quantity: &'static str, value: f64) -> Result<(), ModelError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidInput {
+            quantity,
+            value,
+            limit: "must be finite and > 0".into(),
+        })
+    }
+}
+
+fn non_negative(quantity: &'static str, value: f64) -> Result<(), ModelError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidInput {
+            quantity,
+            value,
+            limit: "must be finite and >= 0 (0 = off)".into(),
+        })
+    }
+}
+
+fn no_convergence(what: &str, fail: Fail) -> ModelError {
+    ModelError::NoConvergence {
+        what: format!("quadrature solver: {what} ({fail:?})"),
+        iterations: NEWTON_ITERATIONS,
+        residual: f64::NAN,
+    }
+}
+
+impl Roulette {
+    /// The scene at suction `pressure` (Pa), with the default quadrature
+    /// tolerance; solves the f = 0 sphere.
+    pub fn new(scene: &ModelScene, pressure: f64) -> Result<Roulette, ModelError> {
+        Roulette::with_tolerance(scene, pressure, DEFAULT_TOLERANCE)
+    }
+
+    /// As [`Roulette::new`] with a quadrature tolerance of your choice
+    /// (see [`DEFAULT_TOLERANCE`]).
+    pub fn with_tolerance(
+        scene: &ModelScene,
+        pressure: f64,
+        tolerance: f64,
+    ) -> Result<Roulette, ModelError> {
+        let cell = scene.cell;
+        positive("pressure", pressure)?;
+        positive("reference_pressure", scene.reference_pressure)?;
+        positive("cell_radius", cell.cell_radius)?;
+        positive("pipette_radius", cell.pipette_radius)?;
+        positive("projection_length", cell.projection_length)?;
+        non_negative("contact_radius", cell.contact_radius)?;
+        non_negative("area_modulus", scene.area_modulus)?;
+        non_negative("adhesion_energy", scene.adhesion_energy)?;
+        non_negative("series_stiffness", scene.series_stiffness)?;
+        if !(tolerance > 0.0 && tolerance <= 1e-4) {
+            return Err(ModelError::InvalidInput {
+                quantity: "tolerance",
+                value: tolerance,
+                limit: "must be in (0, 1e-4]".into(),
+            });
+        }
+        let r0 = cell.cell_radius;
+        let invalid = |quantity, value, limit: String| {
+            Err(ModelError::InvalidInput {
+                quantity,
+                value,
+                limit,
+            })
+        };
+        if cell.pipette_radius >= r0 {
+            return invalid(
+                "pipette_radius",
+                cell.pipette_radius,
+                format!("must be < cell_radius = {r0:e} m"),
+            );
+        }
+        if cell.contact_radius >= r0 {
+            return invalid(
+                "contact_radius",
+                cell.contact_radius,
+                format!("must be < cell_radius = {r0:e} m"),
+            );
+        }
+        if cell.projection_length < cell.pipette_radius {
+            return invalid(
+                "projection_length",
+                cell.projection_length,
+                format!(
+                    "must be >= pipette_radius = {:e} m (a cylinder plus a hemispherical cap)",
+                    cell.pipette_radius
+                ),
+            );
+        }
+        let law = match scene.contact {
+            Contact::Fixed => {
+                if cell.contact_radius <= 0.0 {
+                    return invalid(
+                        "contact_radius",
+                        cell.contact_radius,
+                        "must be > 0 for a fixed contact (a glued point carries no force)".into(),
+                    );
+                }
+                if scene.adhesion_energy > 0.0 {
+                    return invalid(
+                        "adhesion_energy",
+                        scene.adhesion_energy,
+                        "must be 0 for a fixed contact (Young-Dupre applies to a free contact only)"
+                            .into(),
+                    );
+                }
+                Law::Fixed {
+                    rc: cell.contact_radius / r0,
+                }
+            }
+            Contact::Free if scene.adhesion_energy > 0.0 => Law::Adhesion {
+                gamma: scene.adhesion_energy / (pressure * r0),
+            },
+            Contact::Free => Law::Free,
+        };
+        let rp = cell.pipette_radius / r0;
+        let a0 = cell.area() / (r0 * r0);
+        let ka = scene.area_modulus / (pressure * r0);
+        // Eq. 16 at the reference state: sigma0 from Eq. 12 with R = R0 and
+        // dp = reference_pressure, A_ref = A0 / (1 + sigma0 / K_A).
+        let sigma0 =
+            0.5 * scene.reference_pressure * r0 * cell.pipette_radius / (r0 - cell.pipette_radius);
+        let a_ref = if scene.area_modulus > 0.0 {
+            a0 / (1.0 + sigma0 / scene.area_modulus)
+        } else {
+            a0
+        };
+        let m = Model {
+            rp,
+            v0: cell.volume() / r0.powi(3),
+            a0,
+            ka,
+            a_ref,
+            k_series: scene.series_stiffness / (pressure * r0),
+            law,
+            tol: tolerance,
+        };
+        let r_zero = m.zero_radius().map_err(|f| {
+            let limit = match f {
+                Fail::Wetting => "the adhesion energy exceeds twice the tension at every R: complete wetting, no contact angle (Eq. 18)".to_string(),
+                _ => "no f = 0 sphere satisfies the area condition".to_string(),
+            };
+            ModelError::InvalidInput {
+                quantity: "adhesion_energy",
+                value: scene.adhesion_energy,
+                limit,
+            }
+        })?;
+        let zero = m
+            .sphere(r_zero)
+            .map_err(|f| no_convergence("f = 0 sphere", f))?;
+        if zero.lp < rp {
+            return Err(ModelError::ProjectionExhausted {
+                quantity: "force",
+                value: 0.0,
+                projection_length: zero.lp * r0,
+                pipette_radius: cell.pipette_radius,
+            });
+        }
+        let p0 = match law {
+            Law::Fixed { .. } => zero.psi_c,
+            Law::Free => 0.0,
+            Law::Adhesion { .. } => zero.rc,
+        };
+        let mut zero_point = m
+            .correct(p0, r_zero)
+            .map_err(|f| no_convergence("f = 0 state", f))?;
+        if law == Law::Free {
+            zero_point.singular = true;
+            zero_point.dr_dp = 0.0;
+        }
+        Ok(Roulette {
+            m,
+            length: r0,
+            pressure,
+            zero,
+            zero_point,
+            limits: Default::default(),
+        })
+    }
+
+    fn force_unit(&self) -> f64 {
+        self.pressure * self.length * self.length
+    }
+
+    /// The direction of increasing p for pulls (or pushes).
+    fn dir(&self, pull: bool) -> f64 {
+        match (self.m.law, pull) {
+            (Law::Fixed { .. }, true) => 1.0,
+            (Law::Fixed { .. }, false) => -1.0,
+            (Law::Adhesion { .. }, true) => -1.0,
+            _ => 1.0,
+        }
+    }
+
+    /// Scale of the contact parameter (for steps and tolerances).
+    fn p_scale(&self) -> f64 {
+        match self.m.law {
+            Law::Fixed { .. } => 1.0,
+            Law::Free => self.m.rp * self.m.rp,
+            Law::Adhesion { .. } => self.m.rp,
+        }
+    }
+
+    /// The controlled quantity at a point and its derivative along the branch.
+    fn g(&self, t: Target, pt: &Point) -> (f64, f64) {
+        let e = &pt.e;
+        let (mut v, mut d) = match t {
+            Target::Force => (e.force.v, pt.total(e.force)),
+            _ => (e.d.v - self.zero.d, pt.total(e.d)),
+        };
+        if t == Target::Displacement && self.m.k_series > 0.0 {
+            v += e.force.v / self.m.k_series;
+            d += pt.total(e.force) / self.m.k_series;
+        }
+        (v, d)
+    }
+
+    /// Rc - R sin(psi_c) / 2: >= 0 on the larger root of Eq. 19.
+    fn unbinding_margin(e: &Eval<Dual>) -> f64 {
+        e.rc.v - 0.5 * e.r.v * e.sin_c.v
+    }
+
+    /// The quantities that must stay positive on `side`, each with the limit
+    /// it marks.
+    fn margins(&self, side: Side, pt: &Point) -> [(RouletteLimit, f64); 4] {
+        let e = &pt.e;
+        let none = (RouletteLimit::BranchEnd, f64::INFINITY);
+        let projection = (RouletteLimit::ProjectionExhausted, e.lp.v - self.m.rp);
+        match (side, self.m.law) {
+            (Side::Push, law) => [
+                (RouletteLimit::PipetteFace, e.face.v),
+                projection,
+                match law {
+                    Law::Fixed { .. } => (RouletteLimit::RodWrap, pt.p + 0.5 * PI),
+                    _ => none,
+                },
+                none,
+            ],
+            (Side::Pull(t), Law::Fixed { .. }) => [
+                projection,
+                (RouletteLimit::BranchEnd, PI - pt.p),
+                if t == Target::Force {
+                    (RouletteLimit::ForceMaximum, pt.total(e.force))
+                } else {
+                    (RouletteLimit::BranchEnd, self.g(t, pt).1)
+                },
+                none,
+            ],
+            (Side::Pull(t), _) => [
+                projection,
+                (RouletteLimit::Unbinding, Roulette::unbinding_margin(e)),
+                (RouletteLimit::BranchEnd, self.dir(true) * self.g(t, pt).1),
+                none,
+            ],
+        }
+    }
+
+    /// The first limit of `side` along the branch from f = 0 (cached).
+    fn limit(&self, side: Side) -> Result<Option<Limit>, ModelError> {
+        let slot = match side {
+            Side::Push => 0,
+            Side::Pull(Target::Force) => 1,
+            Side::Pull(Target::Deflection) => 2,
+            Side::Pull(Target::Displacement) => 3,
+        };
+        self.limits[slot].get_or_init(|| self.march(side)).clone()
+    }
+
+    /// Walks the branch from f = 0 in the direction of `side` until a margin
+    /// changes sign, then pins the crossing down.
+    fn march(&self, side: Side) -> Result<Option<Limit>, ModelError> {
+        let pull = side != Side::Push;
+        if pull && self.m.law == Law::Free {
+            return Ok(None);
+        }
+        let dir = self.dir(pull);
+        let step = 0.05 * self.p_scale() / if self.m.law == Law::Free { 0.4 } else { 1.0 };
+        let mut cur = self.zero_point;
+        let mut m_cur = self.margins(side, &cur);
+        for _ in 0..2000 {
+            let p_next = cur.p + dir * step;
+            let next = match self.m.track(&cur, p_next) {
+                Ok(pt) => pt,
+                Err(_) => {
+                    let end = self.branch_end(cur, p_next);
+                    return Ok(Some(Limit {
+                        kind: RouletteLimit::BranchEnd,
+                        point: end,
+                    }));
+                }
+            };
+            let m_next = self.margins(side, &next);
+            let mut best: Option<Limit> = None;
+            for i in 0..4 {
+                if m_cur[i].1 > 0.0 && m_next[i].1 <= 0.0 {
+                    let kind = m_cur[i].0;
+                    let point = if kind == RouletteLimit::RodWrap {
+                        self.m
+                            .track(&cur, -0.5 * PI)
+                            .map_err(|f| no_convergence("rod wrap", f))?
+                    } else {
+                        self.refine(cur, next, |pt| self.margins(side, pt)[i].1)?
+                    };
+                    if best.is_none_or(|b| (point.p - cur.p).abs() < (b.point.p - cur.p).abs()) {
+                        best = Some(Limit { kind, point });
+                    }
+                }
+            }
+            if best.is_some() {
+                return Ok(best);
+            }
+            cur = next;
+            m_cur = m_next;
+        }
+        Ok(None)
+    }
+
+    /// The last trackable point between `good` and `bad` (bisection).
+    fn branch_end(&self, mut good: Point, mut bad: f64) -> Point {
+        for _ in 0..60 {
+            let mid = 0.5 * (good.p + bad);
+            if mid == good.p || mid == bad {
+                break;
+            }
+            match self.m.track(&good, mid) {
+                Ok(pt) => good = pt,
+                Err(_) => bad = mid,
+            }
+        }
+        good
+    }
+
+    /// The zero of margin `m` between `a` (m > 0) and `b` (m <= 0) along the
+    /// branch (Illinois regula falsi).
+    fn refine(
+        &self,
+        mut a: Point,
+        mut b: Point,
+        m: impl Fn(&Point) -> f64,
+    ) -> Result<Point, ModelError> {
+        let (mut ma, mut mb) = (m(&a), m(&b));
+        let mut side = 0;
+        for _ in 0..200 {
+            if (b.p - a.p).abs() <= 1e-15 * self.p_scale().max(a.p.abs()) {
+                break;
+            }
+            let mut p = (a.p * mb - b.p * ma) / (mb - ma);
+            if !((p - a.p) * (p - b.p) < 0.0) {
+                p = 0.5 * (a.p + b.p);
+            }
+            let from = if (p - a.p).abs() < (p - b.p).abs() {
+                a
+            } else {
+                b
+            };
+            let c = self
+                .m
+                .track(&from, p)
+                .map_err(|f| no_convergence("limit", f))?;
+            let mc = m(&c);
+            if mc == 0.0 {
+                return Ok(c);
+            }
+            if mc > 0.0 {
+                a = c;
+                ma = mc;
+                if side == 1 {
+                    mb *= 0.5;
+                }
+                side = 1;
+            } else {
+                b = c;
+                mb = mc;
+                if side == -1 {
+                    ma *= 0.5;
+                }
+                side = -1;
+            }
+        }
+        Ok(if m(&a).abs() <= m(&b).abs() { a } else { b })
+    }
+
+    /// The limit of `side` breached at `pt`, if any.
+    fn violation(&self, side: Side, pt: &Point) -> Option<RouletteLimit> {
+        const SLACK: f64 = -1e-12;
+        self.margins(side, pt)
+            .iter()
+            .find(|(_, m)| *m < SLACK)
+            .map(|(k, _)| *k)
+    }
+
+    /// The limits no state may breach whatever is controlled (for
+    /// [`Roulette::at_contact_parameter`]).
+    fn hard_violation(&self, pt: &Point) -> Option<(Side, RouletteLimit)> {
+        const SLACK: f64 = -1e-12;
+        let e = &pt.e;
+        let face = e.face.v < SLACK;
+        let projection = e.lp.v - self.m.rp < SLACK;
+        match self.m.law {
+            Law::Fixed { .. } if pt.p < -0.5 * PI => Some((Side::Push, RouletteLimit::RodWrap)),
+            Law::Fixed { .. } if pt.p > PI => {
+                Some((Side::Pull(Target::Deflection), RouletteLimit::BranchEnd))
+            }
+            Law::Adhesion { .. } if Roulette::unbinding_margin(e) < SLACK => {
+                Some((Side::Pull(Target::Force), RouletteLimit::Unbinding))
+            }
+            _ if face => Some((Side::Push, RouletteLimit::PipetteFace)),
+            _ if projection => {
+                let pull = (pt.p - self.zero_point.p) * self.dir(true) > 0.0;
+                let side = if pull {
+                    Side::Pull(Target::Deflection)
+                } else {
+                    Side::Push
+                };
+                Some((side, RouletteLimit::ProjectionExhausted))
+            }
+            _ => None,
+        }
+    }
+
+    /// The error for a target beyond `limit` (`value` in SI).
+    fn limit_error(&self, limit: &Limit, t: Target, value: f64) -> ModelError {
+        let quantity = t.name();
+        let unit = if t == Target::Force {
+            self.force_unit()
+        } else {
+            self.length
+        };
+        let at = self.g(t, &limit.point).0 * unit;
+        let force_at = limit.point.e.force.v * self.force_unit();
+        let rp = self.m.rp * self.length;
+        match limit.kind {
+            RouletteLimit::PipetteFace if self.m.law == Law::Free => ModelError::PushLimit {
+                quantity,
+                value,
+                limit: at,
+                pipette_radius: rp,
+            },
+            RouletteLimit::PipetteFace => ModelError::InvalidInput {
+                quantity,
+                value,
+                limit: format!(
+                    "past the pipette-face limit {quantity} = {at:e}: there sin(psi_p) = Rp/R + c/Rp \
+                     (Eq. 11 at the pipette) reaches 0 and the membrane lies on the pipette's front \
+                     face (contact radius {:e} m, Rp = {rp:e} m)",
+                    limit.point.e.rc.v * self.length
+                ),
+            },
+            RouletteLimit::RodWrap => ModelError::IndentationLimit {
+                quantity,
+                value,
+                limit: at,
+            },
+            RouletteLimit::ProjectionExhausted => ModelError::ProjectionExhausted {
+                quantity,
+                value,
+                projection_length: limit.point.e.lp.v * self.length,
+                pipette_radius: rp,
+            },
+            RouletteLimit::ForceMaximum => ModelError::BeyondForceMaximum {
+                force: value,
+                force_maximum: force_at,
+            },
+            RouletteLimit::Unbinding => ModelError::BeyondUnbinding {
+                force: if t == Target::Force { value } else { f64::NAN },
+                unbinding_force: force_at,
+            },
+            RouletteLimit::BranchEnd => ModelError::BeyondDomain {
+                quantity,
+                value,
+                limit: at,
+            },
+        }
+    }
+
+    /// Safeguarded Newton in p for G(p) = `goal` (model units), from f = 0,
+    /// optionally inside a known bracket ending at `hi`.
+    fn newton(&self, t: Target, goal: f64, dir: f64, hi: Option<Point>) -> Result<Point, Fail> {
+        let zero = self.zero_point;
+        let mut lo = zero;
+        let mut hi = hi;
+        let mut cur = zero;
+        let tol = 1e-11 * self.p_scale();
+        // First guess: the tangent at f = 0, or for a free point contact
+        // f = -2 pi sigma Rc^2 / R and dD ~ -(Rc^2 / R) ln(...).
+        let mut p_next = if zero.singular {
+            let e = &zero.e;
+            let f_per_t = -TAU * e.sigma.v / e.r.v;
+            match t {
+                Target::Force => goal / f_per_t,
+                _ => {
+                    let k = if self.m.k_series > 0.0 {
+                        f_per_t / self.m.k_series
+                    } else {
+                        0.0
+                    };
+                    goal / (-2.5 / e.r.v + k)
+                }
+            }
+        } else {
+            let (_, d) = self.g(t, &zero);
+            let guess = zero.p + goal / d;
+            if (guess - zero.p) * dir > 0.0 && guess.is_finite() {
+                guess
+            } else {
+                zero.p + dir * 0.05 * self.p_scale()
+            }
+        };
+        for _ in 0..100 {
+            let inside = |p: f64, hi: &Point| (p - lo.p) * (p - hi.p) < 0.0;
+            match hi {
+                Some(h) if !inside(p_next, &h) => p_next = 0.5 * (lo.p + h.p),
+                None if !((p_next - lo.p) * dir > 0.0) => {
+                    p_next = lo.p + dir * (lo.p - zero.p).abs().max(0.05 * self.p_scale())
+                }
+                _ => {}
+            }
+            let mut from = cur;
+            for q in [Some(lo), hi].into_iter().flatten() {
+                if (q.p - p_next).abs() < (from.p - p_next).abs() {
+                    from = q;
+                }
+            }
+            let pt = match self.m.track(&from, p_next) {
+                Ok(pt) => pt,
+                Err(f) => match hi {
+                    Some(_) => {
+                        // Cannot happen inside a valid bracket; shrink towards lo.
+                        p_next = 0.5 * (lo.p + p_next);
+                        if (p_next - lo.p).abs() < tol {
+                            return Err(f);
+                        }
+                        continue;
+                    }
+                    None => return Err(f),
+                },
+            };
+            let (gv, gd) = self.g(t, &pt);
+            let res = gv - goal;
+            if res == 0.0 {
+                return Ok(pt);
+            }
+            if res * goal < 0.0 {
+                lo = pt;
+            } else {
+                hi = Some(pt);
+            }
+            cur = pt;
+            // G must move towards the goal when p moves in `dir`.
+            if !(gd * dir * goal > 0.0) {
+                match hi {
+                    Some(h) => {
+                        p_next = 0.5 * (lo.p + h.p);
+                        if (h.p - lo.p).abs() < tol {
+                            return Ok(pt);
+                        }
+                        continue;
+                    }
+                    None => return Err(Fail::NoConvergence),
+                }
+            }
+            let step = -res / gd;
+            if step.abs() <= tol {
+                return Ok(pt.along(step));
+            }
+            p_next = pt.p + step;
+        }
+        Err(Fail::NoConvergence)
+    }
+
+    /// Solves for a target `value` (SI) of `t` on the branch from f = 0.
+    fn solve(&self, t: Target, value: f64) -> Result<Option<Point>, ModelError> {
+        let quantity = t.name();
+        if !value.is_finite() {
+            return Err(ModelError::InvalidInput {
+                quantity,
+                value,
+                limit: "must be finite".into(),
+            });
+        }
+        let unit = if t == Target::Force {
+            self.force_unit()
+        } else {
+            self.length
+        };
+        let goal = value / unit;
+        if goal == 0.0 {
+            return Ok(None);
+        }
+        let pull = goal > 0.0;
+        if pull && self.m.law == Law::Free {
+            return Err(ModelError::FreeContactCannotPull { quantity, value });
+        }
+        let side = if pull { Side::Pull(t) } else { Side::Push };
+        let dir = self.dir(pull);
+        if let Ok(pt) = self.newton(t, goal, dir, None) {
+            if self.violation(side, &pt).is_none() {
+                return Ok(Some(pt));
+            }
+        }
+        // The slow path: find the end of this side of the branch, compare,
+        // and solve inside the bracket.
+        let limit = self.limit(side)?.ok_or_else(|| ModelError::BeyondDomain {
+            quantity,
+            value,
+            limit: f64::NAN,
+        })?;
+        let (at, _) = self.g(t, &limit.point);
+        if (at - goal) * goal < 0.0 {
+            return Err(self.limit_error(&limit, t, value));
+        }
+        self.newton(t, goal, dir, Some(limit.point))
+            .map(Some)
+            .map_err(|f| no_convergence(quantity, f))
+    }
+
+    /// The state of a branch point in SI.
+    fn state(&self, pt: &Point) -> RouletteState {
+        let e = &pt.e;
+        let (l, fu) = (self.length, self.force_unit());
+        let rp = self.m.rp;
+        let (dd, _) = self.g(Target::Deflection, pt);
+        let (dx, _) = self.g(Target::Displacement, pt);
+        let stiffness = if pt.singular {
+            0.0
+        } else {
+            pt.total(e.force) / pt.total(e.d) * self.pressure * l
+        };
+        let contact_angle = match self.m.law {
+            Law::Fixed { .. } => pt.p,
+            Law::Free => 0.0,
+            Law::Adhesion { .. } => e.cos_c.v.clamp(-1.0, 1.0).acos(),
+        };
+        RouletteState {
+            force: e.force.v * fu,
+            deflection: dd * l,
+            displacement: dx * l,
+            extension: e.d.v * l,
+            extension_at_zero_force: self.zero.d * l,
+            curvature_radius: e.r.v * l,
+            contour_length: (e.rc.v + e.s_free.v) * l,
+            projection_length: e.lp.v * l,
+            tension: e.sigma.v * self.pressure * l,
+            contact_radius: e.rc.v * l,
+            contact_angle,
+            area: e.area.v * l * l,
+            volume: (e.v_free.v + PI * rp * rp * e.lp.v - PI * rp.powi(3) / 3.0) * l.powi(3),
+            face_sine: e.face.v,
+            stiffness,
+            contact_parameter: match self.m.law {
+                Law::Fixed { .. } => pt.p,
+                _ => e.rc.v * l,
+            },
+        }
+    }
+
+    /// The f = 0 state, from the sphere in closed form (R from the area
+    /// condition, D0 = R cos psi_c + sqrt(R^2 - Rp^2), Lp from Eq. 2).
+    pub fn zero_force(&self) -> RouletteState {
+        let z = &self.zero;
+        let (l, rp) = (self.length, self.m.rp);
+        let mut s = self.state(&self.zero_point);
+        s.force = 0.0;
+        s.deflection = 0.0;
+        s.displacement = 0.0;
+        s.extension = z.d * l;
+        s.curvature_radius = z.r * l;
+        s.contour_length = (z.rc + z.s_free) * l;
+        s.projection_length = z.lp * l;
+        s.tension = z.sigma * self.pressure * l;
+        s.contact_radius = z.rc * l;
+        s.contact_angle = z.psi_c;
+        s.area = z.area * l * l;
+        s.volume = (z.v_free + PI * rp * rp * z.lp - PI * rp.powi(3) / 3.0) * l.powi(3);
+        s.face_sine = rp / z.r;
+        s.contact_parameter = match self.m.law {
+            Law::Fixed { .. } => z.psi_c,
+            _ => z.rc * l,
+        };
+        let _ = z.residual;
+        s
+    }
+
+    /// The state at contact parameter `p`, continued along the branch from
+    /// f = 0: p = psi_c (rad) for a fixed contact, p = Rc (m) for a free one
+    /// (with or without adhesion). Past-fold states of a glued pull are
+    /// states (reachable under deflection control); states beyond the
+    /// pipette face, the rod wrap, Lp = Rp or (adhesion) Rc = R sin psi_c / 2
+    /// are errors.
+    pub fn at_contact_parameter(&self, p: f64) -> Result<RouletteState, ModelError> {
+        let (quantity, pi) = match self.m.law {
+            Law::Fixed { .. } => ("contact_angle", p),
+            Law::Free => ("contact_radius", (p / self.length).powi(2)),
+            Law::Adhesion { .. } => ("contact_radius", p / self.length),
+        };
+        let ok = match self.m.law {
+            Law::Fixed { .. } => p.is_finite(),
+            Law::Free => p.is_finite() && p >= 0.0,
+            Law::Adhesion { .. } => p.is_finite() && p > 0.0,
+        };
+        if !ok {
+            return Err(ModelError::InvalidInput {
+                quantity,
+                value: p,
+                limit: "must be finite (and >= 0 for a contact radius)".into(),
+            });
+        }
+        if pi == self.zero_point.p {
+            return Ok(self.zero_force());
+        }
+        let pt = self
+            .m
+            .track(&self.zero_point, pi)
+            .map_err(|f| ModelError::BeyondDomain {
+                quantity,
+                value: p,
+                limit: match self.limit(if (pi - self.zero_point.p) * self.dir(true) > 0.0 {
+                    Side::Pull(Target::Deflection)
+                } else {
+                    Side::Push
+                }) {
+                    Ok(Some(l)) => self.state(&l.point).contact_parameter,
+                    _ => {
+                        let _ = f;
+                        f64::NAN
+                    }
+                },
+            })?;
+        if let Some((side, kind)) = self.hard_violation(&pt) {
+            let value = pt.e.force.v * self.force_unit();
+            return Err(match self.limit(side)? {
+                Some(l) if l.kind == kind => self.limit_error(&l, Target::Force, value),
+                Some(l) => self.limit_error(&Limit { kind, ..l }, Target::Force, value),
+                None => ModelError::BeyondDomain {
+                    quantity: "force",
+                    value,
+                    limit: f64::NAN,
+                },
+            });
+        }
+        Ok(self.state(&pt))
+    }
+
+    /// The state at force `force` (N) on the branch from f = 0: for a glued
+    /// pull below f_max the pre-fold state.
+    pub fn solve_force(&self, force: f64) -> Result<RouletteState, ModelError> {
+        Ok(match self.solve(Target::Force, force)? {
+            Some(pt) => self.state(&pt),
+            None => self.zero_force(),
+        })
+    }
+
+    /// The state at deflection dD = D - D0 (m); glued pulls continue past the fold.
+    pub fn solve_deflection(&self, deflection: f64) -> Result<RouletteState, ModelError> {
+        Ok(match self.solve(Target::Deflection, deflection)? {
+            Some(pt) => self.state(&pt),
+            None => self.zero_force(),
+        })
+    }
+
+    /// The state at displacement X = dD + f / k (m), k the series stiffness
+    /// (X = dD without one).
+    pub fn solve_displacement(&self, displacement: f64) -> Result<RouletteState, ModelError> {
+        Ok(match self.solve(Target::Displacement, displacement)? {
+            Some(pt) => self.state(&pt),
+            None => self.zero_force(),
+        })
+    }
+
+    /// Glued contact: the fold df/dpsi_c = 0 (f_max); adhesion: the f* state
+    /// where Rc = R sin(psi_c) / 2 (Eqs. 20-21). None for a free contact
+    /// without adhesion, or where Lp = Rp or the branch's end comes first.
+    pub fn force_maximum(&self) -> Option<RouletteState> {
+        match self.limit(Side::Pull(Target::Force)) {
+            Ok(Some(l))
+                if matches!(
+                    l.kind,
+                    RouletteLimit::ForceMaximum | RouletteLimit::Unbinding
+                ) =>
+            {
+                Some(self.state(&l.point))
+            }
+            _ => None,
+        }
+    }
+
+    /// The first end of the pushing branch: the pipette face (sin psi_p = 0),
+    /// the rod wrap (glued, psi_c = -90 deg) or Lp = Rp.
+    pub fn push_limit(&self) -> Option<RouletteState> {
+        match self.limit(Side::Push) {
+            Ok(Some(l)) => Some(self.state(&l.point)),
+            _ => None,
+        }
+    }
+
+    /// Which limit [`Roulette::push_limit`] is.
+    pub fn push_limit_kind(&self) -> Option<RouletteLimit> {
+        match self.limit(Side::Push) {
+            Ok(Some(l)) => Some(l.kind),
+            _ => None,
+        }
+    }
+}
