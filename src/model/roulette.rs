@@ -62,6 +62,10 @@ use super::solver::ModelScene;
 use super::Contact;
 
 const TAU: f64 = 2.0 * PI;
+#[doc(hidden)]
+pub static PANELS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+#[doc(hidden)]
+pub static EVALS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Default relative tolerance of the quadrature: a panel is accepted when
 /// its 7- and 15-point results differ by less than `tol` times the natural
@@ -101,6 +105,8 @@ trait Num:
     fn cos(self) -> Self;
     fn atan2(self, x: Self) -> Self;
     fn recip(self) -> Self;
+    /// 1 / sqrt(self).
+    fn rsqrt(self) -> Self;
 }
 
 impl Num for f64 {
@@ -124,6 +130,9 @@ impl Num for f64 {
     }
     fn recip(self) -> Self {
         1.0 / self
+    }
+    fn rsqrt(self) -> Self {
+        1.0 / f64::sqrt(self)
     }
 }
 
@@ -240,6 +249,10 @@ impl Num for Dual {
         let q = 1.0 / self.v;
         self.chain(q, -q * q)
     }
+    fn rsqrt(self) -> Self {
+        let q = 1.0 / self.v.sqrt();
+        self.chain(q, -0.5 * q * q * q)
+    }
 }
 
 // ---------------------------------------------------------------------------
@@ -319,14 +332,24 @@ fn integrate<N: Num, F: Fn(N) -> [N; 4]>(
     // Panels are sub-intervals u in [0, 1] of the piece, mapped linearly
     // (so the derivatives of x0 and x1 flow into every node).
     let len = x1 - x0;
-    let mut stack = [(0.0f64, 1.0f64, 0u32); MAX_DEPTH as usize + 2];
-    let mut top = 1;
+    // Start from panels no wider than pi/2 in phi: wider ones never pass
+    // at the tolerances in use, and a rejected panel is wasted work.
+    let n = ((len.v().abs() / (0.5 * PI)).ceil() as usize).clamp(1, 4);
+    let mut stack = [(0.0f64, 1.0f64, 0u32); MAX_DEPTH as usize + 5];
+    for (k, slot) in stack.iter_mut().take(n).enumerate() {
+        // Pushed right to left, so the leftmost panel is popped first.
+        let j = n - 1 - k;
+        *slot = (j as f64 / n as f64, (j + 1) as f64 / n as f64, 0);
+    }
+    let mut top = n;
     let mut panels = 0;
+    PANELS.fetch_add(1 << 32, std::sync::atomic::Ordering::Relaxed);
     while top > 0 {
         top -= 1;
         let (u0, u1, depth) = stack[top];
         let (k, err) = gk15(f, x0 + len * u0, x0 + len * u1);
         panels += 1;
+        PANELS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let width = (u1 - u0) * len.v().abs() / TAU;
         let ok = depth >= MAX_DEPTH || (0..4).all(|i| err[i] <= tol * scale[i] * width);
         if ok {
@@ -372,6 +395,10 @@ struct Model {
     k_series: f64,
     law: Law,
     tol: f64,
+    /// The sign of dF/dR at the f = 0 root (0 until known). A root where
+    /// the area residual F crosses zero the other way is another branch
+    /// (with K_A the one near R = Rp, where the tension diverges).
+    fr_sign: f64,
 }
 
 /// Why an evaluation has no meridian (internal; callers turn it into a
@@ -390,6 +417,8 @@ enum Fail {
     Parameter,
     /// Newton on R did not converge.
     NoConvergence,
+    /// Newton converged to a root of the area condition on another branch.
+    OtherBranch,
 }
 
 /// One evaluation at (p, R): every quantity of the free part and the area
@@ -492,6 +521,7 @@ impl Model {
 
     /// The free part at contact parameter p and curvature radius R.
     fn eval<N: Num>(&self, p: N, r: N) -> Result<Eval<N>, Fail> {
+        EVALS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let rp = self.rp;
         if !(r.v() > rp) {
             return Err(Fail::Radius);
@@ -540,7 +570,7 @@ impl Model {
         let integrand = |phi: N| -> [N; 4] {
             let s = (phi * 0.5).sin();
             let rho = a + width * (s * s);
-            let w = ((rho + a) * (rho + b)).sqrt().recip();
+            let w = ((rho + a) * (rho + b)).rsqrt();
             let rho2 = rho * rho;
             // R rho sin(psi) = rho^2 + c R (Eq. 11).
             let lift = rho2 + cr;
@@ -848,6 +878,9 @@ impl Model {
                 return Err(Fail::NoConvergence);
             }
             if dr.abs() <= NEWTON_STEP {
+                if f.r * self.fr_sign < 0.0 {
+                    return Err(Fail::OtherBranch);
+                }
                 return Ok(Point {
                     p,
                     dr_dp: -f.p / f.r,
@@ -881,16 +914,15 @@ impl Model {
             };
             let guess = cur.e.r.v + cur.dr_dp * (next - cur.p);
             match self.correct(next, guess) {
-                Ok(pt) if (pt.e.r.v - guess).abs() <= 0.05 * (guess - self.rp) => {
+                Ok(pt) if cur.singular || (pt.e.r.v - guess).abs() <= 0.05 * (guess - self.rp) => {
                     cur = pt;
                     h *= 2.0;
+                    continue;
                 }
-                Ok(_) => h *= 0.5,
-                Err(e) => {
-                    err = e;
-                    h *= 0.5;
-                }
+                Ok(_) => {}
+                Err(e) => err = e,
             }
+            h *= 0.5;
             if h.abs() <= 1e-13 * (1.0 + p.abs()) {
                 return Err(err);
             }
@@ -1155,6 +1187,7 @@ impl Roulette {
             k_series: scene.series_stiffness / (pressure * r0),
             law,
             tol: tolerance,
+            fr_sign: 0.0,
         };
         let r_zero = m.zero_radius().map_err(|f| {
             let limit = match f {
@@ -1186,6 +1219,8 @@ impl Roulette {
         let mut zero_point = m
             .correct(p0, r_zero)
             .map_err(|f| no_convergence("f = 0 state", f))?;
+        let mut m = m;
+        m.fr_sign = zero_point.e.residual.r.signum();
         if law == Law::Free {
             zero_point.singular = true;
             zero_point.dr_dp = 0.0;
@@ -1237,6 +1272,61 @@ impl Roulette {
         (v, d)
     }
 
+    /// The controlled quantity of an evaluation, with its partial derivatives.
+    fn g_dual(&self, t: Target, e: &Eval<Dual>) -> Dual {
+        match t {
+            Target::Force => e.force,
+            Target::Deflection => e.d - self.zero.d,
+            Target::Displacement if self.m.k_series > 0.0 => {
+                e.d - self.zero.d + e.force / self.m.k_series
+            }
+            Target::Displacement => e.d - self.zero.d,
+        }
+    }
+
+    /// The fast path: Newton on (R, p) together, the area residual and
+    /// G - goal with their exact Jacobian, from the tangent at f = 0 (or a
+    /// first guess for a free point contact). The caller checks that the
+    /// result lies on the branch from f = 0.
+    fn newton2(&self, t: Target, goal: f64, p_guess: f64) -> Result<Point, Fail> {
+        let zero = &self.zero_point;
+        let mut p = p_guess;
+        let mut r = zero.e.r.v + zero.dr_dp * (p - zero.p);
+        let tol = 1e-10 * self.p_scale();
+        for _ in 0..20 {
+            let e = self
+                .m
+                .eval(Dual::new(p, 0.0, 1.0), Dual::new(r, 1.0, 0.0))?;
+            let (f, g) = (e.residual, self.g_dual(t, &e) - goal);
+            let det = f.r * g.p - f.p * g.r;
+            let dr = (f.p * g.v - g.p * f.v) / det;
+            let dp = (g.r * f.v - f.r * g.v) / det;
+            if !(dr.is_finite() && dp.is_finite()) {
+                return Err(Fail::NoConvergence);
+            }
+            if dr.abs() <= NEWTON_STEP && dp.abs() <= tol {
+                if f.r * self.m.fr_sign < 0.0 {
+                    return Err(Fail::OtherBranch);
+                }
+                let dr_dp = -f.p / f.r;
+                let e = e.map(|q| Dual::new(q.v + q.r * dr + q.p * dp, q.r, q.p));
+                return Ok(Point {
+                    p: p + dp,
+                    dr_dp,
+                    e,
+                    singular: false,
+                });
+            }
+            let room = r - self.m.rp;
+            r += dr.clamp(-0.5 * room, room);
+            p += dp.clamp(-0.2 * self.p_scale(), 0.2 * self.p_scale());
+            if self.m.law == Law::Free {
+                p = p.max(0.25 * (p - dp));
+            }
+        }
+        Err(Fail::NoConvergence)
+    }
+
     /// Rc - R sin(psi_c) / 2: >= 0 on the larger root of Eq. 19.
     fn unbinding_margin(e: &Eval<Dual>) -> f64 {
         e.rc.v - 0.5 * e.r.v * e.sin_c.v
@@ -1268,10 +1358,17 @@ impl Roulette {
                 },
                 none,
             ],
+            // Adhesion. The force itself peaks a hair before Rc = R sin(psi_c) / 2
+            // (R moves along the branch); force-controlled pulls still end at
+            // f* of Eq. 20, so only the unbinding margin bounds them.
             (Side::Pull(t), _) => [
                 projection,
                 (RouletteLimit::Unbinding, Roulette::unbinding_margin(e)),
-                (RouletteLimit::BranchEnd, self.dir(true) * self.g(t, pt).1),
+                if t == Target::Force {
+                    none
+                } else {
+                    (RouletteLimit::BranchEnd, self.dir(true) * self.g(t, pt).1)
+                },
                 none,
             ],
         }
@@ -1495,17 +1592,12 @@ impl Roulette {
         }
     }
 
-    /// Safeguarded Newton in p for G(p) = `goal` (model units), from f = 0,
-    /// optionally inside a known bracket ending at `hi`.
-    fn newton(&self, t: Target, goal: f64, dir: f64, hi: Option<Point>) -> Result<Point, Fail> {
+    /// The first guess of p for G = `goal`: the tangent at f = 0, or for a
+    /// free point contact (where dD/dp diverges) f = -2 pi sigma Rc^2 / R
+    /// and dD ~ -(Rc^2 / R) ln(...), the logarithm taken as 2.5.
+    fn first_guess(&self, t: Target, goal: f64, dir: f64) -> f64 {
         let zero = self.zero_point;
-        let mut lo = zero;
-        let mut hi = hi;
-        let mut cur = zero;
-        let tol = 1e-11 * self.p_scale();
-        // First guess: the tangent at f = 0, or for a free point contact
-        // f = -2 pi sigma Rc^2 / R and dD ~ -(Rc^2 / R) ln(...).
-        let mut p_next = if zero.singular {
+        if zero.singular {
             let e = &zero.e;
             let f_per_t = -TAU * e.sigma.v / e.r.v;
             match t {
@@ -1527,7 +1619,18 @@ impl Roulette {
             } else {
                 zero.p + dir * 0.05 * self.p_scale()
             }
-        };
+        }
+    }
+
+    /// Safeguarded Newton in p for G(p) = `goal` (model units), from f = 0,
+    /// optionally inside a known bracket ending at `hi`.
+    fn newton(&self, t: Target, goal: f64, dir: f64, hi: Option<Point>) -> Result<Point, Fail> {
+        let zero = self.zero_point;
+        let mut lo = zero;
+        let mut hi = hi;
+        let mut cur = zero;
+        let tol = 1e-11 * self.p_scale();
+        let mut p_next = self.first_guess(t, goal, dir);
         for _ in 0..100 {
             let inside = |p: f64, hi: &Point| (p - lo.p) * (p - hi.p) < 0.0;
             match hi {
@@ -1615,6 +1718,33 @@ impl Roulette {
         }
         let side = if pull { Side::Pull(t) } else { Side::Push };
         let dir = self.dir(pull);
+        if let (Law::Adhesion { gamma }, Side::Pull(Target::Force)) = (self.m.law, side) {
+            // Eq. 20 at the f = 0 state: f* within a fraction of a percent.
+            let z = &self.zero;
+            let estimate = PI * z.r * gamma * (1.0 - 0.5 * gamma / z.sigma);
+            if goal > 0.9 * estimate {
+                if let Some(l) = self.limit(side)? {
+                    if l.kind == RouletteLimit::Unbinding && goal > l.point.e.force.v {
+                        return Err(self.limit_error(&l, t, value));
+                    }
+                }
+            }
+        }
+        // Fast: Newton on (R, p) from the tangent; accepted only on this
+        // side of f = 0, with G still moving towards the goal and no limit
+        // breached (otherwise it may have found another branch).
+        let on_branch = |pt: &Point| {
+            let (_, gd) = self.g(t, pt);
+            (pt.p - self.zero_point.p) * dir > 0.0
+                && gd * dir * goal > 0.0
+                && self.violation(side, pt).is_none()
+        };
+        if let Ok(pt) = self.newton2(t, goal, self.first_guess(t, goal, dir)) {
+            if on_branch(&pt) {
+                return Ok(Some(pt));
+            }
+        }
+        // Then continuation in p with Newton on R at every step.
         if let Ok(pt) = self.newton(t, goal, dir, None) {
             if self.violation(side, &pt).is_none() {
                 return Ok(Some(pt));
@@ -1821,5 +1951,71 @@ impl Roulette {
             Ok(Some(l)) => Some(l.kind),
             _ => None,
         }
+    }
+}
+impl Roulette {
+    #[doc(hidden)]
+    pub fn debug_limits(&self) -> String {
+        format!(
+            "push {:?}\npull {:?}",
+            self.limit(Side::Push)
+                .map(|l| l.map(|l| (l.kind, l.point.p))),
+            self.limit(Side::Pull(Target::Force))
+                .map(|l| l.map(|l| (l.kind, l.point.p)))
+        )
+    }
+}
+impl Roulette {
+    #[doc(hidden)]
+    pub fn debug_walk(&self, p_to: f64, n: usize) {
+        let mut cur = self.zero_point;
+        let p0 = cur.p;
+        for i in 1..=n {
+            let p = p0 + (p_to - p0) * i as f64 / n as f64;
+            match self.m.track(&cur, p) {
+                Ok(pt) => {
+                    cur = pt;
+                    let e = &pt.e;
+                    eprintln!("p {:.6} R {:.9} dr_dp {:.4e} Fr {:.4e} unb {:.4e} f {:.9e} df/dp {:.4e} D {:.9} dD/dp {:.4e} lp {:.6} face {:.6} c {:.4e}", pt.p, e.r.v, pt.dr_dp, e.residual.r, Roulette::unbinding_margin(e), e.force.v * self.force_unit(), pt.total(e.force), e.d.v, pt.total(e.d), e.lp.v, e.face.v, e.c.v);
+                }
+                Err(f) => {
+                    eprintln!("p {p}: {f:?}");
+                    break;
+                }
+            }
+        }
+    }
+}
+impl Roulette {
+    #[doc(hidden)]
+    pub fn debug_two(&self, p1: f64, p2: f64) {
+        let a = self.m.track(&self.zero_point, p1).unwrap();
+        let b = self.m.track(&a, p2).unwrap();
+        let u = self
+            .refine(a, b, |pt| Roulette::unbinding_margin(&pt.e))
+            .unwrap();
+        let f = self.refine(a, b, |pt| -pt.total(pt.e.force)).unwrap();
+        eprintln!(
+            "unbinding p {:.15e} f {:.15e} unb {:e}",
+            u.p,
+            u.e.force.v * self.force_unit(),
+            Roulette::unbinding_margin(&u.e)
+        );
+        eprintln!(
+            "fmax      p {:.15e} f {:.15e} unb {:e}",
+            f.p,
+            f.e.force.v * self.force_unit(),
+            Roulette::unbinding_margin(&f.e)
+        );
+        let e = &u.e;
+        let sigma = e.sigma.v * self.pressure * self.length;
+        let gamma = match self.m.law {
+            Law::Adhesion { gamma } => gamma * self.pressure * self.length,
+            _ => 0.0,
+        };
+        eprintln!(
+            "Eq20 f* = pi R gamma (1 - gamma/2sigma) = {:.15e}",
+            PI * e.r.v * self.length * gamma * (1.0 - gamma / (2.0 * sigma))
+        );
     }
 }
