@@ -62,10 +62,6 @@ use super::solver::ModelScene;
 use super::Contact;
 
 const TAU: f64 = 2.0 * PI;
-#[doc(hidden)]
-pub static PANELS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-#[doc(hidden)]
-pub static EVALS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Default relative tolerance of the quadrature: a panel is accepted when
 /// its 7- and 15-point results differ by less than `tol` times the natural
@@ -256,8 +252,11 @@ impl Num for Dual {
 }
 
 // ---------------------------------------------------------------------------
-// Gauss-Kronrod 7/15 (nodes on [-1, 1]; odd indices are the Gauss nodes).
+// Gauss-Kronrod 7/15 (nodes on [-1, 1]; odd indices are the Gauss nodes),
+// the digits as published with QUADPACK's qk15 (rounded to f64 by the
+// compiler).
 
+#[allow(clippy::excessive_precision)]
 const GK_NODES: [f64; 8] = [
     0.991_455_371_120_812_639_206_854_697_526_329,
     0.949_107_912_342_758_524_526_189_684_047_851,
@@ -268,6 +267,7 @@ const GK_NODES: [f64; 8] = [
     0.207_784_955_007_898_467_600_689_403_773_245,
     0.0,
 ];
+#[allow(clippy::excessive_precision)]
 const GK_KRONROD: [f64; 8] = [
     0.022_935_322_010_529_224_963_732_008_058_970,
     0.063_092_092_629_978_553_290_700_663_189_204,
@@ -278,6 +278,7 @@ const GK_KRONROD: [f64; 8] = [
     0.204_432_940_075_298_892_414_161_999_234_649,
     0.209_482_141_084_727_828_012_999_174_891_714,
 ];
+#[allow(clippy::excessive_precision)]
 const GK_GAUSS: [f64; 4] = [
     0.129_484_966_168_869_693_270_611_432_679_082,
     0.279_705_391_489_276_667_901_467_771_423_780,
@@ -343,13 +344,11 @@ fn integrate<N: Num, F: Fn(N) -> [N; 4]>(
     }
     let mut top = n;
     let mut panels = 0;
-    PANELS.fetch_add(1 << 32, std::sync::atomic::Ordering::Relaxed);
     while top > 0 {
         top -= 1;
         let (u0, u1, depth) = stack[top];
         let (k, err) = gk15(f, x0 + len * u0, x0 + len * u1);
         panels += 1;
-        PANELS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let width = (u1 - u0) * len.v().abs() / TAU;
         let ok = depth >= MAX_DEPTH || (0..4).all(|i| err[i] <= tol * scale[i] * width);
         if ok {
@@ -521,7 +520,6 @@ impl Model {
 
     /// The free part at contact parameter p and curvature radius R.
     fn eval<N: Num>(&self, p: N, r: N) -> Result<Eval<N>, Fail> {
-        EVALS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let rp = self.rp;
         if !(r.v() > rp) {
             return Err(Fail::Radius);
@@ -539,7 +537,8 @@ impl Model {
         } else {
             -(c * r / b)
         };
-        if !(rp > a.v() && rp < b.v()) || !(rc.v() >= a.v() && rc.v() <= b.v()) {
+        let inside = |x: f64| x >= a.v() && x <= b.v();
+        if !(rp > a.v() && rp < b.v() && inside(rc.v())) {
             return Err(Fail::Unreachable);
         }
         // The pipette, reached with rho shrinking: phi_p in (pi, 2 pi).
@@ -1338,6 +1337,9 @@ impl Roulette {
         let e = &pt.e;
         let none = (RouletteLimit::BranchEnd, f64::INFINITY);
         let projection = (RouletteLimit::ProjectionExhausted, e.lp.v - self.m.rp);
+        // sin(psi_p) reaching 1: the equator at the pipette mouth, beyond which
+        // the meridian no longer reaches Rp with rho shrinking.
+        let equator = (RouletteLimit::BranchEnd, 1.0 - e.face.v);
         match (side, self.m.law) {
             (Side::Push, law) => [
                 (RouletteLimit::PipetteFace, e.face.v),
@@ -1356,7 +1358,7 @@ impl Roulette {
                 } else {
                     (RouletteLimit::BranchEnd, self.g(t, pt).1)
                 },
-                none,
+                equator,
             ],
             // Adhesion. The force itself peaks a hair before Rc = R sin(psi_c) / 2
             // (R moves along the branch); force-controlled pulls still end at
@@ -1369,7 +1371,7 @@ impl Roulette {
                 } else {
                     (RouletteLimit::BranchEnd, self.dir(true) * self.g(t, pt).1)
                 },
-                none,
+                equator,
             ],
         }
     }
@@ -1450,53 +1452,64 @@ impl Roulette {
     }
 
     /// The zero of margin `m` between `a` (m > 0) and `b` (m <= 0) along the
-    /// branch (Illinois regula falsi).
+    /// branch (Illinois regula falsi; where the branch cannot be tracked the
+    /// interval is bisected, counting such points as beyond the limit).
     fn refine(
         &self,
         mut a: Point,
-        mut b: Point,
+        b: Point,
         m: impl Fn(&Point) -> f64,
     ) -> Result<Point, ModelError> {
-        let (mut ma, mut mb) = (m(&a), m(&b));
+        let mut ma = m(&a);
+        let (mut pb, mut mb, mut bpt) = (b.p, m(&b), Some(b));
         let mut side = 0;
         for _ in 0..200 {
-            if (b.p - a.p).abs() <= 1e-15 * self.p_scale().max(a.p.abs()) {
+            if (pb - a.p).abs() <= 1e-15 * self.p_scale().max(a.p.abs()) {
                 break;
             }
-            let mut p = (a.p * mb - b.p * ma) / (mb - ma);
-            if !((p - a.p) * (p - b.p) < 0.0) {
-                p = 0.5 * (a.p + b.p);
-            }
-            let from = if (p - a.p).abs() < (p - b.p).abs() {
-                a
+            let mut p = if mb.is_finite() {
+                (a.p * mb - pb * ma) / (mb - ma)
             } else {
-                b
+                0.5 * (a.p + pb)
             };
-            let c = self
-                .m
-                .track(&from, p)
-                .map_err(|f| no_convergence("limit", f))?;
-            let mc = m(&c);
-            if mc == 0.0 {
-                return Ok(c);
+            if !((p - a.p) * (p - pb) < 0.0) {
+                p = 0.5 * (a.p + pb);
             }
-            if mc > 0.0 {
-                a = c;
-                ma = mc;
-                if side == 1 {
-                    mb *= 0.5;
+            let from = match bpt {
+                Some(b) if (p - b.p).abs() < (p - a.p).abs() => b,
+                _ => a,
+            };
+            match self.m.track(&from, p) {
+                Ok(c) => {
+                    let mc = m(&c);
+                    if mc == 0.0 {
+                        return Ok(c);
+                    }
+                    if mc > 0.0 {
+                        a = c;
+                        ma = mc;
+                        if side == 1 {
+                            mb *= 0.5;
+                        }
+                        side = 1;
+                    } else {
+                        (pb, mb, bpt) = (c.p, mc, Some(c));
+                        if side == -1 {
+                            ma *= 0.5;
+                        }
+                        side = -1;
+                    }
                 }
-                side = 1;
-            } else {
-                b = c;
-                mb = mc;
-                if side == -1 {
-                    ma *= 0.5;
+                Err(_) => {
+                    (pb, mb, bpt) = (p, f64::NAN, None);
+                    side = 0;
                 }
-                side = -1;
             }
         }
-        Ok(if m(&a).abs() <= m(&b).abs() { a } else { b })
+        Ok(match bpt {
+            Some(b) if m(&b).abs() < m(&a).abs() => b,
+            _ => a,
+        })
     }
 
     /// The limit of `side` breached at `pt`, if any.
@@ -1510,31 +1523,22 @@ impl Roulette {
 
     /// The limits no state may breach whatever is controlled (for
     /// [`Roulette::at_contact_parameter`]).
-    fn hard_violation(&self, pt: &Point) -> Option<(Side, RouletteLimit)> {
+    fn hard_violation(&self, pt: &Point) -> Option<Side> {
         const SLACK: f64 = -1e-12;
         let e = &pt.e;
-        let face = e.face.v < SLACK;
-        let projection = e.lp.v - self.m.rp < SLACK;
-        match self.m.law {
-            Law::Fixed { .. } if pt.p < -0.5 * PI => Some((Side::Push, RouletteLimit::RodWrap)),
-            Law::Fixed { .. } if pt.p > PI => {
-                Some((Side::Pull(Target::Deflection), RouletteLimit::BranchEnd))
-            }
-            Law::Adhesion { .. } if Roulette::unbinding_margin(e) < SLACK => {
-                Some((Side::Pull(Target::Force), RouletteLimit::Unbinding))
-            }
-            _ if face => Some((Side::Push, RouletteLimit::PipetteFace)),
-            _ if projection => {
-                let pull = (pt.p - self.zero_point.p) * self.dir(true) > 0.0;
-                let side = if pull {
-                    Side::Pull(Target::Deflection)
-                } else {
-                    Side::Push
-                };
-                Some((side, RouletteLimit::ProjectionExhausted))
-            }
-            _ => None,
-        }
+        let pull = (pt.p - self.zero_point.p) * self.dir(true) > 0.0;
+        let side = if pull {
+            Side::Pull(Target::Deflection)
+        } else {
+            Side::Push
+        };
+        let breached = match self.m.law {
+            Law::Fixed { .. } => pt.p < -0.5 * PI || pt.p > PI,
+            Law::Adhesion { .. } => Roulette::unbinding_margin(e) < SLACK,
+            Law::Free => false,
+        } || e.face.v < SLACK
+            || e.lp.v - self.m.rp < SLACK;
+        breached.then_some(side)
     }
 
     /// The error for a target beyond `limit` (`value` in SI).
@@ -1752,7 +1756,7 @@ impl Roulette {
         }
         // The slow path: find the end of this side of the branch, compare,
         // and solve inside the bracket.
-        let limit = self.limit(side)?.ok_or_else(|| ModelError::BeyondDomain {
+        let limit = self.limit(side)?.ok_or(ModelError::BeyondDomain {
             quantity,
             value,
             limit: f64::NAN,
@@ -1878,11 +1882,11 @@ impl Roulette {
                     }
                 },
             })?;
-        if let Some((side, kind)) = self.hard_violation(&pt) {
+        if let Some(side) = self.hard_violation(&pt) {
+            // Report the first limit on that side of the branch.
             let value = pt.e.force.v * self.force_unit();
             return Err(match self.limit(side)? {
-                Some(l) if l.kind == kind => self.limit_error(&l, Target::Force, value),
-                Some(l) => self.limit_error(&Limit { kind, ..l }, Target::Force, value),
+                Some(l) => self.limit_error(&l, Target::Force, value),
                 None => ModelError::BeyondDomain {
                     quantity: "force",
                     value,
@@ -1951,71 +1955,5 @@ impl Roulette {
             Ok(Some(l)) => Some(l.kind),
             _ => None,
         }
-    }
-}
-impl Roulette {
-    #[doc(hidden)]
-    pub fn debug_limits(&self) -> String {
-        format!(
-            "push {:?}\npull {:?}",
-            self.limit(Side::Push)
-                .map(|l| l.map(|l| (l.kind, l.point.p))),
-            self.limit(Side::Pull(Target::Force))
-                .map(|l| l.map(|l| (l.kind, l.point.p)))
-        )
-    }
-}
-impl Roulette {
-    #[doc(hidden)]
-    pub fn debug_walk(&self, p_to: f64, n: usize) {
-        let mut cur = self.zero_point;
-        let p0 = cur.p;
-        for i in 1..=n {
-            let p = p0 + (p_to - p0) * i as f64 / n as f64;
-            match self.m.track(&cur, p) {
-                Ok(pt) => {
-                    cur = pt;
-                    let e = &pt.e;
-                    eprintln!("p {:.6} R {:.9} dr_dp {:.4e} Fr {:.4e} unb {:.4e} f {:.9e} df/dp {:.4e} D {:.9} dD/dp {:.4e} lp {:.6} face {:.6} c {:.4e}", pt.p, e.r.v, pt.dr_dp, e.residual.r, Roulette::unbinding_margin(e), e.force.v * self.force_unit(), pt.total(e.force), e.d.v, pt.total(e.d), e.lp.v, e.face.v, e.c.v);
-                }
-                Err(f) => {
-                    eprintln!("p {p}: {f:?}");
-                    break;
-                }
-            }
-        }
-    }
-}
-impl Roulette {
-    #[doc(hidden)]
-    pub fn debug_two(&self, p1: f64, p2: f64) {
-        let a = self.m.track(&self.zero_point, p1).unwrap();
-        let b = self.m.track(&a, p2).unwrap();
-        let u = self
-            .refine(a, b, |pt| Roulette::unbinding_margin(&pt.e))
-            .unwrap();
-        let f = self.refine(a, b, |pt| -pt.total(pt.e.force)).unwrap();
-        eprintln!(
-            "unbinding p {:.15e} f {:.15e} unb {:e}",
-            u.p,
-            u.e.force.v * self.force_unit(),
-            Roulette::unbinding_margin(&u.e)
-        );
-        eprintln!(
-            "fmax      p {:.15e} f {:.15e} unb {:e}",
-            f.p,
-            f.e.force.v * self.force_unit(),
-            Roulette::unbinding_margin(&f.e)
-        );
-        let e = &u.e;
-        let sigma = e.sigma.v * self.pressure * self.length;
-        let gamma = match self.m.law {
-            Law::Adhesion { gamma } => gamma * self.pressure * self.length,
-            _ => 0.0,
-        };
-        eprintln!(
-            "Eq20 f* = pi R gamma (1 - gamma/2sigma) = {:.15e}",
-            PI * e.r.v * self.length * gamma * (1.0 - gamma / (2.0 * sigma))
-        );
     }
 }
