@@ -321,7 +321,7 @@ fn gk15<N: Num, F: Fn(N) -> [N; 4]>(f: &F, x0: N, x1: N) -> ([N; 4], [f64; 4]) {
 /// Adaptive Gauss-Kronrod of `f` over [x0, x1], added to `acc`. A panel is
 /// accepted when every component's 7/15-point difference is below
 /// `tol * scale[i] * width / (2 pi)`, otherwise bisected (depth-first, no
-/// allocation). Returns the number of panels evaluated.
+/// allocation).
 fn integrate<N: Num, F: Fn(N) -> [N; 4]>(
     f: &F,
     x0: N,
@@ -329,7 +329,7 @@ fn integrate<N: Num, F: Fn(N) -> [N; 4]>(
     tol: f64,
     scale: [f64; 4],
     acc: &mut [N; 4],
-) -> usize {
+) {
     // Panels are sub-intervals u in [0, 1] of the piece, mapped linearly
     // (so the derivatives of x0 and x1 flow into every node).
     let len = x1 - x0;
@@ -343,12 +343,10 @@ fn integrate<N: Num, F: Fn(N) -> [N; 4]>(
         *slot = (j as f64 / n as f64, (j + 1) as f64 / n as f64, 0);
     }
     let mut top = n;
-    let mut panels = 0;
     while top > 0 {
         top -= 1;
         let (u0, u1, depth) = stack[top];
         let (k, err) = gk15(f, x0 + len * u0, x0 + len * u1);
-        panels += 1;
         let width = (u1 - u0) * len.v().abs() / TAU;
         let ok = depth >= MAX_DEPTH || (0..4).all(|i| err[i] <= tol * scale[i] * width);
         if ok {
@@ -362,7 +360,6 @@ fn integrate<N: Num, F: Fn(N) -> [N; 4]>(
             top += 2;
         }
     }
-    panels
 }
 
 // ---------------------------------------------------------------------------
@@ -400,8 +397,8 @@ struct Model {
     fr_sign: f64,
 }
 
-/// Why an evaluation has no meridian (internal; callers turn it into a
-/// [`ModelError`]).
+/// Why an evaluation has no meridian or a solve failed (internal; callers
+/// turn it into a [`ModelError`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Fail {
     /// R <= Rp: no positive tension (Eq. 12).
@@ -1188,16 +1185,25 @@ impl Roulette {
             tol: tolerance,
             fr_sign: 0.0,
         };
-        let r_zero = m.zero_radius().map_err(|f| {
-            let limit = match f {
-                Fail::Wetting => "the adhesion energy exceeds twice the tension at every R: complete wetting, no contact angle (Eq. 18)".to_string(),
-                _ => "no f = 0 sphere satisfies the area condition".to_string(),
-            };
-            ModelError::InvalidInput {
+        let r_zero = m.zero_radius().map_err(|_| match law {
+            Law::Adhesion { .. } => ModelError::InvalidInput {
                 quantity: "adhesion_energy",
                 value: scene.adhesion_energy,
-                limit,
-            }
+                limit: "no f = 0 state: no sphere with the Young-Dupre contact angle (Eq. 18) \
+                        has the reference cell's area and volume (gamma >= 2 sigma is complete \
+                        wetting)"
+                    .into(),
+            },
+            _ if scene.area_modulus > 0.0 => ModelError::InvalidInput {
+                quantity: "area_modulus",
+                value: scene.area_modulus,
+                limit: "no f = 0 sphere near R0 meets Eq. 16 at this pressure".into(),
+            },
+            _ => ModelError::InvalidInput {
+                quantity: "pressure",
+                value: pressure,
+                limit: "no f = 0 sphere near R0 has the reference cell's area and volume".into(),
+            },
         })?;
         let zero = m
             .sphere(r_zero)
@@ -1833,7 +1839,6 @@ impl Roulette {
             Law::Fixed { .. } => z.psi_c,
             _ => z.rc * l,
         };
-        let _ = z.residual;
         s
     }
 
@@ -1864,24 +1869,26 @@ impl Roulette {
         if pi == self.zero_point.p {
             return Ok(self.zero_force());
         }
-        let pt = self
-            .m
-            .track(&self.zero_point, pi)
-            .map_err(|f| ModelError::BeyondDomain {
-                quantity,
-                value: p,
-                limit: match self.limit(if (pi - self.zero_point.p) * self.dir(true) > 0.0 {
+        let pt = match self.m.track(&self.zero_point, pi) {
+            Ok(pt) => pt,
+            Err(_) => {
+                // No state there: the branch ended before p.
+                let side = if (pi - self.zero_point.p) * self.dir(true) > 0.0 {
                     Side::Pull(Target::Deflection)
                 } else {
                     Side::Push
-                }) {
+                };
+                let limit = match self.limit(side) {
                     Ok(Some(l)) => self.state(&l.point).contact_parameter,
-                    _ => {
-                        let _ = f;
-                        f64::NAN
-                    }
-                },
-            })?;
+                    _ => f64::NAN,
+                };
+                return Err(ModelError::BeyondDomain {
+                    quantity,
+                    value: p,
+                    limit,
+                });
+            }
+        };
         if let Some(side) = self.hard_violation(&pt) {
             // Report the first limit on that side of the branch.
             let value = pt.e.force.v * self.force_unit();
