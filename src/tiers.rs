@@ -116,12 +116,17 @@ impl Estimate {
 const EXACT_RELATIVE_ERROR_PER_TOL: f64 = 100.0;
 const EXACT_FLOOR_PER_TOL: f64 = 10.0;
 
-/// The exact tier's bound on |force - exact force| (N) at force `force`.
-pub fn exact_error_bound(solver: &Solver, force: f64) -> f64 {
+/// The exact tier's bound on |force - exact force| (N) at a state of force
+/// `force` and local stiffness df/dD `stiffness`: relative to the force,
+/// plus the error of the deflection (a difference of two extensions,
+/// resolved to about EXACT_FLOOR_PER_TOL tol R0) times the stiffer of the
+/// local slope and Eq. 29's (a push with R near Rp can be 1e6 times stiffer
+/// than at f = 0).
+pub fn exact_error_bound(solver: &Solver, force: f64, stiffness: f64) -> f64 {
     let tol = solver.tolerance();
-    let k_linear = solver.zero_force_geometry().k_eq29();
+    let k = solver.zero_force_geometry().k_eq29().max(stiffness.abs());
     EXACT_RELATIVE_ERROR_PER_TOL * tol * force.abs()
-        + EXACT_FLOOR_PER_TOL * tol * k_linear * solver.scene().cell.cell_radius
+        + EXACT_FLOOR_PER_TOL * tol * k * solver.scene().cell.cell_radius
 }
 
 /// The measured displacements with a solution: from the push (or
@@ -164,9 +169,12 @@ pub struct Table {
     midpoint_error: Vec<f64>,
     /// Per interval: max relative error of k_eq29 dD at its ends and midpoint.
     linear_error: Vec<f64>,
-    /// Relative error and absolute floor (N) of the node values: the exact tier's.
+    /// Relative error of the node values, and the deflection error (m)
+    /// that the local stiffness turns into a force error: the exact tier's.
     node_error: f64,
-    floor: f64,
+    deflection_error: f64,
+    /// k_eq29 at the build pressure: the floor of that stiffness.
+    k_linear: f64,
     build_time: Duration,
 }
 
@@ -389,10 +397,10 @@ impl Table {
             midpoint_error: errors.iter().map(|e| e.0).collect(),
             linear_error: Vec::new(),
             node_error: EXACT_RELATIVE_ERROR_PER_TOL * solver.tolerance(),
-            floor: EXACT_FLOOR_PER_TOL
+            deflection_error: EXACT_FLOOR_PER_TOL
                 * solver.tolerance()
-                * k_linear
                 * solver.scene().cell.cell_radius,
+            k_linear,
             build_time: started.elapsed(),
         };
         table.slopes = [
@@ -540,8 +548,8 @@ impl Table {
         // a safety factor of 2, and add the nodes' own (exact-tier) error.
         let shape = 16.0 * t * t * (1.0 - t) * (1.0 - t);
         let scale = pressure / self.pressure;
-        let bound =
-            2.0 * self.midpoint_error[i] * shape + self.node_error * force.abs() + self.floor;
+        let floor = self.deflection_error * self.k_linear.max(stiffness.abs());
+        let bound = 2.0 * self.midpoint_error[i] * shape + self.node_error * force.abs() + floor;
         Some(TableValue {
             index: i,
             force: force * scale,
@@ -875,7 +883,7 @@ impl Estimator {
                     projection_length: s.projection_length,
                     pressure,
                     tier: Tier::Exact,
-                    error_bound: exact_error_bound(&self.solver, s.force),
+                    error_bound: exact_error_bound(&self.solver, s.force, s.stiffness),
                     valid: true,
                     status: if past {
                         Status::PastForceMaximum

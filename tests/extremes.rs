@@ -419,7 +419,10 @@ fn check_force(
         let back = back.map_err(|e| {
             TestCaseError::fail(format!("f = {f:e}: the inverse at dD = {x:e} failed: {e}"))
         })?;
-        let floor = 1e-8 * sc.force_unit();
+        // The deflection is resolved to about 1e-11 R0: times the local
+        // stiffness that is the force's own conditioning (a push with R
+        // near Rp is 1e6 times stiffer than at f = 0).
+        let floor = 1e-8 * sc.force_unit() + state.stiffness.abs() * 1e-11 * sc.r0;
         prop_assert!(
             (back.force - f).abs() <= 1e-6 * f.abs() + floor,
             "round trip f = {f:e} -> dD = {x:e} -> f = {:e} ({})",
@@ -448,7 +451,8 @@ fn no_state(e: ModelError) -> TestCaseError {
 
 /// The solver, or a rejection where the scene itself is refused for a
 /// reason the physics gives (K_A below the tension: over 100 % area
-/// strain; adhesion pulling the projection out); any other refusal fails.
+/// strain; adhesion pulling the projection out; no f = 0 sphere for a free
+/// contact, confirmed by the second method); any other refusal fails.
 fn solver_unless_overstretched(sc: &Scene) -> Result<Arc<Solver>, TestCaseError> {
     match sc.solver() {
         Ok(s) => Ok(s),
@@ -461,6 +465,18 @@ fn solver_unless_overstretched(sc: &Scene) -> Result<Arc<Solver>, TestCaseError>
             quantity: "projection_length",
             ..
         }) if sc.gamma > 0.0 => Err(TestCaseError::reject("no projection left")),
+        // A free contact's f = 0 state is no reference sphere: where no
+        // sphere with a point (or Young-Dupre) contact has the cell's area
+        // and volume, the second method must agree that there is none.
+        Err(e @ ModelError::InvalidInput { .. }) if sc.contact == Contact::Free => {
+            let p = sc.params();
+            match bfp_force::model::roulette::Roulette::new(&p.model_scene(), p.pressure) {
+                Err(_) => Err(TestCaseError::reject("no f = 0 state (both methods)")),
+                Ok(_) => Err(TestCaseError::fail(format!(
+                    "the shooting refuses a scene whose f = 0 state the quadrature finds: {e}"
+                ))),
+            }
+        }
         Err(e) => Err(no_state(e)),
     }
 }

@@ -439,13 +439,26 @@ fn a_thin_rod_wraps_before_the_face() {
     };
     let s = solver(&thin, DP);
     let limit = s.push_limit().expect("a push limit");
-    assert_eq!(s.push_limit_kind(), Some(RouletteLimit::RodWrap));
-    assert!((limit.contact_angle + 0.5 * PI).abs() < 1e-12);
+    // The force has its minimum a hair before psi_c = -90 deg (c = Rc (sin
+    // psi_c - Rc/R) is stationary in psi_c there): that or the wrap itself.
+    let kind = s.push_limit_kind();
+    assert!(
+        matches!(
+            kind,
+            Some(RouletteLimit::RodWrap | RouletteLimit::BranchEnd)
+        ),
+        "{kind:?}"
+    );
+    assert!(
+        (limit.contact_angle + 0.5 * PI).abs() < 3e-3,
+        "{}",
+        limit.contact_angle
+    );
     assert!(face_sine(&limit, 1.25e-6) > 0.1);
     assert!(s.solve_force(0.999 * limit.force).is_ok());
     assert!(matches!(
         s.solve_force(1.001 * limit.force),
-        Err(ModelError::IndentationLimit { .. })
+        Err(ModelError::IndentationLimit { .. } | ModelError::BeyondDomain { .. })
     ));
 }
 

@@ -420,7 +420,7 @@ fn solve(
             Some(e) => (e.tier, e.relative_error_bound(), e.error_bound, e.status),
             None => {
                 let s = state.as_ref().expect("a force solve gives a state");
-                let e = exact_bound(&solver, s.force);
+                let e = exact_bound(&solver, s);
                 let rel = if s.force != 0.0 {
                     e / s.force.abs()
                 } else {
@@ -453,8 +453,8 @@ fn solve(
         let (tier, force_error) = match &estimate {
             Some(e) => (e.tier, e.error_bound),
             None => {
-                let f = state.as_ref().map(|s| s.force).unwrap_or(0.0);
-                (Tier::Exact, exact_bound(&solver, f))
+                let s = state.as_ref().expect("a force solve gives a state");
+                (Tier::Exact, exact_bound(&solver, s))
             }
         };
         println!(
@@ -467,8 +467,8 @@ fn solve(
 }
 
 /// The exact tier's bound for a force solve: the one the estimator gives.
-fn exact_bound(solver: &Solver, force: f64) -> f64 {
-    bfp_force::tiers::exact_error_bound(solver, force)
+fn exact_bound(solver: &Solver, s: &State) -> f64 {
+    bfp_force::tiers::exact_error_bound(solver, s.force, s.stiffness)
 }
 
 fn print_estimate(e: &Estimate, series: bool) {

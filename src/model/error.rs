@@ -27,6 +27,12 @@ pub enum ModelError {
         value: f64,
         limit: f64,
     },
+    #[error("{quantity} {value:e} {u} is past {limit:e} {u}, where the cell's equator reaches the pipette mouth (psi_p = 90 deg): pulled further, the membrane would peel off the pipette wall, which the model (a projection held by the wall) does not describe", u = unit(quantity))]
+    EquatorAtMouth {
+        quantity: &'static str,
+        value: f64,
+        limit: f64,
+    },
     #[error("{quantity} {value:e} {u}: the projection length Lp = {projection_length:e} m falls below the pipette radius Rp = {pipette_radius:e} m, the cell leaves the pipette (the model's projection is a cylinder plus a hemispherical cap)", u = unit(quantity))]
     ProjectionExhausted {
         quantity: &'static str,

@@ -946,6 +946,10 @@ pub enum RouletteLimit {
     ForceMaximum,
     /// Adhesion: Rc = R sin(psi_c) / 2 (Eq. 21), the force there is f* (Eq. 20).
     Unbinding,
+    /// Pulled, sin(psi_p) reaches 1: the cell's equator at the pipette
+    /// mouth; beyond it the meridian would meet Rp with rho growing and the
+    /// membrane peel off the pipette wall.
+    EquatorAtMouth,
     /// The controlled quantity turns, the contact angle passes 180 deg, or
     /// the meridian ceases to exist.
     BranchEnd,
@@ -1345,7 +1349,7 @@ impl Roulette {
         let projection = (RouletteLimit::ProjectionExhausted, e.lp.v - self.m.rp);
         // sin(psi_p) reaching 1: the equator at the pipette mouth, beyond which
         // the meridian no longer reaches Rp with rho shrinking.
-        let equator = (RouletteLimit::BranchEnd, 1.0 - e.face.v);
+        let equator = (RouletteLimit::EquatorAtMouth, 1.0 - e.face.v);
         match (side, self.m.law) {
             (Side::Push, law) => [
                 (RouletteLimit::PipetteFace, e.face.v),
@@ -1354,7 +1358,14 @@ impl Roulette {
                     Law::Fixed { .. } => (RouletteLimit::RodWrap, pt.p + 0.5 * PI),
                     _ => none,
                 },
-                none,
+                // The pushing force turning: the most negative force reached
+                // (a thin rod's force has its minimum just before it wraps),
+                // or R within RIGID of Rp, where the tension diverges.
+                {
+                    let turns = -self.dir(false) * self.g(Target::Force, pt).1;
+                    let rigid = e.r.v / self.m.rp - 1.0 - crate::model::solver::RIGID;
+                    (RouletteLimit::BranchEnd, turns.min(rigid))
+                },
             ],
             (Side::Pull(t), Law::Fixed { .. }) => [
                 projection,
@@ -1594,7 +1605,7 @@ impl Roulette {
                 force: if t == Target::Force { value } else { f64::NAN },
                 unbinding_force: force_at,
             },
-            RouletteLimit::BranchEnd => ModelError::BeyondDomain {
+            RouletteLimit::BranchEnd | RouletteLimit::EquatorAtMouth => ModelError::BeyondDomain {
                 quantity,
                 value,
                 limit: at,
@@ -1952,6 +1963,15 @@ impl Roulette {
     pub fn push_limit(&self) -> Option<RouletteState> {
         match self.limit(Side::Push) {
             Ok(Some(l)) => Some(self.state(&l.point)),
+            _ => None,
+        }
+    }
+
+    /// The end of the force-controlled pull, whatever it is (the fold, f*,
+    /// the equator at the mouth, the projection's end), with its kind.
+    pub fn pull_limit(&self) -> Option<(RouletteLimit, RouletteState)> {
+        match self.limit(Side::Pull(Target::Force)) {
+            Ok(Some(l)) => Some((l.kind, self.state(&l.point))),
             _ => None,
         }
     }

@@ -334,7 +334,12 @@ impl ShapeProblem {
                 origin,
                 direction,
                 length,
-            } => (0..3).map(|i| (s.x[i] - origin[i]) * direction[i]).sum::<f64>() - length,
+            } => {
+                (0..3)
+                    .map(|i| (s.x[i] - origin[i]) * direction[i])
+                    .sum::<f64>()
+                    - length
+            }
         }
     }
 

@@ -110,6 +110,10 @@ pub enum LimitKind {
     /// The pushing branch ends (the deflection or the force turns) before
     /// any of the above.
     BranchEnd,
+    /// Pulled, the cell's equator reaches the pipette mouth (psi_p = 90
+    /// deg) before any other limit: beyond it the membrane would peel off
+    /// the pipette wall.
+    EquatorAtMouth,
     /// A glued pull with a transducer of stiffness k in series: past the
     /// force maximum the cell softens until 1 + (df/dD)/k = 0, where the
     /// measured X = dD + f/k itself turns; a larger X snaps through to a
@@ -286,9 +290,25 @@ impl Solver {
                 );
             }
         }
-        let guess = sphere_guess(&problem);
+        let Some(guess) = sphere_guess(&problem) else {
+            // A glued cell at its reference pressure always has one (R0
+            // itself): this is a free or adhesive contact, or another
+            // pressure, where the cell's area and volume fit no sphere.
+            return geometry_limit(
+                "pressure",
+                pressure,
+                "no f = 0 state: no sphere with this contact (and, with K_A, this tension) has the reference cell's area and volume".into(),
+            );
+        };
+        // A free contact's f = 0 is the point contact p = Rc^2 = 0 itself
+        // (f = -2 pi sigma p / R): pinned there, Newton cannot step to p < 0,
+        // where no meridian starts.
+        let target = match contact {
+            ContactLaw::Free => Target::ContactParameter(0.0),
+            _ => Target::Force(0.0),
+        };
         let zero = problem
-            .solve(Target::Force(0.0), guess, tol, None)
+            .solve(target, guess, tol, None)
             .map_err(|e| no_convergence("the f = 0 state", e))?;
         let rp = cell.pipette_radius;
         if zero.shot.projection_length * a < rp {
@@ -505,6 +525,17 @@ impl Solver {
                             force,
                             unbinding_force: limit.state.force,
                         },
+                        LimitKind::EquatorAtMouth => ModelError::EquatorAtMouth {
+                            quantity: "force",
+                            value: force,
+                            limit: limit.state.force,
+                        },
+                        LimitKind::ProjectionEnd => ModelError::ProjectionExhausted {
+                            quantity: "force",
+                            value: force,
+                            projection_length: limit.state.projection_length,
+                            pipette_radius: self.scene.cell.pipette_radius,
+                        },
                         _ => ModelError::BeyondForceMaximum {
                             force,
                             force_maximum: limit.state.force,
@@ -551,9 +582,7 @@ impl Solver {
                     .problem
                     .solve(Target::Force(f_hat), near.shot.x, self.tol, Some(&near))
                     .ok()
-                    .filter(|s| {
-                        self.on_branch(s) && distance(&s.shot.x, &near.shot.x) < 1e-6
-                    })
+                    .filter(|s| self.on_branch(s) && distance(&s.shot.x, &near.shot.x) < 1e-6)
                     .unwrap_or(near));
             }
             let secant = dl - fl * (dh - dl) / (fh - fl);
@@ -721,6 +750,24 @@ impl Solver {
                 value,
                 projection_length: s.projection_length * self.length,
                 pipette_radius: self.scene.cell.pipette_radius,
+            });
+        }
+        if s.x[0] < rp * (1.0 + RIGID) {
+            return Err(ModelError::BeyondDomain {
+                quantity,
+                value,
+                limit: at(self.push_limit()),
+            });
+        }
+        if s.pipette_angle() < 0.5 * PI {
+            return Err(ModelError::EquatorAtMouth {
+                quantity,
+                value,
+                limit: if quantity == "force" {
+                    at(self.force_limit())
+                } else {
+                    self.pull_end().unwrap_or(f64::NAN)
+                },
             });
         }
         if s.pipette_angle() > PI {
@@ -920,6 +967,7 @@ impl Solver {
     fn find_limits(&self) -> Limits {
         let rp = self.problem.pipette_radius;
         let projection = |s: &Solution, _: &[f64; 3]| s.shot.projection_length - rp;
+        let equator = |s: &Solution, _: &[f64; 3]| s.shot.pipette_angle() - 0.5 * PI;
         let mut limits = Limits {
             push: self.walk_push(),
             pull: None,
@@ -936,20 +984,28 @@ impl Solver {
                 let end =
                     move |s: &Solution, d: &[f64; 3]| sd * rate(&s.linearization.extension, d);
                 let turned = |s: &Solution, _: &[f64; 3]| PI - s.shot.contact_angle;
-                let m = self.march(&self.zero, dir, &[&end, &projection, &turned], &[&fold]);
+                let m = self.march(
+                    &self.zero,
+                    dir,
+                    &[&end, &projection, &equator, &turned],
+                    &[&fold],
+                );
                 let fold = m.notes.into_iter().next().flatten();
                 match m.end {
-                    MarchEnd::Crossed(0, s) => {
-                        limits.pull = fold.map(|f| (LimitKind::ForceMaximum, f));
-                        limits.pull_end = Some(s);
-                    }
-                    MarchEnd::Crossed(1, s) => {
-                        // The projection ran out: the largest force is the
-                        // fold's if it came first, else there.
-                        limits.pull = Some(match fold {
-                            Some(f) => (LimitKind::ForceMaximum, f),
-                            None => (LimitKind::ProjectionEnd, s.clone()),
-                        });
+                    MarchEnd::Crossed(k @ 0..=2, s) => {
+                        // The projection run out or the equator at the mouth
+                        // end the branch: the largest force is the fold's if
+                        // it came first, else there.
+                        let kind = [
+                            LimitKind::BranchEnd,
+                            LimitKind::ProjectionEnd,
+                            LimitKind::EquatorAtMouth,
+                        ][k];
+                        limits.pull = match (fold, k) {
+                            (Some(f), _) => Some((LimitKind::ForceMaximum, f)),
+                            (None, 0) => None,
+                            (None, _) => Some((kind, s.clone())),
+                        };
                         limits.pull_end = Some(s);
                     }
                     _ => limits.pull = fold.map(|f| (LimitKind::ForceMaximum, f)),
@@ -964,7 +1020,7 @@ impl Solver {
                 let unbinding = |s: &Solution, _: &[f64; 3]| {
                     s.shot.x[2] - 0.5 * s.shot.x[0] * s.shot.contact_angle.sin()
                 };
-                let m = self.march(&self.zero, dir, &[&unbinding, &projection], &[]);
+                let m = self.march(&self.zero, dir, &[&unbinding, &projection, &equator], &[]);
                 limits.pull = match m.end {
                     MarchEnd::Crossed(0, s) => {
                         // Polish onto Eq. 21 itself.
@@ -974,7 +1030,8 @@ impl Solver {
                             .unwrap_or(s);
                         Some((LimitKind::Unbinding, u))
                     }
-                    MarchEnd::Crossed(_, s) => Some((LimitKind::ProjectionEnd, s)),
+                    MarchEnd::Crossed(1, s) => Some((LimitKind::ProjectionEnd, s)),
+                    MarchEnd::Crossed(_, s) => Some((LimitKind::EquatorAtMouth, s)),
                     _ => None,
                 };
             }
@@ -1001,24 +1058,27 @@ impl Solver {
         let sd = self.lengthens_when_pulled();
         let end = move |s: &Solution, d: &[f64; 3]| -sd * rate(&s.linearization.extension, d);
         // Where the pushing force itself turns (a soft, wide cell can do
-        // that before D turns) the most negative force is reached.
+        // that before D turns; a thin rod just before it wraps) the most
+        // negative force is reached.
         let turns = |s: &Solution, d: &[f64; 3]| -rate(&s.linearization.force, d);
+        // A cell nearly as wide as the pipette can stiffen without bound:
+        // R falls towards Rp, the tension (Eq. 12) and the force diverge
+        // while the shape tends to a fixed one. The branch is cut where R
+        // is within RIGID of Rp, far beyond any membrane's lysis tension.
+        let rigid = move |s: &Solution, _: &[f64; 3]| s.shot.x[0] - rp * (1.0 + RIGID);
         let kinds = [
             LimitKind::PushLimit,
             LimitKind::IndentationLimit,
             LimitKind::ProjectionEnd,
             LimitKind::BranchEnd,
             LimitKind::BranchEnd,
+            LimitKind::BranchEnd,
         ];
-        match self
-            .march(&self.zero, dir, &[&face, &wrap, &projection, &end, &turns], &[])
-            .end
-        {
+        let stops: [Gauge; 6] = [&face, &wrap, &projection, &end, &turns, &rigid];
+        match self.march(&self.zero, dir, &stops, &[]).end {
             MarchEnd::Crossed(i, s) => Some((kinds[i], s)),
             // The march could go no further: the branch ends there.
-            MarchEnd::Stuck(s) if s.shot.x != self.zero.shot.x => {
-                Some((LimitKind::BranchEnd, s))
-            }
+            MarchEnd::Stuck(s) if s.shot.x != self.zero.shot.x => Some((LimitKind::BranchEnd, s)),
             _ => None,
         }
     }
@@ -1119,37 +1179,60 @@ impl Solver {
         let value = |s: &Solution| g(s, &oriented(s.tangent, dir));
         let (mut lo, mut hi) = ((0.0, a.clone()), (1.0, b.clone()));
         let (mut glo, mut ghi) = (value(a), value(b));
+        // Illinois: an end kept twice in a row has its value halved in the
+        // secant, so the bracket shrinks from both sides.
+        let (mut wlo, mut whi) = (glo, ghi);
+        let mut last_side = 0i8;
         for _ in 0..80 {
             if (hi.0 - lo.0) * length < 1e-13 {
                 break;
             }
-            let secant = lo.0 - glo * (hi.0 - lo.0) / (ghi - glo);
+            let secant = lo.0 - wlo * (hi.0 - lo.0) / (whi - wlo);
             let mid = 0.5 * (lo.0 + hi.0);
             let theta = if secant.is_finite() && (secant - mid).abs() < 0.4 * (hi.0 - lo.0) {
                 secant
             } else {
                 mid
             };
-            let target = Target::Arclength {
-                origin: a.shot.x,
-                direction: u,
-                length: theta * length,
+            let at = |theta: f64| {
+                let target = Target::Arclength {
+                    origin: a.shot.x,
+                    direction: u,
+                    length: theta * length,
+                };
+                let guess: [f64; 3] = std::array::from_fn(|i| a.shot.x[i] + chord[i] * theta);
+                self.problem
+                    .solve(target, guess, self.tol, Some(&lo.1))
+                    .or_else(|_| self.problem.solve(target, guess, self.tol, Some(&hi.1)))
+                    .ok()
             };
-            let guess: [f64; 3] = std::array::from_fn(|i| a.shot.x[i] + chord[i] * theta);
-            let Ok(s) = self.problem.solve(target, guess, self.tol, Some(&lo.1)) else {
+            // A secant step the corrector cannot reach gets a bisection.
+            let Some((theta, s)) = at(theta)
+                .map(|s| (theta, s))
+                .or_else(|| at(mid).map(|s| (mid, s)))
+            else {
                 break;
             };
             let gs = value(&s);
             if gs >= 0.0 {
-                (lo, glo) = ((theta, s), gs);
+                (lo, glo, wlo) = ((theta, s), gs, gs);
+                whi = if last_side == 1 { 0.5 * whi } else { ghi };
+                last_side = 1;
             } else {
-                (hi, ghi) = ((theta, s), gs);
+                (hi, ghi, whi) = ((theta, s), gs, gs);
+                wlo = if last_side == -1 { 0.5 * wlo } else { glo };
+                last_side = -1;
             }
             if gs.abs() < 1e-14 {
                 break;
             }
         }
-        lo.1
+        // The last state inside, unless the one just outside is on the root.
+        if ghi.abs() < 1e-13 && ghi.abs() < glo.abs() {
+            hi.1
+        } else {
+            lo.1
+        }
     }
 
     /// Largest |dD| within which k * dD stays within `rel` of the exact force,
@@ -1418,6 +1501,10 @@ impl Solver {
     }
 }
 
+/// Pushes end where the curvature radius comes within this fraction of the
+/// pipette radius (the tension, Eq. 12, then 1e6 times the aspiration's).
+pub const RIGID: f64 = 1e-6;
+
 /// A quantity along the family, >= 0 inside, for [`Solver::march`]: of a
 /// solution and the unit tangent there, oriented along the march.
 type Gauge<'a> = &'a dyn Fn(&Solution, &[f64; 3]) -> f64;
@@ -1469,7 +1556,7 @@ enum Path {
 /// radius R closes the area law once the volume fixes Lp: a 1-D root,
 /// bracketed and bisected. Exact up to round-off, it starts the shooting
 /// solve of the f = 0 state on the right branch for any geometry.
-fn sphere_guess(problem: &ShapeProblem) -> [f64; 3] {
+fn sphere_guess(problem: &ShapeProblem) -> Option<[f64; 3]> {
     let rp = problem.pipette_radius;
     // The sphere of radius r in this scene: (contact radius, contact angle).
     let contact = |r: f64| -> Option<(f64, f64)> {
@@ -1547,7 +1634,7 @@ fn sphere_guess(problem: &ShapeProblem) -> [f64; 3] {
             }
         }
     }
-    at(best.map(|b| b.0).unwrap_or(1.0))
+    best.map(|b| at(b.0))
 }
 
 fn no_convergence(what: impl Into<String>, e: ShootError) -> ModelError {

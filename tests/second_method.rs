@@ -1,0 +1,335 @@
+//! The ODE shooting (src/model/solver.rs) against the second exact method,
+//! the meridian by quadrature of its first integral (src/model/roulette.rs).
+//! The two share nothing but the problem statement (Eqs. 1-21 and the
+//! reference geometry's A0 and V0), so where they agree to 1e-9 relative
+//! both are right, and where one finds a limit the other must find it too.
+//!
+//! Random scenes of every contact kind, with and without K_A, adhesion and
+//! a transducer in series, at pressures away from the reference one, and
+//! forces from 1e-3 of the limit to 0.999 of it on both sides; a fixed seed,
+//! so CI sees the same 1200 cases every run.
+
+use bfp_force::model::roulette::{Roulette, RouletteState};
+use bfp_force::model::{Cell, Contact, ModelError, ModelScene, SolveOptions, Solver, State};
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngSeed, TestCaseError};
+
+/// Agreement asked for, relative.
+const REL: f64 = 1e-9;
+/// Both methods at this tolerance: well below REL.
+const TOLERANCE: f64 = 1e-12;
+
+#[derive(Clone, Debug)]
+struct Case {
+    scene: ModelScene,
+    pressure: f64,
+    /// +1 pulls, -1 pushes.
+    side: f64,
+    /// Fraction of the way to the limit, log-uniform in [1e-3, 0.999].
+    fraction: f64,
+}
+
+fn log_uniform(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
+    (lo.ln()..=hi.ln()).prop_map(f64::exp)
+}
+
+/// kind 0: glued, 1: free, 2: free with adhesion.
+fn case() -> impl Strategy<Value = Case> {
+    (
+        (
+            0usize..3,
+            log_uniform(1e-6, 1e-5),
+            0.15..0.8f64,
+            0.05..0.6f64,
+        ),
+        (
+            2.0..8.0f64,
+            log_uniform(5.0, 5e3),
+            any::<bool>(),
+            log_uniform(0.6, 1.6),
+        ),
+        (
+            log_uniform(10.0, 1e3),
+            0.0..1.0f64,
+            any::<bool>(),
+            log_uniform(0.1, 10.0),
+        ),
+        (any::<bool>(), log_uniform(1e-3, 0.999)),
+    )
+        .prop_map(
+            |(
+                (kind, r0, rp, rc),
+                (lp, dp, stretch, dp_ratio),
+                (ka, g, series, k_ratio),
+                (pull, fraction),
+            )| {
+                let rp_si = rp * r0;
+                let sigma0 = 0.5 * dp * r0 * rp / (1.0 - rp);
+                let area_modulus = if stretch { ka * sigma0 } else { 0.0 };
+                // Adhesion from a small contact to one nearly as wide as the pipette.
+                let adhesion_energy = if kind == 2 {
+                    2.0 * sigma0 * (1e-4f64.ln() + g * (0.12f64.ln() - 1e-4f64.ln())).exp()
+                } else {
+                    0.0
+                };
+                let contact = if kind == 0 {
+                    Contact::Fixed
+                } else {
+                    Contact::Free
+                };
+                // A spring in series around the cell's own Eq. 29 scale.
+                let k29 = 2.0 * std::f64::consts::PI * sigma0 / 3.0;
+                let series_stiffness = if series { k_ratio * k29 } else { 0.0 };
+                Case {
+                    scene: ModelScene {
+                        cell: Cell {
+                            pipette_radius: rp_si,
+                            cell_radius: r0,
+                            contact_radius: if kind == 0 { rc * r0 } else { 0.0 },
+                            projection_length: rp_si + lp * r0 / rp,
+                        },
+                        contact,
+                        reference_pressure: dp,
+                        area_modulus,
+                        adhesion_energy,
+                        series_stiffness,
+                    },
+                    // A pressure change: only K_A and adhesion feel it beyond a scale.
+                    pressure: dp * dp_ratio,
+                    // A free contact without adhesion cannot pull.
+                    side: if pull && kind != 1 { 1.0 } else { -1.0 },
+                    fraction,
+                }
+            },
+        )
+}
+
+fn rel(a: f64, b: f64, scale: f64) -> f64 {
+    (a - b).abs() / scale
+}
+
+/// Every key of the two states to REL; the force and the lengths that are
+/// differences (deflection, displacement) with a floor of 1e-3 of their
+/// scale (dp R0^2, R0: at f = 0 both are round-off), the contact angle
+/// against 1 rad.
+fn same_state(c: &Case, s: &State, q: &RouletteState, what: &str) -> Result<(), TestCaseError> {
+    let r0 = c.scene.cell.cell_radius;
+    let force_unit = c.pressure * r0 * r0;
+    let keys: [(&str, f64, f64, f64); 13] = [
+        ("force", s.force, q.force, q.force.abs() + 1e-3 * force_unit),
+        (
+            "deflection",
+            s.deflection,
+            q.deflection,
+            q.deflection.abs() + 1e-3 * r0,
+        ),
+        (
+            "displacement",
+            s.displacement,
+            q.displacement,
+            q.displacement.abs() + 1e-3 * r0,
+        ),
+        ("extension", s.extension, q.extension, q.extension.abs()),
+        (
+            "extension_at_zero_force",
+            s.extension_at_zero_force,
+            q.extension_at_zero_force,
+            r0,
+        ),
+        (
+            "curvature_radius",
+            s.curvature_radius,
+            q.curvature_radius,
+            q.curvature_radius,
+        ),
+        (
+            "contour_length",
+            s.contour_length,
+            q.contour_length,
+            q.contour_length,
+        ),
+        (
+            "projection_length",
+            s.projection_length,
+            q.projection_length,
+            q.projection_length,
+        ),
+        ("tension", s.tension, q.tension, q.tension),
+        (
+            "contact_radius",
+            s.contact_radius,
+            q.contact_radius,
+            q.contact_radius.abs() + 1e-6 * r0,
+        ),
+        ("contact_angle", s.contact_angle, q.contact_angle, 1.0),
+        ("area", s.area, q.area, q.area),
+        ("volume", s.volume, q.volume, q.volume),
+    ];
+    for (key, got, want, scale) in keys {
+        let e = rel(got, want, scale);
+        prop_assert!(
+            e <= REL,
+            "{what}: {key} shooting {got:e}, quadrature {want:e}, relative {e:e} ({c:?})"
+        );
+    }
+    Ok(())
+}
+
+/// The two answers to one question: equal states, or both errors.
+fn same_answer(
+    c: &Case,
+    s: Result<State, ModelError>,
+    q: Result<RouletteState, ModelError>,
+    what: &str,
+) -> Result<Option<(State, RouletteState)>, TestCaseError> {
+    match (s, q) {
+        (Ok(s), Ok(q)) => {
+            same_state(c, &s, &q, what)?;
+            Ok(Some((s, q)))
+        }
+        (Err(_), Err(_)) => Ok(None),
+        (Ok(s), Err(e)) => Err(TestCaseError::fail(format!(
+            "{what}: shooting f = {:e} dD = {:e}, quadrature: {e} ({c:?})",
+            s.force, s.deflection
+        ))),
+        (Err(e), Ok(q)) => Err(TestCaseError::fail(format!(
+            "{what}: quadrature f = {:e} dD = {:e}, shooting: {e} ({c:?})",
+            q.force, q.deflection
+        ))),
+    }
+}
+
+fn check(c: Case) -> Result<(), TestCaseError> {
+    let shooting = Solver::new(
+        &c.scene,
+        c.pressure,
+        SolveOptions {
+            tolerance: TOLERANCE,
+        },
+    );
+    let quadrature = Roulette::with_tolerance(&c.scene, c.pressure, TOLERANCE);
+    let (shooting, quadrature) = match (shooting, quadrature) {
+        (Ok(s), Ok(q)) => (s, q),
+        // Both refuse the scene (K_A below the tension, no projection left).
+        (Err(_), Err(_)) => return Err(TestCaseError::reject("no f = 0 state")),
+        (Ok(_), Err(e)) => {
+            return Err(TestCaseError::fail(format!(
+                "the quadrature refuses a scene the shooting takes: {e} ({c:?})"
+            )))
+        }
+        (Err(e), Ok(_)) => {
+            return Err(TestCaseError::fail(format!(
+                "the shooting refuses a scene the quadrature takes: {e} ({c:?})"
+            )))
+        }
+    };
+    same_state(
+        &c,
+        &shooting.zero_force(),
+        &quadrature.zero_force(),
+        "f = 0",
+    )?;
+
+    // The limit on this side, found by both.
+    let (limit_s, limit_q) = if c.side > 0.0 {
+        (
+            shooting.force_limit().map(|l| l.state),
+            quadrature.pull_limit().map(|l| l.1),
+        )
+    } else {
+        (
+            shooting.push_limit().map(|l| l.state),
+            quadrature.push_limit(),
+        )
+    };
+    let limit = match (&limit_s, &limit_q) {
+        (Some(s), Some(q)) => {
+            let e = rel(s.force, q.force, q.force.abs());
+            prop_assert!(
+                e <= 1e-7,
+                "limit force: shooting {:e}, quadrature {:e}, relative {e:e} ({c:?})",
+                s.force,
+                q.force
+            );
+            q.force
+        }
+        (None, None) => return Err(TestCaseError::reject("no limit on this side")),
+        (s, q) => {
+            return Err(TestCaseError::fail(format!(
+                "limit on side {}: shooting {:?}, quadrature {:?} ({c:?})",
+                c.side,
+                s.as_ref().map(|s| s.force),
+                q.as_ref().map(|q| q.force)
+            )))
+        }
+    };
+
+    // A force on the way there, forward and back.
+    let f = c.fraction * limit;
+    let answer = same_answer(
+        &c,
+        shooting.solve_force(f),
+        quadrature.solve_force(f),
+        &format!("force {f:e}"),
+    )?;
+    let Some((_, q)) = answer else {
+        return Ok(());
+    };
+    // The inverse: the force for that displacement. D is known to about
+    // 1e-11 R0 in both methods, so a state found from D carries that error
+    // times the local stiffness (df/dD) on top of REL; every key of the
+    // forward solve above met REL without it.
+    let x = q.displacement;
+    let what = format!("displacement {x:e}");
+    match (
+        shooting.solve_displacement(x, None),
+        quadrature.solve_displacement(x),
+    ) {
+        (Ok(s), Ok(qi)) => {
+            let r0 = c.scene.cell.cell_radius;
+            let allowed = REL * qi.force.abs() + qi.stiffness.abs() * 1e-11 * r0;
+            prop_assert!(
+                (s.force - qi.force).abs() <= allowed,
+                "{what}: force shooting {:e}, quadrature {:e}, allowed {allowed:e} ({c:?})",
+                s.force,
+                qi.force
+            );
+            prop_assert!(
+                (s.force - f).abs() <= allowed + REL * f.abs(),
+                "{what}: the inverse gives {:e} back for {f:e} ({c:?})",
+                s.force
+            );
+        }
+        (Err(e), _) => {
+            return Err(TestCaseError::fail(format!(
+                "{what}: the shooting has no inverse of its own forward state: {e} ({c:?})"
+            )))
+        }
+        (Ok(_), Err(e)) => {
+            return Err(TestCaseError::fail(format!(
+                "{what}: the quadrature has no inverse of its own forward state: {e} ({c:?})"
+            )))
+        }
+    }
+    Ok(())
+}
+
+fn config(cases: u32, seed: u64) -> Config {
+    Config {
+        cases,
+        rng_seed: RngSeed::Fixed(seed),
+        failure_persistence: None,
+        max_shrink_iters: 64,
+        max_global_rejects: 4 * cases,
+        ..Config::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(config(1200, 20261215))]
+
+    #[test]
+    fn shooting_agrees_with_the_quadrature(c in case()) {
+        check(c)?;
+    }
+}
