@@ -240,6 +240,52 @@ fn solve_deflection_json_has_exactly_the_documented_keys() {
     assert!(close(num(&d, "force"), 5e-11, 1e-7), "{d}");
 }
 
+/// `--tier` (and the params file's `tier`) choose who answers a measured
+/// deflection, and every answer names its tier and carries its bound: the
+/// linear spring's is large, the table's small, the exact solve's smallest.
+#[test]
+fn solve_tier_is_the_one_asked_for() {
+    let dir = temp_dir("tier");
+    let linear_file = params_file(
+        &dir,
+        "linear.yaml",
+        "n",
+        &with(EXAMPLE, &[("tier", "linear")]),
+    );
+    let exact = json(&[
+        "solve",
+        "--deflection",
+        "4.37e-7",
+        "--tier",
+        "exact",
+        "--json",
+    ]);
+    let mut bounds = Vec::new();
+    for (args, tier) in [
+        (vec!["--tier", "linear"], "linear"),
+        (vec!["--params", p(&linear_file)], "linear"),
+        (vec!["--tier", "table"], "table"),
+        (vec!["--tier", "exact"], "exact"),
+    ] {
+        let mut all = vec!["solve", "--deflection", "4.37e-7", "--json"];
+        all.extend(args);
+        let v = json(&all);
+        assert_eq!(v["tier"], tier, "{all:?}: {v}");
+        let err = (num(&v, "force") - num(&exact, "force")).abs();
+        assert!(
+            err <= num(&v, "force_error") + num(&exact, "force_error"),
+            "{v}"
+        );
+        assert!(
+            (num(&v, "error_bound") - num(&v, "force_error") / num(&v, "force").abs()).abs()
+                < 1e-12,
+            "error_bound is force_error relative to the force: {v}"
+        );
+        bounds.push(num(&v, "force_error"));
+    }
+    assert!(bounds[0] > bounds[2] && bounds[2] > bounds[3], "{bounds:?}");
+}
+
 #[test]
 fn solve_with_series_stiffness_reports_displacement_and_deflection() {
     let dir = temp_dir("series");

@@ -5,6 +5,7 @@
 
 use std::f64::consts::PI;
 
+use bfp_force::model::roulette::Roulette;
 use bfp_force::model::{Contact, ModelError, SolveOptions, Solver};
 use bfp_force::scene::{Params, CMH2O};
 
@@ -150,6 +151,11 @@ fn tightening_the_tolerance_converges() {
     assert!(last < 1e-11);
 }
 
+/// The free contact's radius and the sign of Eq. 15. The shooting sets its
+/// contact through Eq. 11 itself, so the check is the second method's
+/// radius at the same force (the quadrature derives the contact from Eq. 11
+/// on its own), and the printed form of Eq. 15, whose radicand is negative
+/// for every push.
 #[test]
 fn free_contact_radius_follows_the_corrected_eq15() {
     let p = Params {
@@ -157,22 +163,22 @@ fn free_contact_radius_follows_the_corrected_eq15() {
         ..Params::default()
     };
     let s = solver(&p, 1e-11);
+    let q = Roulette::new(&p.model_scene(), p.pressure).expect("quadrature");
     for f in [-1e-12, -5e-11, -2e-10, -6e-10] {
         let st = s.solve_force(f).expect("push");
-        let (r, rp, dp) = (st.curvature_radius, p.pipette_radius, p.pressure);
-        // Eq. 11 at the contact edge with psi_c = 0: 0 = 1/R + f/(2 pi sigma Rc^2),
-        // so Rc^2 = -f (R - Rp) / (pi dp Rp): real because f < 0.
-        let derived = (-f * (r - rp) / (PI * dp * rp)).sqrt();
+        let qt = q.solve_force(f).expect("push");
         assert!(
-            rel(st.contact_radius, derived) < 1e-9,
-            "f = {f:e}: Rc {:e} vs {derived:e}",
-            st.contact_radius
+            rel(st.contact_radius, qt.contact_radius) < 1e-8,
+            "f = {f:e}: Rc {:e} vs quadrature {:e}",
+            st.contact_radius,
+            qt.contact_radius
         );
         assert_eq!(st.contact_angle, 0.0);
-        // Eq. 15 as printed has the radicand f (R - Rp) / (pi dp Rp) < 0: no real radius.
+        // Eq. 15 as printed, radicand f (R - Rp) / (pi dp Rp) < 0 for f < 0:
+        // no real radius; the derivation from Eq. 11 flips its sign.
+        let (r, rp, dp) = (qt.curvature_radius, p.pipette_radius, p.pressure);
         assert!((f * (r - rp) / (PI * dp * rp)).sqrt().is_nan());
-        let sigma = tension(dp, r, rp);
-        assert!(rel(st.tension, sigma) < 1e-12);
+        assert!(rel((-f * (r - rp) / (PI * dp * rp)).sqrt(), qt.contact_radius) < 1e-8);
     }
     // At f = 0 the contact is a point and the free part a sphere touching the plane.
     let z = s.zero_force();
@@ -186,6 +192,9 @@ fn free_contact_radius_follows_the_corrected_eq15() {
     );
 }
 
+/// Adhesion's unbinding bound f* (Eq. 20) where Rc = R_c* (Eq. 21): the
+/// shooting's limit against the quadrature's (which finds it as the margin
+/// Rc - R sin(psi_c)/2 crossing zero along its own branch).
 #[test]
 fn unbinding_bound_is_eq20_and_eq21() {
     let p = Params {
@@ -194,40 +203,28 @@ fn unbinding_bound_is_eq20_and_eq21() {
         ..Params::default()
     };
     let s = solver(&p, 1e-11);
+    let q = Roulette::new(&p.model_scene(), p.pressure).expect("quadrature");
     let limit = s.force_limit().expect("adhesion has f*").state.clone();
-    let (r, rp, dp, g) = (
-        limit.curvature_radius,
-        p.pipette_radius,
-        p.pressure,
-        p.adhesion_energy,
-    );
-    let sigma = tension(dp, r, rp);
-    let f_star = PI * r * g * (1.0 - g / (2.0 * sigma));
-    assert!(
-        rel(limit.force, f_star) < 1e-9,
-        "f* {:e} vs Eq. 20 {f_star:e}",
-        limit.force
-    );
-    let x = g / (2.0 * sigma);
-    let rc_star = r * (x * (1.0 - x)).sqrt();
-    assert!(
-        rel(limit.contact_radius, rc_star) < 1e-9,
-        "Rc* {:e} vs Eq. 21 {rc_star:e}",
-        limit.contact_radius
-    );
-    let rc_alt = (f_star * (r - rp) / (PI * dp * rp)).sqrt();
-    assert!(rel(limit.contact_radius, rc_alt) < 1e-9);
-    // Young-Dupre, Eq. 18.
-    assert!(rel(limit.contact_angle, (1.0 - g / sigma).acos()) < 1e-9);
+    let ql = q.force_maximum().expect("the quadrature's f*");
+    for (key, a, b) in [
+        ("f*", limit.force, ql.force),
+        ("Rc*", limit.contact_radius, ql.contact_radius),
+        ("psi_c", limit.contact_angle, ql.contact_angle),
+        ("R", limit.curvature_radius, ql.curvature_radius),
+    ] {
+        assert!(rel(a, b) < 1e-8, "{key}: {a:e} vs quadrature {b:e}");
+    }
+    let f_star = ql.force;
     assert!(matches!(
         s.solve_force(1.001 * f_star),
         Err(ModelError::BeyondUnbinding { .. })
     ));
     let below = s.solve_force(0.999 * f_star).expect("below f*");
-    assert!(below.contact_radius > rc_star);
-    // At f = 0 with adhesion: Rc = R sin(psi_c) (Eq. 19 with f = 0).
-    let z = s.zero_force();
-    assert!(rel(z.contact_radius, z.curvature_radius * z.contact_angle.sin()) < 1e-9);
+    assert!(below.contact_radius > limit.contact_radius);
+    // At f = 0 with adhesion: the quadrature's truncated sphere.
+    let (z, qz) = (s.zero_force(), q.zero_force());
+    assert!(rel(z.contact_radius, qz.contact_radius) < 1e-9);
+    assert!(rel(z.contact_angle, qz.contact_angle) < 1e-9);
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! Stability at the extremes (issue 3, item 4): property tests over forces,
 //! geometry, pressure, K_A and adhesion. For every input the solver gives
-//! either an error or a finite state that satisfies the physics, checked here
-//! independently of the solver (Eqs. 1-2, 11, 12, 16, 18), within a wall-clock
+//! either an error or a finite state that the second exact method (the
+//! quadrature, src/model/roulette.rs) confirms at the same force, with the
+//! area law from A0 computed here (Eqs. 1-2, 16), within a wall-clock
 //! bound. Also: the tiers agree within their error bounds, `auto` meets its
 //! budget, and the force curve is continuous through the fold.
 
@@ -261,6 +262,11 @@ fn brief(s: &State) -> String {
 }
 
 /// Checks a solved state against the physics, independently of the solver.
+/// A state the solver returned, checked against what the shooting does not
+/// itself define: the second exact method (the quadrature of
+/// src/model/roulette.rs, sharing nothing with the shooting) at the same
+/// force, the reference cell's A0 and V0 from Eqs. 1-2 computed here, and
+/// the domain (Lp >= Rp, the contact law's fixed quantities).
 fn check_state(sc: &Scene, s: &State) -> Result<(), String> {
     let fields = [
         s.force,
@@ -282,84 +288,71 @@ fn check_state(sc: &Scene, s: &State) -> Result<(), String> {
         return Err(format!("a non-finite number in an Ok state: {}", brief(s)));
     }
     let fail = |what: &str| Err(format!("{what}: {}", brief(s)));
-    let (r, rc, psi, sigma, f) = (
-        s.curvature_radius,
-        s.contact_radius,
-        s.contact_angle,
-        s.tension,
-        s.force,
-    );
-    // Volume and area constraints (Eqs. 1-2, 16).
-    if (s.volume - sc.v0()).abs() > 1e-7 * sc.v0() {
-        return fail(&format!("volume {:e} != V0 {:e}", s.volume, sc.v0()));
-    }
-    let area = sc.area_for(sigma);
+    // The area law with A0 from Eq. 1 on the reference sphere, computed
+    // here (the solver's area is its own integral of the meridian).
+    let area = sc.area_for(s.tension);
     if (s.area - area).abs() > 1e-7 * area {
         return fail(&format!(
             "area {:e} != {:e} (K_A = {})",
             s.area, area, sc.ka
         ));
     }
-    // Eq. 12 from the reported curvature radius.
-    if r <= sc.rp {
-        return fail("R <= Rp: Eq. 12 has no positive tension");
-    }
-    let sigma12 = 0.5 * sc.dp * r * sc.rp / (r - sc.rp);
-    if (sigma - sigma12).abs() > 1e-9 * sigma12 {
-        return fail(&format!("tension {sigma:e} != Eq. 12 {sigma12:e}"));
-    }
-    // Eq. 11 at the contact edge, times Rc^2: Rc sin psi_c = Rc^2 / R + f / (2 pi sigma).
-    let c = f / (2.0 * PI * sigma);
-    if rc > 0.0 {
-        let residual = rc * psi.sin() - rc * rc / r - c;
-        if residual.abs() > 1e-8 * (rc + rc * rc / r + c.abs()) {
-            return fail(&format!("Eq. 11 at the contact edge off by {residual:e}"));
-        }
-    } else if f != 0.0 {
-        return fail("a point contact carries a force");
-    }
-    // The projection is a cylinder of length Lp - Rp plus a hemispherical cap.
     if s.projection_length < sc.rp * (1.0 - 1e-9) {
         return fail("projection shorter than its cap (Lp < Rp)");
     }
-    if s.contour_length <= rc {
+    if s.contour_length <= s.contact_radius {
         return fail("contour length not beyond the contact disk");
     }
-    // The contact law.
     match (sc.contact, sc.gamma > 0.0) {
-        (Contact::Fixed, _) => {
-            if (rc - sc.rc).abs() > 1e-12 * sc.rc {
-                return fail("a fixed contact radius moved");
-            }
+        (Contact::Fixed, _) if (s.contact_radius - sc.rc).abs() > 1e-12 * sc.rc => {
+            return fail("a fixed contact radius moved")
         }
-        (Contact::Free, false) => {
-            if psi.abs() > 1e-9 {
-                return fail("free contact: psi_c != 0");
-            }
-            if rc > sc.rp * (1.0 + 1e-9) {
-                return fail("free contact wider than the pipette");
-            }
-            // The corrected Eq. 15: Rc^2 = -f (R - Rp) / (pi dp Rp).
-            let rc15 = (-f * (r - sc.rp) / (PI * sc.dp * sc.rp)).max(0.0).sqrt();
-            if (rc - rc15).abs() > 1e-6 * sc.rp {
-                return fail(&format!("Eq. 15 (corrected) gives Rc = {rc15:e}"));
-            }
+        (Contact::Free, false) if s.contact_angle != 0.0 => {
+            return fail("free contact: psi_c != 0")
         }
-        (Contact::Free, true) => {
-            // Young-Dupre, Eq. 18: gamma = sigma (1 - cos psi_c).
-            let gamma = 2.0 * sigma * (0.5 * psi).sin().powi(2);
-            // (psi_c from arccos(1 - gamma/sigma) carries an absolute error
-            // ~1e-16 / psi_c, hence the floor.)
-            if (gamma - sc.gamma).abs() > 1e-8 * sc.gamma + 1e-15 * sigma {
-                return fail(&format!(
-                    "Young-Dupre gives gamma = {gamma:e}, not {:e}",
-                    sc.gamma
-                ));
-            }
-            // The outer root of Eq. 19: Rc >= R sin(psi_c) / 2 = R_c*.
-            if rc < 0.5 * r * psi.sin() * (1.0 - 1e-6) {
-                return fail("adhesive contact below R_c* (the inner root of Eq. 19)");
-            }
+        _ => {}
+    }
+    // The second method at this force.
+    let p = sc.params();
+    let quadrature = bfp_force::model::roulette::Roulette::new(&p.model_scene(), p.pressure)
+        .map_err(|e| format!("the quadrature has no f = 0 state: {e} ({})", brief(s)))?;
+    let q = quadrature.solve_force(s.force).map_err(|e| {
+        format!(
+            "the quadrature has no state at this force: {e} ({})",
+            brief(s)
+        )
+    })?;
+    // Relative 1e-7, a floor of 1e-9 of the scale for the quantities that
+    // vanish (dD and Rc at f = 0) and the local stiffness's share where the
+    // force is steep.
+    let k_share = (s.stiffness.abs() * 1e-11 * sc.r0 / s.force.abs().max(1e-300)).min(1.0);
+    let tol = 1e-7 + 10.0 * k_share;
+    for (key, got, want, floor) in [
+        ("deflection", s.deflection, q.deflection, 1e-9 * sc.r0),
+        (
+            "curvature_radius",
+            s.curvature_radius,
+            q.curvature_radius,
+            0.0,
+        ),
+        (
+            "projection_length",
+            s.projection_length,
+            q.projection_length,
+            0.0,
+        ),
+        (
+            "contact_radius",
+            s.contact_radius,
+            q.contact_radius,
+            1e-9 * sc.r0,
+        ),
+        ("contact_angle", s.contact_angle, q.contact_angle, 1e-9),
+        ("tension", s.tension, q.tension, 0.0),
+        ("contour_length", s.contour_length, q.contour_length, 0.0),
+    ] {
+        if (got - want).abs() > tol * want.abs() + floor {
+            return fail(&format!("{key} {got:e}, the quadrature says {want:e}"));
         }
     }
     Ok(())

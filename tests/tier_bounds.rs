@@ -28,18 +28,33 @@ fn log_uniform(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
 fn case() -> impl Strategy<Value = Case> {
     (
         (0usize..3, 0.3..0.55f64, 0.15..0.45f64, 3.0..6.0f64),
-        (log_uniform(50.0, 2e3), any::<bool>(), log_uniform(20.0, 1e3), any::<bool>()),
+        (
+            log_uniform(50.0, 2e3),
+            any::<bool>(),
+            log_uniform(20.0, 1e3),
+            any::<bool>(),
+        ),
         (log_uniform(1e-3, 0.06), log_uniform(0.3, 5.0), 0usize..4),
         prop::collection::vec(log_uniform(0.7, 1.4), 1..3),
         prop::collection::vec(-0.97..0.97f64, 8),
     )
         .prop_map(
-            |((kind, rp, rc, lp), (dp, stretch, ka, series), (g, k_ratio, tier), moves, samples)| {
+            |(
+                (kind, rp, rc, lp),
+                (dp, stretch, ka, series),
+                (g, k_ratio, tier),
+                moves,
+                samples,
+            )| {
                 let r0 = 3e-6;
                 let sigma0 = 0.5 * dp * r0 * rp / (1.0 - rp);
                 let k29 = 2.0 * std::f64::consts::PI * sigma0 / 3.0;
                 let params = Params {
-                    contact: if kind == 0 { Contact::Fixed } else { Contact::Free },
+                    contact: if kind == 0 {
+                        Contact::Fixed
+                    } else {
+                        Contact::Free
+                    },
                     pipette_radius: rp * r0,
                     cell_radius: r0,
                     contact_radius: rc * r0,
@@ -65,8 +80,10 @@ fn case() -> impl Strategy<Value = Case> {
 /// holds each valid estimate to its bound against the quadrature there.
 fn check_at(c: &Case, e: &mut Estimator) -> Result<usize, TestCaseError> {
     let pressure = e.pressure();
-    let truth = Roulette::with_tolerance(&e.params().model_scene(), pressure, 1e-12)
-        .map_err(|err| TestCaseError::fail(format!("quadrature at {pressure} Pa: {err} ({c:?})")))?;
+    let truth =
+        Roulette::with_tolerance(&e.params().model_scene(), pressure, 1e-12).map_err(|err| {
+            TestCaseError::fail(format!("quadrature at {pressure} Pa: {err} ({c:?})"))
+        })?;
     let (lo, hi) = displacement_domain(e.solver());
     let mut checked = 0;
     // Walk out from 0 on each side, as an experiment does.
@@ -162,7 +179,10 @@ proptest! {
 #[test]
 fn adhesion_table_after_a_pressure_change() {
     let params = Params::load(
-        std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/launch_config/adhesion.yaml")),
+        std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/launch_config/adhesion.yaml"
+        )),
         bfp_force::scene::Reader::Cli,
     )
     .expect("adhesion.yaml");
