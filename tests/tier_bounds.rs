@@ -160,7 +160,7 @@ fn check(c: Case) -> Result<(), TestCaseError> {
 proptest! {
     #![proptest_config(Config {
         cases: 96,
-        rng_seed: RngSeed::Fixed(8_2026_12_15),
+        rng_seed: RngSeed::Fixed(20261208),
         failure_persistence: None,
         max_shrink_iters: 32,
         ..Config::default()
