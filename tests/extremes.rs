@@ -93,14 +93,6 @@ impl Scene {
         PI * self.rc * self.rc + 2.0 * PI * self.r0 * (a + b) + 2.0 * PI * self.rp * self.lp0
     }
 
-    /// V0 from Eq. 2 on the reference sphere.
-    fn v0(&self) -> f64 {
-        let (a, b) = self.zone();
-        let r0 = self.r0;
-        PI * (r0 * r0 * (a + b) - (a.powi(3) + b.powi(3)) / 3.0) + PI * self.rp * self.rp * self.lp0
-            - PI * self.rp.powi(3) / 3.0
-    }
-
     fn zone(&self) -> (f64, f64) {
         (
             (self.r0 * self.r0 - self.rc * self.rc).sqrt(),
