@@ -109,12 +109,14 @@ impl Estimate {
 }
 
 /// Error of the exact solve per unit of integrator tolerance: relative to
-/// the force, and an absolute floor in units of k_eq29 R0 (the deflection
-/// D - D0 is a difference of two solved extensions). Measured by `bfp bench`
-/// against solves at a 100 times tighter tolerance (largest error/bound
-/// seen: 0.09 at the default tolerance 1e-10, 0.04 at 1e-8).
-const EXACT_RELATIVE_ERROR_PER_TOL: f64 = 100.0;
-const EXACT_FLOOR_PER_TOL: f64 = 10.0;
+/// the force, and the deflection's own resolution in units of R0 (D - D0 is
+/// a difference of two solved extensions), which the local stiffness turns
+/// into a force error. Measured against solves at a 100 times tighter
+/// tolerance (`bfp bench`) and against the quadrature at the extremes
+/// (tests/extremes.rs: up to 1.6 tol R0 on a near-point adhesive contact
+/// under a tension of 3 N/m).
+pub const EXACT_RELATIVE_ERROR_PER_TOL: f64 = 100.0;
+pub const EXACT_FLOOR_PER_TOL: f64 = 100.0;
 
 /// The exact tier's bound on |force - exact force| (N) at a state of force
 /// `force` and local stiffness df/dD `stiffness`: relative to the force,

@@ -314,13 +314,13 @@ fn check_state(sc: &Scene, s: &State) -> Result<(), String> {
             brief(s)
         )
     })?;
-    // Relative 1e-7, a floor of 1e-9 of the scale for the quantities that
-    // vanish (dD and Rc at f = 0) and the local stiffness's share where the
-    // force is steep.
-    let k_share = (s.stiffness.abs() * 1e-11 * sc.r0 / s.force.abs().max(1e-300)).min(1.0);
-    let tol = 1e-7 + 10.0 * k_share;
+    // Relative 1e-7; the deflection to the exact tier's own resolution
+    // (EXACT_FLOOR_PER_TOL tol R0, the floor of its bound), the contact
+    // radius (which vanishes at f = 0) to 1e-9 R0.
+    let resolution = bfp_force::tiers::EXACT_FLOOR_PER_TOL * SolveOptions::default().tolerance;
+    let tol = 1e-7;
     for (key, got, want, floor) in [
-        ("deflection", s.deflection, q.deflection, 1e-9 * sc.r0),
+        ("deflection", s.deflection, q.deflection, resolution * sc.r0),
         (
             "curvature_radius",
             s.curvature_radius,
