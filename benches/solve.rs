@@ -1,10 +1,12 @@
-//! Criterion benchmarks of one exact solve (cold and warm start) and of the
-//! cheaper tiers, on the paper's example cell. `cargo bench --bench solve`.
+//! Criterion benchmarks of one exact solve (cold and warm start), of the
+//! second exact method (the quadrature) and of the cheaper tiers, on the
+//! paper's example cell. `cargo bench --bench solve`.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
+use bfp_force::model::roulette::Roulette;
 use bfp_force::model::{SolveOptions, Solver};
 use bfp_force::scene::{Params, Tier};
 use bfp_force::tiers::Estimator;
@@ -42,6 +44,21 @@ fn exact_solves(c: &mut Criterion) {
     });
 }
 
+/// The second exact method, beside the shooting: the same questions.
+fn quadrature_solves(c: &mut Criterion) {
+    let p = Params::default();
+    let q = Roulette::new(&p.model_scene(), p.pressure).expect("scene");
+    c.bench_function("quadrature: force 250 pN from f = 0", |b| {
+        b.iter(|| q.solve_force(black_box(2.5e-10)).expect("solve"))
+    });
+    c.bench_function("quadrature: deflection 437 nm from f = 0", |b| {
+        b.iter(|| q.solve_deflection(black_box(437e-9)).expect("solve"))
+    });
+    c.bench_function("quadrature scene setup: f = 0 sphere", |b| {
+        b.iter(|| Roulette::new(&p.model_scene(), black_box(p.pressure)).expect("scene"))
+    });
+}
+
 fn tiers(c: &mut Criterion) {
     let mut e = Estimator::new(&Params::default()).expect("estimator");
     for tier in [Tier::Linear, Tier::Table, Tier::Auto] {
@@ -60,6 +77,6 @@ criterion_group! {
     // Criterion's own plots need a system font plotters cannot find here;
     // the numbers are what matters.
     config = Criterion::default().without_plots();
-    targets = exact_solves, tiers
+    targets = exact_solves, quadrature_solves, tiers
 }
 criterion_main!(benches);

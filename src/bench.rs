@@ -2,7 +2,8 @@
 //! exact force, measured on each scene's deflection range.
 //!
 //! The reference is the exact solve at a tolerance 100 times tighter than the
-//! exact tier's default, so the exact tier's own error shows too. Times are
+//! exact tier's default, so the exact tier's own error shows too; the second
+//! exact method (the quadrature) is measured against the same reference. Times are
 //! medians over repeated sweeps, the samples of a sweep in order (a ramp, as
 //! a piezo delivers them), so the exact tier runs warm as in the node.
 
@@ -11,6 +12,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::model::roulette::Roulette;
 use crate::model::{ModelError, SolveOptions, Solver};
 use crate::scene::{Params, Tier};
 use crate::tiers::{Estimator, TableOptions};
@@ -229,6 +231,45 @@ pub fn run(
                 median_rel_error: median(&mut errors),
                 build_us,
                 max_error_over_bound: over_bound,
+            };
+            progress(&row);
+            rows.push(row);
+        }
+        // The second exact method beside the tiers: the quadrature of the
+        // meridian's first integral, each sample solved from the f = 0
+        // sphere (it keeps no state between samples).
+        for tolerance in [1e-10, 1e-12] {
+            let started = Instant::now();
+            let q = Roulette::with_tolerance(
+                &scene.params.model_scene(),
+                scene.params.pressure,
+                tolerance,
+            )?;
+            let build_us = started.elapsed().as_secs_f64() * 1e6;
+            let mut errors = Vec::with_capacity(reference.len());
+            for (&x, &f_ref) in scene.displacements.iter().zip(&reference) {
+                errors.push(match q.solve_displacement(x) {
+                    Ok(s) => (s.force - f_ref).abs() / f_ref.abs(),
+                    Err(_) => f64::INFINITY,
+                });
+            }
+            let mut times = Vec::with_capacity(3);
+            for _ in 0..3 {
+                let t = Instant::now();
+                for &x in &scene.displacements {
+                    let _ = black_box(q.solve_displacement(black_box(x)));
+                }
+                times.push(t.elapsed().as_secs_f64() * 1e9 / scene.displacements.len() as f64);
+            }
+            let row = BenchRow {
+                scene: scene.name.clone(),
+                tier: "quadrature".into(),
+                setting: format!("tolerance {tolerance:.0e}"),
+                ns_per_sample: median(&mut times),
+                max_rel_error: errors.iter().copied().fold(0.0, f64::max),
+                median_rel_error: median(&mut errors),
+                build_us,
+                max_error_over_bound: f64::NAN,
             };
             progress(&row);
             rows.push(row);

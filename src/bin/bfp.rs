@@ -294,7 +294,7 @@ fn run(cli: Cli) -> Result<()> {
 
 fn print_bench(rows: &[BenchRow]) {
     println!(
-        "| {:<20} | {:<6} | {:<26} | {:>12} | {:>13} | {:>13} | {:>10} | {:>11} |",
+        "| {:<20} | {:<10} | {:<26} | {:>12} | {:>13} | {:>13} | {:>10} | {:>11} |",
         "scene",
         "tier",
         "setting",
@@ -305,12 +305,18 @@ fn print_bench(rows: &[BenchRow]) {
         "err/bound"
     );
     println!(
-        "|{:-<22}|{:-<8}|{:-<28}|{:->14}|{:->15}|{:->15}|{:->12}|{:->13}|",
+        "|{:-<22}|{:-<12}|{:-<28}|{:->14}|{:->15}|{:->15}|{:->12}|{:->13}|",
         "", "", "", "", "", "", "", ""
     );
     for r in rows {
+        // The quadrature carries no bound of its own: it is the check.
+        let over = if r.max_error_over_bound.is_nan() {
+            "-".to_string()
+        } else {
+            format!("{:.3}", r.max_error_over_bound)
+        };
         println!(
-            "| {:<20} | {:<6} | {:<26} | {:>12.1} | {:>13.2e} | {:>13.2e} | {:>10.2} | {:>11.3} |",
+            "| {:<20} | {:<10} | {:<26} | {:>12.1} | {:>13.2e} | {:>13.2e} | {:>10.2} | {:>11} |",
             r.scene,
             r.tier,
             r.setting,
@@ -318,7 +324,7 @@ fn print_bench(rows: &[BenchRow]) {
             r.max_rel_error,
             r.median_rel_error,
             r.build_us / 1e3,
-            r.max_error_over_bound
+            over
         );
     }
 }
