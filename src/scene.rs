@@ -113,7 +113,8 @@ pub const PARAMS: &[ParamSpec] = &[
     spec_d("piezo_zero", "piezo position at zero deflection (m)"),
     spec_d("piezo_sign", "+1 or -1: the piezo direction that lengthens the cell"),
     spec_d("pressure_offset", "subtracted from FluidPressure.fluid_pressure to give the suction (Pa)"),
-    spec_d("pressure_tolerance", "relative pressure change that triggers a stiffness recompute"),
+    spec_d("pressure_tolerance", "relative pressure change that republishes the stiffness (the model follows every pressure)"),
+    spec_d("pressure_time_constant", "time constant (s) of a first-order low-pass on the measured suction; 0 = off"),
     spec_s("record", "MCAP file the node records to; empty = no recording"),
 ];
 
@@ -178,6 +179,8 @@ pub struct Params {
     pub piezo_sign: f64,
     pub pressure_offset: f64,
     pub pressure_tolerance: f64,
+    /// s; 0 = the measured suction as it comes.
+    pub pressure_time_constant: f64,
     pub record: String,
 }
 
@@ -203,6 +206,7 @@ impl Default for Params {
             piezo_sign: 1.0,
             pressure_offset: 0.0,
             pressure_tolerance: 1.0e-3,
+            pressure_time_constant: 0.0,
             record: String::new(),
         }
     }
@@ -346,6 +350,7 @@ impl Params {
             "piezo_sign" => D(self.piezo_sign),
             "pressure_offset" => D(self.pressure_offset),
             "pressure_tolerance" => D(self.pressure_tolerance),
+            "pressure_time_constant" => D(self.pressure_time_constant),
             "record" => S(self.record.clone()),
             _ => return Err(ParamError::Unknown(name.to_string())),
         })
@@ -402,6 +407,7 @@ impl Params {
                     "piezo_sign" => &mut self.piezo_sign,
                     "pressure_offset" => &mut self.pressure_offset,
                     "pressure_tolerance" => &mut self.pressure_tolerance,
+                    "pressure_time_constant" => &mut self.pressure_time_constant,
                     _ => unreachable!("every double parameter has a slot"),
                 };
                 *slot = x;
@@ -471,6 +477,7 @@ impl Params {
         non_negative("pressure_offset", self.pressure_offset.abs())?;
         positive("error_budget", self.error_budget)?;
         non_negative("pressure_tolerance", self.pressure_tolerance)?;
+        non_negative("pressure_time_constant", self.pressure_time_constant)?;
         if !self.piezo_zero.is_finite() {
             return Err(ParamError::invalid(
                 "piezo_zero",

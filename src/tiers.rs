@@ -156,7 +156,11 @@ pub fn displacement_domain(solver: &Solver) -> (f64, f64) {
 /// other outputs alongside, at the pressure it was built at.
 #[derive(Clone, Debug)]
 pub struct Table {
+    /// The scene and pressure (Pa) it was built for.
+    scene: crate::model::ModelScene,
     pressure: f64,
+    /// R0 (m), the scale of its floors.
+    length: f64,
     deflection: Vec<f64>,
     force: Vec<f64>,
     stiffness: Vec<f64>,
@@ -387,7 +391,9 @@ impl Table {
             .collect();
         let col = |f: fn(&State) -> f64| nodes.iter().map(|n| f(&n.state)).collect::<Vec<f64>>();
         let mut table = Table {
+            scene: *solver.scene(),
             pressure: solver.pressure(),
+            length: solver.scene().cell.cell_radius,
             deflection: col(|s| s.deflection),
             force: col(|s| s.force),
             stiffness: col(|s| s.stiffness),
@@ -585,21 +591,233 @@ pub struct TableValue {
     pub error_bound: f64,
 }
 
+/// A table build for one pressure, to run anywhere (it is `Send`): the node
+/// runs these on a thread of its own, so that a pressure change never waits
+/// for a table.
+#[derive(Clone, Debug)]
+pub struct TableJob {
+    scene: crate::model::ModelScene,
+    pressure: f64,
+    table_options: TableOptions,
+    solve_options: SolveOptions,
+}
+
+impl TableJob {
+    /// The pressure (Pa) the table is for.
+    pub fn pressure(&self) -> f64 {
+        self.pressure
+    }
+
+    /// Builds the table (tens of ms).
+    pub fn run(&self) -> Result<Table, ModelError> {
+        let solver = Solver::new(&self.scene, self.pressure, self.solve_options)?;
+        Table::build(
+            &solver,
+            solver.zero_force_geometry().k_eq29(),
+            self.table_options,
+        )
+    }
+}
+
+/// Tables at several pressures of a scene whose curve moves with the
+/// pressure (K_A, adhesion: [`crate::model::ModelScene::shape_scales_with_pressure`]
+/// is false). Between two of them the force at a deflection is interpolated
+/// linearly in pressure; the error of that is measured where a table is
+/// added inside a gap (the new table against the interpolation of its
+/// neighbours), and the gaps it leaves are bounded by that measurement
+/// (linear interpolation errors go as the square of the gap: a quarter,
+/// times a safety factor of 2).
+#[derive(Clone, Debug, Default)]
+struct Slices {
+    /// Sorted by pressure.
+    tables: Vec<Table>,
+    /// Per gap between tables i and i + 1: the largest relative error of the
+    /// interpolation in pressure (at the gap's middle), or None where no
+    /// measurement bounds it yet.
+    gaps: Vec<Option<f64>>,
+}
+
+/// Widest step in pressure (relative) by which the slices grow outwards.
+const SLICE_STEP: f64 = 0.02;
+/// Gaps narrower than this (relative) are not split further.
+const MIN_GAP: f64 = 1e-4;
+/// Interpolation in pressure is refined until its bound is below this
+/// (relative to the force).
+const PRESSURE_TARGET: f64 = 1e-6;
+/// At most this many tables are kept (the farthest from the pressure in use
+/// go first).
+const MAX_SLICES: usize = 48;
+
+/// How the tables serve the pressure in use.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum View {
+    /// No table for this pressure: the exact tier serves it.
+    None,
+    /// One table, at this pressure or rescaled to it.
+    One(usize),
+    /// Between tables `lo` and `lo + 1`, a fraction `t` of the way, with
+    /// the relative bound of the interpolation in pressure there.
+    Between { lo: usize, t: f64, bound: f64 },
+}
+
+impl Slices {
+    fn view(&self, pressure: f64) -> View {
+        let n = self.tables.len();
+        if n == 0 {
+            return View::None;
+        }
+        let i = self.tables.partition_point(|t| t.pressure < pressure);
+        if i < n && self.tables[i].pressure == pressure {
+            return View::One(i);
+        }
+        if i == 0 || i == n {
+            return View::None;
+        }
+        let lo = i - 1;
+        let (a, b) = (self.tables[lo].pressure, self.tables[i].pressure);
+        let t = (pressure - a) / (b - a);
+        match self.gaps[lo] {
+            Some(mid) => View::Between {
+                lo,
+                t,
+                bound: mid * 4.0 * t * (1.0 - t),
+            },
+            None => View::None,
+        }
+    }
+
+    /// The pressure of the table that would serve `pressure` better, if any.
+    fn wanted(&self, pressure: f64) -> Option<f64> {
+        let n = self.tables.len();
+        let (first, last) = (self.tables.first()?.pressure, self.tables.last()?.pressure);
+        if pressure > last {
+            return Some(if pressure > last * (1.0 + SLICE_STEP) {
+                pressure
+            } else {
+                last * (1.0 + SLICE_STEP)
+            });
+        }
+        if pressure < first {
+            return Some(if pressure < first * (1.0 - SLICE_STEP) {
+                pressure
+            } else {
+                first * (1.0 - SLICE_STEP)
+            });
+        }
+        let i = self.tables.partition_point(|t| t.pressure < pressure);
+        if i < n && self.tables[i].pressure == pressure {
+            return None;
+        }
+        let (a, b) = (self.tables[i - 1].pressure, self.tables[i].pressure);
+        let coarse = match self.gaps[i - 1] {
+            None => true,
+            Some(bound) => bound > PRESSURE_TARGET,
+        };
+        (coarse && b - a > MIN_GAP * a).then_some(0.5 * (a + b))
+    }
+
+    /// Adds a table; inside a gap, measures that gap's interpolation error.
+    fn insert(&mut self, table: Table, in_use: f64) {
+        let p = table.pressure;
+        let i = self.tables.partition_point(|t| t.pressure < p);
+        if i < self.tables.len() && self.tables[i].pressure == p {
+            self.tables[i] = table;
+            return;
+        }
+        let n = self.tables.len();
+        if i == 0 || i == n {
+            self.tables.insert(i, table);
+            self.gaps.insert(i.min(self.gaps.len()), None);
+        } else {
+            let (a, b) = (&self.tables[i - 1], &self.tables[i]);
+            let t = (p - a.pressure) / (b.pressure - a.pressure);
+            let coarse = interpolation_error(a, b, &table, t);
+            // The linear interpolant's error at fraction t of a gap of width
+            // h is C t (1 - t) h^2; the halves left have widths t h and
+            // (1 - t) h, so their largest errors are C (t h)^2 / 4 and
+            // C ((1 - t) h)^2 / 4, here with a safety factor of 2.
+            let c = coarse / (t * (1.0 - t)).max(1e-12);
+            let left = coarse.is_finite().then(|| 2.0 * c * t * t / 4.0);
+            let right = coarse
+                .is_finite()
+                .then(|| 2.0 * c * (1.0 - t) * (1.0 - t) / 4.0);
+            self.tables.insert(i, table);
+            self.gaps[i - 1] = left;
+            self.gaps.insert(i, right);
+        }
+        while self.tables.len() > MAX_SLICES {
+            let (first, last) = (
+                self.tables[0].pressure,
+                self.tables[self.tables.len() - 1].pressure,
+            );
+            if (in_use - first).abs() > (last - in_use).abs() {
+                self.tables.remove(0);
+                self.gaps.remove(0);
+            } else {
+                self.tables.pop();
+                self.gaps.pop();
+            }
+        }
+    }
+}
+
+/// The largest error, relative to the force, of interpolating tables `a`
+/// and `b` linearly in pressure at fraction `t`, measured against `mid`
+/// (built there) at its nodes inside all three ranges. Infinite where they
+/// share no range.
+fn interpolation_error(a: &Table, b: &Table, mid: &Table, t: f64) -> f64 {
+    let p = mid.pressure;
+    let floor = mid.k_linear * 1e-3 * mid.length;
+    let mut worst: f64 = 0.0;
+    let mut seen = 0;
+    for (&d, &f) in mid.deflection.iter().zip(&mid.force) {
+        let (Some(va), Some(vb)) = (a.interpolate(d, p), b.interpolate(d, p)) else {
+            continue;
+        };
+        let g = (1.0 - t) * va.force + t * vb.force;
+        worst = worst.max((g - f).abs() / f.abs().max(floor));
+        seen += 1;
+    }
+    if seen == 0 {
+        f64::INFINITY
+    } else {
+        worst
+    }
+}
+
+/// What serves a pressure: one table that rescales with dp, or tables over
+/// pressure.
+#[derive(Clone, Debug)]
+enum Tables {
+    /// The exact tier alone needs none.
+    None,
+    /// Constant area, no adhesion: one table for every pressure.
+    Scaled(Box<Table>),
+    Slices(Slices),
+}
+
 /// Turns measured displacements into force estimates with the configured
-/// tier, keeping what each tier needs (solver, table, last solution).
+/// tier, keeping what each tier needs (solver, tables, last solution).
+///
+/// A pressure change ([`Estimator::set_pressure`]) never builds a table: it
+/// moves the solver (a rescaling, or one warm f = 0 solve) and picks what
+/// the tables in hand can serve at the new pressure, with the bound of
+/// that; where they cannot, the exact tier answers until
+/// [`Estimator::wanted_table`]'s job has run (off the sample path in the
+/// node) and [`Estimator::add_table`] took its result.
 pub struct Estimator {
     params: Params,
     solver: Solver,
     /// k_eq29 at the current pressure.
     k_linear: f64,
-    table: Option<Table>,
-    /// X = dD + f/k at the table's nodes, for the current pressure.
+    tables: Tables,
+    view: View,
+    /// X = dD + f/k at the nodes of the table in view (View::One), for the
+    /// current pressure.
     series_nodes: Vec<f64>,
     last: Option<State>,
     /// The f = 0 state's geometry, reported by the linear tier.
     zero: ZeroSummary,
-    /// The displacements with a solution: the linear tier answers only there.
-    domain: (f64, f64),
     table_options: TableOptions,
 }
 
@@ -643,23 +861,31 @@ impl Estimator {
         };
         let solver = Solver::new(&params.model_scene(), params.pressure, solve_options)?;
         let k_linear = solver.zero_force_geometry().k_eq29();
-        let zero = ZeroSummary::of(&solver);
-        let domain = displacement_domain(&solver);
+        let tables = if params.tier == Tier::Exact {
+            Tables::None
+        } else {
+            let table = Table::build(&solver, k_linear, table_options)?;
+            if solver.scene().shape_scales_with_pressure() {
+                Tables::Scaled(Box::new(table))
+            } else {
+                Tables::Slices(Slices {
+                    tables: vec![table],
+                    gaps: Vec::new(),
+                })
+            }
+        };
         let mut estimator = Estimator {
             params: params.clone(),
+            zero: ZeroSummary::of(&solver),
             solver,
             k_linear,
-            table: None,
+            tables,
+            view: View::None,
             series_nodes: Vec::new(),
             last: None,
-            zero,
-            domain,
             table_options,
         };
-        if params.tier != Tier::Exact {
-            estimator.table = Some(Table::build(&estimator.solver, k_linear, table_options)?);
-        }
-        estimator.update_series_nodes();
+        estimator.update_view();
         Ok(estimator)
     }
 
@@ -671,8 +897,28 @@ impl Estimator {
         &self.solver
     }
 
+    /// The table serving the pressure in use, or the nearest one.
     pub fn table(&self) -> Option<&Table> {
-        self.table.as_ref()
+        match (&self.tables, self.view) {
+            (Tables::None, _) => None,
+            (Tables::Scaled(t), _) => Some(t),
+            (Tables::Slices(s), View::One(i) | View::Between { lo: i, .. }) => s.tables.get(i),
+            (Tables::Slices(s), View::None) => {
+                let p = self.pressure();
+                s.tables
+                    .iter()
+                    .min_by(|a, b| (a.pressure - p).abs().total_cmp(&(b.pressure - p).abs()))
+            }
+        }
+    }
+
+    /// How many tables are in hand (one for a scene that rescales).
+    pub fn table_count(&self) -> usize {
+        match &self.tables {
+            Tables::None => 0,
+            Tables::Scaled(_) => 1,
+            Tables::Slices(s) => s.tables.len(),
+        }
     }
 
     /// The full state of the last exact solve (the exact tier's estimates
@@ -685,39 +931,79 @@ impl Estimator {
         self.solver.pressure()
     }
 
-    /// Moves to suction `pressure` (Pa). Constant area: the solver is set up
-    /// anew (one f = 0 solve) and the table rescaled for free; with K_A the
-    /// table is rebuilt. On error nothing changes.
+    /// Moves to suction `pressure` (Pa): the solver rescaled (constant area,
+    /// no adhesion: nothing is solved) or set up with one warm f = 0 solve,
+    /// and the tables in hand looked up for it. Never builds a table. On
+    /// error nothing changes.
     pub fn set_pressure(&mut self, pressure: f64) -> Result<(), ModelError> {
         if pressure == self.solver.pressure() {
             return Ok(());
         }
         let solver = self.solver.at_pressure(pressure)?;
-        let k_linear = solver.zero_force_geometry().k_eq29();
-        // Where the shape depends on f/dp alone the table is kept (its
-        // interpolation rescales with dp); otherwise the curve moved with
-        // the pressure and it is built anew.
-        let rebuilt = match (&self.table, solver.scene().shape_scales_with_pressure()) {
-            (Some(_), false) => Some(Table::build(&solver, k_linear, self.table_options)?),
-            _ => None,
-        };
+        self.k_linear = solver.zero_force_geometry().k_eq29();
         self.zero = ZeroSummary::of(&solver);
-        self.domain = displacement_domain(&solver);
         self.solver = solver;
-        self.k_linear = k_linear;
-        if rebuilt.is_some() {
-            self.table = rebuilt;
-        }
         self.params.pressure = pressure;
-        self.update_series_nodes();
+        self.update_view();
         Ok(())
     }
 
-    fn update_series_nodes(&mut self) {
-        self.series_nodes = match (&self.table, self.params.series_stiffness > 0.0) {
-            (Some(t), true) => {
-                t.node_displacements(self.params.series_stiffness, self.solver.pressure())
+    /// The table build that would serve the pressure in use better (none
+    /// for a scene that rescales, or when the tables in hand serve it within
+    /// their target): run it anywhere, then [`Estimator::add_table`].
+    pub fn wanted_table(&self) -> Option<TableJob> {
+        let Tables::Slices(s) = &self.tables else {
+            return None;
+        };
+        let pressure = s.wanted(self.pressure())?;
+        Some(TableJob {
+            scene: self.params.model_scene(),
+            pressure,
+            table_options: self.table_options,
+            solve_options: SolveOptions {
+                tolerance: self.solver.tolerance(),
+            },
+        })
+    }
+
+    /// Takes a table a [`TableJob`] built (of this scene; one of another
+    /// scene, after a parameter change, is ignored).
+    pub fn add_table(&mut self, table: Table) {
+        let in_use = self.pressure();
+        if let Tables::Slices(s) = &mut self.tables {
+            if table.scene == self.params.model_scene() {
+                s.insert(table, in_use);
             }
+        }
+        self.update_view();
+    }
+
+    /// Builds, here and now, every table the pressure in use wants (at most
+    /// `max` of them): for offline use, where nothing runs in the
+    /// background.
+    pub fn fill_tables(&mut self, max: usize) -> Result<(), ModelError> {
+        for _ in 0..max {
+            let Some(job) = self.wanted_table() else {
+                break;
+            };
+            self.add_table(job.run()?);
+        }
+        Ok(())
+    }
+
+    fn update_view(&mut self) {
+        let pressure = self.pressure();
+        self.view = match &self.tables {
+            Tables::None => View::None,
+            Tables::Scaled(_) => View::One(0),
+            Tables::Slices(s) => s.view(pressure),
+        };
+        let k_series = self.params.series_stiffness;
+        self.series_nodes = match (self.view, k_series > 0.0) {
+            (View::One(_), true) => self
+                .table()
+                .map(|t| t.node_displacements(k_series, pressure))
+                .unwrap_or_default(),
             _ => Vec::new(),
         };
     }
@@ -752,7 +1038,11 @@ impl Estimator {
                 None => {
                     let mut e = self.exact(displacement, Status::TierFallback);
                     if e.valid {
-                        e.message = "outside the table's range: solved exactly".into();
+                        e.message = if self.view == View::None {
+                            "no table for this pressure yet: solved exactly".into()
+                        } else {
+                            "outside the table's range: solved exactly".into()
+                        };
                     }
                     e
                 }
@@ -762,13 +1052,14 @@ impl Estimator {
                 // error within budget of the exact force too.
                 let budget = self.params.error_budget;
                 let meets = |e: &Estimate| e.error_bound * (1.0 + budget) <= budget * e.force.abs();
-                let linear = self.linear(displacement);
-                if meets(&linear) {
-                    return linear;
-                }
-                if let Some(e) = self.table_estimate(displacement) {
-                    if meets(&e) && e.status != Status::PastForceMaximum {
-                        return e;
+                if let Some(table) = self.table_estimate(displacement) {
+                    if let Some(linear) = self.linear_from(displacement, Some(&table)) {
+                        if meets(&linear) {
+                            return linear;
+                        }
+                    }
+                    if meets(&table) && table.status != Status::PastForceMaximum {
+                        return table;
                     }
                 }
                 self.exact(displacement, Status::Ok)
@@ -776,17 +1067,49 @@ impl Estimator {
         }
     }
 
-    fn linear(&self, displacement: f64) -> Estimate {
-        let (lo, hi) = self.domain;
-        if !(displacement >= lo && displacement <= hi) {
-            return Estimate::invalid(
-                displacement,
-                self.solver.pressure(),
-                Tier::Linear,
-                Status::NoSolution,
-                format!("displacement {displacement:e} m is outside the scene's range [{lo:e}, {hi:e}] m"),
-            );
+    fn linear(&mut self, displacement: f64) -> Estimate {
+        let table = self.table_estimate(displacement);
+        if let Some(e) = self.linear_from(displacement, table.as_ref()) {
+            return e;
         }
+        // No table covers this sample: the exact solve gives the bound (and
+        // says where there is no state at all).
+        let exact = self.exact(displacement, Status::Ok);
+        if !exact.valid {
+            return Estimate {
+                tier: Tier::Linear,
+                ..exact
+            };
+        }
+        self.spring(displacement, |force| {
+            1.01 * ((force - exact.force).abs() + exact.error_bound)
+        })
+    }
+
+    /// The linear spring's estimate with its bound from the table's answer
+    /// here (None without one).
+    fn linear_from(&self, displacement: f64, table: Option<&Estimate>) -> Option<Estimate> {
+        let table = table?;
+        let tabulated = match (self.view, self.params.series_stiffness > 0.0) {
+            // The tabulated relative errors hold at equal dD at the table's
+            // own pressure (or one it rescales to).
+            (View::One(_), false) => self
+                .table()
+                .and_then(|t| t.locate(displacement).map(|i| t.linear_relative_error(i))),
+            _ => None,
+        };
+        Some(match tabulated {
+            Some(rel) => self.spring(displacement, |force| rel * force.abs()),
+            // Elsewhere, and with a series spring (equal X, not dD):
+            // against the table's force at this X.
+            None => self.spring(displacement, |force| {
+                1.01 * ((force - table.force).abs() + table.error_bound)
+            }),
+        })
+    }
+
+    /// f = k29 dD with the bound `bound(force)`.
+    fn spring(&self, displacement: f64, bound: impl Fn(f64) -> f64) -> Estimate {
         // X = dD + f/k and f = k29 dD give dD = X / (1 + k29/k).
         let k = self.k_linear;
         let deflection = if self.params.series_stiffness > 0.0 {
@@ -796,21 +1119,6 @@ impl Estimator {
         };
         let force = k * deflection;
         let zero = self.zero;
-        let error_bound = if self.params.series_stiffness > 0.0 {
-            // The tabulated relative errors hold at equal dD, not at equal X:
-            // compare with the table's force at this X instead.
-            self.table_estimate(displacement)
-                .map(|t| 1.01 * ((force - t.force).abs() + t.error_bound))
-                .unwrap_or(f64::INFINITY)
-        } else {
-            self.table
-                .as_ref()
-                .and_then(|t| {
-                    t.locate(deflection)
-                        .map(|i| t.linear_relative_error(i) * force.abs())
-                })
-                .unwrap_or(f64::INFINITY)
-        };
         Estimate {
             displacement,
             deflection,
@@ -822,7 +1130,7 @@ impl Estimator {
             projection_length: zero.projection_length,
             pressure: self.solver.pressure(),
             tier: Tier::Linear,
-            error_bound,
+            error_bound: bound(force),
             valid: true,
             status: Status::Ok,
             message: String::new(),
@@ -830,14 +1138,37 @@ impl Estimator {
     }
 
     fn table_estimate(&self, displacement: f64) -> Option<Estimate> {
-        let table = self.table.as_ref()?;
         let pressure = self.solver.pressure();
         let k_series = self.params.series_stiffness;
-        let (deflection, v) = if k_series > 0.0 {
-            let d = table.deflection_for(&self.series_nodes, displacement, k_series, pressure)?;
-            (d, table.interpolate(d, pressure)?)
-        } else {
-            (displacement, table.interpolate(displacement, pressure)?)
+        let (deflection, v) = match (self.view, &self.tables) {
+            (View::None, _) | (_, Tables::None) => return None,
+            (View::One(_), _) => {
+                let table = self.table()?;
+                if k_series > 0.0 {
+                    let d = table.deflection_for(
+                        &self.series_nodes,
+                        displacement,
+                        k_series,
+                        pressure,
+                    )?;
+                    (d, table.interpolate(d, pressure)?)
+                } else {
+                    (displacement, table.interpolate(displacement, pressure)?)
+                }
+            }
+            (View::Between { lo, t, bound }, Tables::Slices(s)) => {
+                let (a, b) = (&s.tables[lo], &s.tables[lo + 1]);
+                let at = |d: f64| between(a, b, t, bound, d, pressure);
+                let d = if k_series > 0.0 {
+                    series_deflection(a, b, displacement, k_series, |d| {
+                        at(d).map(|v| (v.force, v.stiffness))
+                    })?
+                } else {
+                    displacement
+                };
+                (d, at(d)?)
+            }
+            (View::Between { .. }, Tables::Scaled(_)) => return None,
         };
         let past = v.force > 0.0 && v.stiffness < 0.0;
         Some(Estimate {
@@ -910,4 +1241,69 @@ impl Estimator {
             ),
         }
     }
+}
+
+/// The state at dD between tables `a` and `b` (a fraction `t` of the way in
+/// pressure), both rescaled to `pressure` and combined linearly, with both
+/// tables' bounds and the pressure interpolation's (`bound`, relative).
+fn between(a: &Table, b: &Table, t: f64, bound: f64, d: f64, pressure: f64) -> Option<TableValue> {
+    let (va, vb) = (a.interpolate(d, pressure)?, b.interpolate(d, pressure)?);
+    let mix = |x: f64, y: f64| (1.0 - t) * x + t * y;
+    let force = mix(va.force, vb.force);
+    let floor =
+        mix(a.k_linear, b.k_linear) * (pressure / mix(a.pressure, b.pressure)) * 1e-3 * a.length;
+    Some(TableValue {
+        index: va.index,
+        force,
+        stiffness: mix(va.stiffness, vb.stiffness),
+        contact_radius: mix(va.contact_radius, vb.contact_radius),
+        tension: mix(va.tension, vb.tension),
+        curvature_radius: mix(va.curvature_radius, vb.curvature_radius),
+        projection_length: mix(va.projection_length, vb.projection_length),
+        error_bound: mix(va.error_bound, vb.error_bound) + bound * force.abs().max(floor),
+    })
+}
+
+/// The dD whose X = dD + f(dD)/k is `displacement`, f from `at` (force and
+/// df/dD), inside the range both tables cover: X grows with dD there
+/// (1 + (df/dD)/k > 0 before a snap), so a bracketed Newton finds it.
+fn series_deflection(
+    a: &Table,
+    b: &Table,
+    displacement: f64,
+    k_series: f64,
+    at: impl Fn(f64) -> Option<(f64, f64)>,
+) -> Option<f64> {
+    let (a0, a1) = a.range();
+    let (b0, b1) = b.range();
+    let (mut lo, mut hi) = (a0.max(b0), a1.min(b1));
+    let x = |d: f64| at(d).map(|(f, k)| (d + f / k_series - displacement, 1.0 + k / k_series));
+    let (glo, _) = x(lo)?;
+    let (ghi, _) = x(hi)?;
+    if !(glo <= 0.0 && ghi >= 0.0) {
+        return None;
+    }
+    let mut d = lo + (hi - lo) * (-glo / (ghi - glo));
+    for _ in 0..60 {
+        let (g, slope) = x(d)?;
+        if g == 0.0 {
+            return Some(d);
+        }
+        if g < 0.0 {
+            lo = d;
+        } else {
+            hi = d;
+        }
+        let newton = d - g / slope;
+        let next = if slope > 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (next - d).abs() <= 1e-13 * d.abs() + 1e-22 {
+            return Some(next);
+        }
+        d = next;
+    }
+    Some(d)
 }

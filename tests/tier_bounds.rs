@@ -151,7 +151,12 @@ fn check(c: Case) -> Result<(), TestCaseError> {
             continue;
         }
         prop_assert_eq!(e.pressure(), p);
+        // What serves a new pressure at once (the exact tier, or a table
+        // that rescales), then after the tables it asks for are built.
         checked += check_at(&c, &mut e)?;
+        if e.fill_tables(8).is_ok() {
+            checked += check_at(&c, &mut e)?;
+        }
     }
     prop_assert!(checked > 0, "no estimate checked ({c:?})");
     Ok(())
@@ -222,6 +227,91 @@ fn adhesion_table_after_a_pressure_change() {
             assert!(
                 (rc - rc_before).abs() > 1e-3 * rc_before,
                 "the contact radius moves with the pressure ({rc_before:e} -> {rc:e})"
+            );
+        }
+    }
+}
+
+/// A transducer's pressure: noise of a few tenths of a pascal and a slow
+/// drift around 245 Pa, for a K_A scene and an adhesive one. After the first
+/// moves the tables over pressure serve every sample by interpolation in
+/// pressure; every bound holds against the quadrature at each estimate's
+/// own pressure.
+#[test]
+fn noisy_and_drifting_pressure_keeps_every_bound() {
+    let scenes = [
+        Params {
+            contact: Contact::Free,
+            area_modulus: 0.5,
+            series_stiffness: 7.1e-3,
+            ..Params::default()
+        },
+        Params {
+            contact: Contact::Free,
+            adhesion_energy: 2e-6,
+            ..Params::default()
+        },
+        Params {
+            area_modulus: 0.5,
+            ..Params::default()
+        },
+    ];
+    for params in scenes {
+        for tier in [Tier::Table, Tier::Auto, Tier::Linear] {
+            let mut e = Estimator::new(&Params {
+                tier,
+                ..params.clone()
+            })
+            .unwrap();
+            let (mut tabled, mut checked) = (0, 0);
+            let mut rng = 12345u64;
+            let mut uniform = || {
+                rng = rng
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (rng >> 11) as f64 / (1u64 << 53) as f64
+            };
+            for step in 0..40 {
+                let drift = 1.0 + 0.01 * (step as f64 / 40.0);
+                let p = 245.16625 * drift + 0.5 * (uniform() - 0.5) * 2.0;
+                e.set_pressure(p).unwrap();
+                e.fill_tables(8).unwrap();
+                let truth = Roulette::with_tolerance(&e.params().model_scene(), p, 1e-12).unwrap();
+                let (lo, hi) = displacement_domain(e.solver());
+                let hi = if hi.is_finite() { hi } else { 0.0 };
+                for u in [-0.9, -0.5, -0.1, 0.3, 0.8] {
+                    let x = if u < 0.0 { -u * lo } else { u * hi };
+                    if x == 0.0 {
+                        continue;
+                    }
+                    let est = e.estimate(x);
+                    assert_eq!(est.pressure, p);
+                    let t = truth.solve_displacement(x).unwrap();
+                    assert!(est.valid, "{tier} {p} Pa X = {x:e}: {}", est.message);
+                    assert!(
+                        (est.force - t.force).abs() <= est.error_bound + 1e-10 * t.force.abs(),
+                        "{tier} {p} Pa X = {x:e}: {:e} vs {:e}, bound {:e} ({:?})",
+                        est.force,
+                        t.force,
+                        est.error_bound,
+                        est.tier
+                    );
+                    checked += 1;
+                    if est.tier == Tier::Table {
+                        tabled += 1;
+                    }
+                }
+            }
+            if tier == Tier::Table {
+                assert!(
+                    tabled * 10 >= checked * 9,
+                    "{tabled} of {checked} answered by the tables"
+                );
+            }
+            assert!(
+                e.table_count() >= 2,
+                "tables over pressure: {}",
+                e.table_count()
             );
         }
     }

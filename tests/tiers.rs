@@ -104,6 +104,9 @@ fn table_meets_1e_6_up_to_095_fmax() {
     assert!(worst <= 1e-6, "table max relative error {worst:e}");
 }
 
+/// A pressure change never builds a table: a constant-area table rescales
+/// at once; with K_A the exact tier answers (at the new pressure) until the
+/// table the estimator asks for is built and added, then the table does.
 #[test]
 fn pressure_change_rescales_constant_area_and_rebuilds_area_stretch() {
     for area_modulus in [0.0, 0.5] {
@@ -121,14 +124,30 @@ fn pressure_change_rescales_constant_area_and_rebuilds_area_stretch() {
             ..p.clone()
         };
         let want = reference(&q, &[2e-7, 8e-7])[1];
+        let check = |got: &bfp_force::tiers::Estimate| {
+            assert!(
+                (got.force - want).abs() <= got.error_bound,
+                "K_A {area_modulus}: {:e} vs {want:e} ({:?})",
+                got.force,
+                got.tier
+            );
+            assert_eq!(got.pressure, dp);
+        };
         let got = e.estimate(8e-7);
-        assert_eq!(got.tier, Tier::Table);
-        assert!(
-            (got.force - want).abs() <= got.error_bound,
-            "K_A {area_modulus}: {:e} vs {want:e}",
-            got.force
-        );
-        assert_eq!(got.pressure, dp);
+        check(&got);
+        if area_modulus == 0.0 {
+            assert_eq!(got.tier, Tier::Table);
+            assert!(e.wanted_table().is_none());
+        } else {
+            assert_eq!(got.tier, Tier::Exact);
+            assert_eq!(got.status, Status::TierFallback);
+            let job = e.wanted_table().expect("a table for the new pressure");
+            assert_eq!(job.pressure(), dp, "a jump is tabulated where it lands");
+            e.add_table(job.run().expect("table"));
+            let got = e.estimate(8e-7);
+            assert_eq!(got.tier, Tier::Table);
+            check(&got);
+        }
     }
 }
 

@@ -169,6 +169,39 @@ impl Solver {
         pressure: f64,
         options: SolveOptions,
     ) -> Result<Solver, ModelError> {
+        let (problem, tol) = Solver::problem_at(scene, pressure, options)?;
+        let Some(guess) = sphere_guess(&problem) else {
+            // A glued cell at its reference pressure always has one (R0
+            // itself): this is a free or adhesive contact, or another
+            // pressure, where the cell's area and volume fit no sphere.
+            return Err(ModelError::InvalidInput {
+                quantity: "pressure",
+                value: pressure,
+                limit: "no f = 0 state: no sphere with this contact (and, with K_A, this tension) has the reference cell's area and volume".into(),
+            });
+        };
+        let zero = problem
+            .solve(Solver::zero_target(&problem), guess, tol, None)
+            .map_err(|e| no_convergence("the f = 0 state", e))?;
+        Solver::with_zero(scene, pressure, problem, tol, zero)
+    }
+
+    /// A free contact's f = 0 is the point contact p = Rc^2 = 0 itself
+    /// (f = -2 pi sigma p / R): pinned there, Newton cannot step to p < 0,
+    /// where no meridian starts.
+    fn zero_target(problem: &ShapeProblem) -> Target {
+        match problem.contact {
+            ContactLaw::Free => Target::ContactParameter(0.0),
+            _ => Target::Force(0.0),
+        }
+    }
+
+    /// The scene's shape problem at `pressure`, every input checked.
+    fn problem_at(
+        scene: &ModelScene,
+        pressure: f64,
+        options: SolveOptions,
+    ) -> Result<(ShapeProblem, Tolerance), ModelError> {
         finite_positive("pressure", pressure)?;
         let cell = scene.cell;
         finite_positive("cell_radius", cell.cell_radius)?;
@@ -290,36 +323,30 @@ impl Solver {
                 );
             }
         }
-        let Some(guess) = sphere_guess(&problem) else {
-            // A glued cell at its reference pressure always has one (R0
-            // itself): this is a free or adhesive contact, or another
-            // pressure, where the cell's area and volume fit no sphere.
-            return geometry_limit(
-                "pressure",
-                pressure,
-                "no f = 0 state: no sphere with this contact (and, with K_A, this tension) has the reference cell's area and volume".into(),
-            );
-        };
-        // A free contact's f = 0 is the point contact p = Rc^2 = 0 itself
-        // (f = -2 pi sigma p / R): pinned there, Newton cannot step to p < 0,
-        // where no meridian starts.
-        let target = match contact {
-            ContactLaw::Free => Target::ContactParameter(0.0),
-            _ => Target::Force(0.0),
-        };
-        let zero = problem
-            .solve(target, guess, tol, None)
-            .map_err(|e| no_convergence("the f = 0 state", e))?;
+        Ok((problem, tol))
+    }
+
+    /// The solver of a scene whose f = 0 state `zero` is solved, after the
+    /// domain check of that state.
+    fn with_zero(
+        scene: &ModelScene,
+        pressure: f64,
+        problem: ShapeProblem,
+        tol: Tolerance,
+        zero: Solution,
+    ) -> Result<Solver, ModelError> {
+        let cell = scene.cell;
+        let a = cell.cell_radius;
         let rp = cell.pipette_radius;
         if zero.shot.projection_length * a < rp {
-            return geometry_limit(
-                "projection_length",
-                cell.projection_length,
-                format!(
+            return Err(ModelError::InvalidInput {
+                quantity: "projection_length",
+                value: cell.projection_length,
+                limit: format!(
                     "the f = 0 state at this pressure leaves no projection in the pipette (Lp = {:e} m < Rp)",
                     zero.shot.projection_length * a
                 ),
-            );
+            });
         }
         // A wide adhesive contact (Rc > Rp, even psi_c > 90 deg) is a valid
         // truncated sphere: at f = 0, sin(psi_p) = Rp/R > 0, the membrane
@@ -343,13 +370,26 @@ impl Solver {
     /// up anew (one f = 0 solve; the limits are walked again when asked for).
     pub fn at_pressure(&self, pressure: f64) -> Result<Solver, ModelError> {
         if !self.scene.shape_scales_with_pressure() {
-            return Solver::new(
-                &self.scene,
-                pressure,
-                SolveOptions {
-                    tolerance: self.tol.rtol,
-                },
-            );
+            // The f = 0 state moves a little with the pressure: solved from
+            // the one in hand (a warm Newton, a few integrations), from
+            // the sphere if that fails.
+            let options = SolveOptions {
+                tolerance: self.tol.rtol,
+            };
+            let (problem, tol) = Solver::problem_at(&self.scene, pressure, options)?;
+            let warm = problem
+                .solve(
+                    Solver::zero_target(&problem),
+                    self.zero.shot.x,
+                    tol,
+                    Some(&self.zero),
+                )
+                .ok()
+                .filter(|z| distance(&z.shot.x, &self.zero.shot.x) < 0.05);
+            return match warm {
+                Some(zero) => Solver::with_zero(&self.scene, pressure, problem, tol, zero),
+                None => Solver::new(&self.scene, pressure, options),
+            };
         }
         finite_positive("pressure", pressure)?;
         Ok(Solver {

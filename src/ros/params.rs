@@ -348,6 +348,7 @@ fn constraints(name: &str) -> &'static str {
         "piezo_sign" => "+1 or -1",
         "piezo_zero" | "pressure_offset" => "finite",
         "pressure_tolerance" => ">= 0",
+        "pressure_time_constant" => ">= 0 (s; 0 = off)",
         "record" => "a file path the node can create, or empty (no recording)",
         _ => "",
     }

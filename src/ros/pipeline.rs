@@ -14,9 +14,11 @@ use crate::tiers::{Estimate, Estimator, Status};
 /// What a pressure message did.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PressureUpdate {
-    /// Within `pressure_tolerance` of the pressure in use: nothing changes.
+    /// The model follows the pressure (if it moved at all); the calibration
+    /// last reported is within `pressure_tolerance` of it.
     Unchanged,
-    /// The model moved to the new pressure: publish this calibration.
+    /// The model moved beyond `pressure_tolerance` of the last reported
+    /// calibration: publish this one.
     Recomputed(Stiffness),
     /// Unusable (NaN, infinite, not positive after the offset): the model
     /// keeps the pressure it had; the reason says why.
@@ -27,11 +29,12 @@ pub enum PressureUpdate {
 /// (the live node computes that off the sample path, see [`CalibrationJob`]).
 #[derive(Clone, Debug, PartialEq)]
 pub enum PressureChange {
-    /// Within `pressure_tolerance` of the pressure in use: nothing changes.
+    /// The same pressure as in use: nothing changes.
     Unchanged,
-    /// The model moved to this pressure (Pa), or this is the first pressure
-    /// message: the calibration should be published.
-    Moved(f64),
+    /// The model moved to this pressure (Pa); `republish`: beyond
+    /// `pressure_tolerance` of the calibration last reported (or the first
+    /// pressure message), so the calibration should be published.
+    Moved { pressure: f64, republish: bool },
     /// Unusable, or the model refused it; the model keeps its pressure.
     Rejected(String),
 }
@@ -90,6 +93,11 @@ pub struct Pipeline {
     last_status: Status,
     last_message: String,
     last_pressure_problem: Option<String>,
+    /// The pressure of the calibration last reported (Pa).
+    reported_pressure: f64,
+    /// The low-passed suction and the stamp (ns) it is for, with
+    /// `pressure_time_constant` > 0.
+    filtered: Option<(f64, i64)>,
 }
 
 impl Pipeline {
@@ -103,6 +111,8 @@ impl Pipeline {
             last_status: Status::Ok,
             last_message: String::new(),
             last_pressure_problem: None,
+            reported_pressure: params.pressure,
+            filtered: None,
         })
     }
 
@@ -202,16 +212,36 @@ impl Pipeline {
     }
 
     /// A FluidPressure message: suction = fluid_pressure - pressure_offset;
-    /// the new calibration is reported with it (computed here, inline).
+    /// the tables the new pressure wants are built and the calibration is
+    /// reported with it when due (all here, inline: offline use).
     pub fn on_pressure(&mut self, msg: &FluidPressure) -> PressureUpdate {
         match self.apply_pressure(msg) {
             PressureChange::Unchanged => PressureUpdate::Unchanged,
             PressureChange::Rejected(why) => PressureUpdate::Rejected(why),
-            PressureChange::Moved(_) => match self.stiffness_now() {
-                Ok(s) => PressureUpdate::Recomputed(s),
-                Err(e) => PressureUpdate::Rejected(e.to_string()),
-            },
+            PressureChange::Moved { republish, .. } => {
+                if let Err(e) = self.estimator.fill_tables(8) {
+                    return PressureUpdate::Rejected(e.to_string());
+                }
+                if !republish {
+                    return PressureUpdate::Unchanged;
+                }
+                match self.stiffness_now() {
+                    Ok(s) => PressureUpdate::Recomputed(s),
+                    Err(e) => PressureUpdate::Rejected(e.to_string()),
+                }
+            }
         }
+    }
+
+    /// The table build the pressure in use wants (see
+    /// [`Estimator::wanted_table`]): the live node runs it off the sample
+    /// path and hands the result to [`Pipeline::add_table`].
+    pub fn wanted_table(&self) -> Option<crate::tiers::TableJob> {
+        self.estimator.wanted_table()
+    }
+
+    pub fn add_table(&mut self, table: crate::tiers::Table) {
+        self.estimator.add_table(table);
     }
 
     /// A pressure message that a later one supersedes before any sample
@@ -233,7 +263,7 @@ impl Pipeline {
     fn checked_suction(&mut self, msg: &FluidPressure) -> Result<f64, String> {
         let dp = msg.fluid_pressure - self.params.pressure_offset;
         if dp.is_finite() && dp > 0.0 {
-            return Ok(dp);
+            return Ok(self.low_pass(dp, msg.header.stamp.to_nanos()));
         }
         self.counters.rejected_pressures += 1;
         let why = format!(
@@ -242,6 +272,28 @@ impl Pipeline {
         );
         self.last_pressure_problem = Some(why.clone());
         Err(why)
+    }
+
+    /// The first-order low-pass of `pressure_time_constant` tau on the
+    /// suction, in the time of the messages' stamps: each new value moves
+    /// the filtered one by 1 - exp(-dt / tau) of the way. A stamp that does
+    /// not advance (or a first message) takes the value as it is.
+    fn low_pass(&mut self, dp: f64, stamp_ns: i64) -> f64 {
+        let tau = self.params.pressure_time_constant;
+        if tau <= 0.0 {
+            self.filtered = None;
+            return dp;
+        }
+        let value = match self.filtered {
+            Some((last, t)) if stamp_ns > t => {
+                let w = 1.0 - (-((stamp_ns - t) as f64 * 1e-9) / tau).exp();
+                last + w * (dp - last)
+            }
+            Some((last, t)) if stamp_ns == t => last,
+            _ => dp,
+        };
+        self.filtered = Some((value, stamp_ns));
+        value
     }
 
     /// As [`Pipeline::on_pressure`], without the stiffness report (run
@@ -254,7 +306,7 @@ impl Pipeline {
         };
         let current = self.estimator.pressure();
         let first = !self.pressure_seen;
-        if !first && (dp - current).abs() <= self.params.pressure_tolerance * current {
+        if !first && dp == current {
             self.last_pressure_problem = None;
             self.latest_pressure = dp;
             return PressureChange::Unchanged;
@@ -264,7 +316,16 @@ impl Pipeline {
                 self.last_pressure_problem = None;
                 self.latest_pressure = dp;
                 self.pressure_seen = true;
-                PressureChange::Moved(dp)
+                let reported = self.reported_pressure;
+                let republish =
+                    first || (dp - reported).abs() > self.params.pressure_tolerance * reported;
+                if republish {
+                    self.reported_pressure = dp;
+                }
+                PressureChange::Moved {
+                    pressure: dp,
+                    republish,
+                }
             }
             Err(e) => {
                 self.counters.rejected_pressures += 1;
@@ -564,12 +625,32 @@ mod tests {
         assert_eq!(p.pressure(), params.pressure);
         assert_eq!(
             p.apply_pressure(&pressure(300.0)),
-            PressureChange::Moved(300.0)
+            PressureChange::Moved {
+                pressure: 300.0,
+                republish: true
+            }
         );
+        // The model follows every pressure; the calibration is republished
+        // only beyond pressure_tolerance of the last one reported.
+        assert_eq!(
+            p.apply_pressure(&pressure(300.0 * (1.0 + 1e-4))),
+            PressureChange::Moved {
+                pressure: 300.0 * (1.0 + 1e-4),
+                republish: false
+            }
+        );
+        assert_eq!(p.pressure(), 300.0 * (1.0 + 1e-4));
         assert_eq!(
             p.apply_pressure(&pressure(300.0 * (1.0 + 1e-4))),
             PressureChange::Unchanged
         );
+        assert!(matches!(
+            p.apply_pressure(&pressure(300.0 * (1.0 + 2e-3))),
+            PressureChange::Moved {
+                republish: true,
+                ..
+            }
+        ));
         let out = p.on_piezo(&joint(&["z"], &[1e-7]));
         assert_eq!(out.estimate.status, ForceEstimate::OK);
         assert_eq!(p.health_level(), DiagnosticStatus::OK);

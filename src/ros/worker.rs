@@ -32,6 +32,7 @@ use crate::ros::msgs::{
 use crate::ros::pipeline::{CalibrationJob, Pipeline, PressureChange};
 use crate::ros::recording::{now_ns, RecordingSlot, Stream};
 use crate::scene::Params;
+use crate::tiers::{Table, TableJob};
 
 /// Where the sample worker's outputs go (the node: ros2-client publishers).
 /// An `Err` is a message that could not be published (counted, reported).
@@ -69,6 +70,12 @@ pub enum Command {
     Stiffness {
         pressure: f64,
         reply: Reply<Stiffness>,
+    },
+    /// A table the builder thread made for a pressure change (or why not).
+    Table {
+        pressure: f64,
+        result: Result<Box<Table>, String>,
+        took: Duration,
     },
     /// Handle what is queued before this, then stop.
     Shutdown,
@@ -122,6 +129,10 @@ impl Worker {
         let (tx, rx) = mpsc::channel();
         let queued = Arc::new(AtomicUsize::new(0));
         let calibration = Calibration::start(setup.stiffness, setup.recording.clone())?;
+        let builder = Builder::start(WorkerSender {
+            tx: tx.clone(),
+            queued: queued.clone(),
+        })?;
         let state = State::new(
             setup.pipeline,
             setup.samples,
@@ -131,6 +142,7 @@ impl Worker {
             setup.diagnostics_period,
             queued.clone(),
             calibration,
+            builder,
         );
         let thread = std::thread::Builder::new()
             .name("bfp-samples".into())
@@ -161,6 +173,59 @@ impl Drop for Worker {
         if let Some(t) = self.thread.take() {
             self.sender.send(Command::Shutdown);
             let _ = t.join();
+        }
+    }
+}
+
+// ------------------------------------------------------------------ table builder thread
+
+/// Builds the tables a pressure change wants (a K_A or adhesion scene:
+/// tables over pressure), one at a time, off the sample path; each result
+/// goes back to the sample worker's queue as a [`Command::Table`].
+struct Builder {
+    tx: Option<Sender<TableJob>>,
+    thread: Option<JoinHandle<()>>,
+    /// A job is in flight.
+    busy: bool,
+}
+
+impl Builder {
+    fn start(back: WorkerSender) -> std::io::Result<Self> {
+        let (tx, rx) = mpsc::channel::<TableJob>();
+        let thread = std::thread::Builder::new()
+            .name("bfp-tables".into())
+            .spawn(move || {
+                while let Ok(job) = rx.recv() {
+                    let started = Instant::now();
+                    let result = std::panic::catch_unwind(|| job.run())
+                        .map_err(|panic| format!("internal error: {}", panic_text(&panic)))
+                        .and_then(|r| r.map(Box::new).map_err(|e| e.to_string()));
+                    back.send(Command::Table {
+                        pressure: job.pressure(),
+                        result,
+                        took: started.elapsed(),
+                    });
+                }
+            })?;
+        Ok(Builder {
+            tx: Some(tx),
+            thread: Some(thread),
+            busy: false,
+        })
+    }
+
+    fn submit(&mut self, job: TableJob) {
+        if let Some(tx) = &self.tx {
+            self.busy = tx.send(job).is_ok();
+        }
+    }
+
+    fn stop(&mut self) {
+        self.tx = None;
+        if let Some(t) = self.thread.take() {
+            if t.join().is_err() {
+                tracing::error!("the table builder thread panicked");
+            }
         }
     }
 }
@@ -332,6 +397,9 @@ impl HasStamp for DiagnosticArray {
 const LOG_INTERVAL: Duration = Duration::from_secs(5);
 /// Shortest interval between two /diagnostics messages sent for a level change.
 const LEVEL_CHANGE_MIN_INTERVAL: Duration = Duration::from_millis(100);
+/// `stiffness` follows a moving pressure at most this often: a transducer's
+/// noise beyond `pressure_tolerance` is no news ten times a second.
+const STIFFNESS_MIN_INTERVAL: Duration = Duration::from_secs(1);
 /// Most commands taken off the queue at once.
 const MAX_BATCH: usize = 4096;
 /// Piezo periods remembered for the input-rate check.
@@ -364,6 +432,18 @@ struct State<S: SampleOutlets> {
     out: S,
     recording: RecordingSlot,
     calibration: Calibration,
+    builder: Builder,
+    /// A pressure that a table build failed for: not asked for again.
+    failed_table: Option<f64>,
+    /// Tables built for pressure changes: count and time, this period and
+    /// the last.
+    tables_built: u64,
+    table_time: Duration,
+    tables_built_last: (u64, Duration),
+    /// The calibration is due (the pressure moved beyond
+    /// `pressure_tolerance`), and when one was last submitted.
+    stiffness_due: bool,
+    stiffness_submitted: Option<Instant>,
     status_name: String,
     node_fqn: String,
     period: Duration,
@@ -409,12 +489,20 @@ impl<S: SampleOutlets> State<S> {
         period: Duration,
         queued: Arc<AtomicUsize>,
         calibration: Calibration,
+        builder: Builder,
     ) -> Self {
         State {
             pipeline,
             out,
             recording,
             calibration,
+            builder,
+            failed_table: None,
+            tables_built: 0,
+            table_time: Duration::ZERO,
+            tables_built_last: (0, Duration::ZERO),
+            stiffness_due: false,
+            stiffness_submitted: Some(Instant::now()),
             status_name: format!("{node_name}: force estimation"),
             node_fqn,
             period,
@@ -449,6 +537,7 @@ impl<S: SampleOutlets> State<S> {
     fn run(mut self, rx: Receiver<Command>) {
         self.calibration
             .submit(self.pipeline.calibration_now(), None);
+        self.request_table();
         self.publish_diagnostics();
         let mut stop = false;
         while !stop {
@@ -502,6 +591,7 @@ impl<S: SampleOutlets> State<S> {
                 self.handle(c);
             }
         }
+        self.builder.stop();
         self.calibration.stop();
         tracing::debug!(
             "sample worker stopped after {} samples",
@@ -512,6 +602,16 @@ impl<S: SampleOutlets> State<S> {
     /// The 1 Hz report, and a report on a change of level (at most 10 Hz).
     fn periodic(&mut self) {
         let now = Instant::now();
+        if self.stiffness_due
+            && self
+                .stiffness_submitted
+                .is_none_or(|t| now >= t + STIFFNESS_MIN_INTERVAL)
+        {
+            self.stiffness_due = false;
+            self.stiffness_submitted = Some(now);
+            self.calibration
+                .submit(self.pipeline.calibration_now(), None);
+        }
         if now >= self.next_tick {
             self.tick(now);
         } else if self.level_change_pending()
@@ -545,8 +645,36 @@ impl<S: SampleOutlets> State<S> {
                 if result.is_ok() {
                     self.calibration
                         .submit(self.pipeline.calibration_now(), None);
+                    self.stiffness_submitted = Some(Instant::now());
+                    self.failed_table = None;
+                    self.request_table();
                 }
                 let _ = reply.send(result);
+            }
+            Command::Table {
+                pressure,
+                result,
+                took,
+            } => {
+                self.builder.busy = false;
+                match result {
+                    Ok(table) => {
+                        self.tables_built += 1;
+                        self.table_time += took;
+                        tracing::debug!("table for dp = {pressure} Pa built in {took:?}");
+                        self.pipeline.add_table(*table);
+                    }
+                    Err(why) => {
+                        self.failed_table = Some(pressure);
+                        if let Some(n) = self.log_pressure.allow() {
+                            tracing::warn!(
+                                "no table for dp = {pressure} Pa ({why}): the exact tier serves that pressure{}",
+                                suppressed(n)
+                            );
+                        }
+                    }
+                }
+                self.request_table();
             }
             Command::Stiffness { pressure, reply } => {
                 let dp = if pressure == 0.0 || pressure.is_nan() {
@@ -649,12 +777,18 @@ impl<S: SampleOutlets> State<S> {
         };
         match change {
             PressureChange::Unchanged => {}
-            PressureChange::Moved(dp) => {
+            PressureChange::Moved {
+                pressure,
+                republish,
+            } => {
                 self.rebuilds += 1;
                 self.rebuild_time += started.elapsed();
-                tracing::debug!("model moved to dp = {dp} Pa in {:?}", started.elapsed());
-                self.calibration
-                    .submit(self.pipeline.calibration_now(), None);
+                tracing::trace!(
+                    "model moved to dp = {pressure} Pa in {:?}",
+                    started.elapsed()
+                );
+                self.stiffness_due |= republish;
+                self.request_table();
             }
             PressureChange::Rejected(why) => {
                 if let Some(n) = self.log_pressure.allow() {
@@ -663,6 +797,19 @@ impl<S: SampleOutlets> State<S> {
             }
         }
         self.check_level();
+    }
+
+    /// Hands the builder thread the table the pressure in use wants, unless
+    /// it is busy (its result asks again) or that pressure failed before.
+    fn request_table(&mut self) {
+        if self.builder.busy {
+            return;
+        }
+        if let Some(job) = self.pipeline.wanted_table() {
+            if self.failed_table != Some(job.pressure()) {
+                self.builder.submit(job);
+            }
+        }
     }
 
     /// Publishes one output (recorded when a recording is on); a failure is
@@ -770,14 +917,17 @@ impl<S: SampleOutlets> State<S> {
         let busy = self.rebuild_time.as_secs_f64() / secs;
         self.rebuild_problem = (busy > 0.5).then(|| {
             format!(
-                "the model moved {} times for pressure changes in the last {secs:.0} s, {:.0} % of the time: \
-                 raise pressure_tolerance (a noisy pressure signal?)",
+                "the model moved {} times for pressure changes in the last {secs:.0} s, {:.0} % of the time \
+                 (a noisy pressure signal? pressure_time_constant low-passes it)",
                 self.rebuilds,
                 busy * 100.0
             )
         });
         self.rebuilds = 0;
         self.rebuild_time = Duration::ZERO;
+        self.tables_built_last = (self.tables_built, self.table_time);
+        self.tables_built = 0;
+        self.table_time = Duration::ZERO;
         self.piezo_window = 0;
         self.pressure_window = 0;
         self.piezo_rates.push_back(self.piezo_rate);
@@ -817,6 +967,14 @@ impl<S: SampleOutlets> State<S> {
                 format!("{:.3}", self.latency_last.1),
             ),
             KeyValue::new("pressure_coalesced", self.pressure_coalesced),
+            // Tables over pressure (K_A, adhesion): built off the sample
+            // path in the last period, and in hand.
+            KeyValue::new("tables_built", self.tables_built_last.0),
+            KeyValue::new(
+                "table_build_ms",
+                format!("{:.1}", self.tables_built_last.1.as_secs_f64() * 1e3),
+            ),
+            KeyValue::new("tables", self.pipeline.estimator().table_count()),
             KeyValue::new("queue_depth", self.queued.load(Ordering::Relaxed)),
             KeyValue::new("queue_depth_max", self.queued_max),
             KeyValue::new("publish_failed", self.publish_failed),
