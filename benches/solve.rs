@@ -72,11 +72,33 @@ fn tiers(c: &mut Criterion) {
     }
 }
 
+/// What a pressure change costs the sample path: constant area (a
+/// rescaling) and K_A (one warm f = 0 solve; the tables over pressure are
+/// built elsewhere), alternating between two nearby pressures as a noisy
+/// transducer does.
+fn pressure_moves(c: &mut Criterion) {
+    for (name, ka) in [("constant area", 0.0), ("K_A 0.5 N/m", 0.5)] {
+        let p = Params {
+            area_modulus: ka,
+            ..Params::default()
+        };
+        let mut e = Estimator::new(&p).expect("estimator");
+        let mut flip = false;
+        c.bench_function(&format!("pressure move, {name}"), |b| {
+            b.iter(|| {
+                flip = !flip;
+                let dp = if flip { 245.5 } else { 244.9 };
+                e.set_pressure(black_box(dp)).expect("pressure")
+            })
+        });
+    }
+}
+
 criterion_group! {
     name = benches;
     // Criterion's own plots need a system font plotters cannot find here;
     // the numbers are what matters.
     config = Criterion::default().without_plots();
-    targets = exact_solves, quadrature_solves, tiers
+    targets = exact_solves, quadrature_solves, tiers, pressure_moves
 }
 criterion_main!(benches);

@@ -94,6 +94,10 @@ enum Command {
     /// Re-compute every force of a recording (MCAP) with any tier
     #[cfg(feature = "ros")]
     Analyze(AnalyzeArgs),
+    /// Load a running node: piezo samples at a rate and a noisy 100 Hz
+    /// pressure in, estimates back, round-trip latency out
+    #[cfg(feature = "ros")]
+    Load(LoadArgs),
     /// Cost and error of every tier on standard scenes (pull, cantilever push with K_A, stretch)
     Bench {
         /// Samples per sweep
@@ -142,6 +146,8 @@ fn main() -> ExitCode {
         Command::Bench { json, .. } => *json,
         #[cfg(feature = "ros")]
         Command::Analyze(a) => a.json,
+        #[cfg(feature = "ros")]
+        Command::Load(a) => a.json,
     };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -224,6 +230,8 @@ fn run(cli: Cli) -> Result<()> {
         }
         #[cfg(feature = "ros")]
         Command::Analyze(a) => analyze(a)?,
+        #[cfg(feature = "ros")]
+        Command::Load(a) => load_node(a)?,
         #[cfg(feature = "ros")]
         Command::Bench {
             samples,
@@ -751,6 +759,66 @@ struct AnalyzeArgs {
 }
 
 #[cfg(feature = "ros")]
+#[cfg(feature = "ros")]
+#[derive(Args)]
+struct LoadArgs {
+    /// The node's namespace
+    #[arg(long, default_value = "/")]
+    namespace: String,
+    /// Piezo samples per second
+    #[arg(long, default_value_t = 1000.0)]
+    rate: f64,
+    /// How long to publish (s)
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f64,
+    /// Mean suction published on pipette/pressure (Pa)
+    #[arg(long, default_value_t = 245.16625)]
+    pressure: f64,
+    /// Standard deviation of the pressure's Gaussian noise (Pa)
+    #[arg(long, default_value_t = 0.0)]
+    pressure_noise: f64,
+    /// Peak of the piezo triangle wave (m; negative pushes with piezo_sign +1)
+    #[arg(long, default_value_t = -2e-7, allow_hyphen_values = true)]
+    amplitude: f64,
+    /// Print one JSON object (sent, received, valid, rate_hz, p50_ms, p99_ms, max_ms)
+    #[arg(long)]
+    json: bool,
+}
+
+#[cfg(feature = "ros")]
+fn load_node(a: LoadArgs) -> Result<()> {
+    use bfp_force::ros::{args, load};
+    let env = args::ros_env(|k| std::env::var(k).ok()).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let report = load::run(
+        &load::LoadOptions {
+            namespace: a.namespace.clone(),
+            rate_hz: a.rate,
+            seconds: a.seconds,
+            pressure: a.pressure,
+            pressure_noise: a.pressure_noise,
+            amplitude: a.amplitude,
+        },
+        &env,
+    )
+    .map_err(|e| anyhow::anyhow!(e))?;
+    if a.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "sent {} received {} valid {} at {:.1} Hz (pressure messages {}): latency p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+            report.sent,
+            report.received,
+            report.valid,
+            report.rate_hz,
+            report.pressures,
+            report.p50_ms,
+            report.p99_ms,
+            report.max_ms
+        );
+    }
+    Ok(())
+}
+
 fn analyze(a: AnalyzeArgs) -> Result<()> {
     use std::io::IsTerminal;
 

@@ -148,6 +148,10 @@ pub struct Solver {
     /// [`Solver::snap_through`]: its own, since the series compliance in
     /// model units (dp R0 / k) moves with the pressure.
     snap: OnceLock<Option<Solution>>,
+    /// The 1 % linear range in units of R0 (with k_eq29 in units of dp R0
+    /// it is the same at every pressure of a scene that rescales): shared
+    /// like the limits.
+    linear_range: Arc<OnceLock<f64>>,
 }
 
 fn finite_positive(quantity: &'static str, value: f64) -> Result<(), ModelError> {
@@ -360,6 +364,7 @@ impl Solver {
             zero,
             limits: Arc::new(OnceLock::new()),
             snap: OnceLock::new(),
+            linear_range: Arc::new(OnceLock::new()),
         })
     }
 
@@ -401,6 +406,7 @@ impl Solver {
             zero: self.zero.clone(),
             limits: Arc::clone(&self.limits),
             snap: OnceLock::new(),
+            linear_range: Arc::clone(&self.linear_range),
         })
     }
 
@@ -478,7 +484,10 @@ impl Solver {
             extension: zero.extension,
             area: zero.area,
             volume: zero.volume,
-            linear_range: self.linear_range(k29, 0.01)?,
+            linear_range: *self
+                .linear_range
+                .get_or_init(|| self.linear_range(k29, 0.01) / self.length)
+                * self.length,
             force_maximum: self.force_limit().map(|l| l.state.force),
             force_minimum: self.push_limit().map(|l| l.state.force),
         })
@@ -1277,7 +1286,7 @@ impl Solver {
 
     /// Largest |dD| within which k * dD stays within `rel` of the exact force,
     /// on every side the scene allows.
-    fn linear_range(&self, k: f64, rel: f64) -> Result<f64, ModelError> {
+    fn linear_range(&self, k: f64, rel: f64) -> f64 {
         let k_hat = k / (self.pressure * self.length);
         let mut range = f64::INFINITY;
         let pull = !matches!(self.problem.contact, ContactLaw::Free);
@@ -1326,7 +1335,7 @@ impl Solver {
             }
             range = range.min(lo * self.length);
         }
-        Ok(range)
+        range
     }
 
     /// A corrector may converge onto another branch of the family (past the

@@ -7,9 +7,11 @@
 //! - [`params`]: parameter loading and the parameter services' answers;
 //! - [`recording`]: the node side of MCAP recording;
 //! - [`worker`]: the sample worker and calibration threads;
-//! - [`node`]: the DDS wiring (topics, services, signals).
+//! - [`node`]: the DDS wiring (topics, services, signals);
+//! - [`load`]: `bfp load`, a native load generator and receiver for a node.
 
 pub mod args;
+pub mod load;
 pub mod msgs;
 pub mod node;
 pub mod params;

@@ -1,0 +1,293 @@
+//! `bfp load`: a native load generator and receiver for a running node.
+//!
+//! It publishes piezo samples (`piezo/position`, a triangle wave) at a set
+//! rate and a 100 Hz pressure (`pipette/pressure`, with Gaussian noise of a
+//! set size), receives the node's `force/estimate`, and measures each
+//! sample's round trip: the estimate carries its input's stamp, which is
+//! the wall-clock time the sample was published. The Python publishers top
+//! out near 8-9 kHz; this one does not limit the node below 20 kHz.
+
+use std::net::Ipv4Addr;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use futures::StreamExt;
+use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
+use rustdds::DomainParticipantBuilder;
+use serde::Serialize;
+
+use crate::ros::args::{DiscoveryRange, RosEnv};
+use crate::ros::msgs::{FluidPressure, ForceEstimate, Header, JointState, RosMessage, Time};
+use crate::ros::recording::INPUT_DEPTH;
+
+/// What `bfp load` does.
+#[derive(Clone, Debug)]
+pub struct LoadOptions {
+    /// The node's namespace ("" or "/" = the root).
+    pub namespace: String,
+    /// Piezo samples per second.
+    pub rate_hz: f64,
+    pub seconds: f64,
+    /// Mean suction (Pa) and the standard deviation of its noise (Pa).
+    pub pressure: f64,
+    pub pressure_noise: f64,
+    /// Peak of the triangle wave of piezo positions (m), reached from 0 and
+    /// back every second.
+    pub amplitude: f64,
+}
+
+/// What it measured (`--json`: one object with these keys).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct LoadReport {
+    pub sent: u64,
+    pub received: u64,
+    pub valid: u64,
+    /// Piezo samples per second reached by the publisher.
+    pub rate_hz: f64,
+    /// Round trip publish -> estimate received (ms).
+    pub p50_ms: f64,
+    pub p99_ms: f64,
+    pub max_ms: f64,
+    /// Pressure messages sent.
+    pub pressures: u64,
+}
+
+fn dds(e: impl std::fmt::Debug) -> String {
+    format!("DDS: {e:?}")
+}
+
+fn topic(namespace: &str, relative: &str) -> Result<Name, String> {
+    let full = format!("{}/{relative}", namespace.trim_end_matches('/'));
+    Name::parse(&full).map_err(|e| format!("topic {full:?}: {e}"))
+}
+
+/// The node's input QoS (reliable, keep last 1000), for every topic here.
+fn qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::DEFAULT,
+        })
+        .durability(Durability::Volatile)
+        .history(History::KeepLast {
+            depth: INPUT_DEPTH as usize,
+        })
+}
+
+/// A small deterministic generator (splitmix64) for the pressure noise.
+struct Noise(u64);
+
+impl Noise {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Box-Muller.
+    fn gaussian(&mut self) -> f64 {
+        let (u, v) = (self.uniform().max(1e-300), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((sorted.len() as f64 - 1.0) * q).round() as usize;
+    sorted[i.min(sorted.len() - 1)]
+}
+
+/// Runs the load against the node in `env`'s domain and reports.
+pub fn run(options: &LoadOptions, env: &RosEnv) -> Result<LoadReport, String> {
+    if !(options.rate_hz > 0.0 && options.rate_hz <= 1e6) {
+        return Err(format!(
+            "--rate {} Hz: must be in (0, 1e6]",
+            options.rate_hz
+        ));
+    }
+    if !(options.seconds > 0.0 && options.seconds.is_finite()) {
+        return Err(format!("--seconds {}: must be > 0", options.seconds));
+    }
+    if !(options.pressure_noise >= 0.0 && options.pressure.is_finite()) {
+        return Err("--pressure and --pressure-noise must be finite, the noise >= 0".into());
+    }
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .map_err(|e| e.to_string())?;
+    runtime.block_on(run_async(options.clone(), env.clone()))
+}
+
+async fn run_async(options: LoadOptions, env: RosEnv) -> Result<LoadReport, String> {
+    let mut builder = DomainParticipantBuilder::new(env.domain_id);
+    if env.discovery == DiscoveryRange::Localhost {
+        builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
+    }
+    let context = Context::from_domain_participant(builder.build().map_err(dds)?).map_err(dds)?;
+    let node_name = NodeName::new("/", "bfp_load").map_err(|e| e.to_string())?;
+    let mut node = context
+        .new_node(
+            node_name,
+            NodeOptions::new().start_parameter_services(false),
+        )
+        .map_err(dds)?;
+    let spinner = node.spinner().map_err(dds)?;
+    let spin = tokio::spawn(spinner.spin());
+    let q = qos();
+    let make_topic = |relative: &str, t: MessageTypeName| {
+        node.create_topic(&topic(&options.namespace, relative)?, t, &q)
+            .map_err(dds)
+    };
+    let t_piezo = make_topic("piezo/position", JointState::message_type_name())?;
+    let t_pressure = make_topic("pipette/pressure", FluidPressure::message_type_name())?;
+    let t_estimate = make_topic("force/estimate", ForceEstimate::message_type_name())?;
+    let piezo = node
+        .create_publisher::<JointState>(&t_piezo, Some(q.clone()))
+        .map_err(dds)?;
+    let pressure = node
+        .create_publisher::<FluidPressure>(&t_pressure, Some(q.clone()))
+        .map_err(dds)?;
+    let estimates = node
+        .create_subscription::<ForceEstimate>(&t_estimate, Some(q.clone()))
+        .map_err(dds)?;
+
+    // Receipts: stamp (ns) -> latency, kept for the run's own stamps.
+    let latencies = Arc::new(Mutex::new(Vec::<f64>::new()));
+    let received = Arc::new(AtomicU64::new(0));
+    let valid = Arc::new(AtomicU64::new(0));
+    let run_start = Arc::new(AtomicU64::new(u64::MAX));
+    let probe_seen = Arc::new(AtomicBool::new(false));
+    let receiver = {
+        let (latencies, received, valid, run_start, probe_seen) = (
+            latencies.clone(),
+            received.clone(),
+            valid.clone(),
+            run_start.clone(),
+            probe_seen.clone(),
+        );
+        tokio::spawn(async move {
+            let mut stream = std::pin::pin!(estimates.async_stream());
+            while let Some(r) = stream.next().await {
+                let Ok((e, _)) = r else { continue };
+                let now = Time::now().to_nanos();
+                let stamp = e.header.stamp.to_nanos();
+                if e.header.frame_id == "bfp_load_probe" {
+                    probe_seen.store(true, Ordering::Relaxed);
+                    continue;
+                }
+                if (stamp as u64) < run_start.load(Ordering::Relaxed) {
+                    continue;
+                }
+                received.fetch_add(1, Ordering::Relaxed);
+                if e.valid {
+                    valid.fetch_add(1, Ordering::Relaxed);
+                }
+                latencies
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .push((now - stamp) as f64 * 1e-6);
+            }
+        })
+    };
+
+    let pressure_msg = |noise: &mut Noise| FluidPressure {
+        header: Header::new(Time::now(), "bfp_load"),
+        fluid_pressure: options.pressure + options.pressure_noise * noise.gaussian(),
+        variance: options.pressure_noise * options.pressure_noise,
+    };
+    let joint = |x: f64, frame: &str| JointState {
+        header: Header::new(Time::now(), frame),
+        name: vec!["piezo".into()],
+        position: vec![x],
+        velocity: Vec::new(),
+        effort: Vec::new(),
+    };
+
+    // Discovery: probe until the node answers (its reliable readers then
+    // match ours), at most 20 s.
+    let mut noise = Noise(0x5EED);
+    let found = Instant::now();
+    loop {
+        pressure.publish(pressure_msg(&mut noise)).map_err(dds)?;
+        piezo.publish(joint(0.0, "bfp_load_probe")).map_err(dds)?;
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        if probe_seen.load(Ordering::Relaxed) {
+            break;
+        }
+        if found.elapsed() > Duration::from_secs(20) {
+            return Err(format!(
+                "no node answered on {} within 20 s (ROS_DOMAIN_ID {}, namespace {:?})",
+                topic(&options.namespace, "force/estimate")?,
+                env.domain_id,
+                options.namespace
+            ));
+        }
+    }
+
+    // The run: samples on a schedule, in bursts where the rate outruns the
+    // timer (every sample still stamped when it is sent).
+    let total = (options.rate_hz * options.seconds).round() as u64;
+    let period = 1.0 / options.rate_hz;
+    run_start.store(Time::now().to_nanos() as u64, Ordering::Relaxed);
+    let start = Instant::now();
+    let (mut sent, mut pressures) = (0u64, 0u64);
+    let mut next_pressure = 0.0;
+    let mut last_sent = start;
+    while sent < total {
+        let now = start.elapsed().as_secs_f64();
+        while next_pressure <= now {
+            pressure.publish(pressure_msg(&mut noise)).map_err(dds)?;
+            pressures += 1;
+            next_pressure += 0.01;
+        }
+        while sent < total && sent as f64 * period <= now {
+            // A triangle from 0 to the amplitude and back, once a second.
+            let phase = (sent as f64 * period).fract();
+            let x = options.amplitude * (1.0 - (2.0 * phase - 1.0).abs());
+            piezo.publish(joint(x, "bfp_load")).map_err(dds)?;
+            sent += 1;
+            last_sent = Instant::now();
+        }
+        let due = (sent as f64 * period).min(next_pressure);
+        let wait = due - start.elapsed().as_secs_f64();
+        if wait > 0.0 {
+            tokio::time::sleep(Duration::from_secs_f64(wait.min(0.005))).await;
+        }
+    }
+    let rate = if sent > 1 {
+        (sent - 1) as f64 / (last_sent - start).as_secs_f64().max(1e-9)
+    } else {
+        0.0
+    };
+    // What is still on its way: until everything is in, or 3 s of silence.
+    let mut quiet = Instant::now();
+    let mut seen = received.load(Ordering::Relaxed);
+    while seen < sent && quiet.elapsed() < Duration::from_secs(3) {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+        let now_seen = received.load(Ordering::Relaxed);
+        if now_seen != seen {
+            seen = now_seen;
+            quiet = Instant::now();
+        }
+    }
+    receiver.abort();
+    spin.abort();
+    let mut l = latencies.lock().unwrap_or_else(|p| p.into_inner()).clone();
+    l.sort_by(f64::total_cmp);
+    Ok(LoadReport {
+        sent,
+        received: received.load(Ordering::Relaxed),
+        valid: valid.load(Ordering::Relaxed),
+        rate_hz: rate,
+        p50_ms: percentile(&l, 0.5),
+        p99_ms: percentile(&l, 0.99),
+        max_ms: l.last().copied().unwrap_or(f64::NAN),
+        pressures,
+    })
+}
