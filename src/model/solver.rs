@@ -679,7 +679,13 @@ impl Solver {
             });
         }
         let x_hat = displacement / self.length;
-        let solved = match self.warm_start(near) {
+        // X = 0 is the f = 0 state itself (the only state of the branch
+        // there); continuing to it from a push would end on a point contact,
+        // where every path but the force is singular.
+        if x_hat == 0.0 {
+            return Ok(self.zero_force());
+        }
+        let solved = match self.warm_start(near, displacement, |s| s.displacement) {
             Some(s) => self
                 .continue_to(s, Path::Displacement, x_hat)
                 .or_else(|_| self.continue_to(&self.zero, Path::Displacement, x_hat)),
@@ -755,7 +761,9 @@ impl Solver {
             });
         }
         let goal = self.zero.shot.extension + deflection / self.length;
-        let start = self.warm_start(near).unwrap_or(&self.zero);
+        let start = self
+            .warm_start(near, deflection, |s| s.deflection)
+            .unwrap_or(&self.zero);
         let sol = self
             .continue_to(start, Path::Extension, goal)
             .map_err(|e| no_convergence(format!("deflection {deflection:e} m"), e))?;
@@ -764,11 +772,22 @@ impl Solver {
     }
 
     /// A nearby state to continue from, unless it is a free point contact
-    /// (a singular start: see [`Solver::continue_to`]).
-    fn warm_start<'a>(&self, near: Option<&'a State>) -> Option<&'a Solution> {
-        let s = &near?.solution;
-        let point_contact = self.problem.contact == ContactLaw::Free && s.shot.x[2] <= 0.0;
-        (!point_contact).then_some(s)
+    /// (a singular start: see [`Solver::continue_to`]), or a free contact's
+    /// target lies much nearer the point contact than it: there the seeded
+    /// start from f = 0 (Eq. 15) is the short way, a continuation towards
+    /// the singularity the long one.
+    fn warm_start<'a>(
+        &self,
+        near: Option<&'a State>,
+        target: f64,
+        of: fn(&State) -> f64,
+    ) -> Option<&'a Solution> {
+        let state = near?;
+        let s = &state.solution;
+        let free = self.problem.contact == ContactLaw::Free;
+        let point_contact = free && s.shot.x[2] <= 0.0;
+        let towards_point = free && target.abs() < 0.1 * of(state).abs();
+        (!point_contact && !towards_point).then_some(s)
     }
 
     /// A solution the equations allow but the experiment does not: the

@@ -368,15 +368,16 @@ class Peer:
 
 # ------------------------------------------------------------------ the reference
 class Reference:
-    """`bfp solve --json` for given params file, deflection and pressure,
-    cached and run on a small thread pool."""
+    """`bfp solve --tier exact --json` for given params file, deflection and
+    pressure, cached and run on a small thread pool."""
 
     def __init__(self, bfp: Optional[Path] = None):
         self.bfp = bfp or BFP_BIN
         self._cache: Dict[tuple, dict] = {}
 
     def _run(self, params: Path, deflection: float, pressure: Optional[float]) -> dict:
-        cmd = [str(self.bfp), "solve", "--params", str(params), f"--deflection={deflection!r}", "--json"]
+        cmd = [str(self.bfp), "solve", "--params", str(params), f"--deflection={deflection!r}",
+               "--tier", "exact", "--json"]
         if pressure is not None:
             cmd.append(f"--pressure={pressure!r}")
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
