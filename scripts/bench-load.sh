@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# The README's latency figures: `bfp load` against bfp_force_node at 1, 10
+# and 20 kHz, constant area and K_A, quiet and noisy (0.5 Pa) pressure, and
+# against a plain rclpy echo node (tests/rclpy/bench_latency.py --echo-node)
+# at the same rates. Everything inside a private network namespace; one
+# JSON line per run on stdout:
+#   {"target": ..., "scene": ..., "noise_pa": ..., "rate": ..., <bfp load --json>}
+#
+# Usage: scripts/bench-load.sh [--seconds S] [--rates "1000 10000 20000"]
+# (needs the release build and scripts/setup-ros.sh's .venv)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds=10
+rates="1000 10000 20000"
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --seconds) seconds="$2"; shift 2 ;;
+    --rates) rates="$2"; shift 2 ;;
+    *) echo "bench-load.sh: unknown option $1" >&2; exit 2 ;;
+  esac
+done
+if [ -z "${BFP_NETNS:-}" ]; then
+  exec scripts/netns-run.sh --domain 91 -- "$0" --seconds "$seconds" --rates "$rates"
+fi
+cargo build --release --quiet --bin bfp --bin bfp_force_node
+bfp=target/release/bfp
+node=target/release/bfp_force_node
+
+# Constant area (the paper's cell) and K_A (0.5 N/m), both glued, pulled.
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+sed 's/^    area_modulus: .*/    area_modulus: 0.5/' launch_config/bfp_pull.yaml > "$tmp/ka.yaml"
+
+run() { # target scene-file noise rate
+  local target=$1 file=$2 noise=$3 rate=$4 pid
+  if [ "$target" = node ]; then
+    "$node" --params-file "$file" --ros-args -r __ns:=/load >"$tmp/node.log" 2>&1 &
+  else
+    .venv/bin/python tests/rclpy/bench_latency.py --echo-node /load >"$tmp/node.log" 2>&1 &
+  fi
+  pid=$!
+  sleep 1
+  local out
+  out=$("$bfp" load --namespace /load --rate "$rate" --seconds "$seconds" \
+        --pressure-noise "$noise" --amplitude 1e-6 --json || echo '{"error": "bfp load failed"}')
+  kill -INT "$pid" 2>/dev/null || true
+  wait "$pid" 2>/dev/null || true
+  printf '{"target": "%s", "scene": "%s", "noise_pa": %s, "rate": %s, "load": %s}\n' \
+    "$target" "$(basename "$file" .yaml)" "$noise" "$rate" "$out"
+}
+
+for rate in $rates; do
+  for file in launch_config/bfp_pull.yaml "$tmp/ka.yaml"; do
+    for noise in 0 0.5; do
+      run node "$file" "$noise" "$rate"
+    done
+  done
+  run rclpy_echo launch_config/bfp_pull.yaml 0 "$rate"
+done
