@@ -73,6 +73,20 @@ pub const DEFAULT_TOLERANCE: f64 = 1e-10;
 /// is applied to every quantity to first order, leaving O(step^2).
 const NEWTON_STEP: f64 = 1e-9;
 const NEWTON_ITERATIONS: usize = 30;
+/// Newton iterations of the pseudo-arclength corrector before the step is
+/// refused (and halved).
+const ARC_ITERATIONS: usize = 16;
+/// Largest turn of the branch's tangent over one continuation step (rad).
+const MAX_TURN: f64 = 0.2;
+/// Longest continuation step (in the (R, p / ps) plane, R in R0).
+const MARCH_STEP: f64 = 0.05;
+/// Shortest: no state this close beyond a point ends the branch there.
+const MIN_STEP: f64 = 1e-14;
+/// The first piece of a free contact's branch, continued in p from the
+/// singular f = 0 point (p = Rc^2 in units of Rp^2).
+const SINGULAR_STEP: f64 = 1e-3;
+/// Most continuation steps on one side of the branch.
+const MAX_STEPS: usize = 5000;
 /// Deepest bisection of a quadrature panel (the integrands are never
 /// singular on the path, so this is a safety net only).
 const MAX_DEPTH: u32 = 48;
@@ -144,10 +158,6 @@ struct Dual {
 impl Dual {
     fn new(v: f64, r: f64, p: f64) -> Dual {
         Dual { v, r, p }
-    }
-    /// The same number with its value moved by a step `dr` in R, to first order.
-    fn shift_r(self, dr: f64) -> Dual {
-        Dual::new(self.v + self.r * dr, self.r, self.p)
     }
     fn chain(self, v: f64, d: f64) -> Dual {
         Dual::new(v, self.r * d, self.p * d)
@@ -390,6 +400,10 @@ struct Model {
     /// k of a series transducer in dp R0, 0 = none.
     k_series: f64,
     law: Law,
+    /// Scale of the contact parameter p (1 for psi_c, Rp^2 for a free
+    /// contact's Rc^2, Rp for an adhesive contact's Rc): arc lengths are
+    /// taken in the (R, p / ps) plane.
+    ps: f64,
     tol: f64,
     /// The sign of dF/dR at the f = 0 root (0 until known). A root where
     /// the area residual F crosses zero the other way is another branch
@@ -821,30 +835,56 @@ fn brent(
 
 // ---------------------------------------------------------------------------
 // Points on the branch.
+//
+// The branch is the curve F(R, p) = 0 (F the area residual) through the
+// f = 0 state. It is followed by pseudo-arclength in the plane (R, p / ps),
+// ps the scale of the contact parameter, so that it passes folds in p
+// (where F_R = 0 and dR/dp diverges) as easily as folds in f or D. Every
+// point carries the branch's unit tangent in that plane, oriented in the
+// direction of travel away from f = 0, so derivatives along the branch
+// (dq/ds) have the sign of q's change along it.
 
-/// A solved state at contact parameter p: the area condition holds, all
-/// quantities carry their derivatives, `dr_dp` is the branch's dR/dp.
+/// A solved state: the area condition holds, all quantities carry their
+/// derivatives, and (`tr`, `tp`) = (dR/ds, dp/ds) is the oriented unit
+/// tangent of the branch (s the arc length in the (R, p / ps) plane).
 #[derive(Clone, Copy, Debug)]
 struct Point {
     p: f64,
-    dr_dp: f64,
+    tr: f64,
+    tp: f64,
     e: Eval<Dual>,
     /// The f = 0 point of a free contact, where d/dp diverges (Rc = sqrt(p)).
     singular: bool,
 }
 
 impl Point {
-    /// The derivative of q along the branch: dq/dp = q_p + q_R dR/dp.
+    /// The derivative of q along the branch: dq/ds = q_R dR/ds + q_p dp/ds.
     fn total(&self, q: Dual) -> f64 {
-        q.p + q.r * self.dr_dp
+        q.r * self.tr + q.p * self.tp
+    }
+
+    /// dR/dp along the branch (infinite at a fold in p).
+    fn dr_dp(&self) -> f64 {
+        self.tr / self.tp
+    }
+
+    /// The same point with its tangent pointing towards increasing p when
+    /// `sign` > 0 (decreasing when < 0).
+    fn towards(mut self, sign: f64) -> Point {
+        if self.tp * sign < 0.0 {
+            self.tr = -self.tr;
+            self.tp = -self.tp;
+        }
+        self
     }
 
     /// The point moved by dp along the branch, to first order.
     fn along(&self, dp: f64) -> Point {
+        let ds = dp / self.tp;
         let mut e = self
             .e
-            .map(|q| Dual::new(q.v + (q.p + q.r * self.dr_dp) * dp, q.r, q.p));
-        e.r.v = self.e.r.v + self.dr_dp * dp;
+            .map(|q| Dual::new(q.v + (q.p * self.tp + q.r * self.tr) * ds, q.r, q.p));
+        e.r.v = self.e.r.v + self.tr * ds;
         Point {
             p: self.p + dp,
             e,
@@ -854,8 +894,45 @@ impl Point {
 }
 
 impl Model {
-    /// Newton on the area residual in R at fixed p, from `r`.
-    fn correct(&self, p: f64, mut r: f64) -> Result<Point, Fail> {
+    /// The unit tangent (dR/ds, dp/ds) of F = 0 from F's derivatives,
+    /// oriented to have a positive scalar product with `orient` (both in
+    /// (dR, dp) components; the product taken in the (R, p / ps) plane).
+    fn tangent(&self, f: Dual, orient: (f64, f64)) -> (f64, f64) {
+        let ps = self.ps;
+        // (dR, dp / ps) is proportional to (-F_p ps, F_R).
+        let (a, b) = (-f.p * ps, f.r);
+        let n = a.hypot(b);
+        let (tr, tp) = (a / n, b / n * ps);
+        if self.dot((tr, tp), orient) < 0.0 {
+            (-tr, -tp)
+        } else {
+            (tr, tp)
+        }
+    }
+
+    /// The scalar product of two (dR, dp) vectors in the (R, p / ps) plane.
+    fn dot(&self, u: (f64, f64), v: (f64, f64)) -> f64 {
+        u.0 * v.0 + u.1 * v.1 / (self.ps * self.ps)
+    }
+
+    /// A converged evaluation at (p, R) whose last Newton step (dr, dp) is
+    /// applied to every quantity to first order, with its tangent.
+    fn point(&self, e: Eval<Dual>, p: f64, step: (f64, f64), orient: (f64, f64)) -> Point {
+        let (dr, dp) = step;
+        let (tr, tp) = self.tangent(e.residual, orient);
+        Point {
+            p: p + dp,
+            tr,
+            tp,
+            e: e.map(|q| Dual::new(q.v + q.r * dr + q.p * dp, q.r, q.p)),
+            singular: false,
+        }
+    }
+
+    /// Newton on the area residual in R at fixed p, from `r`; the tangent
+    /// towards increasing p for `sign` > 0. Only roots where F rises with R
+    /// as at f = 0 are accepted: continuation in p cannot pass a fold in p.
+    fn correct(&self, p: f64, mut r: f64, sign: f64) -> Result<Point, Fail> {
         let mut last_good: Option<f64> = None;
         for _ in 0..NEWTON_ITERATIONS {
             let e = match self.eval(Dual::new(p, 0.0, 1.0), Dual::new(r, 1.0, 0.0)) {
@@ -877,12 +954,7 @@ impl Model {
                 if f.r * self.fr_sign < 0.0 {
                     return Err(Fail::OtherBranch);
                 }
-                return Ok(Point {
-                    p,
-                    dr_dp: -f.p / f.r,
-                    e: e.map(|q| q.shift_r(dr)),
-                    singular: false,
-                });
+                return Ok(self.point(e, p, (dr, 0.0), (0.0, sign)));
             }
             last_good = Some(r);
             // Stay above R = Rp, where the tension diverges.
@@ -892,10 +964,11 @@ impl Model {
         Err(Fail::NoConvergence)
     }
 
-    /// Continuation from a branch point to parameter `p`: tangent predictor,
-    /// Newton corrector, the step halved where the corrector fails or
-    /// lands far from the prediction.
-    fn track(&self, from: &Point, p: f64) -> Result<Point, Fail> {
+    /// Continuation in p from a branch point to parameter `p` (tangent
+    /// predictor, Newton corrector, the step halved where the corrector
+    /// fails or lands far from the prediction); the tangents towards
+    /// increasing p for `sign` > 0. Fails at a fold in p.
+    fn track(&self, from: &Point, p: f64, sign: f64) -> Result<Point, Fail> {
         let mut cur = *from;
         let mut h = p - from.p;
         let mut err = Fail::NoConvergence;
@@ -908,8 +981,8 @@ impl Model {
             } else {
                 cur.p + h
             };
-            let guess = cur.e.r.v + cur.dr_dp * (next - cur.p);
-            match self.correct(next, guess) {
+            let guess = cur.e.r.v + cur.dr_dp() * (next - cur.p);
+            match self.correct(next, guess, sign) {
                 Ok(pt) if cur.singular || (pt.e.r.v - guess).abs() <= 0.05 * (guess - self.rp) => {
                     cur = pt;
                     h *= 2.0;
@@ -924,6 +997,64 @@ impl Model {
             }
         }
         Err(err)
+    }
+
+    /// The pseudo-arclength corrector: the point of F = 0 on the line
+    /// a . (x - x_from) = u (a in (dR, dp) components, the product in the
+    /// (R, p / ps) plane), by Newton on [F; a . (x - x_from) - u] from
+    /// `start`; its tangent oriented along `from`'s. Regular at folds in p
+    /// (and in anything else) as long as a is not normal to the branch.
+    fn arc(&self, from: &Point, a: (f64, f64), u: f64, start: (f64, f64)) -> Result<Point, Fail> {
+        let (r0, p0) = (from.e.r.v, from.p);
+        let (ar, ap) = (a.0, a.1 / (self.ps * self.ps));
+        let (mut r, mut p) = start;
+        for _ in 0..ARC_ITERATIONS {
+            let e = self.eval(Dual::new(p, 0.0, 1.0), Dual::new(r, 1.0, 0.0))?;
+            let f = e.residual;
+            let h = ar * (r - r0) + ap * (p - p0) - u;
+            let det = f.r * ap - f.p * ar;
+            let mut dr = (h * f.p - f.v * ap) / det;
+            let mut dp = (f.v * ar - h * f.r) / det;
+            if !(dr.is_finite() && dp.is_finite()) {
+                return Err(Fail::NoConvergence);
+            }
+            if dr.abs() <= NEWTON_STEP && dp.abs() <= NEWTON_STEP * self.ps {
+                return Ok(self.point(e, p, (dr, dp), (from.tr, from.tp)));
+            }
+            if std::env::var("RDEBUG2").is_ok() {
+                eprintln!("  arc it p {p:e} r {r:e} F {:e} Fr {:e} Fp {:e} h {h:e} dr {dr:e} dp {dp:e}", f.v, f.r, f.p);
+            }
+            // Stay above R = Rp and (free contact) at p >= 0.
+            let room = r - self.rp;
+            let mut scale: f64 = 1.0;
+            if dr < -0.5 * room {
+                scale = scale.min(-0.5 * room / dr);
+            }
+            if self.law == Law::Free && p + dp < 0.0 {
+                scale = scale.min(-0.75 * p / dp);
+            }
+            dr *= scale;
+            dp *= scale;
+            r += dr;
+            p += dp;
+        }
+        Err(Fail::NoConvergence)
+    }
+
+    /// One step of length ds along the branch from `from` (tangent
+    /// predictor, `arc` corrector), accepted only where the tangent turns
+    /// by less than MAX_TURN and the corrector lands near the prediction:
+    /// a step that jumps to another part of the curve is refused.
+    fn step(&self, from: &Point, ds: f64) -> Result<Point, Fail> {
+        let start = (from.e.r.v + ds * from.tr, from.p + ds * from.tp);
+        let pt = self.arc(from, (from.tr, from.tp), ds, start)?;
+        let turn = self.dot((from.tr, from.tp), (pt.tr, pt.tp));
+        let off = (pt.e.r.v - start.0).hypot((pt.p - start.1) / self.ps);
+        if turn >= MAX_TURN.cos() && off <= MAX_TURN * ds {
+            Ok(pt)
+        } else {
+            Err(Fail::NoConvergence)
+        }
     }
 }
 
@@ -985,7 +1116,28 @@ struct Limit {
     point: Point,
 }
 
-type Cached = OnceLock<Result<Option<Limit>, ModelError>>;
+/// How a piece of the branch between two stored points is parametrised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Seg {
+    /// By p itself (continuation in p): the first piece from a free
+    /// contact's f = 0 point, where d/dp diverges.
+    P,
+    /// By u = t_a . (x - x_a), the arc length along the tangent t_a of the
+    /// piece's first point a (pseudo-arclength).
+    Arc,
+}
+
+/// One side of the branch from f = 0, as walked to its first limit:
+/// `pts[0]` is the f = 0 point, `pts[i + 1]` lies on piece `segs[i]` from
+/// `pts[i]`, and the last point is the limit's where there is one.
+#[derive(Clone, Debug, Default)]
+struct Branch {
+    pts: Vec<Point>,
+    segs: Vec<Seg>,
+    limit: Option<Limit>,
+}
+
+type Cached = OnceLock<Result<Branch, ModelError>>;
 
 /// A solved state (SI; angles in rad), with the keys of `bfp solve --json`
 /// plus the pipette-face sine, the local stiffness and the contact parameter.
@@ -1041,8 +1193,9 @@ pub struct Roulette {
     pressure: f64,
     zero: Sphere,
     zero_point: Point,
+    /// The branch walked to its first limit, per side:
     /// [push, pull(force), pull(deflection), pull(displacement)].
-    limits: [Cached; 4],
+    branches: [Cached; 4],
 }
 
 fn positive(quantity: &'static str, value: f64) -> Result<(), ModelError> {
@@ -1186,6 +1339,11 @@ impl Roulette {
             a_ref,
             k_series: scene.series_stiffness / (pressure * r0),
             law,
+            ps: match law {
+                Law::Fixed { .. } => 1.0,
+                Law::Free => rp * rp,
+                Law::Adhesion { .. } => rp,
+            },
             tol: tolerance,
             fr_sign: 0.0,
         };
@@ -1226,13 +1384,15 @@ impl Roulette {
             Law::Adhesion { .. } => zero.rc,
         };
         let mut zero_point = m
-            .correct(p0, r_zero)
+            .correct(p0, r_zero, 1.0)
             .map_err(|f| no_convergence("f = 0 state", f))?;
         let mut m = m;
         m.fr_sign = zero_point.e.residual.r.signum();
         if law == Law::Free {
+            // dR/dp is taken as 0 there (R - R0 ~ p ln p).
             zero_point.singular = true;
-            zero_point.dr_dp = 0.0;
+            zero_point.tr = 0.0;
+            zero_point.tp = m.ps;
         }
         Ok(Roulette {
             m,
@@ -1240,7 +1400,7 @@ impl Roulette {
             pressure,
             zero,
             zero_point,
-            limits: Default::default(),
+            branches: Default::default(),
         })
     }
 
@@ -1260,11 +1420,7 @@ impl Roulette {
 
     /// Scale of the contact parameter (for steps and tolerances).
     fn p_scale(&self) -> f64 {
-        match self.m.law {
-            Law::Fixed { .. } => 1.0,
-            Law::Free => self.m.rp * self.m.rp,
-            Law::Adhesion { .. } => self.m.rp,
-        }
+        self.m.ps
     }
 
     /// The controlled quantity at a point and its derivative along the branch.
@@ -1281,6 +1437,20 @@ impl Roulette {
         (v, d)
     }
 
+    /// +1 where `t` rises as the cell is pulled from f = 0, -1 where it
+    /// falls (D and X of an f = 0 state with negative stiffness).
+    fn lengthens(&self, t: Target) -> f64 {
+        if t == Target::Force || self.zero_point.singular {
+            return 1.0;
+        }
+        let (_, d) = self.g(t, &self.zero_point.towards(self.dir(true)));
+        if d < 0.0 {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+
     /// The controlled quantity of an evaluation, with its partial derivatives.
     fn g_dual(&self, t: Target, e: &Eval<Dual>) -> Dual {
         match t {
@@ -1293,14 +1463,20 @@ impl Roulette {
         }
     }
 
-    /// The fast path: Newton on (R, p) together, the area residual and
-    /// G - goal with their exact Jacobian, from the tangent at f = 0 (or a
-    /// first guess for a free point contact). The caller checks that the
-    /// result lies on the branch from f = 0.
-    fn newton2(&self, t: Target, goal: f64, p_guess: f64) -> Result<Point, Fail> {
-        let zero = &self.zero_point;
-        let mut p = p_guess;
-        let mut r = zero.e.r.v + zero.dr_dp * (p - zero.p);
+    /// Newton on (R, p) together: the area residual and G - goal with
+    /// their exact Jacobian (regular at folds in p), from `start`; the
+    /// tangent oriented along `orient`. With `same_sheet` only roots where F
+    /// rises with R as at f = 0 are taken (the fast path's guard: past a
+    /// fold in p, F_R has the other sign).
+    fn newton2(
+        &self,
+        t: Target,
+        goal: f64,
+        start: (f64, f64),
+        orient: (f64, f64),
+        same_sheet: bool,
+    ) -> Result<Point, Fail> {
+        let (mut r, mut p) = start;
         let tol = 1e-10 * self.p_scale();
         for _ in 0..20 {
             let e = self
@@ -1314,17 +1490,10 @@ impl Roulette {
                 return Err(Fail::NoConvergence);
             }
             if dr.abs() <= NEWTON_STEP && dp.abs() <= tol {
-                if f.r * self.m.fr_sign < 0.0 {
+                if same_sheet && f.r * self.m.fr_sign < 0.0 {
                     return Err(Fail::OtherBranch);
                 }
-                let dr_dp = -f.p / f.r;
-                let e = e.map(|q| Dual::new(q.v + q.r * dr + q.p * dp, q.r, q.p));
-                return Ok(Point {
-                    p: p + dp,
-                    dr_dp,
-                    e,
-                    singular: false,
-                });
+                return Ok(self.m.point(e, p, (dr, dp), orient));
             }
             let room = r - self.m.rp;
             r += dr.clamp(-0.5 * room, room);
@@ -1342,7 +1511,8 @@ impl Roulette {
     }
 
     /// The quantities that must stay positive on `side`, each with the limit
-    /// it marks.
+    /// it marks (derivatives along the branch taken in the direction of
+    /// travel away from f = 0: `pt`'s tangent must point that way).
     fn margins(&self, side: Side, pt: &Point) -> [(RouletteLimit, f64); 4] {
         let e = &pt.e;
         let none = (RouletteLimit::BranchEnd, f64::INFINITY);
@@ -1362,7 +1532,7 @@ impl Roulette {
                 // (a thin rod's force has its minimum just before it wraps),
                 // or R within RIGID of Rp, where the tension diverges.
                 {
-                    let turns = -self.dir(false) * self.g(Target::Force, pt).1;
+                    let turns = -pt.total(e.force);
                     let rigid = e.r.v / self.m.rp - 1.0 - crate::model::solver::RIGID;
                     (RouletteLimit::BranchEnd, turns.min(rigid))
                 },
@@ -1373,7 +1543,7 @@ impl Roulette {
                 if t == Target::Force {
                     (RouletteLimit::ForceMaximum, pt.total(e.force))
                 } else {
-                    (RouletteLimit::BranchEnd, self.g(t, pt).1)
+                    (RouletteLimit::BranchEnd, self.lengthens(t) * self.g(t, pt).1)
                 },
                 equator,
             ],
@@ -1386,7 +1556,7 @@ impl Roulette {
                 if t == Target::Force {
                     none
                 } else {
-                    (RouletteLimit::BranchEnd, self.dir(true) * self.g(t, pt).1)
+                    (RouletteLimit::BranchEnd, self.lengthens(t) * self.g(t, pt).1)
                 },
                 equator,
             ],
@@ -1395,72 +1565,130 @@ impl Roulette {
 
     /// The first limit of `side` along the branch from f = 0 (cached).
     fn limit(&self, side: Side) -> Result<Option<Limit>, ModelError> {
+        Ok(self.branch(side)?.limit)
+    }
+
+    /// The branch of `side` walked from f = 0 to its first limit (cached).
+    fn branch(&self, side: Side) -> Result<&Branch, ModelError> {
         let slot = match side {
             Side::Push => 0,
             Side::Pull(Target::Force) => 1,
             Side::Pull(Target::Deflection) => 2,
             Side::Pull(Target::Displacement) => 3,
         };
-        self.limits[slot].get_or_init(|| self.march(side)).clone()
+        self.branches[slot]
+            .get_or_init(|| self.march(side))
+            .as_ref()
+            .map_err(Clone::clone)
     }
 
-    /// Walks the branch from f = 0 in the direction of `side` until a margin
-    /// changes sign, then pins the crossing down.
-    fn march(&self, side: Side) -> Result<Option<Limit>, ModelError> {
+    /// Walks the branch from f = 0 in the direction of `side` by
+    /// pseudo-arclength continuation in (R, p / ps) until a margin changes
+    /// sign, then pins the crossing down. Folds in p, f or D are passed
+    /// like any other point; only a margin (or the end of the meridians,
+    /// where no step however short finds a state) ends the walk.
+    fn march(&self, side: Side) -> Result<Branch, ModelError> {
         let pull = side != Side::Push;
+        let mut br = Branch::default();
         if pull && self.m.law == Law::Free {
-            return Ok(None);
+            return Ok(br);
         }
         let dir = self.dir(pull);
-        let step = 0.05 * self.p_scale() / if self.m.law == Law::Free { 0.4 } else { 1.0 };
-        let mut cur = self.zero_point;
+        let ds_max = MARCH_STEP / if self.m.law == Law::Free { 0.4 } else { 1.0 };
+        let mut cur = self.zero_point.towards(dir);
         let mut m_cur = self.margins(side, &cur);
-        for _ in 0..2000 {
-            let p_next = cur.p + dir * step;
-            let next = match self.m.track(&cur, p_next) {
-                Ok(pt) => pt,
-                Err(_) => {
-                    let end = self.branch_end(cur, p_next);
-                    return Ok(Some(Limit {
-                        kind: RouletteLimit::BranchEnd,
-                        point: end,
-                    }));
+        br.pts.push(cur);
+        let mut ds = ds_max;
+        let mut grow = true;
+        for _ in 0..MAX_STEPS {
+            let (seg, next) = if cur.singular {
+                // A free contact's f = 0 point: a short first piece in p
+                // (folds in p come much later), then arc length from its
+                // end, the steps growing from the same length.
+                ds = SINGULAR_STEP;
+                let p_next = cur.p + dir * ds * self.m.ps;
+                match self.m.track(&cur, p_next, dir) {
+                    Ok(pt) => (Seg::P, pt),
+                    Err(_) => {
+                        let end = self.branch_end(cur, p_next, dir);
+                        br.segs.push(Seg::P);
+                        br.pts.push(end);
+                        br.limit = Some(Limit {
+                            kind: RouletteLimit::BranchEnd,
+                            point: end,
+                        });
+                        return Ok(br);
+                    }
+                }
+            } else {
+                match self.m.step(&cur, ds) {
+                    Ok(pt) => (Seg::Arc, pt),
+                    Err(_e) => {
+                        if std::env::var("RDEBUG").is_ok() {
+                            eprintln!("step fail {_e:?} ds {ds:e} at p {:e} R {:e} t ({:e}, {:e}) f {:e}", cur.p, cur.e.r.v, cur.tr, cur.tp, cur.e.force.v);
+                        }
+                        ds *= 0.5;
+                        grow = false;
+                        if ds < MIN_STEP {
+                            // No state however close beyond `cur`: the
+                            // meridians end there.
+                            br.limit = Some(Limit {
+                                kind: RouletteLimit::BranchEnd,
+                                point: cur,
+                            });
+                            return Ok(br);
+                        }
+                        continue;
+                    }
                 }
             };
             let m_next = self.margins(side, &next);
-            let mut best: Option<Limit> = None;
+            if std::env::var("RDEBUG").is_ok() {
+                eprintln!("step ok ds {ds:e} p {:e} R {:e} t ({:e}, {:e}) f {:e} m {:?}", next.p, next.e.r.v, next.tr, next.tp, next.e.force.v, m_next.map(|m| m.1));
+            }
+            let mut best: Option<(f64, Limit)> = None;
             for i in 0..4 {
                 if m_cur[i].1 > 0.0 && m_next[i].1 <= 0.0 {
-                    let kind = m_cur[i].0;
-                    let point = if kind == RouletteLimit::RodWrap {
-                        self.m
-                            .track(&cur, -0.5 * PI)
-                            .map_err(|f| no_convergence("rod wrap", f))?
-                    } else {
-                        self.refine(cur, next, |pt| self.margins(side, pt)[i].1)?
-                    };
-                    if best.is_none_or(|b| (point.p - cur.p).abs() < (b.point.p - cur.p).abs()) {
-                        best = Some(Limit { kind, point });
+                    let point = self.refine(seg, &cur, &next, dir, |pt| {
+                        self.margins(side, pt)[i].1
+                    });
+                    let u = self.seg_u(seg, &cur, &point).abs();
+                    if best.as_ref().is_none_or(|(b, _)| u < *b) {
+                        best = Some((
+                            u,
+                            Limit {
+                                kind: m_cur[i].0,
+                                point,
+                            },
+                        ));
                     }
                 }
             }
-            if best.is_some() {
-                return Ok(best);
+            br.segs.push(seg);
+            if let Some((_, l)) = best {
+                br.pts.push(l.point);
+                br.limit = Some(l);
+                return Ok(br);
             }
+            br.pts.push(next);
             cur = next;
             m_cur = m_next;
+            if grow {
+                ds = (2.0 * ds).min(ds_max);
+            }
+            grow = true;
         }
-        Ok(None)
+        Ok(br)
     }
 
-    /// The last trackable point between `good` and `bad` (bisection).
-    fn branch_end(&self, mut good: Point, mut bad: f64) -> Point {
+    /// The last point trackable in p between `good` and `bad` (bisection).
+    fn branch_end(&self, mut good: Point, mut bad: f64, dir: f64) -> Point {
         for _ in 0..60 {
             let mid = 0.5 * (good.p + bad);
             if mid == good.p || mid == bad {
                 break;
             }
-            match self.m.track(&good, mid) {
+            match self.m.track(&good, mid, dir) {
                 Ok(pt) => good = pt,
                 Err(_) => bad = mid,
             }
@@ -1468,49 +1696,102 @@ impl Roulette {
         good
     }
 
-    /// The zero of margin `m` between `a` (m > 0) and `b` (m <= 0) along the
-    /// branch (Illinois regula falsi; where the branch cannot be tracked the
-    /// interval is bisected, counting such points as beyond the limit).
+    /// The parameter of `pt` on piece `seg` from `a`: p - p_a, or the arc
+    /// length t_a . (x - x_a).
+    fn seg_u(&self, seg: Seg, a: &Point, pt: &Point) -> f64 {
+        match seg {
+            Seg::P => pt.p - a.p,
+            Seg::Arc => self
+                .m
+                .dot((a.tr, a.tp), (pt.e.r.v - a.e.r.v, pt.p - a.p)),
+        }
+    }
+
+    /// The branch point at parameter u of piece `seg` from `a`, started
+    /// from the bracket points `lo` and `hi` (with their parameters) nearest
+    /// to it.
+    fn seg_at(
+        &self,
+        seg: Seg,
+        a: &Point,
+        u: f64,
+        lo: (&Point, f64),
+        hi: Option<(&Point, f64)>,
+        dir: f64,
+    ) -> Result<Point, Fail> {
+        match seg {
+            Seg::P => {
+                let from = match hi {
+                    Some((h, uh)) if (u - uh).abs() < (u - lo.1).abs() => h,
+                    _ => lo.0,
+                };
+                self.m.track(from, a.p + u, dir)
+            }
+            Seg::Arc => {
+                // The chord between the bracket points meets the constraint
+                // exactly (both lie on it).
+                let (l, ul) = lo;
+                let start = match hi {
+                    Some((h, uh)) => {
+                        let th = (u - ul) / (uh - ul);
+                        (
+                            l.e.r.v + th * (h.e.r.v - l.e.r.v),
+                            l.p + th * (h.p - l.p),
+                        )
+                    }
+                    None => (l.e.r.v + (u - ul) * a.tr, l.p + (u - ul) * a.tp),
+                };
+                self.m.arc(a, (a.tr, a.tp), u, start)
+            }
+        }
+    }
+
+    /// The zero of `m` on piece `seg` between its first point `a0` (m > 0)
+    /// and `b` (m <= 0), by Illinois regula falsi in the piece's parameter;
+    /// where no state is found the interval is bisected, counting such
+    /// points as beyond the zero.
     fn refine(
         &self,
-        mut a: Point,
-        b: Point,
+        seg: Seg,
+        a0: &Point,
+        b: &Point,
+        dir: f64,
         m: impl Fn(&Point) -> f64,
-    ) -> Result<Point, ModelError> {
-        let mut ma = m(&a);
-        let (mut pb, mut mb, mut bpt) = (b.p, m(&b), Some(b));
+    ) -> Point {
+        let (mut a, mut ua, mut ma) = (*a0, 0.0, m(a0));
+        let (mut ub, mut mb, mut bpt) = (self.seg_u(seg, a0, b), m(b), Some(*b));
+        let scale = match seg {
+            Seg::P => self.p_scale().max(a0.p.abs()),
+            Seg::Arc => 1.0,
+        };
         let mut side = 0;
         for _ in 0..200 {
-            if (pb - a.p).abs() <= 1e-15 * self.p_scale().max(a.p.abs()) {
+            if (ub - ua).abs() <= 1e-15 * scale {
                 break;
             }
-            let mut p = if mb.is_finite() {
-                (a.p * mb - pb * ma) / (mb - ma)
+            let mut u = if mb.is_finite() {
+                (ua * mb - ub * ma) / (mb - ma)
             } else {
-                0.5 * (a.p + pb)
+                0.5 * (ua + ub)
             };
-            if !((p - a.p) * (p - pb) < 0.0) {
-                p = 0.5 * (a.p + pb);
+            if !((u - ua) * (u - ub) < 0.0) {
+                u = 0.5 * (ua + ub);
             }
-            let from = match bpt {
-                Some(b) if (p - b.p).abs() < (p - a.p).abs() => b,
-                _ => a,
-            };
-            match self.m.track(&from, p) {
+            let hi = bpt.as_ref().map(|p| (p, ub));
+            match self.seg_at(seg, a0, u, (&a, ua), hi, dir) {
                 Ok(c) => {
                     let mc = m(&c);
                     if mc == 0.0 {
-                        return Ok(c);
+                        return c;
                     }
                     if mc > 0.0 {
-                        a = c;
-                        ma = mc;
+                        (a, ua, ma) = (c, u, mc);
                         if side == 1 {
                             mb *= 0.5;
                         }
                         side = 1;
                     } else {
-                        (pb, mb, bpt) = (c.p, mc, Some(c));
+                        (ub, mb, bpt) = (u, mc, Some(c));
                         if side == -1 {
                             ma *= 0.5;
                         }
@@ -1518,15 +1799,101 @@ impl Roulette {
                     }
                 }
                 Err(_) => {
-                    (pb, mb, bpt) = (p, f64::NAN, None);
+                    (ub, mb, bpt) = (u, f64::NAN, None);
                     side = 0;
                 }
             }
         }
-        Ok(match bpt {
+        match bpt {
             Some(b) if m(&b).abs() < m(&a).abs() => b,
             _ => a,
+        }
+    }
+
+    /// G = `goal` on the stored branch of `side` (through folds in p): in
+    /// the first piece where G reaches the goal; an error where G turns
+    /// back first or the branch ends first.
+    fn solve_on_branch(
+        &self,
+        t: Target,
+        goal: f64,
+        value: f64,
+        side: Side,
+    ) -> Result<Point, ModelError> {
+        let br = self.branch(side)?;
+        let dir = self.dir(side != Side::Push);
+        let n = br.pts.len();
+        let s = goal.signum();
+        for i in 0..n.saturating_sub(1) {
+            let (a, b, seg) = (&br.pts[i], &br.pts[i + 1], br.segs[i]);
+            let (ga, da) = self.g(t, a);
+            let (gb, db) = self.g(t, b);
+            if (ga - goal) * (gb - goal) <= 0.0 {
+                return Ok(self.solve_piece(t, goal, seg, a, b, dir));
+            }
+            // G turning inside a piece: only a quantity the march does not
+            // stop at (D or X on a push) can; it ends that control there.
+            if !a.singular && da * s > 0.0 && db * s < 0.0 && i + 2 < n {
+                let turn = self.refine(seg, a, b, dir, |pt| self.g(t, pt).1 * s);
+                let (gt, _) = self.g(t, &turn);
+                if (gt - goal) * s >= 0.0 {
+                    return Ok(self.solve_piece(t, goal, seg, a, &turn, dir));
+                }
+                let unit = if t == Target::Force {
+                    self.force_unit()
+                } else {
+                    self.length
+                };
+                return Err(ModelError::BeyondDomain {
+                    quantity: t.name(),
+                    value,
+                    limit: gt * unit,
+                });
+            }
+        }
+        Err(match &br.limit {
+            Some(l) => self.limit_error(l, t, value),
+            None => ModelError::BeyondDomain {
+                quantity: t.name(),
+                value,
+                limit: f64::NAN,
+            },
         })
+    }
+
+    /// G = `goal` on piece `seg` between `a` and `b`, where G - goal
+    /// changes sign: Newton on (R, p) from the chord, kept if it lands on
+    /// the piece, else regula falsi along it.
+    fn solve_piece(&self, t: Target, goal: f64, seg: Seg, a: &Point, b: &Point, dir: f64) -> Point {
+        let (ga, _) = self.g(t, a);
+        let (gb, _) = self.g(t, b);
+        if gb == goal {
+            return *b;
+        }
+        let th = ((goal - ga) / (gb - ga)).clamp(0.0, 1.0);
+        let start = (
+            a.e.r.v + th * (b.e.r.v - a.e.r.v),
+            a.p + th * (b.p - a.p),
+        );
+        let ub = self.seg_u(seg, a, b);
+        if let Ok(pt) = self.newton2(t, goal, start, (a.tr, a.tp), seg == Seg::P) {
+            let u = self.seg_u(seg, a, &pt);
+            let slack = 1e-9 * ub.abs();
+            let inside = u * ub.signum() >= -slack && u * ub.signum() <= ub.abs() + slack;
+            let near = match seg {
+                Seg::P => true,
+                Seg::Arc => {
+                    let off = (pt.e.r.v - a.e.r.v - u * a.tr)
+                        .hypot((pt.p - a.p - u * a.tp) / self.m.ps);
+                    off <= MAX_TURN * ub.abs() + 1e-12
+                }
+            };
+            if inside && near {
+                return pt;
+            }
+        }
+        let s = goal.signum();
+        self.refine(seg, a, b, dir, |pt| (goal - self.g(t, pt).0) * s)
     }
 
     /// The limit of `side` breached at `pt`, if any.
@@ -1633,8 +2000,9 @@ impl Roulette {
                 }
             }
         } else {
+            // dG/dp = (dG/ds) / (dp/ds).
             let (_, d) = self.g(t, &zero);
-            let guess = zero.p + goal / d;
+            let guess = zero.p + goal / (d / zero.tp);
             if (guess - zero.p) * dir > 0.0 && guess.is_finite() {
                 guess
             } else {
@@ -1667,7 +2035,7 @@ impl Roulette {
                     from = q;
                 }
             }
-            let pt = match self.m.track(&from, p_next) {
+            let pt = match self.m.track(&from, p_next, dir) {
                 Ok(pt) => pt,
                 Err(f) => match hi {
                     Some(_) => {
@@ -1682,6 +2050,8 @@ impl Roulette {
                 },
             };
             let (gv, gd) = self.g(t, &pt);
+            // dG/dp.
+            let gd = gd / pt.tp;
             let res = gv - goal;
             if res == 0.0 {
                 return Ok(pt);
@@ -1733,7 +2103,9 @@ impl Roulette {
         if goal == 0.0 {
             return Ok(None);
         }
-        let pull = goal > 0.0;
+        // A pull raises f; D and X rise with it unless the f = 0 state has
+        // a negative stiffness (some scenes with K_A), where they fall.
+        let pull = goal * self.lengthens(t) > 0.0;
         if pull && self.m.law == Law::Free {
             return Err(ModelError::FreeContactCannotPull { quantity, value });
         }
@@ -1751,40 +2123,33 @@ impl Roulette {
                 }
             }
         }
-        // Fast: Newton on (R, p) from the tangent; accepted only on this
-        // side of f = 0, with G still moving towards the goal and no limit
-        // breached (otherwise it may have found another branch).
+        // Fast: Newton on (R, p) from the tangent at f = 0; accepted only
+        // on this side of f = 0, before any fold in p (F_R with its f = 0
+        // sign, G still moving towards the goal) and with no limit breached
+        // (otherwise it may have found another branch).
         let on_branch = |pt: &Point| {
             let (_, gd) = self.g(t, pt);
             (pt.p - self.zero_point.p) * dir > 0.0
-                && gd * dir * goal > 0.0
+                && gd * goal > 0.0
                 && self.violation(side, pt).is_none()
         };
-        if let Ok(pt) = self.newton2(t, goal, self.first_guess(t, goal, dir)) {
+        let zero = &self.zero_point;
+        let p = self.first_guess(t, goal, dir);
+        let start = (zero.e.r.v + zero.dr_dp() * (p - zero.p), p);
+        if let Ok(pt) = self.newton2(t, goal, start, (0.0, dir), true) {
             if on_branch(&pt) {
                 return Ok(Some(pt));
             }
         }
-        // Then continuation in p with Newton on R at every step.
+        // Then continuation in p with Newton on R at every step (up to
+        // the first fold in p).
         if let Ok(pt) = self.newton(t, goal, dir, None) {
             if self.violation(side, &pt).is_none() {
                 return Ok(Some(pt));
             }
         }
-        // The slow path: find the end of this side of the branch, compare,
-        // and solve inside the bracket.
-        let limit = self.limit(side)?.ok_or(ModelError::BeyondDomain {
-            quantity,
-            value,
-            limit: f64::NAN,
-        })?;
-        let (at, _) = self.g(t, &limit.point);
-        if (at - goal) * goal < 0.0 {
-            return Err(self.limit_error(&limit, t, value));
-        }
-        self.newton(t, goal, dir, Some(limit.point))
-            .map(Some)
-            .map_err(|f| no_convergence(quantity, f))
+        // The slow path: on the branch walked to its first limit.
+        self.solve_on_branch(t, goal, value, side).map(Some)
     }
 
     /// The state of a branch point in SI.
@@ -1880,7 +2245,8 @@ impl Roulette {
         if pi == self.zero_point.p {
             return Ok(self.zero_force());
         }
-        let pt = match self.m.track(&self.zero_point, pi) {
+        let sign = (pi - self.zero_point.p).signum();
+        let pt = match self.m.track(&self.zero_point, pi, sign) {
             Ok(pt) => pt,
             Err(_) => {
                 // No state there: the branch ended before p.
