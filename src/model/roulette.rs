@@ -699,8 +699,10 @@ impl Model {
         })
     }
 
-    /// The root in R of the f = 0 area condition nearest R0 = 1 (with K_A a
-    /// second root sits near R = Rp, where the tension diverges).
+    /// The root in R of the f = 0 area condition nearest R0 = 1, |R - R0|
+    /// least (with K_A a second root sits near R = Rp, where the tension
+    /// diverges, or on the other side of R0 at pressures far from the
+    /// reference one).
     fn zero_radius(&self) -> Result<f64, Fail> {
         let f = |r: f64| self.sphere(r).map(|s| s.residual);
         let mut up: Option<(f64, f64)> = f(1.0).ok().map(|v| (1.0, v));
@@ -721,14 +723,22 @@ impl Model {
                 if !*alive {
                     continue;
                 }
-                let r = if sign > 0.0 {
-                    1.0 + delta
-                } else {
-                    1.0 / (1.0 + delta)
-                };
-                if r <= self.rp * (1.0 + 1e-12) || r > 1e6 {
+                // Steps equal in R on both sides, so that the first bracket
+                // holds the root nearest R0 (as the shooting picks it).
+                let mut r = 1.0 + sign * delta;
+                if r > 1e6 {
                     *alive = false;
                     continue;
+                }
+                // The last probe below R0 just above Rp (the shooting's
+                // scan starts at Rp (1 + 1e-6) too).
+                let bottom = self.rp * (1.0 + 1e-6);
+                if r <= bottom {
+                    *alive = false;
+                    match *side {
+                        Some((r1, _)) if r1 > bottom => r = bottom,
+                        _ => continue,
+                    }
                 }
                 match f(r) {
                     Ok(v) => {
@@ -1021,9 +1031,6 @@ impl Model {
             if dr.abs() <= NEWTON_STEP && dp.abs() <= NEWTON_STEP * self.ps {
                 return Ok(self.point(e, p, (dr, dp), (from.tr, from.tp)));
             }
-            if std::env::var("RDEBUG2").is_ok() {
-                eprintln!("  arc it p {p:e} r {r:e} F {:e} Fr {:e} Fp {:e} h {h:e} dr {dr:e} dp {dp:e}", f.v, f.r, f.p);
-            }
             // Stay above R = Rp and (free contact) at p >= 0.
             let room = r - self.rp;
             let mut scale: f64 = 1.0;
@@ -1073,16 +1080,23 @@ pub enum RouletteLimit {
     RodWrap,
     /// Lp = Rp: the projection inside the pipette runs out.
     ProjectionExhausted,
-    /// Glued pull: the fold df/dpsi_c = 0 (f_max).
+    /// Glued pull: the fold df/dpsi_c = 0 (f_max), or the end of the
+    /// meridians where sin(psi_p) reaches 1 (the pipette at the equator, or
+    /// for a contact wider than the pipette at the neck) and the force
+    /// turns with them.
     ForceMaximum,
     /// Adhesion: Rc = R sin(psi_c) / 2 (Eq. 21), the force there is f* (Eq. 20).
     Unbinding,
     /// Pulled, sin(psi_p) reaches 1: the cell's equator at the pipette
-    /// mouth; beyond it the meridian would meet Rp with rho growing and the
-    /// membrane peel off the pipette wall.
+    /// mouth (for a contact wider than the pipette, the neck); beyond it the
+    /// meridian would meet Rp with rho growing and the membrane peel off the
+    /// pipette wall (or no meridian reaches Rp). Under force control of a
+    /// glued pull the force turns there: ForceMaximum.
     EquatorAtMouth,
-    /// The controlled quantity turns, the contact angle passes 180 deg, or
-    /// the meridian ceases to exist.
+    /// The controlled quantity turns (on a push: the force's most negative
+    /// value), the contact angle passes 180 deg, R comes within RIGID of Rp
+    /// (the tension diverging), or the meridians cease to exist (no state
+    /// however close beyond). Folds in the contact parameter are no end.
     BranchEnd,
 }
 
@@ -1543,7 +1557,10 @@ impl Roulette {
                 if t == Target::Force {
                     (RouletteLimit::ForceMaximum, pt.total(e.force))
                 } else {
-                    (RouletteLimit::BranchEnd, self.lengthens(t) * self.g(t, pt).1)
+                    (
+                        RouletteLimit::BranchEnd,
+                        self.lengthens(t) * self.g(t, pt).1,
+                    )
                 },
                 equator,
             ],
@@ -1556,7 +1573,10 @@ impl Roulette {
                 if t == Target::Force {
                     none
                 } else {
-                    (RouletteLimit::BranchEnd, self.lengthens(t) * self.g(t, pt).1)
+                    (
+                        RouletteLimit::BranchEnd,
+                        self.lengthens(t) * self.g(t, pt).1,
+                    )
                 },
                 equator,
             ],
@@ -1623,19 +1643,27 @@ impl Roulette {
             } else {
                 match self.m.step(&cur, ds) {
                     Ok(pt) => (Seg::Arc, pt),
-                    Err(_e) => {
-                        if std::env::var("RDEBUG").is_ok() {
-                            eprintln!("step fail {_e:?} ds {ds:e} at p {:e} R {:e} t ({:e}, {:e}) f {:e}", cur.p, cur.e.r.v, cur.tr, cur.tp, cur.e.force.v);
-                        }
+                    Err(_) => {
                         ds *= 0.5;
                         grow = false;
                         if ds < MIN_STEP {
                             // No state however close beyond `cur`: the
-                            // meridians end there.
-                            br.limit = Some(Limit {
-                                kind: RouletteLimit::BranchEnd,
-                                point: cur,
-                            });
+                            // meridians end there. Pulls end so where
+                            // sin(psi_p) reaches 1 (it cannot pass 1: the
+                            // pipette lies in [rho_-, rho_+]), the pipette
+                            // at the equator (rho_+ = Rp) or, for a contact
+                            // wider than the pipette, at the neck (rho_- =
+                            // Rp); f, D and psi_c all turn there, so a
+                            // glued pull under force control has its f_max.
+                            let mouth = pull && 1.0 - cur.e.face.v <= 1e-9;
+                            let kind = match (side, self.m.law) {
+                                (Side::Pull(Target::Force), Law::Fixed { .. }) if mouth => {
+                                    RouletteLimit::ForceMaximum
+                                }
+                                _ if mouth => RouletteLimit::EquatorAtMouth,
+                                _ => RouletteLimit::BranchEnd,
+                            };
+                            br.limit = Some(Limit { kind, point: cur });
                             return Ok(br);
                         }
                         continue;
@@ -1643,15 +1671,11 @@ impl Roulette {
                 }
             };
             let m_next = self.margins(side, &next);
-            if std::env::var("RDEBUG").is_ok() {
-                eprintln!("step ok ds {ds:e} p {:e} R {:e} t ({:e}, {:e}) f {:e} m {:?}", next.p, next.e.r.v, next.tr, next.tp, next.e.force.v, m_next.map(|m| m.1));
-            }
             let mut best: Option<(f64, Limit)> = None;
             for i in 0..4 {
                 if m_cur[i].1 > 0.0 && m_next[i].1 <= 0.0 {
-                    let point = self.refine(seg, &cur, &next, dir, |pt| {
-                        self.margins(side, pt)[i].1
-                    });
+                    let point =
+                        self.refine(seg, &cur, &next, dir, |pt| self.margins(side, pt)[i].1);
                     let u = self.seg_u(seg, &cur, &point).abs();
                     if best.as_ref().is_none_or(|(b, _)| u < *b) {
                         best = Some((
@@ -1701,9 +1725,7 @@ impl Roulette {
     fn seg_u(&self, seg: Seg, a: &Point, pt: &Point) -> f64 {
         match seg {
             Seg::P => pt.p - a.p,
-            Seg::Arc => self
-                .m
-                .dot((a.tr, a.tp), (pt.e.r.v - a.e.r.v, pt.p - a.p)),
+            Seg::Arc => self.m.dot((a.tr, a.tp), (pt.e.r.v - a.e.r.v, pt.p - a.p)),
         }
     }
 
@@ -1734,10 +1756,7 @@ impl Roulette {
                 let start = match hi {
                     Some((h, uh)) => {
                         let th = (u - ul) / (uh - ul);
-                        (
-                            l.e.r.v + th * (h.e.r.v - l.e.r.v),
-                            l.p + th * (h.p - l.p),
-                        )
+                        (l.e.r.v + th * (h.e.r.v - l.e.r.v), l.p + th * (h.p - l.p))
                     }
                     None => (l.e.r.v + (u - ul) * a.tr, l.p + (u - ul) * a.tp),
                 };
@@ -1871,10 +1890,7 @@ impl Roulette {
             return *b;
         }
         let th = ((goal - ga) / (gb - ga)).clamp(0.0, 1.0);
-        let start = (
-            a.e.r.v + th * (b.e.r.v - a.e.r.v),
-            a.p + th * (b.p - a.p),
-        );
+        let start = (a.e.r.v + th * (b.e.r.v - a.e.r.v), a.p + th * (b.p - a.p));
         let ub = self.seg_u(seg, a, b);
         if let Ok(pt) = self.newton2(t, goal, start, (a.tr, a.tp), seg == Seg::P) {
             let u = self.seg_u(seg, a, &pt);
@@ -1883,8 +1899,8 @@ impl Roulette {
             let near = match seg {
                 Seg::P => true,
                 Seg::Arc => {
-                    let off = (pt.e.r.v - a.e.r.v - u * a.tr)
-                        .hypot((pt.p - a.p - u * a.tp) / self.m.ps);
+                    let off =
+                        (pt.e.r.v - a.e.r.v - u * a.tr).hypot((pt.p - a.p - u * a.tp) / self.m.ps);
                     off <= MAX_TURN * ub.abs() + 1e-12
                 }
             };
