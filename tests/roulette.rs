@@ -887,3 +887,259 @@ fn bad_input_is_refused_with_its_name() {
     let e = s.solve_force(2e-9).unwrap_err().to_string();
     assert!(e.contains("2e-9") && e.contains("8.87"), "{e}");
 }
+
+// ---------------------------------------------------------------------------
+// Folds in the contact parameter: the branch is followed by arc length in
+// (R, p), so where p turns (dp/ds = 0) and f or D keep going, the states
+// beyond are on the branch and every solve reaches them.
+
+fn scene(contact: Contact, cell: [f64; 4], dp_ref: f64, options: [f64; 3]) -> ModelScene {
+    let [cell_radius, pipette_radius, contact_radius, projection_length] = cell;
+    let [area_modulus, adhesion_energy, series_stiffness] = options;
+    ModelScene {
+        cell: Cell {
+            pipette_radius,
+            cell_radius,
+            contact_radius,
+            projection_length,
+        },
+        contact,
+        reference_pressure: dp_ref,
+        area_modulus,
+        adhesion_energy,
+        series_stiffness,
+    }
+}
+
+/// Found by tests/second_method.rs: a glued push on which psi_c falls, turns
+/// at 0.46009 (f = -4.2528e-11 N) and rises again while f keeps falling.
+fn folded_push() -> ModelScene {
+    scene(
+        Contact::Fixed,
+        [
+            1e-5,
+            7.285334110383938e-6,
+            4.536747777815393e-6,
+            3.4737746994912564e-5,
+        ],
+        5.0,
+        [6.709236427815353e-4, 0.0, 0.0],
+    )
+}
+
+#[test]
+fn a_glued_push_passes_its_fold_in_psi_c_to_the_force_minimum() {
+    let s = solver(&folded_push(), 5.0);
+    // The end: the pushing force turns (the ODE shooting's figure).
+    assert_eq!(s.push_limit_kind(), Some(RouletteLimit::BranchEnd));
+    let limit = s.push_limit().unwrap();
+    assert!(
+        rel(limit.force, -4.98865138e-11) < 1e-7,
+        "push limit {:e}",
+        limit.force
+    );
+    let k0 = s.zero_force().stiffness;
+    assert!(
+        limit.stiffness.abs() < 1e-9 * k0,
+        "df/dD {:e}",
+        limit.stiffness
+    );
+    assert!((limit.contact_angle - 0.46387).abs() < 1e-5);
+    // A state past the fold (the shooting's numbers).
+    let st = s.solve_force(-4.3e-11).expect("past the fold in psi_c");
+    assert!(
+        (st.contact_angle - 0.4600953).abs() < 1e-6,
+        "psi_c {}",
+        st.contact_angle
+    );
+    assert!(
+        (st.deflection + 5.9716e-7).abs() < 1e-10,
+        "{:e}",
+        st.deflection
+    );
+    // Under deflection and displacement control too.
+    for back in [
+        s.solve_deflection(st.deflection).unwrap(),
+        s.solve_displacement(st.displacement).unwrap(),
+    ] {
+        assert!(rel(back.force, -4.3e-11) < 1e-9, "{:e}", back.force);
+        assert!((back.contact_angle - st.contact_angle).abs() < 1e-9);
+    }
+    // Along the push f falls monotonically while psi_c falls, turns near
+    // 0.46009 and rises: sampled states show the fold.
+    let states: Vec<RouletteState> = (1..=60)
+        .map(|i| {
+            s.solve_force(limit.force * (i as f64 / 60.0) * (1.0 - 1e-6))
+                .unwrap()
+        })
+        .collect();
+    let (i_min, psi_min) = states
+        .iter()
+        .enumerate()
+        .map(|(i, q)| (i, q.contact_angle))
+        .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+    assert!(i_min > 10 && i_min < 59, "fold at sample {i_min}");
+    assert!(
+        (psi_min - 0.46009).abs() < 2e-5,
+        "psi_c at the fold {psi_min}"
+    );
+    for w in states.windows(2) {
+        assert!(w[1].deflection < w[0].deflection);
+        assert!(w[1].stiffness > 0.0);
+    }
+    // Past the fold the contact parameter alone is ambiguous: continuation
+    // in psi_c from f = 0 gives the state before the fold.
+    let pre = s.at_contact_parameter(st.contact_angle).unwrap();
+    assert!(pre.force > -4.2528e-11 && pre.force > st.force);
+    // Beyond the force minimum, nothing.
+    assert!(matches!(
+        s.solve_force(1.001 * limit.force),
+        Err(ModelError::BeyondDomain { .. })
+    ));
+}
+
+#[test]
+fn a_free_contact_with_k_a_passes_its_fold_in_rc() {
+    // Pushed, Rc grows to 0.3209 Rp and shrinks again before f turns.
+    let rp = 1.7533519194652004e-6;
+    let free = scene(
+        Contact::Free,
+        [2.4066870412519737e-6, rp, 0.0, 1.84431108426874e-5],
+        18.113308413260057,
+        [8.910484072688279e-4, 0.0, 0.0],
+    );
+    let s = solver(&free, 16.634839765739446);
+    assert_eq!(s.push_limit_kind(), Some(RouletteLimit::BranchEnd));
+    let limit = s.push_limit().unwrap();
+    // The shooting's figure.
+    assert!(
+        rel(limit.force, -5.242440508765077e-11) < 1e-9,
+        "{:e}",
+        limit.force
+    );
+    let rc: Vec<f64> = (1..=40)
+        .map(|i| {
+            s.solve_force(limit.force * i as f64 / 40.0 * (1.0 - 1e-6))
+                .unwrap()
+                .contact_radius
+        })
+        .collect();
+    let top = rc.iter().cloned().fold(0.0, f64::max);
+    assert!(top > rc[39] * (1.0 + 1e-3) && top < 0.33 * rp, "{rc:?}");
+    assert!(limit.contact_radius < top);
+}
+
+#[test]
+fn a_glued_contact_wider_than_the_pipette_pulls_to_the_neck_at_the_mouth() {
+    // Rc > Rp: the pull ends where sin(psi_p) reaches 1 with the pipette at
+    // the unduloid's neck; f, D and psi_c all turn there (f_max).
+    let wide = scene(Contact::Fixed, [3e-6, 1e-6, 1.5e-6, 4e-6], 245.0, [0.0; 3]);
+    let s = solver(&wide, 245.0);
+    let (kind, top) = s.pull_limit().unwrap();
+    assert_eq!(kind, RouletteLimit::ForceMaximum);
+    assert!((top.face_sine - 1.0).abs() < 1e-9);
+    // The shooting's figure.
+    assert!(
+        rel(top.force, 7.696902001292504e-10) < 1e-9,
+        "{:e}",
+        top.force
+    );
+    assert!(s.force_maximum().is_some());
+    let near = s.solve_force(0.999 * top.force).unwrap();
+    assert!(near.contact_angle < top.contact_angle && near.deflection < top.deflection);
+    assert!(matches!(
+        s.solve_force(1.001 * top.force),
+        Err(ModelError::BeyondForceMaximum { .. })
+    ));
+    assert!(s.solve_deflection(1.01 * top.deflection).is_err());
+}
+
+#[test]
+fn deflection_control_of_a_push_ends_where_d_turns() {
+    // Adhesion and K_A: pushed, D falls to -3.99022 nm at f = -4.80 nN and
+    // rises again while f falls on to its own minimum, -69.0 nN.
+    let sticky = scene(
+        Contact::Free,
+        [
+            7.893108211106007e-6,
+            6.252101652086344e-6,
+            0.0,
+            8.394742227979514e-5,
+        ],
+        1652.5409305886612,
+        [0.7427106402174343, 3.45590462897449e-4, 0.0],
+    );
+    let s = solver(&sticky, 1468.9227078665642);
+    let limit = s.push_limit().unwrap();
+    assert_eq!(s.push_limit_kind(), Some(RouletteLimit::BranchEnd));
+    assert!(
+        rel(limit.force, -6.898581991904e-8) < 1e-9,
+        "{:e}",
+        limit.force
+    );
+    // Force control passes the turn of D (k through infinity to < 0).
+    let past = s.solve_force(-2e-8).unwrap();
+    assert!(past.deflection > -3.99e-9 && past.stiffness < 0.0);
+    // Deflection control ends at it (the shooting's turn of D: -3.9902224e-9 m).
+    let d_min = match s.solve_deflection(-4e-9) {
+        Err(ModelError::BeyondDomain { limit, .. }) => limit,
+        other => panic!("{other:?}"),
+    };
+    assert!(rel(d_min, -3.990222398e-9) < 1e-8, "{d_min:e}");
+    let before = s.solve_deflection(0.999 * d_min).unwrap();
+    assert!(before.force > -4.8e-9 && before.stiffness > 0.0);
+}
+
+#[test]
+fn a_push_that_lengthens_the_cell_is_inverted_on_the_push_side() {
+    // K_A at a pressure far from the reference one: the f = 0 state has a
+    // negative stiffness, pushing raises D, and a positive deflection is a
+    // push.
+    let odd = scene(
+        Contact::Fixed,
+        [
+            1e-5,
+            7.97483020570471e-6,
+            3.4297484508147383e-6,
+            5.433737461365929e-5,
+        ],
+        5.0,
+        [9.84464392586865e-4, 0.0, 0.0],
+    );
+    let s = solver(&odd, 5.0);
+    assert!(s.zero_force().stiffness < 0.0);
+    for f in [-2e-11, -1e-10, -1.5e-10] {
+        let st = s.solve_force(f).unwrap();
+        assert!(st.deflection > 0.0);
+        let back = s.solve_deflection(st.deflection).unwrap();
+        assert!(rel(back.force, f) < 1e-9, "{f:e}: {:e}", back.force);
+        let back = s.solve_displacement(st.displacement).unwrap();
+        assert!(rel(back.force, f) < 1e-9, "{f:e}: {:e}", back.force);
+    }
+}
+
+#[test]
+fn the_zero_force_sphere_is_the_root_nearest_r0() {
+    // K_A, 0.74 of the reference pressure: the area condition at f = 0 has
+    // roots at 0.8915 R0 (reached from R0 by continuation in pressure) and
+    // 1.1165 R0 (on the other root's branch); |R - R0| picks the first, as
+    // the shooting does.
+    let r0 = 3.705986318210274e-6;
+    let stretched = scene(
+        Contact::Fixed,
+        [
+            r0,
+            2.8456014470522744e-6,
+            1.1283526834576841e-6,
+            2.8584584073244003e-5,
+        ],
+        463.12981579729046,
+        [0.04694706187912566, 0.0, 0.0],
+    );
+    let z = solver(&stretched, 342.7461304683765).zero_force();
+    assert!(
+        rel(z.curvature_radius, 3.30402322657133e-6) < 1e-12,
+        "{:e}",
+        z.curvature_radius / r0
+    );
+}

@@ -333,3 +333,126 @@ proptest! {
         check(c)?;
     }
 }
+
+/// Cases the random scenes once found disagreeing, each checked as above.
+#[test]
+fn regressions() {
+    let glued = |r0: f64, rp: f64, rc: f64, lp: f64| Cell {
+        pipette_radius: rp,
+        cell_radius: r0,
+        contact_radius: rc,
+        projection_length: lp,
+    };
+    let case = |cell: Cell, contact, dp_ref, options: [f64; 3], pressure, side, fraction| Case {
+        scene: ModelScene {
+            cell,
+            contact,
+            reference_pressure: dp_ref,
+            area_modulus: options[0],
+            adhesion_energy: options[1],
+            series_stiffness: options[2],
+        },
+        pressure,
+        side,
+        fraction,
+    };
+    let folded = glued(
+        1e-5,
+        7.285334110383938e-6,
+        4.536747777815393e-6,
+        3.4737746994912564e-5,
+    );
+    let folded_rc = glued(
+        2.4066870412519737e-6,
+        1.7533519194652004e-6,
+        0.0,
+        1.84431108426874e-5,
+    );
+    let lengthening = glued(
+        1e-5,
+        7.97483020570471e-6,
+        3.4297484508147383e-6,
+        5.433737461365929e-5,
+    );
+    let two_spheres = glued(
+        3.705986318210274e-6,
+        2.8456014470522744e-6,
+        1.1283526834576841e-6,
+        2.8584584073244003e-5,
+    );
+    let cases = [
+        // A glued push past its fold in psi_c (to the force minimum).
+        case(
+            folded,
+            Contact::Fixed,
+            5.0,
+            [6.709236427815353e-4, 0.0, 0.0],
+            5.0,
+            -1.0,
+            0.999,
+        ),
+        case(
+            folded,
+            Contact::Fixed,
+            5.0,
+            [6.709236427815353e-4, 0.0, 0.0],
+            5.0,
+            -1.0,
+            0.86,
+        ),
+        // A free push past its fold in Rc, with and without a spring.
+        case(
+            folded_rc,
+            Contact::Free,
+            18.113308413260057,
+            [8.910484072688279e-4, 0.0, 1.297149191360319e-4],
+            16.634839765739446,
+            -1.0,
+            0.2334942468332561,
+        ),
+        case(
+            folded_rc,
+            Contact::Free,
+            18.113308413260057,
+            [8.910484072688279e-4, 0.0, 0.0],
+            16.634839765739446,
+            -1.0,
+            0.5,
+        ),
+        // The push lengthens the cell (negative stiffness at f = 0).
+        case(
+            lengthening,
+            Contact::Fixed,
+            5.0,
+            [9.84464392586865e-4, 0.0, 0.0],
+            5.0,
+            -1.0,
+            0.999,
+        ),
+        // Two f = 0 spheres, 0.89 R0 and 1.12 R0: the nearer one.
+        case(
+            two_spheres,
+            Contact::Fixed,
+            463.12981579729046,
+            [0.04694706187912566, 0.0, 0.0],
+            342.7461304683765,
+            -1.0,
+            0.010076775538880948,
+        ),
+        // A glued contact wider than the pipette, pulled to the neck at the mouth.
+        case(
+            glued(3e-6, 1e-6, 1.5e-6, 4e-6),
+            Contact::Fixed,
+            245.0,
+            [0.0; 3],
+            245.0,
+            1.0,
+            0.999,
+        ),
+    ];
+    for c in cases {
+        if let Err(e) = check(c.clone()) {
+            panic!("{e} ({c:?})");
+        }
+    }
+}
