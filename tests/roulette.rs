@@ -1143,3 +1143,72 @@ fn the_zero_force_sphere_is_the_root_nearest_r0() {
         z.curvature_radius / r0
     );
 }
+
+#[test]
+fn a_push_may_raise_psi_c() {
+    // K_A: the f = 0 state lies just past a fold in psi_c, so pushing this
+    // glued contact raises psi_c (from 0.64899 to 0.65588, where the force
+    // turns); the side's direction in p comes from the force, not from p.
+    let glued = scene(
+        Contact::Fixed,
+        [
+            4.747715831074787e-6,
+            3.15126100178547e-6,
+            2.7203520720739363e-6,
+            3.0292069092983817e-5,
+        ],
+        806.6629102831098,
+        [0.04078497684003944, 0.0, 0.0],
+    );
+    let s = solver(&glued, 858.8433126800525);
+    let z = s.zero_force();
+    assert_eq!(s.push_limit_kind(), Some(RouletteLimit::BranchEnd));
+    let limit = s.push_limit().unwrap();
+    // The shooting's figure.
+    assert!(
+        rel(limit.force, -1.5378093858048247e-10) < 1e-8,
+        "{:e}",
+        limit.force
+    );
+    assert!(limit.contact_angle > z.contact_angle);
+    let half = s.solve_force(0.5 * limit.force).unwrap();
+    assert!(half.contact_angle > z.contact_angle && half.deflection < 0.0);
+    assert!(
+        (half.deflection + 4.2137589243e-8).abs() < 1e-16,
+        "{:e}",
+        half.deflection
+    );
+    // A pull lowers it.
+    assert!(s.solve_force(1e-11).unwrap().contact_angle < z.contact_angle);
+}
+
+#[test]
+fn two_zero_force_spheres_close_together_are_told_apart() {
+    // Adhesion and K_A at 1.56 times the reference pressure: roots of the
+    // f = 0 area condition at 0.91388 R0 and 0.91888 R0 (near a fold in
+    // pressure), no sign change between samples a coarse scan takes; the
+    // nearer to R0 is the state (the shooting's).
+    let sticky = scene(
+        Contact::Free,
+        [
+            5.067495016681853e-6,
+            3.8101069639559035e-6,
+            0.0,
+            3.659871787220278e-5,
+        ],
+        1334.7749783229349,
+        [0.8934626377571738, 4.135509027715089e-6, 0.0],
+    );
+    let s = solver(&sticky, 2086.154646847295);
+    let z = s.zero_force();
+    assert!(
+        rel(z.curvature_radius, 4.656411528793838e-6) < 1e-12,
+        "{:e}",
+        z.curvature_radius
+    );
+    // Its stiffness, exact against a secant.
+    let h = 1e-13;
+    let k =
+        2.0 * h / (s.solve_force(h).unwrap().deflection - s.solve_force(-h).unwrap().deflection);
+    assert!(rel(z.stiffness, k) < 1e-6, "{:e} vs {k:e}", z.stiffness);
+}

@@ -439,6 +439,21 @@ fn regressions() {
             -1.0,
             0.010076775538880948,
         ),
+        // A glued push that raises psi_c (f = 0 just past a fold in p).
+        case(
+            glued(
+                4.747715831074787e-6,
+                3.15126100178547e-6,
+                2.7203520720739363e-6,
+                3.0292069092983817e-5,
+            ),
+            Contact::Fixed,
+            806.6629102831098,
+            [0.04078497684003944, 0.0, 0.0],
+            858.8433126800525,
+            -1.0,
+            0.012381940442187704,
+        ),
         // A glued contact wider than the pipette, pulled to the neck at the mouth.
         case(
             glued(3e-6, 1e-6, 1.5e-6, 4e-6),

@@ -705,68 +705,122 @@ impl Model {
     /// reference one).
     fn zero_radius(&self) -> Result<f64, Fail> {
         let f = |r: f64| self.sphere(r).map(|s| s.residual);
-        let mut up: Option<(f64, f64)> = f(1.0).ok().map(|v| (1.0, v));
-        let mut down = up;
-        if let Some((_, v)) = up {
-            if v == 0.0 {
-                return Ok(1.0);
-            }
+        let start = f(1.0).ok().map(|v| (1.0, v));
+        if let Some((_, 0.0)) = start {
+            return Ok(1.0);
         }
-        let (mut up_alive, mut down_alive) = (true, true);
-        for k in 0..120 {
-            let delta = 1e-6 * 1.35f64.powi(k);
+        // Per side (above R0, below R0): the last sample, the one before
+        // it, whether the scan goes on, the direction.
+        type Sample = Option<(f64, f64)>;
+        let mut sides: [(Sample, Sample, bool, f64); 2] =
+            [(start, None, true, 1.0), (start, None, true, -1.0)];
+        // The last probe below R0 lies just above Rp (the shooting's scan
+        // starts at Rp (1 + 1e-6) too).
+        let bottom = self.rp * (1.0 + 1e-6);
+        for k in 0..400 {
+            // Steps equal in R on both sides, so that the first bracket
+            // holds the root nearest R0 (as the shooting picks it).
+            let delta = 1e-6 * 1.1f64.powi(k);
             let mut found: Option<f64> = None;
-            for (side, alive, sign) in [
-                (&mut up, &mut up_alive, 1.0),
-                (&mut down, &mut down_alive, -1.0),
-            ] {
+            for (last, before, alive, sign) in sides.iter_mut() {
                 if !*alive {
                     continue;
                 }
-                // Steps equal in R on both sides, so that the first bracket
-                // holds the root nearest R0 (as the shooting picks it).
-                let mut r = 1.0 + sign * delta;
+                let mut r = 1.0 + *sign * delta;
                 if r > 1e6 {
                     *alive = false;
                     continue;
                 }
-                // The last probe below R0 just above Rp (the shooting's
-                // scan starts at Rp (1 + 1e-6) too).
-                let bottom = self.rp * (1.0 + 1e-6);
                 if r <= bottom {
                     *alive = false;
-                    match *side {
+                    match *last {
                         Some((r1, _)) if r1 > bottom => r = bottom,
                         _ => continue,
                     }
                 }
-                match f(r) {
-                    Ok(v) => {
-                        if let Some((r1, v1)) = *side {
-                            if v1 * v <= 0.0 {
-                                let root = brent(&f, r1, v1, r, v)?;
-                                let nearer =
-                                    found.is_none_or(|g| (root - 1.0).abs() < (g - 1.0).abs());
-                                if nearer {
-                                    found = Some(root);
-                                }
-                            }
+                let v = match f(r) {
+                    Ok(v) => v,
+                    Err(_) => {
+                        if last.is_some() {
+                            *alive = false;
                         }
-                        *side = Some((r, v));
+                        continue;
                     }
-                    Err(_) if side.is_some() => *alive = false,
-                    Err(_) => {}
+                };
+                let root = match (*before, *last) {
+                    (_, Some((r1, v1))) if v1 * v <= 0.0 => Some(brent(&f, r1, v1, r, v)?),
+                    // |F| at a minimum between samples of one sign: two
+                    // roots close together (near a fold of the f = 0
+                    // condition in pressure) may hide between them.
+                    (Some((r0, v0)), Some((_, v1)))
+                        if v0 * v1 > 0.0 && v1.abs() < v0.abs() && v1.abs() < v.abs() =>
+                    {
+                        close_pair(&f, (r0, v0), r)?
+                    }
+                    _ => None,
+                };
+                if let Some(root) = root {
+                    if found.is_none_or(|g| (root - 1.0).abs() < (g - 1.0).abs()) {
+                        found = Some(root);
+                    }
                 }
+                *before = *last;
+                *last = Some((r, v));
             }
             if let Some(root) = found {
                 return Ok(root);
             }
-            if !up_alive && !down_alive {
+            if sides.iter().all(|side| !side.2) {
                 break;
             }
         }
         Err(Fail::NoConvergence)
     }
+}
+
+/// Between `a` (the sample nearer R0, residual of sign s) and `b`, where
+/// |F| has a minimum without a change of sign at the samples: golden-section
+/// search of s F for a point where F changes sign, and then the root
+/// between `a` and that point (the nearer of the pair).
+fn close_pair(
+    f: &impl Fn(f64) -> Result<f64, Fail>,
+    a: (f64, f64),
+    b: f64,
+) -> Result<Option<f64>, Fail> {
+    let (ra, fa) = a;
+    let s = fa.signum();
+    let g = |r: f64| f(r).map(|v| s * v);
+    const INV_PHI: f64 = 0.618_033_988_749_894_8;
+    let (mut lo, mut hi) = (ra, b);
+    let mut x1 = hi - INV_PHI * (hi - lo);
+    let mut x2 = lo + INV_PHI * (hi - lo);
+    let (Ok(mut g1), Ok(mut g2)) = (g(x1), g(x2)) else {
+        return Ok(None);
+    };
+    for _ in 0..100 {
+        for (x, gx) in [(x1, g1), (x2, g2)] {
+            if gx <= 0.0 {
+                return brent(f, ra, fa, x, s * gx).map(Some);
+            }
+        }
+        if (hi - lo).abs() <= 1e-15 * hi.abs().max(1.0) {
+            break;
+        }
+        if g1 < g2 {
+            hi = x2;
+            (x2, g2) = (x1, g1);
+            x1 = hi - INV_PHI * (hi - lo);
+            let Ok(v) = g(x1) else { return Ok(None) };
+            g1 = v;
+        } else {
+            lo = x1;
+            (x1, g1) = (x2, g2);
+            x2 = lo + INV_PHI * (hi - lo);
+            let Ok(v) = g(x2) else { return Ok(None) };
+            g2 = v;
+        }
+    }
+    Ok(None)
 }
 
 /// Brent's root finder on a sign-changing bracket, to full precision.
@@ -886,20 +940,6 @@ impl Point {
             self.tp = -self.tp;
         }
         self
-    }
-
-    /// The point moved by dp along the branch, to first order.
-    fn along(&self, dp: f64) -> Point {
-        let ds = dp / self.tp;
-        let mut e = self
-            .e
-            .map(|q| Dual::new(q.v + (q.p * self.tp + q.r * self.tr) * ds, q.r, q.p));
-        e.r.v = self.e.r.v + self.tr * ds;
-        Point {
-            p: self.p + dp,
-            e,
-            ..*self
-        }
     }
 }
 
@@ -1207,6 +1247,8 @@ pub struct Roulette {
     pressure: f64,
     zero: Sphere,
     zero_point: Point,
+    /// [`Roulette::dir`] of pulls.
+    pull_dir: f64,
     /// The branch walked to its first limit, per side:
     /// [push, pull(force), pull(deflection), pull(displacement)].
     branches: [Cached; 4],
@@ -1408,12 +1450,19 @@ impl Roulette {
             zero_point.tr = 0.0;
             zero_point.tp = m.ps;
         }
+        // zero_point's tangent points towards growing p.
+        let pull_dir = if zero_point.singular || zero_point.total(zero_point.e.force) < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
         Ok(Roulette {
             m,
             length: r0,
             pressure,
             zero,
             zero_point,
+            pull_dir,
             branches: Default::default(),
         })
     }
@@ -1422,13 +1471,30 @@ impl Roulette {
         self.pressure * self.length * self.length
     }
 
-    /// The direction of increasing p for pulls (or pushes).
+    /// The sign of the change of p when the cell is pulled (+1: p grows),
+    /// or pushed. Read off the f = 0 tangent: psi_c usually grows on a glued
+    /// pull and an adhesive contact shrinks, but an f = 0 state just past a
+    /// fold in p (K_A far from the reference pressure) reverses that; a free
+    /// contact's Rc^2 only grows, on pushes.
     fn dir(&self, pull: bool) -> f64 {
-        match (self.m.law, pull) {
-            (Law::Fixed { .. }, true) => 1.0,
-            (Law::Fixed { .. }, false) => -1.0,
-            (Law::Adhesion { .. }, true) => -1.0,
-            _ => 1.0,
+        if pull {
+            self.pull_dir
+        } else {
+            -self.pull_dir
+        }
+    }
+
+    /// The f = 0 point with its tangent towards pulls (f rising) or pushes.
+    fn start(&self, pull: bool) -> Point {
+        let z = self.zero_point;
+        if z.singular {
+            return z.towards(self.dir(pull));
+        }
+        let rising = z.total(z.e.force) > 0.0;
+        if rising == pull {
+            z
+        } else {
+            z.towards(-z.tp)
         }
     }
 
@@ -1457,7 +1523,7 @@ impl Roulette {
         if t == Target::Force || self.zero_point.singular {
             return 1.0;
         }
-        let (_, d) = self.g(t, &self.zero_point.towards(self.dir(true)));
+        let (_, d) = self.g(t, &self.start(true));
         if d < 0.0 {
             -1.0
         } else {
@@ -1615,7 +1681,7 @@ impl Roulette {
         }
         let dir = self.dir(pull);
         let ds_max = MARCH_STEP / if self.m.law == Law::Free { 0.4 } else { 1.0 };
-        let mut cur = self.zero_point.towards(dir);
+        let mut cur = self.start(pull);
         let mut m_cur = self.margins(side, &cur);
         br.pts.push(cur);
         let mut ds = ds_max;
@@ -2027,79 +2093,6 @@ impl Roulette {
         }
     }
 
-    /// Safeguarded Newton in p for G(p) = `goal` (model units), from f = 0,
-    /// optionally inside a known bracket ending at `hi`.
-    fn newton(&self, t: Target, goal: f64, dir: f64, hi: Option<Point>) -> Result<Point, Fail> {
-        let zero = self.zero_point;
-        let mut lo = zero;
-        let mut hi = hi;
-        let mut cur = zero;
-        let tol = 1e-11 * self.p_scale();
-        let mut p_next = self.first_guess(t, goal, dir);
-        for _ in 0..100 {
-            let inside = |p: f64, hi: &Point| (p - lo.p) * (p - hi.p) < 0.0;
-            match hi {
-                Some(h) if !inside(p_next, &h) => p_next = 0.5 * (lo.p + h.p),
-                None if !((p_next - lo.p) * dir > 0.0) => {
-                    p_next = lo.p + dir * (lo.p - zero.p).abs().max(0.05 * self.p_scale())
-                }
-                _ => {}
-            }
-            let mut from = cur;
-            for q in [Some(lo), hi].into_iter().flatten() {
-                if (q.p - p_next).abs() < (from.p - p_next).abs() {
-                    from = q;
-                }
-            }
-            let pt = match self.m.track(&from, p_next, dir) {
-                Ok(pt) => pt,
-                Err(f) => match hi {
-                    Some(_) => {
-                        // Cannot happen inside a valid bracket; shrink towards lo.
-                        p_next = 0.5 * (lo.p + p_next);
-                        if (p_next - lo.p).abs() < tol {
-                            return Err(f);
-                        }
-                        continue;
-                    }
-                    None => return Err(f),
-                },
-            };
-            let (gv, gd) = self.g(t, &pt);
-            // dG/dp.
-            let gd = gd / pt.tp;
-            let res = gv - goal;
-            if res == 0.0 {
-                return Ok(pt);
-            }
-            if res * goal < 0.0 {
-                lo = pt;
-            } else {
-                hi = Some(pt);
-            }
-            cur = pt;
-            // G must move towards the goal when p moves in `dir`.
-            if !(gd * dir * goal > 0.0) {
-                match hi {
-                    Some(h) => {
-                        p_next = 0.5 * (lo.p + h.p);
-                        if (h.p - lo.p).abs() < tol {
-                            return Ok(pt);
-                        }
-                        continue;
-                    }
-                    None => return Err(Fail::NoConvergence),
-                }
-            }
-            let step = -res / gd;
-            if step.abs() <= tol {
-                return Ok(pt.along(step));
-            }
-            p_next = pt.p + step;
-        }
-        Err(Fail::NoConvergence)
-    }
-
     /// Solves for a target `value` (SI) of `t` on the branch from f = 0.
     fn solve(&self, t: Target, value: f64) -> Result<Option<Point>, ModelError> {
         let quantity = t.name();
@@ -2157,14 +2150,8 @@ impl Roulette {
                 return Ok(Some(pt));
             }
         }
-        // Then continuation in p with Newton on R at every step (up to
-        // the first fold in p).
-        if let Ok(pt) = self.newton(t, goal, dir, None) {
-            if self.violation(side, &pt).is_none() {
-                return Ok(Some(pt));
-            }
-        }
-        // The slow path: on the branch walked to its first limit.
+        // Else on the branch walked to its first limit (once, cached):
+        // the piece where G reaches the goal, Newton on (R, p) there.
         self.solve_on_branch(t, goal, value, side).map(Some)
     }
 
