@@ -8,8 +8,8 @@
 //! nodoid for c < 0) and its arc length, axial extension (Eq. 3), area
 //! (Eq. 1) and volume (Eq. 2) are one-dimensional quadratures. What is left
 //! is one equation in R (the area condition, or Eq. 16 with K_A) for every
-//! value of a contact parameter p, and the branch in p that starts at the
-//! f = 0 sphere.
+//! value of a contact parameter p: the states are the curve F(R, p) = 0 in
+//! the plane, and the branch of it through the f = 0 sphere.
 //!
 //! # The quadrature
 //!
@@ -42,10 +42,24 @@
 //!
 //! Every evaluation carries exact first derivatives with respect to R and p
 //! (forward-mode dual numbers through the quadrature, the integration limits
-//! included). The 1-D root in R is Newton's method; along the branch,
-//! `dR/dp = -F_p / F_R` (F the area residual), which gives the outer Newton
-//! steps in p and the stiffness `df/dD = (df/dp) / (dD/dp)` without finite
+//! included), so the branch's tangent (-F_p, F_R) and every derivative along
+//! it (the stiffness `df/dD = (df/ds) / (dD/ds)`) come without finite
 //! differences.
+//!
+//! # Following the branch
+//!
+//! The branch is walked from f = 0 by pseudo-arclength continuation in the
+//! plane (R, p / ps) (ps the scale of p): tangent predictor, Newton on
+//! [F; t . (x - x0) - ds] as corrector, steps refused where the tangent
+//! turns too far. So it passes folds in p (where dp/ds = 0, F_R = 0, and
+//! continuation in p would stop) as easily as folds in f or D. Each side
+//! (push; pull under force, deflection or displacement control) is walked
+//! once, to its first limit, a margin's crossing pinned down by regula falsi
+//! along the arc, and stored; a solve that the fast path (Newton on
+//! (R, p) from the f = 0 tangent, accepted only before any fold in p) does
+//! not settle is found in the stored piece where its target is reached. The
+//! direction of each side in p is read off the force along the f = 0
+//! tangent.
 //!
 //! Model units: lengths in R0 (the reference `cell_radius`), pressures in
 //! the current suction pressure dp, so tension is in dp R0 and force in
@@ -2226,7 +2240,10 @@ impl Roulette {
     /// (with or without adhesion). Past-fold states of a glued pull are
     /// states (reachable under deflection control); states beyond the
     /// pipette face, the rod wrap, Lp = Rp or (adhesion) Rc = R sin psi_c / 2
-    /// are errors.
+    /// are errors. Where p itself folds along the branch, p names more than
+    /// one state: this is the one reached first from f = 0 (continuation in
+    /// p), and values beyond the fold are errors; the states past it are
+    /// reached by force, deflection or displacement.
     pub fn at_contact_parameter(&self, p: f64) -> Result<RouletteState, ModelError> {
         let (quantity, pi) = match self.m.law {
             Law::Fixed { .. } => ("contact_angle", p),
