@@ -8,8 +8,8 @@
 //! nodoid for c < 0) and its arc length, axial extension (Eq. 3), area
 //! (Eq. 1) and volume (Eq. 2) are one-dimensional quadratures. What is left
 //! is one equation in R (the area condition, or Eq. 16 with K_A) for every
-//! value of a contact parameter p, and the branch in p that starts at the
-//! f = 0 sphere.
+//! value of a contact parameter p: the states are the curve F(R, p) = 0 in
+//! the plane, and the branch of it through the f = 0 sphere.
 //!
 //! # The quadrature
 //!
@@ -42,10 +42,24 @@
 //!
 //! Every evaluation carries exact first derivatives with respect to R and p
 //! (forward-mode dual numbers through the quadrature, the integration limits
-//! included). The 1-D root in R is Newton's method; along the branch,
-//! `dR/dp = -F_p / F_R` (F the area residual), which gives the outer Newton
-//! steps in p and the stiffness `df/dD = (df/dp) / (dD/dp)` without finite
+//! included), so the branch's tangent (-F_p, F_R) and every derivative along
+//! it (the stiffness `df/dD = (df/ds) / (dD/ds)`) come without finite
 //! differences.
+//!
+//! # Following the branch
+//!
+//! The branch is walked from f = 0 by pseudo-arclength continuation in the
+//! plane (R, p / ps) (ps the scale of p): tangent predictor, Newton on
+//! [F; t . (x - x0) - ds] as corrector, steps refused where the tangent
+//! turns too far. So it passes folds in p (where dp/ds = 0, F_R = 0, and
+//! continuation in p would stop) as easily as folds in f or D. Each side
+//! (push; pull under force, deflection or displacement control) is walked
+//! once, to its first limit, a margin's crossing pinned down by regula falsi
+//! along the arc, and stored; a solve that the fast path (Newton on
+//! (R, p) from the f = 0 tangent, accepted only before any fold in p) does
+//! not settle is found in the stored piece where its target is reached. The
+//! direction of each side in p is read off the force along the f = 0
+//! tangent.
 //!
 //! Model units: lengths in R0 (the reference `cell_radius`), pressures in
 //! the current suction pressure dp, so tension is in dp R0 and force in
@@ -73,6 +87,20 @@ pub const DEFAULT_TOLERANCE: f64 = 1e-10;
 /// is applied to every quantity to first order, leaving O(step^2).
 const NEWTON_STEP: f64 = 1e-9;
 const NEWTON_ITERATIONS: usize = 30;
+/// Newton iterations of the pseudo-arclength corrector before the step is
+/// refused (and halved).
+const ARC_ITERATIONS: usize = 16;
+/// Largest turn of the branch's tangent over one continuation step (rad).
+const MAX_TURN: f64 = 0.2;
+/// Longest continuation step (in the (R, p / ps) plane, R in R0).
+const MARCH_STEP: f64 = 0.05;
+/// Shortest: no state this close beyond a point ends the branch there.
+const MIN_STEP: f64 = 1e-14;
+/// The first piece of a free contact's branch, continued in p from the
+/// singular f = 0 point (p = Rc^2 in units of Rp^2).
+const SINGULAR_STEP: f64 = 1e-3;
+/// Most continuation steps on one side of the branch.
+const MAX_STEPS: usize = 5000;
 /// Deepest bisection of a quadrature panel (the integrands are never
 /// singular on the path, so this is a safety net only).
 const MAX_DEPTH: u32 = 48;
@@ -144,10 +172,6 @@ struct Dual {
 impl Dual {
     fn new(v: f64, r: f64, p: f64) -> Dual {
         Dual { v, r, p }
-    }
-    /// The same number with its value moved by a step `dr` in R, to first order.
-    fn shift_r(self, dr: f64) -> Dual {
-        Dual::new(self.v + self.r * dr, self.r, self.p)
     }
     fn chain(self, v: f64, d: f64) -> Dual {
         Dual::new(v, self.r * d, self.p * d)
@@ -390,6 +414,10 @@ struct Model {
     /// k of a series transducer in dp R0, 0 = none.
     k_series: f64,
     law: Law,
+    /// Scale of the contact parameter p (1 for psi_c, Rp^2 for a free
+    /// contact's Rc^2, Rp for an adhesive contact's Rc): arc lengths are
+    /// taken in the (R, p / ps) plane.
+    ps: f64,
     tol: f64,
     /// The sign of dF/dR at the f = 0 root (0 until known). A root where
     /// the area residual F crosses zero the other way is another branch
@@ -685,64 +713,128 @@ impl Model {
         })
     }
 
-    /// The root in R of the f = 0 area condition nearest R0 = 1 (with K_A a
-    /// second root sits near R = Rp, where the tension diverges).
+    /// The root in R of the f = 0 area condition nearest R0 = 1, |R - R0|
+    /// least (with K_A a second root sits near R = Rp, where the tension
+    /// diverges, or on the other side of R0 at pressures far from the
+    /// reference one).
     fn zero_radius(&self) -> Result<f64, Fail> {
         let f = |r: f64| self.sphere(r).map(|s| s.residual);
-        let mut up: Option<(f64, f64)> = f(1.0).ok().map(|v| (1.0, v));
-        let mut down = up;
-        if let Some((_, v)) = up {
-            if v == 0.0 {
-                return Ok(1.0);
-            }
+        let start = f(1.0).ok().map(|v| (1.0, v));
+        if let Some((_, 0.0)) = start {
+            return Ok(1.0);
         }
-        let (mut up_alive, mut down_alive) = (true, true);
-        for k in 0..120 {
-            let delta = 1e-6 * 1.35f64.powi(k);
+        // Per side (above R0, below R0): the last sample, the one before
+        // it, whether the scan goes on, the direction.
+        type Sample = Option<(f64, f64)>;
+        let mut sides: [(Sample, Sample, bool, f64); 2] =
+            [(start, None, true, 1.0), (start, None, true, -1.0)];
+        // The last probe below R0 lies just above Rp (the shooting's scan
+        // starts at Rp (1 + 1e-6) too).
+        let bottom = self.rp * (1.0 + 1e-6);
+        for k in 0..400 {
+            // Steps equal in R on both sides, so that the first bracket
+            // holds the root nearest R0 (as the shooting picks it).
+            let delta = 1e-6 * 1.1f64.powi(k);
             let mut found: Option<f64> = None;
-            for (side, alive, sign) in [
-                (&mut up, &mut up_alive, 1.0),
-                (&mut down, &mut down_alive, -1.0),
-            ] {
+            for (last, before, alive, sign) in sides.iter_mut() {
                 if !*alive {
                     continue;
                 }
-                let r = if sign > 0.0 {
-                    1.0 + delta
-                } else {
-                    1.0 / (1.0 + delta)
-                };
-                if r <= self.rp * (1.0 + 1e-12) || r > 1e6 {
+                let mut r = 1.0 + *sign * delta;
+                if r > 1e6 {
                     *alive = false;
                     continue;
                 }
-                match f(r) {
-                    Ok(v) => {
-                        if let Some((r1, v1)) = *side {
-                            if v1 * v <= 0.0 {
-                                let root = brent(&f, r1, v1, r, v)?;
-                                let nearer =
-                                    found.is_none_or(|g| (root - 1.0).abs() < (g - 1.0).abs());
-                                if nearer {
-                                    found = Some(root);
-                                }
-                            }
-                        }
-                        *side = Some((r, v));
+                if r <= bottom {
+                    *alive = false;
+                    match *last {
+                        Some((r1, _)) if r1 > bottom => r = bottom,
+                        _ => continue,
                     }
-                    Err(_) if side.is_some() => *alive = false,
-                    Err(_) => {}
                 }
+                let v = match f(r) {
+                    Ok(v) => v,
+                    Err(_) => {
+                        if last.is_some() {
+                            *alive = false;
+                        }
+                        continue;
+                    }
+                };
+                let root = match (*before, *last) {
+                    (_, Some((r1, v1))) if v1 * v <= 0.0 => Some(brent(&f, r1, v1, r, v)?),
+                    // |F| at a minimum between samples of one sign: two
+                    // roots close together (near a fold of the f = 0
+                    // condition in pressure) may hide between them.
+                    (Some((r0, v0)), Some((_, v1)))
+                        if v0 * v1 > 0.0 && v1.abs() < v0.abs() && v1.abs() < v.abs() =>
+                    {
+                        close_pair(&f, (r0, v0), r)?
+                    }
+                    _ => None,
+                };
+                if let Some(root) = root {
+                    if found.is_none_or(|g| (root - 1.0).abs() < (g - 1.0).abs()) {
+                        found = Some(root);
+                    }
+                }
+                *before = *last;
+                *last = Some((r, v));
             }
             if let Some(root) = found {
                 return Ok(root);
             }
-            if !up_alive && !down_alive {
+            if sides.iter().all(|side| !side.2) {
                 break;
             }
         }
         Err(Fail::NoConvergence)
     }
+}
+
+/// Between `a` (the sample nearer R0, residual of sign s) and `b`, where
+/// |F| has a minimum without a change of sign at the samples: golden-section
+/// search of s F for a point where F changes sign, and then the root
+/// between `a` and that point (the nearer of the pair).
+fn close_pair(
+    f: &impl Fn(f64) -> Result<f64, Fail>,
+    a: (f64, f64),
+    b: f64,
+) -> Result<Option<f64>, Fail> {
+    let (ra, fa) = a;
+    let s = fa.signum();
+    let g = |r: f64| f(r).map(|v| s * v);
+    const INV_PHI: f64 = 0.618_033_988_749_894_8;
+    let (mut lo, mut hi) = (ra, b);
+    let mut x1 = hi - INV_PHI * (hi - lo);
+    let mut x2 = lo + INV_PHI * (hi - lo);
+    let (Ok(mut g1), Ok(mut g2)) = (g(x1), g(x2)) else {
+        return Ok(None);
+    };
+    for _ in 0..100 {
+        for (x, gx) in [(x1, g1), (x2, g2)] {
+            if gx <= 0.0 {
+                return brent(f, ra, fa, x, s * gx).map(Some);
+            }
+        }
+        if (hi - lo).abs() <= 1e-15 * hi.abs().max(1.0) {
+            break;
+        }
+        if g1 < g2 {
+            hi = x2;
+            (x2, g2) = (x1, g1);
+            x1 = hi - INV_PHI * (hi - lo);
+            let Ok(v) = g(x1) else { return Ok(None) };
+            g1 = v;
+        } else {
+            lo = x1;
+            (x1, g1) = (x2, g2);
+            x2 = lo + INV_PHI * (hi - lo);
+            let Ok(v) = g(x2) else { return Ok(None) };
+            g2 = v;
+        }
+    }
+    Ok(None)
 }
 
 /// Brent's root finder on a sign-changing bracket, to full precision.
@@ -821,41 +913,90 @@ fn brent(
 
 // ---------------------------------------------------------------------------
 // Points on the branch.
+//
+// The branch is the curve F(R, p) = 0 (F the area residual) through the
+// f = 0 state. It is followed by pseudo-arclength in the plane (R, p / ps),
+// ps the scale of the contact parameter, so that it passes folds in p
+// (where F_R = 0 and dR/dp diverges) as easily as folds in f or D. Every
+// point carries the branch's unit tangent in that plane, oriented in the
+// direction of travel away from f = 0, so derivatives along the branch
+// (dq/ds) have the sign of q's change along it.
 
-/// A solved state at contact parameter p: the area condition holds, all
-/// quantities carry their derivatives, `dr_dp` is the branch's dR/dp.
+/// A solved state: the area condition holds, all quantities carry their
+/// derivatives, and (`tr`, `tp`) = (dR/ds, dp/ds) is the oriented unit
+/// tangent of the branch (s the arc length in the (R, p / ps) plane).
 #[derive(Clone, Copy, Debug)]
 struct Point {
     p: f64,
-    dr_dp: f64,
+    tr: f64,
+    tp: f64,
     e: Eval<Dual>,
     /// The f = 0 point of a free contact, where d/dp diverges (Rc = sqrt(p)).
     singular: bool,
 }
 
 impl Point {
-    /// The derivative of q along the branch: dq/dp = q_p + q_R dR/dp.
+    /// The derivative of q along the branch: dq/ds = q_R dR/ds + q_p dp/ds.
     fn total(&self, q: Dual) -> f64 {
-        q.p + q.r * self.dr_dp
+        q.r * self.tr + q.p * self.tp
     }
 
-    /// The point moved by dp along the branch, to first order.
-    fn along(&self, dp: f64) -> Point {
-        let mut e = self
-            .e
-            .map(|q| Dual::new(q.v + (q.p + q.r * self.dr_dp) * dp, q.r, q.p));
-        e.r.v = self.e.r.v + self.dr_dp * dp;
-        Point {
-            p: self.p + dp,
-            e,
-            ..*self
+    /// dR/dp along the branch (infinite at a fold in p).
+    fn dr_dp(&self) -> f64 {
+        self.tr / self.tp
+    }
+
+    /// The same point with its tangent pointing towards increasing p when
+    /// `sign` > 0 (decreasing when < 0).
+    fn towards(mut self, sign: f64) -> Point {
+        if self.tp * sign < 0.0 {
+            self.tr = -self.tr;
+            self.tp = -self.tp;
         }
+        self
     }
 }
 
 impl Model {
-    /// Newton on the area residual in R at fixed p, from `r`.
-    fn correct(&self, p: f64, mut r: f64) -> Result<Point, Fail> {
+    /// The unit tangent (dR/ds, dp/ds) of F = 0 from F's derivatives,
+    /// oriented to have a positive scalar product with `orient` (both in
+    /// (dR, dp) components; the product taken in the (R, p / ps) plane).
+    fn tangent(&self, f: Dual, orient: (f64, f64)) -> (f64, f64) {
+        let ps = self.ps;
+        // (dR, dp / ps) is proportional to (-F_p ps, F_R).
+        let (a, b) = (-f.p * ps, f.r);
+        let n = a.hypot(b);
+        let (tr, tp) = (a / n, b / n * ps);
+        if self.dot((tr, tp), orient) < 0.0 {
+            (-tr, -tp)
+        } else {
+            (tr, tp)
+        }
+    }
+
+    /// The scalar product of two (dR, dp) vectors in the (R, p / ps) plane.
+    fn dot(&self, u: (f64, f64), v: (f64, f64)) -> f64 {
+        u.0 * v.0 + u.1 * v.1 / (self.ps * self.ps)
+    }
+
+    /// A converged evaluation at (p, R) whose last Newton step (dr, dp) is
+    /// applied to every quantity to first order, with its tangent.
+    fn point(&self, e: Eval<Dual>, p: f64, step: (f64, f64), orient: (f64, f64)) -> Point {
+        let (dr, dp) = step;
+        let (tr, tp) = self.tangent(e.residual, orient);
+        Point {
+            p: p + dp,
+            tr,
+            tp,
+            e: e.map(|q| Dual::new(q.v + q.r * dr + q.p * dp, q.r, q.p)),
+            singular: false,
+        }
+    }
+
+    /// Newton on the area residual in R at fixed p, from `r`; the tangent
+    /// towards increasing p for `sign` > 0. Only roots where F rises with R
+    /// as at f = 0 are accepted: continuation in p cannot pass a fold in p.
+    fn correct(&self, p: f64, mut r: f64, sign: f64) -> Result<Point, Fail> {
         let mut last_good: Option<f64> = None;
         for _ in 0..NEWTON_ITERATIONS {
             let e = match self.eval(Dual::new(p, 0.0, 1.0), Dual::new(r, 1.0, 0.0)) {
@@ -877,12 +1018,7 @@ impl Model {
                 if f.r * self.fr_sign < 0.0 {
                     return Err(Fail::OtherBranch);
                 }
-                return Ok(Point {
-                    p,
-                    dr_dp: -f.p / f.r,
-                    e: e.map(|q| q.shift_r(dr)),
-                    singular: false,
-                });
+                return Ok(self.point(e, p, (dr, 0.0), (0.0, sign)));
             }
             last_good = Some(r);
             // Stay above R = Rp, where the tension diverges.
@@ -892,10 +1028,11 @@ impl Model {
         Err(Fail::NoConvergence)
     }
 
-    /// Continuation from a branch point to parameter `p`: tangent predictor,
-    /// Newton corrector, the step halved where the corrector fails or
-    /// lands far from the prediction.
-    fn track(&self, from: &Point, p: f64) -> Result<Point, Fail> {
+    /// Continuation in p from a branch point to parameter `p` (tangent
+    /// predictor, Newton corrector, the step halved where the corrector
+    /// fails or lands far from the prediction); the tangents towards
+    /// increasing p for `sign` > 0. Fails at a fold in p.
+    fn track(&self, from: &Point, p: f64, sign: f64) -> Result<Point, Fail> {
         let mut cur = *from;
         let mut h = p - from.p;
         let mut err = Fail::NoConvergence;
@@ -908,8 +1045,8 @@ impl Model {
             } else {
                 cur.p + h
             };
-            let guess = cur.e.r.v + cur.dr_dp * (next - cur.p);
-            match self.correct(next, guess) {
+            let guess = cur.e.r.v + cur.dr_dp() * (next - cur.p);
+            match self.correct(next, guess, sign) {
                 Ok(pt) if cur.singular || (pt.e.r.v - guess).abs() <= 0.05 * (guess - self.rp) => {
                     cur = pt;
                     h *= 2.0;
@@ -924,6 +1061,61 @@ impl Model {
             }
         }
         Err(err)
+    }
+
+    /// The pseudo-arclength corrector: the point of F = 0 on the line
+    /// a . (x - x_from) = u (a in (dR, dp) components, the product in the
+    /// (R, p / ps) plane), by Newton on [F; a . (x - x_from) - u] from
+    /// `start`; its tangent oriented along `from`'s. Regular at folds in p
+    /// (and in anything else) as long as a is not normal to the branch.
+    fn arc(&self, from: &Point, a: (f64, f64), u: f64, start: (f64, f64)) -> Result<Point, Fail> {
+        let (r0, p0) = (from.e.r.v, from.p);
+        let (ar, ap) = (a.0, a.1 / (self.ps * self.ps));
+        let (mut r, mut p) = start;
+        for _ in 0..ARC_ITERATIONS {
+            let e = self.eval(Dual::new(p, 0.0, 1.0), Dual::new(r, 1.0, 0.0))?;
+            let f = e.residual;
+            let h = ar * (r - r0) + ap * (p - p0) - u;
+            let det = f.r * ap - f.p * ar;
+            let mut dr = (h * f.p - f.v * ap) / det;
+            let mut dp = (f.v * ar - h * f.r) / det;
+            if !(dr.is_finite() && dp.is_finite()) {
+                return Err(Fail::NoConvergence);
+            }
+            if dr.abs() <= NEWTON_STEP && dp.abs() <= NEWTON_STEP * self.ps {
+                return Ok(self.point(e, p, (dr, dp), (from.tr, from.tp)));
+            }
+            // Stay above R = Rp and (free contact) at p >= 0.
+            let room = r - self.rp;
+            let mut scale: f64 = 1.0;
+            if dr < -0.5 * room {
+                scale = scale.min(-0.5 * room / dr);
+            }
+            if self.law == Law::Free && p + dp < 0.0 {
+                scale = scale.min(-0.75 * p / dp);
+            }
+            dr *= scale;
+            dp *= scale;
+            r += dr;
+            p += dp;
+        }
+        Err(Fail::NoConvergence)
+    }
+
+    /// One step of length ds along the branch from `from` (tangent
+    /// predictor, `arc` corrector), accepted only where the tangent turns
+    /// by less than MAX_TURN and the corrector lands near the prediction:
+    /// a step that jumps to another part of the curve is refused.
+    fn step(&self, from: &Point, ds: f64) -> Result<Point, Fail> {
+        let start = (from.e.r.v + ds * from.tr, from.p + ds * from.tp);
+        let pt = self.arc(from, (from.tr, from.tp), ds, start)?;
+        let turn = self.dot((from.tr, from.tp), (pt.tr, pt.tp));
+        let off = (pt.e.r.v - start.0).hypot((pt.p - start.1) / self.ps);
+        if turn >= MAX_TURN.cos() && off <= MAX_TURN * ds {
+            Ok(pt)
+        } else {
+            Err(Fail::NoConvergence)
+        }
     }
 }
 
@@ -942,16 +1134,23 @@ pub enum RouletteLimit {
     RodWrap,
     /// Lp = Rp: the projection inside the pipette runs out.
     ProjectionExhausted,
-    /// Glued pull: the fold df/dpsi_c = 0 (f_max).
+    /// Glued pull: the fold df/dpsi_c = 0 (f_max), or the end of the
+    /// meridians where sin(psi_p) reaches 1 (the pipette at the equator, or
+    /// for a contact wider than the pipette at the neck) and the force
+    /// turns with them.
     ForceMaximum,
     /// Adhesion: Rc = R sin(psi_c) / 2 (Eq. 21), the force there is f* (Eq. 20).
     Unbinding,
     /// Pulled, sin(psi_p) reaches 1: the cell's equator at the pipette
-    /// mouth; beyond it the meridian would meet Rp with rho growing and the
-    /// membrane peel off the pipette wall.
+    /// mouth (for a contact wider than the pipette, the neck); beyond it the
+    /// meridian would meet Rp with rho growing and the membrane peel off the
+    /// pipette wall (or no meridian reaches Rp). Under force control of a
+    /// glued pull the force turns there: ForceMaximum.
     EquatorAtMouth,
-    /// The controlled quantity turns, the contact angle passes 180 deg, or
-    /// the meridian ceases to exist.
+    /// The controlled quantity turns (on a push: the force's most negative
+    /// value), the contact angle passes 180 deg, R comes within RIGID of Rp
+    /// (the tension diverging), or the meridians cease to exist (no state
+    /// however close beyond). Folds in the contact parameter are no end.
     BranchEnd,
 }
 
@@ -985,7 +1184,28 @@ struct Limit {
     point: Point,
 }
 
-type Cached = OnceLock<Result<Option<Limit>, ModelError>>;
+/// How a piece of the branch between two stored points is parametrised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Seg {
+    /// By p itself (continuation in p): the first piece from a free
+    /// contact's f = 0 point, where d/dp diverges.
+    P,
+    /// By u = t_a . (x - x_a), the arc length along the tangent t_a of the
+    /// piece's first point a (pseudo-arclength).
+    Arc,
+}
+
+/// One side of the branch from f = 0, as walked to its first limit:
+/// `pts[0]` is the f = 0 point, `pts[i + 1]` lies on piece `segs[i]` from
+/// `pts[i]`, and the last point is the limit's where there is one.
+#[derive(Clone, Debug, Default)]
+struct Branch {
+    pts: Vec<Point>,
+    segs: Vec<Seg>,
+    limit: Option<Limit>,
+}
+
+type Cached = OnceLock<Result<Branch, ModelError>>;
 
 /// A solved state (SI; angles in rad), with the keys of `bfp solve --json`
 /// plus the pipette-face sine, the local stiffness and the contact parameter.
@@ -1041,8 +1261,11 @@ pub struct Roulette {
     pressure: f64,
     zero: Sphere,
     zero_point: Point,
+    /// [`Roulette::dir`] of pulls.
+    pull_dir: f64,
+    /// The branch walked to its first limit, per side:
     /// [push, pull(force), pull(deflection), pull(displacement)].
-    limits: [Cached; 4],
+    branches: [Cached; 4],
 }
 
 fn positive(quantity: &'static str, value: f64) -> Result<(), ModelError> {
@@ -1186,6 +1409,11 @@ impl Roulette {
             a_ref,
             k_series: scene.series_stiffness / (pressure * r0),
             law,
+            ps: match law {
+                Law::Fixed { .. } => 1.0,
+                Law::Free => rp * rp,
+                Law::Adhesion { .. } => rp,
+            },
             tol: tolerance,
             fr_sign: 0.0,
         };
@@ -1226,21 +1454,30 @@ impl Roulette {
             Law::Adhesion { .. } => zero.rc,
         };
         let mut zero_point = m
-            .correct(p0, r_zero)
+            .correct(p0, r_zero, 1.0)
             .map_err(|f| no_convergence("f = 0 state", f))?;
         let mut m = m;
         m.fr_sign = zero_point.e.residual.r.signum();
         if law == Law::Free {
+            // dR/dp is taken as 0 there (R - R0 ~ p ln p).
             zero_point.singular = true;
-            zero_point.dr_dp = 0.0;
+            zero_point.tr = 0.0;
+            zero_point.tp = m.ps;
         }
+        // zero_point's tangent points towards growing p.
+        let pull_dir = if zero_point.singular || zero_point.total(zero_point.e.force) < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
         Ok(Roulette {
             m,
             length: r0,
             pressure,
             zero,
             zero_point,
-            limits: Default::default(),
+            pull_dir,
+            branches: Default::default(),
         })
     }
 
@@ -1248,23 +1485,36 @@ impl Roulette {
         self.pressure * self.length * self.length
     }
 
-    /// The direction of increasing p for pulls (or pushes).
+    /// The sign of the change of p when the cell is pulled (+1: p grows),
+    /// or pushed. Read off the f = 0 tangent: psi_c usually grows on a glued
+    /// pull and an adhesive contact shrinks, but an f = 0 state just past a
+    /// fold in p (K_A far from the reference pressure) reverses that; a free
+    /// contact's Rc^2 only grows, on pushes.
     fn dir(&self, pull: bool) -> f64 {
-        match (self.m.law, pull) {
-            (Law::Fixed { .. }, true) => 1.0,
-            (Law::Fixed { .. }, false) => -1.0,
-            (Law::Adhesion { .. }, true) => -1.0,
-            _ => 1.0,
+        if pull {
+            self.pull_dir
+        } else {
+            -self.pull_dir
+        }
+    }
+
+    /// The f = 0 point with its tangent towards pulls (f rising) or pushes.
+    fn start(&self, pull: bool) -> Point {
+        let z = self.zero_point;
+        if z.singular {
+            return z.towards(self.dir(pull));
+        }
+        let rising = z.total(z.e.force) > 0.0;
+        if rising == pull {
+            z
+        } else {
+            z.towards(-z.tp)
         }
     }
 
     /// Scale of the contact parameter (for steps and tolerances).
     fn p_scale(&self) -> f64 {
-        match self.m.law {
-            Law::Fixed { .. } => 1.0,
-            Law::Free => self.m.rp * self.m.rp,
-            Law::Adhesion { .. } => self.m.rp,
-        }
+        self.m.ps
     }
 
     /// The controlled quantity at a point and its derivative along the branch.
@@ -1281,6 +1531,20 @@ impl Roulette {
         (v, d)
     }
 
+    /// +1 where `t` rises as the cell is pulled from f = 0, -1 where it
+    /// falls (D and X of an f = 0 state with negative stiffness).
+    fn lengthens(&self, t: Target) -> f64 {
+        if t == Target::Force || self.zero_point.singular {
+            return 1.0;
+        }
+        let (_, d) = self.g(t, &self.start(true));
+        if d < 0.0 {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+
     /// The controlled quantity of an evaluation, with its partial derivatives.
     fn g_dual(&self, t: Target, e: &Eval<Dual>) -> Dual {
         match t {
@@ -1293,14 +1557,20 @@ impl Roulette {
         }
     }
 
-    /// The fast path: Newton on (R, p) together, the area residual and
-    /// G - goal with their exact Jacobian, from the tangent at f = 0 (or a
-    /// first guess for a free point contact). The caller checks that the
-    /// result lies on the branch from f = 0.
-    fn newton2(&self, t: Target, goal: f64, p_guess: f64) -> Result<Point, Fail> {
-        let zero = &self.zero_point;
-        let mut p = p_guess;
-        let mut r = zero.e.r.v + zero.dr_dp * (p - zero.p);
+    /// Newton on (R, p) together: the area residual and G - goal with
+    /// their exact Jacobian (regular at folds in p), from `start`; the
+    /// tangent oriented along `orient`. With `same_sheet` only roots where F
+    /// rises with R as at f = 0 are taken (the fast path's guard: past a
+    /// fold in p, F_R has the other sign).
+    fn newton2(
+        &self,
+        t: Target,
+        goal: f64,
+        start: (f64, f64),
+        orient: (f64, f64),
+        same_sheet: bool,
+    ) -> Result<Point, Fail> {
+        let (mut r, mut p) = start;
         let tol = 1e-10 * self.p_scale();
         for _ in 0..20 {
             let e = self
@@ -1314,17 +1584,10 @@ impl Roulette {
                 return Err(Fail::NoConvergence);
             }
             if dr.abs() <= NEWTON_STEP && dp.abs() <= tol {
-                if f.r * self.m.fr_sign < 0.0 {
+                if same_sheet && f.r * self.m.fr_sign < 0.0 {
                     return Err(Fail::OtherBranch);
                 }
-                let dr_dp = -f.p / f.r;
-                let e = e.map(|q| Dual::new(q.v + q.r * dr + q.p * dp, q.r, q.p));
-                return Ok(Point {
-                    p: p + dp,
-                    dr_dp,
-                    e,
-                    singular: false,
-                });
+                return Ok(self.m.point(e, p, (dr, dp), orient));
             }
             let room = r - self.m.rp;
             r += dr.clamp(-0.5 * room, room);
@@ -1342,7 +1605,8 @@ impl Roulette {
     }
 
     /// The quantities that must stay positive on `side`, each with the limit
-    /// it marks.
+    /// it marks (derivatives along the branch taken in the direction of
+    /// travel away from f = 0: `pt`'s tangent must point that way).
     fn margins(&self, side: Side, pt: &Point) -> [(RouletteLimit, f64); 4] {
         let e = &pt.e;
         let none = (RouletteLimit::BranchEnd, f64::INFINITY);
@@ -1362,7 +1626,7 @@ impl Roulette {
                 // (a thin rod's force has its minimum just before it wraps),
                 // or R within RIGID of Rp, where the tension diverges.
                 {
-                    let turns = -self.dir(false) * self.g(Target::Force, pt).1;
+                    let turns = -pt.total(e.force);
                     let rigid = e.r.v / self.m.rp - 1.0 - crate::model::solver::RIGID;
                     (RouletteLimit::BranchEnd, turns.min(rigid))
                 },
@@ -1373,7 +1637,10 @@ impl Roulette {
                 if t == Target::Force {
                     (RouletteLimit::ForceMaximum, pt.total(e.force))
                 } else {
-                    (RouletteLimit::BranchEnd, self.g(t, pt).1)
+                    (
+                        RouletteLimit::BranchEnd,
+                        self.lengthens(t) * self.g(t, pt).1,
+                    )
                 },
                 equator,
             ],
@@ -1386,7 +1653,10 @@ impl Roulette {
                 if t == Target::Force {
                     none
                 } else {
-                    (RouletteLimit::BranchEnd, self.dir(true) * self.g(t, pt).1)
+                    (
+                        RouletteLimit::BranchEnd,
+                        self.lengthens(t) * self.g(t, pt).1,
+                    )
                 },
                 equator,
             ],
@@ -1395,72 +1665,134 @@ impl Roulette {
 
     /// The first limit of `side` along the branch from f = 0 (cached).
     fn limit(&self, side: Side) -> Result<Option<Limit>, ModelError> {
+        Ok(self.branch(side)?.limit)
+    }
+
+    /// The branch of `side` walked from f = 0 to its first limit (cached).
+    fn branch(&self, side: Side) -> Result<&Branch, ModelError> {
         let slot = match side {
             Side::Push => 0,
             Side::Pull(Target::Force) => 1,
             Side::Pull(Target::Deflection) => 2,
             Side::Pull(Target::Displacement) => 3,
         };
-        self.limits[slot].get_or_init(|| self.march(side)).clone()
+        self.branches[slot]
+            .get_or_init(|| self.march(side))
+            .as_ref()
+            .map_err(Clone::clone)
     }
 
-    /// Walks the branch from f = 0 in the direction of `side` until a margin
-    /// changes sign, then pins the crossing down.
-    fn march(&self, side: Side) -> Result<Option<Limit>, ModelError> {
+    /// Walks the branch from f = 0 in the direction of `side` by
+    /// pseudo-arclength continuation in (R, p / ps) until a margin changes
+    /// sign, then pins the crossing down. Folds in p, f or D are passed
+    /// like any other point; only a margin (or the end of the meridians,
+    /// where no step however short finds a state) ends the walk.
+    fn march(&self, side: Side) -> Result<Branch, ModelError> {
         let pull = side != Side::Push;
+        let mut br = Branch::default();
         if pull && self.m.law == Law::Free {
-            return Ok(None);
+            return Ok(br);
         }
         let dir = self.dir(pull);
-        let step = 0.05 * self.p_scale() / if self.m.law == Law::Free { 0.4 } else { 1.0 };
-        let mut cur = self.zero_point;
+        let ds_max = MARCH_STEP / if self.m.law == Law::Free { 0.4 } else { 1.0 };
+        let mut cur = self.start(pull);
         let mut m_cur = self.margins(side, &cur);
-        for _ in 0..2000 {
-            let p_next = cur.p + dir * step;
-            let next = match self.m.track(&cur, p_next) {
-                Ok(pt) => pt,
-                Err(_) => {
-                    let end = self.branch_end(cur, p_next);
-                    return Ok(Some(Limit {
-                        kind: RouletteLimit::BranchEnd,
-                        point: end,
-                    }));
+        br.pts.push(cur);
+        let mut ds = ds_max;
+        let mut grow = true;
+        for _ in 0..MAX_STEPS {
+            let (seg, next) = if cur.singular {
+                // A free contact's f = 0 point: a short first piece in p
+                // (folds in p come much later), then arc length from its
+                // end, the steps growing from the same length.
+                ds = SINGULAR_STEP;
+                let p_next = cur.p + dir * ds * self.m.ps;
+                match self.m.track(&cur, p_next, dir) {
+                    Ok(pt) => (Seg::P, pt),
+                    Err(_) => {
+                        let end = self.branch_end(cur, p_next, dir);
+                        br.segs.push(Seg::P);
+                        br.pts.push(end);
+                        br.limit = Some(Limit {
+                            kind: RouletteLimit::BranchEnd,
+                            point: end,
+                        });
+                        return Ok(br);
+                    }
+                }
+            } else {
+                match self.m.step(&cur, ds) {
+                    Ok(pt) => (Seg::Arc, pt),
+                    Err(_) => {
+                        ds *= 0.5;
+                        grow = false;
+                        if ds < MIN_STEP {
+                            // No state however close beyond `cur`: the
+                            // meridians end there. Pulls end so where
+                            // sin(psi_p) reaches 1 (it cannot pass 1: the
+                            // pipette lies in [rho_-, rho_+]), the pipette
+                            // at the equator (rho_+ = Rp) or, for a contact
+                            // wider than the pipette, at the neck (rho_- =
+                            // Rp); f, D and psi_c all turn there, so a
+                            // glued pull under force control has its f_max.
+                            let mouth = pull && 1.0 - cur.e.face.v <= 1e-9;
+                            let kind = match (side, self.m.law) {
+                                (Side::Pull(Target::Force), Law::Fixed { .. }) if mouth => {
+                                    RouletteLimit::ForceMaximum
+                                }
+                                _ if mouth => RouletteLimit::EquatorAtMouth,
+                                _ => RouletteLimit::BranchEnd,
+                            };
+                            br.limit = Some(Limit { kind, point: cur });
+                            return Ok(br);
+                        }
+                        continue;
+                    }
                 }
             };
             let m_next = self.margins(side, &next);
-            let mut best: Option<Limit> = None;
+            let mut best: Option<(f64, Limit)> = None;
             for i in 0..4 {
                 if m_cur[i].1 > 0.0 && m_next[i].1 <= 0.0 {
-                    let kind = m_cur[i].0;
-                    let point = if kind == RouletteLimit::RodWrap {
-                        self.m
-                            .track(&cur, -0.5 * PI)
-                            .map_err(|f| no_convergence("rod wrap", f))?
-                    } else {
-                        self.refine(cur, next, |pt| self.margins(side, pt)[i].1)?
-                    };
-                    if best.is_none_or(|b| (point.p - cur.p).abs() < (b.point.p - cur.p).abs()) {
-                        best = Some(Limit { kind, point });
+                    let point =
+                        self.refine(seg, &cur, &next, dir, |pt| self.margins(side, pt)[i].1);
+                    let u = self.seg_u(seg, &cur, &point).abs();
+                    if best.as_ref().is_none_or(|(b, _)| u < *b) {
+                        best = Some((
+                            u,
+                            Limit {
+                                kind: m_cur[i].0,
+                                point,
+                            },
+                        ));
                     }
                 }
             }
-            if best.is_some() {
-                return Ok(best);
+            br.segs.push(seg);
+            if let Some((_, l)) = best {
+                br.pts.push(l.point);
+                br.limit = Some(l);
+                return Ok(br);
             }
+            br.pts.push(next);
             cur = next;
             m_cur = m_next;
+            if grow {
+                ds = (2.0 * ds).min(ds_max);
+            }
+            grow = true;
         }
-        Ok(None)
+        Ok(br)
     }
 
-    /// The last trackable point between `good` and `bad` (bisection).
-    fn branch_end(&self, mut good: Point, mut bad: f64) -> Point {
+    /// The last point trackable in p between `good` and `bad` (bisection).
+    fn branch_end(&self, mut good: Point, mut bad: f64, dir: f64) -> Point {
         for _ in 0..60 {
             let mid = 0.5 * (good.p + bad);
             if mid == good.p || mid == bad {
                 break;
             }
-            match self.m.track(&good, mid) {
+            match self.m.track(&good, mid, dir) {
                 Ok(pt) => good = pt,
                 Err(_) => bad = mid,
             }
@@ -1468,49 +1800,97 @@ impl Roulette {
         good
     }
 
-    /// The zero of margin `m` between `a` (m > 0) and `b` (m <= 0) along the
-    /// branch (Illinois regula falsi; where the branch cannot be tracked the
-    /// interval is bisected, counting such points as beyond the limit).
+    /// The parameter of `pt` on piece `seg` from `a`: p - p_a, or the arc
+    /// length t_a . (x - x_a).
+    fn seg_u(&self, seg: Seg, a: &Point, pt: &Point) -> f64 {
+        match seg {
+            Seg::P => pt.p - a.p,
+            Seg::Arc => self.m.dot((a.tr, a.tp), (pt.e.r.v - a.e.r.v, pt.p - a.p)),
+        }
+    }
+
+    /// The branch point at parameter u of piece `seg` from `a`, started
+    /// from the bracket points `lo` and `hi` (with their parameters) nearest
+    /// to it.
+    fn seg_at(
+        &self,
+        seg: Seg,
+        a: &Point,
+        u: f64,
+        lo: (&Point, f64),
+        hi: Option<(&Point, f64)>,
+        dir: f64,
+    ) -> Result<Point, Fail> {
+        match seg {
+            Seg::P => {
+                let from = match hi {
+                    Some((h, uh)) if (u - uh).abs() < (u - lo.1).abs() => h,
+                    _ => lo.0,
+                };
+                self.m.track(from, a.p + u, dir)
+            }
+            Seg::Arc => {
+                // The chord between the bracket points meets the constraint
+                // exactly (both lie on it).
+                let (l, ul) = lo;
+                let start = match hi {
+                    Some((h, uh)) => {
+                        let th = (u - ul) / (uh - ul);
+                        (l.e.r.v + th * (h.e.r.v - l.e.r.v), l.p + th * (h.p - l.p))
+                    }
+                    None => (l.e.r.v + (u - ul) * a.tr, l.p + (u - ul) * a.tp),
+                };
+                self.m.arc(a, (a.tr, a.tp), u, start)
+            }
+        }
+    }
+
+    /// The zero of `m` on piece `seg` between its first point `a0` (m > 0)
+    /// and `b` (m <= 0), by Illinois regula falsi in the piece's parameter;
+    /// where no state is found the interval is bisected, counting such
+    /// points as beyond the zero.
     fn refine(
         &self,
-        mut a: Point,
-        b: Point,
+        seg: Seg,
+        a0: &Point,
+        b: &Point,
+        dir: f64,
         m: impl Fn(&Point) -> f64,
-    ) -> Result<Point, ModelError> {
-        let mut ma = m(&a);
-        let (mut pb, mut mb, mut bpt) = (b.p, m(&b), Some(b));
+    ) -> Point {
+        let (mut a, mut ua, mut ma) = (*a0, 0.0, m(a0));
+        let (mut ub, mut mb, mut bpt) = (self.seg_u(seg, a0, b), m(b), Some(*b));
+        let scale = match seg {
+            Seg::P => self.p_scale().max(a0.p.abs()),
+            Seg::Arc => 1.0,
+        };
         let mut side = 0;
         for _ in 0..200 {
-            if (pb - a.p).abs() <= 1e-15 * self.p_scale().max(a.p.abs()) {
+            if (ub - ua).abs() <= 1e-15 * scale {
                 break;
             }
-            let mut p = if mb.is_finite() {
-                (a.p * mb - pb * ma) / (mb - ma)
+            let mut u = if mb.is_finite() {
+                (ua * mb - ub * ma) / (mb - ma)
             } else {
-                0.5 * (a.p + pb)
+                0.5 * (ua + ub)
             };
-            if !((p - a.p) * (p - pb) < 0.0) {
-                p = 0.5 * (a.p + pb);
+            if !((u - ua) * (u - ub) < 0.0) {
+                u = 0.5 * (ua + ub);
             }
-            let from = match bpt {
-                Some(b) if (p - b.p).abs() < (p - a.p).abs() => b,
-                _ => a,
-            };
-            match self.m.track(&from, p) {
+            let hi = bpt.as_ref().map(|p| (p, ub));
+            match self.seg_at(seg, a0, u, (&a, ua), hi, dir) {
                 Ok(c) => {
                     let mc = m(&c);
                     if mc == 0.0 {
-                        return Ok(c);
+                        return c;
                     }
                     if mc > 0.0 {
-                        a = c;
-                        ma = mc;
+                        (a, ua, ma) = (c, u, mc);
                         if side == 1 {
                             mb *= 0.5;
                         }
                         side = 1;
                     } else {
-                        (pb, mb, bpt) = (c.p, mc, Some(c));
+                        (ub, mb, bpt) = (u, mc, Some(c));
                         if side == -1 {
                             ma *= 0.5;
                         }
@@ -1518,15 +1898,98 @@ impl Roulette {
                     }
                 }
                 Err(_) => {
-                    (pb, mb, bpt) = (p, f64::NAN, None);
+                    (ub, mb, bpt) = (u, f64::NAN, None);
                     side = 0;
                 }
             }
         }
-        Ok(match bpt {
+        match bpt {
             Some(b) if m(&b).abs() < m(&a).abs() => b,
             _ => a,
+        }
+    }
+
+    /// G = `goal` on the stored branch of `side` (through folds in p): in
+    /// the first piece where G reaches the goal; an error where G turns
+    /// back first or the branch ends first.
+    fn solve_on_branch(
+        &self,
+        t: Target,
+        goal: f64,
+        value: f64,
+        side: Side,
+    ) -> Result<Point, ModelError> {
+        let br = self.branch(side)?;
+        let dir = self.dir(side != Side::Push);
+        let n = br.pts.len();
+        let s = goal.signum();
+        for i in 0..n.saturating_sub(1) {
+            let (a, b, seg) = (&br.pts[i], &br.pts[i + 1], br.segs[i]);
+            let (ga, da) = self.g(t, a);
+            let (gb, db) = self.g(t, b);
+            if (ga - goal) * (gb - goal) <= 0.0 {
+                return Ok(self.solve_piece(t, goal, seg, a, b, dir));
+            }
+            // G turning inside a piece: only a quantity the march does not
+            // stop at (D or X on a push) can; it ends that control there.
+            if !a.singular && da * s > 0.0 && db * s < 0.0 && i + 2 < n {
+                let turn = self.refine(seg, a, b, dir, |pt| self.g(t, pt).1 * s);
+                let (gt, _) = self.g(t, &turn);
+                if (gt - goal) * s >= 0.0 {
+                    return Ok(self.solve_piece(t, goal, seg, a, &turn, dir));
+                }
+                let unit = if t == Target::Force {
+                    self.force_unit()
+                } else {
+                    self.length
+                };
+                return Err(ModelError::BeyondDomain {
+                    quantity: t.name(),
+                    value,
+                    limit: gt * unit,
+                });
+            }
+        }
+        Err(match &br.limit {
+            Some(l) => self.limit_error(l, t, value),
+            None => ModelError::BeyondDomain {
+                quantity: t.name(),
+                value,
+                limit: f64::NAN,
+            },
         })
+    }
+
+    /// G = `goal` on piece `seg` between `a` and `b`, where G - goal
+    /// changes sign: Newton on (R, p) from the chord, kept if it lands on
+    /// the piece, else regula falsi along it.
+    fn solve_piece(&self, t: Target, goal: f64, seg: Seg, a: &Point, b: &Point, dir: f64) -> Point {
+        let (ga, _) = self.g(t, a);
+        let (gb, _) = self.g(t, b);
+        if gb == goal {
+            return *b;
+        }
+        let th = ((goal - ga) / (gb - ga)).clamp(0.0, 1.0);
+        let start = (a.e.r.v + th * (b.e.r.v - a.e.r.v), a.p + th * (b.p - a.p));
+        let ub = self.seg_u(seg, a, b);
+        if let Ok(pt) = self.newton2(t, goal, start, (a.tr, a.tp), seg == Seg::P) {
+            let u = self.seg_u(seg, a, &pt);
+            let slack = 1e-9 * ub.abs();
+            let inside = u * ub.signum() >= -slack && u * ub.signum() <= ub.abs() + slack;
+            let near = match seg {
+                Seg::P => true,
+                Seg::Arc => {
+                    let off =
+                        (pt.e.r.v - a.e.r.v - u * a.tr).hypot((pt.p - a.p - u * a.tp) / self.m.ps);
+                    off <= MAX_TURN * ub.abs() + 1e-12
+                }
+            };
+            if inside && near {
+                return pt;
+            }
+        }
+        let s = goal.signum();
+        self.refine(seg, a, b, dir, |pt| (goal - self.g(t, pt).0) * s)
     }
 
     /// The limit of `side` breached at `pt`, if any.
@@ -1633,85 +2096,15 @@ impl Roulette {
                 }
             }
         } else {
+            // dG/dp = (dG/ds) / (dp/ds).
             let (_, d) = self.g(t, &zero);
-            let guess = zero.p + goal / d;
+            let guess = zero.p + goal / (d / zero.tp);
             if (guess - zero.p) * dir > 0.0 && guess.is_finite() {
                 guess
             } else {
                 zero.p + dir * 0.05 * self.p_scale()
             }
         }
-    }
-
-    /// Safeguarded Newton in p for G(p) = `goal` (model units), from f = 0,
-    /// optionally inside a known bracket ending at `hi`.
-    fn newton(&self, t: Target, goal: f64, dir: f64, hi: Option<Point>) -> Result<Point, Fail> {
-        let zero = self.zero_point;
-        let mut lo = zero;
-        let mut hi = hi;
-        let mut cur = zero;
-        let tol = 1e-11 * self.p_scale();
-        let mut p_next = self.first_guess(t, goal, dir);
-        for _ in 0..100 {
-            let inside = |p: f64, hi: &Point| (p - lo.p) * (p - hi.p) < 0.0;
-            match hi {
-                Some(h) if !inside(p_next, &h) => p_next = 0.5 * (lo.p + h.p),
-                None if !((p_next - lo.p) * dir > 0.0) => {
-                    p_next = lo.p + dir * (lo.p - zero.p).abs().max(0.05 * self.p_scale())
-                }
-                _ => {}
-            }
-            let mut from = cur;
-            for q in [Some(lo), hi].into_iter().flatten() {
-                if (q.p - p_next).abs() < (from.p - p_next).abs() {
-                    from = q;
-                }
-            }
-            let pt = match self.m.track(&from, p_next) {
-                Ok(pt) => pt,
-                Err(f) => match hi {
-                    Some(_) => {
-                        // Cannot happen inside a valid bracket; shrink towards lo.
-                        p_next = 0.5 * (lo.p + p_next);
-                        if (p_next - lo.p).abs() < tol {
-                            return Err(f);
-                        }
-                        continue;
-                    }
-                    None => return Err(f),
-                },
-            };
-            let (gv, gd) = self.g(t, &pt);
-            let res = gv - goal;
-            if res == 0.0 {
-                return Ok(pt);
-            }
-            if res * goal < 0.0 {
-                lo = pt;
-            } else {
-                hi = Some(pt);
-            }
-            cur = pt;
-            // G must move towards the goal when p moves in `dir`.
-            if !(gd * dir * goal > 0.0) {
-                match hi {
-                    Some(h) => {
-                        p_next = 0.5 * (lo.p + h.p);
-                        if (h.p - lo.p).abs() < tol {
-                            return Ok(pt);
-                        }
-                        continue;
-                    }
-                    None => return Err(Fail::NoConvergence),
-                }
-            }
-            let step = -res / gd;
-            if step.abs() <= tol {
-                return Ok(pt.along(step));
-            }
-            p_next = pt.p + step;
-        }
-        Err(Fail::NoConvergence)
     }
 
     /// Solves for a target `value` (SI) of `t` on the branch from f = 0.
@@ -1733,7 +2126,9 @@ impl Roulette {
         if goal == 0.0 {
             return Ok(None);
         }
-        let pull = goal > 0.0;
+        // A pull raises f; D and X rise with it unless the f = 0 state has
+        // a negative stiffness (some scenes with K_A), where they fall.
+        let pull = goal * self.lengthens(t) > 0.0;
         if pull && self.m.law == Law::Free {
             return Err(ModelError::FreeContactCannotPull { quantity, value });
         }
@@ -1751,40 +2146,27 @@ impl Roulette {
                 }
             }
         }
-        // Fast: Newton on (R, p) from the tangent; accepted only on this
-        // side of f = 0, with G still moving towards the goal and no limit
-        // breached (otherwise it may have found another branch).
+        // Fast: Newton on (R, p) from the tangent at f = 0; accepted only
+        // on this side of f = 0, before any fold in p (F_R with its f = 0
+        // sign, G still moving towards the goal) and with no limit breached
+        // (otherwise it may have found another branch).
         let on_branch = |pt: &Point| {
             let (_, gd) = self.g(t, pt);
             (pt.p - self.zero_point.p) * dir > 0.0
-                && gd * dir * goal > 0.0
+                && gd * goal > 0.0
                 && self.violation(side, pt).is_none()
         };
-        if let Ok(pt) = self.newton2(t, goal, self.first_guess(t, goal, dir)) {
+        let zero = &self.zero_point;
+        let p = self.first_guess(t, goal, dir);
+        let start = (zero.e.r.v + zero.dr_dp() * (p - zero.p), p);
+        if let Ok(pt) = self.newton2(t, goal, start, (0.0, dir), true) {
             if on_branch(&pt) {
                 return Ok(Some(pt));
             }
         }
-        // Then continuation in p with Newton on R at every step.
-        if let Ok(pt) = self.newton(t, goal, dir, None) {
-            if self.violation(side, &pt).is_none() {
-                return Ok(Some(pt));
-            }
-        }
-        // The slow path: find the end of this side of the branch, compare,
-        // and solve inside the bracket.
-        let limit = self.limit(side)?.ok_or(ModelError::BeyondDomain {
-            quantity,
-            value,
-            limit: f64::NAN,
-        })?;
-        let (at, _) = self.g(t, &limit.point);
-        if (at - goal) * goal < 0.0 {
-            return Err(self.limit_error(&limit, t, value));
-        }
-        self.newton(t, goal, dir, Some(limit.point))
-            .map(Some)
-            .map_err(|f| no_convergence(quantity, f))
+        // Else on the branch walked to its first limit (once, cached):
+        // the piece where G reaches the goal, Newton on (R, p) there.
+        self.solve_on_branch(t, goal, value, side).map(Some)
     }
 
     /// The state of a branch point in SI.
@@ -1858,7 +2240,10 @@ impl Roulette {
     /// (with or without adhesion). Past-fold states of a glued pull are
     /// states (reachable under deflection control); states beyond the
     /// pipette face, the rod wrap, Lp = Rp or (adhesion) Rc = R sin psi_c / 2
-    /// are errors.
+    /// are errors. Where p itself folds along the branch, p names more than
+    /// one state: this is the one reached first from f = 0 (continuation in
+    /// p), and values beyond the fold are errors; the states past it are
+    /// reached by force, deflection or displacement.
     pub fn at_contact_parameter(&self, p: f64) -> Result<RouletteState, ModelError> {
         let (quantity, pi) = match self.m.law {
             Law::Fixed { .. } => ("contact_angle", p),
@@ -1880,7 +2265,8 @@ impl Roulette {
         if pi == self.zero_point.p {
             return Ok(self.zero_force());
         }
-        let pt = match self.m.track(&self.zero_point, pi) {
+        let sign = (pi - self.zero_point.p).signum();
+        let pt = match self.m.track(&self.zero_point, pi, sign) {
             Ok(pt) => pt,
             Err(_) => {
                 // No state there: the branch ended before p.
