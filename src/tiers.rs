@@ -136,8 +136,8 @@ pub fn exact_error_bound(solver: &Solver, force: f64, stiffness: f64) -> f64 {
 /// unbinding bound (adhesion) or 0 (a free contact cannot pull).
 pub fn displacement_domain(solver: &Solver) -> (f64, f64) {
     let lo = solver
-        .push_limit()
-        .map(|l| l.state.displacement)
+        .displacement_end_state()
+        .map(|s| s.displacement)
         .unwrap_or(f64::NEG_INFINITY);
     let hi = match solver.scene().contact {
         Contact::Fixed => match solver.snap_through() {
@@ -209,8 +209,8 @@ impl Default for TableOptions {
 /// limits themselves.
 pub fn table_range(solver: &Solver) -> (f64, f64) {
     let lo = solver
-        .push_limit()
-        .map(|l| 0.999 * l.state.deflection)
+        .push_end_state()
+        .map(|s| 0.999 * s.deflection)
         .unwrap_or(0.0);
     if solver.scene().contact == Contact::Free && solver.scene().adhesion_energy == 0.0 {
         // A point contact at f = 0: f ~ dD / ln|dD| there, which no

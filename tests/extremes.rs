@@ -19,11 +19,14 @@ use proptest::prelude::*;
 /// No single solve (or scene set-up with its limits) may take longer.
 const WALL: Duration = Duration::from_secs(5);
 
+/// A fixed seed: CI sees the same cases every run (a case that fails is a
+/// bug to fix, never a flake).
 fn config(cases: u32) -> ProptestConfig {
     ProptestConfig {
         cases,
         max_shrink_iters: 32,
         failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20261215),
         ..ProptestConfig::default()
     }
 }
@@ -308,12 +311,17 @@ fn check_state(sc: &Scene, s: &State) -> Result<(), String> {
     let p = sc.params();
     let quadrature = bfp_force::model::roulette::Roulette::new(&p.model_scene(), p.pressure)
         .map_err(|e| format!("the quadrature has no f = 0 state: {e} ({})", brief(s)))?;
-    let q = quadrature.solve_force(s.force).map_err(|e| {
-        format!(
-            "the quadrature has no state at this force: {e} ({})",
-            brief(s)
-        )
-    })?;
+    // At f = 0 (a force of round-off size) the quadrature's own sphere.
+    let q = if s.force.abs() <= 1e-12 * sc.force_unit() {
+        quadrature.zero_force()
+    } else {
+        quadrature.solve_force(s.force).map_err(|e| {
+            format!(
+                "the quadrature has no state at this force: {e} ({})",
+                brief(s)
+            )
+        })?
+    };
     // Relative 1e-7; the deflection to the exact tier's own resolution
     // (EXACT_FLOOR_PER_TOL tol R0, the floor of its bound), the contact
     // radius (which vanishes at f = 0) to 1e-9 R0.

@@ -1057,7 +1057,10 @@ fn a_glued_contact_wider_than_the_pipette_pulls_to_the_neck_at_the_mouth() {
 #[test]
 fn deflection_control_of_a_push_ends_where_d_turns() {
     // Adhesion and K_A: pushed, D falls to -3.99022 nm at f = -4.80 nN and
-    // rises again while f falls on to its own minimum, -69.0 nN.
+    // would rise again while f falls on to its own minimum, -69.0 nN: the
+    // push ends where D turns (beyond it, with f still falling, the states
+    // are unstable under force control too), for force and deflection
+    // control alike.
     let sticky = scene(
         Contact::Free,
         [
@@ -1072,14 +1075,10 @@ fn deflection_control_of_a_push_ends_where_d_turns() {
     let s = solver(&sticky, 1468.9227078665642);
     let limit = s.push_limit().unwrap();
     assert_eq!(s.push_limit_kind(), Some(RouletteLimit::BranchEnd));
-    assert!(
-        rel(limit.force, -6.898581991904e-8) < 1e-9,
-        "{:e}",
-        limit.force
-    );
-    // Force control passes the turn of D (k through infinity to < 0).
-    let past = s.solve_force(-2e-8).unwrap();
-    assert!(past.deflection > -3.99e-9 && past.stiffness < 0.0);
+    assert!(rel(limit.force, -4.7994497e-9) < 1e-6, "{:e}", limit.force);
+    assert!(rel(limit.deflection, -3.990222398e-9) < 1e-8);
+    // Force control does not pass the turn of D.
+    assert!(s.solve_force(-2e-8).is_err());
     // Deflection control ends at it (the shooting's turn of D: -3.9902224e-9 m).
     let d_min = match s.solve_deflection(-4e-9) {
         Err(ModelError::BeyondDomain { limit, .. }) => limit,

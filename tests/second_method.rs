@@ -108,26 +108,29 @@ fn rel(a: f64, b: f64, scale: f64) -> f64 {
     (a - b).abs() / scale
 }
 
-/// Every key of the two states to REL; the force and the lengths that are
-/// differences (deflection, displacement) with a floor of 1e-3 of their
-/// scale (dp R0^2, R0: at f = 0 both are round-off), the contact angle
-/// against 1 rad.
+/// Every key of the two states to REL; the force with a floor of 1e-3 of
+/// its scale dp R0^2 (at f = 0 it is round-off), the lengths that are
+/// differences (deflection, displacement) with the shooting's resolution of
+/// D as a floor, the contact angle against 1 rad.
 fn same_state(c: &Case, s: &State, q: &RouletteState, what: &str) -> Result<(), TestCaseError> {
     let r0 = c.scene.cell.cell_radius;
     let force_unit = c.pressure * r0 * r0;
+    // The shooting resolves D - D0 to EXACT_FLOOR_PER_TOL tol R0 (the floor
+    // of the exact tier's bound), as a scale for REL.
+    let resolution = bfp_force::tiers::EXACT_FLOOR_PER_TOL * TOLERANCE / REL * r0;
     let keys: [(&str, f64, f64, f64); 13] = [
         ("force", s.force, q.force, q.force.abs() + 1e-3 * force_unit),
         (
             "deflection",
             s.deflection,
             q.deflection,
-            q.deflection.abs() + 1e-3 * r0,
+            q.deflection.abs() + resolution,
         ),
         (
             "displacement",
             s.displacement,
             q.displacement,
-            q.displacement.abs() + 1e-3 * r0,
+            q.displacement.abs() + resolution,
         ),
         ("extension", s.extension, q.extension, q.extension.abs()),
         (
@@ -232,21 +235,23 @@ fn check(c: Case) -> Result<(), TestCaseError> {
 
     // The limit on this side, found by both.
     let (limit_s, limit_q) = if c.side > 0.0 {
-        (
-            shooting.force_limit().map(|l| l.state),
-            quadrature.pull_limit().map(|l| l.1),
-        )
+        (shooting.force_limit(), quadrature.pull_limit().map(|l| l.1))
     } else {
-        (
-            shooting.push_limit().map(|l| l.state),
-            quadrature.push_limit(),
-        )
+        (shooting.push_limit(), quadrature.push_limit())
     };
+    // A limit where D turns with f still moving is located by the root of
+    // dD/ds, which the shooting takes from finite differences: its force is
+    // known to about 1e-5 there (2e-5 seen); every other limit is a margin
+    // crossing (or a fold, where f is flat) and meets 1e-7.
+    let turn = limit_s
+        .as_ref()
+        .is_some_and(|l| l.kind == bfp_force::model::LimitKind::BranchEnd);
+    let limit_s = limit_s.map(|l| l.state);
     let limit = match (&limit_s, &limit_q) {
         (Some(s), Some(q)) => {
             let e = rel(s.force, q.force, q.force.abs());
             prop_assert!(
-                e <= 1e-7,
+                e <= if turn { 1e-4 } else { 1e-7 },
                 "limit force: shooting {:e}, quadrature {:e}, relative {e:e} ({c:?})",
                 s.force,
                 q.force
@@ -287,18 +292,24 @@ fn check(c: Case) -> Result<(), TestCaseError> {
     ) {
         (Ok(s), Ok(qi)) => {
             let r0 = c.scene.cell.cell_radius;
-            let allowed = REL * qi.force.abs() + qi.stiffness.abs() * 1e-11 * r0;
+            let resolution = bfp_force::tiers::EXACT_FLOOR_PER_TOL * TOLERANCE * r0;
+            let allowed = REL * qi.force.abs() + qi.stiffness.abs() * resolution;
             prop_assert!(
                 (s.force - qi.force).abs() <= allowed,
                 "{what}: force shooting {:e}, quadrature {:e}, allowed {allowed:e} ({c:?})",
                 s.force,
                 qi.force
             );
-            prop_assert!(
-                (s.force - f).abs() <= allowed + REL * f.abs(),
-                "{what}: the inverse gives {:e} back for {f:e} ({c:?})",
-                s.force
-            );
+            // Back to the force, where displacement control reaches this
+            // state (before X turns: past it the same X belongs to an
+            // earlier state, and both methods give that one).
+            if (qi.force - f).abs() <= allowed + REL * f.abs() {
+                prop_assert!(
+                    (s.force - f).abs() <= allowed + REL * f.abs(),
+                    "{what}: the inverse gives {:e} back for {f:e} ({c:?})",
+                    s.force
+                );
+            }
         }
         (Err(e), _) => {
             return Err(TestCaseError::fail(format!(

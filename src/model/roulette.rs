@@ -1624,16 +1624,28 @@ impl Roulette {
                 },
                 // The pushing force turning: the most negative force reached
                 // (a thin rod's force has its minimum just before it wraps),
-                // or R within RIGID of Rp, where the tension diverges.
+                // D turning (beyond it, with f still falling, the states are
+                // unstable under force control too), or R within RIGID of
+                // Rp, where the tension diverges.
                 {
                     let turns = -pt.total(e.force);
+                    let shortens = -self.lengthens(Target::Deflection) * pt.total(e.d);
                     let rigid = e.r.v / self.m.rp - 1.0 - crate::model::solver::RIGID;
-                    (RouletteLimit::BranchEnd, turns.min(rigid))
+                    (RouletteLimit::BranchEnd, turns.min(shortens).min(rigid))
                 },
             ],
             (Side::Pull(t), Law::Fixed { .. }) => [
                 projection,
-                (RouletteLimit::BranchEnd, PI - pt.p),
+                // psi_c past 180 deg; under force control also D turning
+                // before the fold (a soft cell), the end of stable states.
+                (
+                    RouletteLimit::BranchEnd,
+                    if t == Target::Force {
+                        (PI - pt.p).min(self.lengthens(Target::Deflection) * pt.total(e.d))
+                    } else {
+                        PI - pt.p
+                    },
+                ),
                 if t == Target::Force {
                     (RouletteLimit::ForceMaximum, pt.total(e.force))
                 } else {
@@ -1651,7 +1663,10 @@ impl Roulette {
                 projection,
                 (RouletteLimit::Unbinding, Roulette::unbinding_margin(e)),
                 if t == Target::Force {
-                    none
+                    (
+                        RouletteLimit::BranchEnd,
+                        self.lengthens(Target::Deflection) * pt.total(e.d),
+                    )
                 } else {
                     (
                         RouletteLimit::BranchEnd,

@@ -130,6 +130,10 @@ struct Limits {
     /// The largest deflection with a solution on the pulling side past
     /// the fold (fixed contact only).
     pull_end: Option<Solution>,
+    /// Where D turns on the pushing side before the push limit (a soft or
+    /// wide cell): deflection control ends there, force control goes on to
+    /// the limit.
+    push_end: Option<Solution>,
 }
 
 /// A scene at one pressure, ready to solve.
@@ -148,6 +152,9 @@ pub struct Solver {
     /// [`Solver::snap_through`]: its own, since the series compliance in
     /// model units (dp R0 / k) moves with the pressure.
     snap: OnceLock<Option<Solution>>,
+    /// [`Solver::displacement_end_state`] with a transducer in series (its
+    /// own for the same reason).
+    x_end: OnceLock<Option<Solution>>,
     /// The 1 % linear range in units of R0 (with k_eq29 in units of dp R0
     /// it is the same at every pressure of a scene that rescales): shared
     /// like the limits.
@@ -364,6 +371,7 @@ impl Solver {
             zero,
             limits: Arc::new(OnceLock::new()),
             snap: OnceLock::new(),
+            x_end: OnceLock::new(),
             linear_range: Arc::new(OnceLock::new()),
         })
     }
@@ -406,6 +414,7 @@ impl Solver {
             zero: self.zero.clone(),
             limits: Arc::clone(&self.limits),
             snap: OnceLock::new(),
+            x_end: OnceLock::new(),
             linear_range: Arc::clone(&self.linear_range),
         })
     }
@@ -546,7 +555,7 @@ impl Solver {
         let sol = match direct {
             Some(s) => s,
             None => self
-                .force_by_deflection(f_hat)
+                .force_by_march(f_hat)
                 .map_err(|e| no_convergence(format!("force {force:e} N"), e))?,
         };
         if (sol.shot.force - f_hat).abs() > 1e-7 * f_hat.abs() + 1e-11 {
@@ -600,61 +609,60 @@ impl Solver {
         Ok(())
     }
 
-    /// Near a fold the force is a poor path parameter: find the deflection
-    /// whose force is f on the branch from f = 0, by bisection-secant in D.
-    fn force_by_deflection(&self, f_hat: f64) -> Result<Solution, ShootError> {
-        let end = if f_hat > 0.0 {
-            self.limits().pull.as_ref().map(|l| l.1.clone())
-        } else {
-            self.limits().push.as_ref().map(|l| l.1.clone())
+    /// Where continuation in X fails (past folds in f or psi_c): march along
+    /// the branch from f = 0 until X reaches `x_hat`, unless X turns first
+    /// (the end of displacement control), and polish that crossing.
+    fn displacement_by_march(&self, x_hat: f64) -> Result<Solution, ShootError> {
+        let compliance = self.series_compliance();
+        let x_rate = move |s: &Solution, d: &[f64; 3]| {
+            rate(
+                &(s.linearization.extension + s.linearization.force * compliance),
+                d,
+            )
         };
-        let Some(end) = end else {
-            return Err(ShootError::BadGuess);
+        // The side whose X heads for the target at f = 0.
+        let pull = self.direction_from_zero(true);
+        let towards = (x_rate(&self.zero, &pull) * x_hat) > 0.0;
+        let dir = if towards { pull } else { pull.map(|v| -v) };
+        let sign = x_hat.signum();
+        let zero = self.zero.shot.extension;
+        let x_of = move |s: &Solution| s.shot.extension - zero + s.shot.force * compliance;
+        let short = move |s: &Solution, _: &[f64; 3]| sign * (x_hat - x_of(s));
+        let heading = move |s: &Solution, d: &[f64; 3]| sign * x_rate(s, d);
+        let at = match self
+            .march(&self.zero, dir, &[&short, &heading], &[], false)
+            .end
+        {
+            MarchEnd::Crossed(0, s) => s,
+            _ => return Err(ShootError::BadGuess),
         };
-        let mut lo = self.zero.clone();
-        let mut hi = end;
-        for _ in 0..200 {
-            let (fl, fh) = (lo.shot.force - f_hat, hi.shot.force - f_hat);
-            if fl == 0.0 {
-                return Ok(lo);
-            }
-            if fh == 0.0 {
-                return Ok(hi);
-            }
-            let (dl, dh) = (lo.shot.extension, hi.shot.extension);
-            if (dh - dl).abs() < 1e-15 {
-                // D resolves no further; where f is steep in D (a push
-                // with R near Rp) that leaves f short of its target: polish
-                // in f itself from the nearer end (refused near a fold).
-                let near = if fl.abs() < fh.abs() { lo } else { hi };
-                return Ok(self
-                    .problem
-                    .solve(Target::Force(f_hat), near.shot.x, self.tol, Some(&near))
-                    .ok()
-                    .filter(|s| self.on_branch(s) && distance(&s.shot.x, &near.shot.x) < 1e-6)
-                    .unwrap_or(near));
-            }
-            let secant = dl - fl * (dh - dl) / (fh - fl);
-            let mid = 0.5 * (dl + dh);
-            let d = if secant.is_finite() && (secant - mid).abs() < 0.4 * (dh - dl).abs() {
-                secant
-            } else {
-                mid
-            };
-            let s = self.continue_to(&lo, Path::Extension, d)?;
-            if (s.shot.force - f_hat).abs() < 1e-14 * (1.0 + f_hat.abs()) {
-                return Ok(s);
-            }
-            if (s.shot.force - f_hat).signum() == fl.signum() {
-                lo = s;
-            } else {
-                hi = s;
-            }
-        }
-        Err(ShootError::NoConvergence {
-            iterations: 200,
-            residual: (lo.shot.force - f_hat).abs(),
-        })
+        let target = self.target(Path::Displacement, x_hat);
+        let polished = self
+            .problem
+            .solve(target, at.shot.x, self.tol, Some(&at))
+            .ok()
+            .filter(|s| distance(&s.shot.x, &at.shot.x) < 1e-6);
+        Ok(polished.unwrap_or(at))
+    }
+
+    /// Where continuation in f itself fails (near a fold, or where D turns
+    /// on the way): march along the branch from f = 0 by pseudo-arclength
+    /// until the force reaches `f_hat`, refine that crossing, and polish it
+    /// with a Newton solve of the force itself.
+    fn force_by_march(&self, f_hat: f64) -> Result<Solution, ShootError> {
+        let sign = f_hat.signum();
+        let dir = self.direction_from_zero(f_hat > 0.0);
+        let short = move |s: &Solution, _: &[f64; 3]| sign * (f_hat - s.shot.force);
+        let at = match self.march(&self.zero, dir, &[&short], &[], false).end {
+            MarchEnd::Crossed(_, s) => s,
+            _ => return Err(ShootError::BadGuess),
+        };
+        let polished = self
+            .problem
+            .solve(Target::Force(f_hat), at.shot.x, self.tol, Some(&at))
+            .ok()
+            .filter(|s| self.on_branch(s, Path::Force) && distance(&s.shot.x, &at.shot.x) < 1e-6);
+        Ok(polished.unwrap_or(at))
     }
 
     /// Force for a measured displacement X (the deflection dD itself without a
@@ -690,14 +698,21 @@ impl Solver {
                 .continue_to(s, Path::Displacement, x_hat)
                 .or_else(|_| self.continue_to(&self.zero, Path::Displacement, x_hat)),
             None => self.continue_to(&self.zero, Path::Displacement, x_hat),
-        };
+        }
+        .or_else(|_| self.displacement_by_march(x_hat));
         match solved {
             Ok(sol) => {
                 self.check_domain(&sol, "deflection", displacement)?;
                 // Past the snap, X falls as dD grows: no state of the
                 // branch that a growing X reaches.
                 let compliance = self.series_compliance();
-                if compliance > 0.0 && 1.0 + sol.stiffness * compliance <= 0.0 {
+                let past_fold = sol.shot.force > 0.0 && sol.stiffness < 0.0;
+                if past_fold
+                    && 1.0 + sol.stiffness * compliance <= 0.0
+                    && self
+                        .snap_through()
+                        .is_some_and(|snap| displacement > snap.state.displacement)
+                {
                     return Err(self.snap_error(displacement));
                 }
                 Ok(self.state(&sol))
@@ -711,6 +726,23 @@ impl Solver {
                     }
                 }
                 if displacement < 0.0 {
+                    // Where D turns before the push limit, deflection
+                    // control ends there.
+                    let end = self.displacement_end_state();
+                    let at_limit = self.push_limit();
+                    let turned = match (&end, &at_limit) {
+                        (Some(e), Some(l)) => e.displacement != l.state.displacement,
+                        _ => false,
+                    };
+                    if let (Some(end), true) = (end, turned) {
+                        if displacement < end.displacement {
+                            return Err(ModelError::BeyondDomain {
+                                quantity: "deflection",
+                                value: displacement,
+                                limit: end.displacement,
+                            });
+                        }
+                    }
                     if let Some(limit) = self.push_limit() {
                         if displacement < limit.state.displacement {
                             return Err(self.push_limit_error("deflection", displacement, &limit));
@@ -950,6 +982,40 @@ impl Solver {
         self.limits().pull_end.as_ref().map(|s| self.state(s))
     }
 
+    /// The most negative measured displacement a displacement-controlled
+    /// push reaches: where X = dD + f/k turns before the push limit (with a
+    /// transducer in series), or D does (without), else the push limit's.
+    pub fn displacement_end_state(&self) -> Option<State> {
+        let compliance = self.series_compliance();
+        if compliance == 0.0 {
+            return self.push_end_state();
+        }
+        let end = self.x_end.get_or_init(|| {
+            let sd = self.lengthens_when_pulled();
+            let turns = move |s: &Solution, d: &[f64; 3]| {
+                -sd * rate(
+                    &(s.linearization.extension + s.linearization.force * compliance),
+                    d,
+                )
+            };
+            self.march_push(&turns).1
+        });
+        end.as_ref()
+            .or(self.limits().push.as_ref().map(|l| &l.1))
+            .map(|s| self.state(s))
+    }
+
+    /// The most negative deflection a deflection-controlled push reaches:
+    /// where D turns before the push limit, else the push limit's.
+    pub fn push_end_state(&self) -> Option<State> {
+        let limits = self.limits();
+        limits
+            .push_end
+            .as_ref()
+            .or(limits.push.as_ref().map(|l| &l.1))
+            .map(|s| self.state(s))
+    }
+
     /// A glued pull with a transducer in series: where X = dD + f/k turns,
     /// past the force maximum (1 + (df/dD)/k = 0); the largest measured
     /// displacement with a state reached continuously from f = 0.
@@ -981,7 +1047,7 @@ impl Solver {
             )
         };
         let grows = |s: &Solution, d: &[f64; 3]| rate(&s.linearization.extension, d);
-        match self.march(fold, dir, &[&snap, &grows], &[]).end {
+        match self.march(fold, dir, &[&snap, &grows], &[], false).end {
             MarchEnd::Crossed(_, s) => Some(s),
             _ => None,
         }
@@ -1036,10 +1102,12 @@ impl Solver {
         let rp = self.problem.pipette_radius;
         let projection = |s: &Solution, _: &[f64; 3]| s.shot.projection_length - rp;
         let equator = |s: &Solution, _: &[f64; 3]| s.shot.pipette_angle() - 0.5 * PI;
+        let (push, push_end) = self.walk_push();
         let mut limits = Limits {
-            push: self.walk_push(),
+            push,
             pull: None,
             pull_end: None,
+            push_end,
         };
         match self.problem.contact {
             ContactLaw::Fixed { .. } => {
@@ -1052,32 +1120,30 @@ impl Solver {
                 let end =
                     move |s: &Solution, d: &[f64; 3]| sd * rate(&s.linearization.extension, d);
                 let turned = |s: &Solution, _: &[f64; 3]| PI - s.shot.contact_angle;
+                // Force control ends at the fold, deflection control where D
+                // turns (after the fold, as a rule). Where D turns first (a
+                // soft cell) both end there: beyond, the states are unstable
+                // under force control too.
                 let m = self.march(
                     &self.zero,
                     dir,
                     &[&end, &projection, &equator, &turned],
                     &[&fold],
+                    false,
                 );
                 let fold = m.notes.into_iter().next().flatten();
-                match m.end {
-                    MarchEnd::Crossed(k @ 0..=2, s) => {
-                        // The projection run out or the equator at the mouth
-                        // end the branch: the largest force is the fold's if
-                        // it came first, else there.
-                        let kind = [
-                            LimitKind::BranchEnd,
-                            LimitKind::ProjectionEnd,
-                            LimitKind::EquatorAtMouth,
-                        ][k];
-                        limits.pull = match (fold, k) {
-                            (Some(f), _) => Some((LimitKind::ForceMaximum, f)),
-                            (None, 0) => None,
-                            (None, _) => Some((kind, s.clone())),
-                        };
-                        limits.pull_end = Some(s);
-                    }
-                    _ => limits.pull = fold.map(|f| (LimitKind::ForceMaximum, f)),
-                }
+                let stopped = match m.end {
+                    MarchEnd::Crossed(k, s) => Some((k, s)),
+                    _ => None,
+                };
+                limits.pull = match (fold, &stopped) {
+                    (Some(f), _) => Some((LimitKind::ForceMaximum, f)),
+                    (None, Some((0, s))) => Some((LimitKind::BranchEnd, s.clone())),
+                    (None, Some((1, s))) => Some((LimitKind::ProjectionEnd, s.clone())),
+                    (None, Some((2, s))) => Some((LimitKind::EquatorAtMouth, s.clone())),
+                    _ => None,
+                };
+                limits.pull_end = stopped.map(|(_, s)| s);
             }
             ContactLaw::Free => {}
             ContactLaw::Adhesion { .. } => {
@@ -1088,7 +1154,17 @@ impl Solver {
                 let unbinding = |s: &Solution, _: &[f64; 3]| {
                     s.shot.x[2] - 0.5 * s.shot.x[0] * s.shot.contact_angle.sin()
                 };
-                let m = self.march(&self.zero, dir, &[&unbinding, &projection, &equator], &[]);
+                // D turning first (a soft cell) ends the branch too.
+                let sd = self.lengthens_when_pulled();
+                let end =
+                    move |s: &Solution, d: &[f64; 3]| sd * rate(&s.linearization.extension, d);
+                let m = self.march(
+                    &self.zero,
+                    dir,
+                    &[&unbinding, &projection, &equator, &end],
+                    &[],
+                    false,
+                );
                 limits.pull = match m.end {
                     MarchEnd::Crossed(0, s) => {
                         // Polish onto Eq. 21 itself.
@@ -1099,7 +1175,8 @@ impl Solver {
                         Some((LimitKind::Unbinding, u))
                     }
                     MarchEnd::Crossed(1, s) => Some((LimitKind::ProjectionEnd, s)),
-                    MarchEnd::Crossed(_, s) => Some((LimitKind::EquatorAtMouth, s)),
+                    MarchEnd::Crossed(2, s) => Some((LimitKind::EquatorAtMouth, s)),
+                    MarchEnd::Crossed(_, s) => Some((LimitKind::BranchEnd, s)),
                     _ => None,
                 };
             }
@@ -1107,10 +1184,21 @@ impl Solver {
         limits
     }
 
-    /// Walks the pushing branch until the first limit: the pipette face
-    /// (psi_p = 180 deg), the rod wrapped (glued, psi_c = -90 deg), the
-    /// projection run out (Lp = Rp), or the end of the branch (D or f turns).
-    fn walk_push(&self) -> Option<(LimitKind, Solution)> {
+    /// Walks the pushing branch for the limit of force control, the first
+    /// of: the pipette face (psi_p = 180 deg), the rod wrapped (glued, psi_c
+    /// = -90 deg), the projection run out (Lp = Rp), R within RIGID of Rp,
+    /// or the pushing force turning; and for the end of deflection control,
+    /// where D turns (before or after the force does) or the same stops.
+    fn walk_push(&self) -> (Option<(LimitKind, Solution)>, Option<Solution>) {
+        let sd = self.lengthens_when_pulled();
+        let end = move |s: &Solution, d: &[f64; 3]| -sd * rate(&s.linearization.extension, d);
+        self.march_push(&end)
+    }
+
+    /// The push march (see [`Solver::walk_push`]) with `end` the gauge of
+    /// the controlled quantity turning (D, or X with a series spring): the
+    /// limit of force control, and the end of that control.
+    fn march_push(&self, end: Gauge) -> (Option<(LimitKind, Solution)>, Option<Solution>) {
         let rp = self.problem.pipette_radius;
         let dir = self.direction_from_zero(false);
         let face = |s: &Solution, _: &[f64; 3]| PI - s.shot.pipette_angle();
@@ -1123,17 +1211,22 @@ impl Solver {
             }
         };
         let projection = |s: &Solution, _: &[f64; 3]| s.shot.projection_length - rp;
-        let sd = self.lengthens_when_pulled();
-        let end = move |s: &Solution, d: &[f64; 3]| -sd * rate(&s.linearization.extension, d);
-        // Where the pushing force itself turns (a soft, wide cell can do
-        // that before D turns; a thin rod just before it wraps) the most
-        // negative force is reached.
-        let turns = |s: &Solution, d: &[f64; 3]| -rate(&s.linearization.force, d);
         // A cell nearly as wide as the pipette can stiffen without bound:
         // R falls towards Rp, the tension (Eq. 12) and the force diverge
         // while the shape tends to a fixed one. The branch is cut where R
         // is within RIGID of Rp, far beyond any membrane's lysis tension.
         let rigid = move |s: &Solution, _: &[f64; 3]| s.shot.x[0] - rp * (1.0 + RIGID);
+        // Where the pushing force itself turns (a soft, wide cell can do
+        // that; a thin rod just before it wraps) the most negative force is
+        // reached: force control ends there, deflection control may go on.
+        let turns = |s: &Solution, d: &[f64; 3]| -rate(&s.linearization.force, d);
+        // D turning ends deflection control; beyond it, with f still
+        // falling, the states are unstable under force control too (dD/df
+        // = D_q' H^-1 D_q changes sign only where H is indefinite): the push
+        // ends at the first of the two turns. With a spring in series `end`
+        // is X turning instead, noted on the way (it may come first).
+        let sd = self.lengthens_when_pulled();
+        let d_turns = move |s: &Solution, d: &[f64; 3]| -sd * rate(&s.linearization.extension, d);
         let kinds = [
             LimitKind::PushLimit,
             LimitKind::IndentationLimit,
@@ -1142,13 +1235,17 @@ impl Solver {
             LimitKind::BranchEnd,
             LimitKind::BranchEnd,
         ];
-        let stops: [Gauge; 6] = [&face, &wrap, &projection, &end, &turns, &rigid];
-        match self.march(&self.zero, dir, &stops, &[]).end {
+        let stops: [Gauge; 6] = [&face, &wrap, &projection, &rigid, &turns, &d_turns];
+        let m = self.march(&self.zero, dir, &stops, &[end], false);
+        let ended = m.notes.into_iter().next().flatten();
+        let limit = match m.end {
             MarchEnd::Crossed(i, s) => Some((kinds[i], s)),
             // The march could go no further: the branch ends there.
             MarchEnd::Stuck(s) if s.shot.x != self.zero.shot.x => Some((LimitKind::BranchEnd, s)),
             _ => None,
-        }
+        };
+        let end = ended.or(limit.as_ref().map(|(_, s)| s.clone()));
+        (limit, end)
     }
 
     /// A pseudo-arclength step of length `ds` from `from` along the unit
@@ -1167,7 +1264,14 @@ impl Solver {
             .solve(target, predicted, self.tol, Some(from))
             .or_else(|_| self.problem.solve(target, predicted, self.tol, None))?;
         let jump = distance(&sol.shot.x, &predicted);
-        if jump <= 0.25 * ds.abs() + 1e-4 && sol.shot.pipette_angle() < 1.5 * PI {
+        // A tangent that turned sharply within one step: another branch
+        // crossing near this one, or a fold the step overshot; a shorter
+        // step decides.
+        let t = oriented(sol.tangent, dir);
+        let turn = (t[0] * dir[0] + t[1] * dir[1] + t[2] * dir[2])
+            .clamp(-1.0, 1.0)
+            .acos();
+        if jump <= 0.25 * ds.abs() + 1e-4 && turn < 0.3 && sol.shot.pipette_angle() < 1.5 * PI {
             Ok(sol)
         } else {
             Err(ShootError::WrongBranch)
@@ -1179,8 +1283,15 @@ impl Solver {
     /// alike, until the first of `stops` turns negative (each is >= 0
     /// inside), refined along the step where it does. Each of `notes` is
     /// refined and recorded where it first turns negative, and the march
-    /// goes on.
-    fn march(&self, from: &Solution, dir: [f64; 3], stops: &[Gauge], notes: &[Gauge]) -> March {
+    /// goes on (`until_noted`: until every note is recorded).
+    fn march(
+        &self,
+        from: &Solution,
+        dir: [f64; 3],
+        stops: &[Gauge],
+        notes: &[Gauge],
+        until_noted: bool,
+    ) -> March {
         const MAX_STEP: f64 = 0.05;
         const MAX_LENGTH: f64 = 40.0;
         let mut prev = from.clone();
@@ -1207,6 +1318,12 @@ impl Solver {
                 if recorded[k].is_none() && g(&next, &next_dir) < 0.0 {
                     recorded[k] = Some(self.refine_crossing(&prev, dir, &next, *g));
                 }
+            }
+            if until_noted && !notes.is_empty() && recorded.iter().all(Option::is_some) {
+                return March {
+                    end: MarchEnd::Noted,
+                    notes: recorded,
+                };
             }
             // Of the stops crossed along the step, the one whose root comes first.
             let first = (0..stops.len())
@@ -1375,7 +1492,7 @@ impl Solver {
                 .map(|i| (predicted[i] - x0[i]).abs())
                 .fold(0.0, f64::max)
             + 0.01;
-        if path == Path::ContactParameter || (self.on_branch(&sol) && jump <= reach) {
+        if path == Path::ContactParameter || (self.on_branch(&sol, path) && jump <= reach) {
             Ok(sol)
         } else {
             Err(ShootError::WrongBranch)
@@ -1402,7 +1519,7 @@ impl Solver {
                 .problem
                 .solve(Target::Force(value), guess, self.tol, None)
             {
-                if self.on_branch(&sol) {
+                if self.on_branch(&sol, Path::Force) {
                     return Ok(sol);
                 }
             }
@@ -1492,37 +1609,36 @@ impl Solver {
         Err(last_err)
     }
 
-    /// On the branch that starts at f = 0 and that deflection control
-    /// follows, as far as one solution can tell.
-    fn on_branch(&self, s: &Solution) -> bool {
-        // On it, pulling lengthens the cell and pushing shortens it (the
-        // other way round if the f = 0 state itself is unstable, k0 < 0) ...
+    /// On the branch that starts at f = 0 and that `path` follows, as far as
+    /// one solution can tell: its meridian does not loop, and, for a
+    /// deflection-controlled path, pulling lengthens the cell (the other way
+    /// round for an unstable f = 0 state) and D moves along the family's own
+    /// tangent the way it does at f = 0. A force-controlled path may pass
+    /// where D turns (a soft or wide cell): there the jump and loop checks
+    /// and the continuation from f = 0 keep it on the branch.
+    fn on_branch(&self, s: &Solution, path: Path) -> bool {
+        // The same equations have solutions whose meridian turns a full
+        // circle more (psi_p past 360 deg, sin psi_p harmless again), found
+        // by a corrector from a poor guess; the branch itself ends at the
+        // face (psi_p = 180 deg).
+        let simple = s.shot.pipette_angle() < 1.5 * PI;
+        if path == Path::Force {
+            return simple;
+        }
         let dd = s.shot.extension - self.zero.shot.extension;
-        let unstable = self.zero.stiffness < 0.0;
-        let f = if unstable {
-            -s.shot.force
-        } else {
-            s.shot.force
-        };
+        let f = s.shot.force * self.lengthens_when_pulled();
         let same_sign = !((f < 0.0 && dd > 1e-12) || (f > 0.0 && dd < -1e-12));
-        // ... and D moves along the family's own tangent the way it does
-        // at f = 0: that sign flips exactly where D turns, where the other
-        // branch of a deflection-controlled solve begins, whichever of psi_c,
-        // Rc and f turn on the way.
-        // A free contact's zero is a point contact, where D ~ Rc^2 ln(Rc) and
-        // no linearization holds: there the contact widens as the cell
+        // The sign of dD along grad(rho_end) x grad(area) flips exactly where
+        // D turns, whichever of psi_c, Rc and f turn on the way. A free
+        // contact's zero is a point contact, where D ~ Rc^2 ln(Rc) and no
+        // linearization holds: there the contact widens as the cell
         // shortens all the way (p = Rc^2 grows, D falls).
         let monotone = if self.problem.contact == ContactLaw::Free {
             !(s.extension_per_parameter() > 0.0)
         } else {
             s.orientation == self.zero.orientation
         };
-        // ... and the meridian does not loop: the same equations have
-        // solutions whose meridian turns a full circle more (psi_p past 360
-        // deg, sin psi_p harmless again), found by a corrector from a poor
-        // guess; the branch itself ends at the face (psi_p = 180 deg).
-        let simple = s.shot.pipette_angle() < 1.5 * PI;
-        same_sign && monotone && simple
+        simple && same_sign && monotone
     }
 
     fn target(&self, path: Path, value: f64) -> Target {
@@ -1585,6 +1701,8 @@ enum MarchEnd {
     Stuck(Solution),
     /// The march ran its whole length.
     Exhausted,
+    /// Every note was recorded (a march asked to go on until then).
+    Noted,
 }
 
 struct March {
