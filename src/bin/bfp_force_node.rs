@@ -31,12 +31,9 @@ fn main() -> ExitCode {
         Err(e) => return fail(USAGE_EXIT, format!("{e} (see --help)")),
     };
 
-    let default_level = parsed.log_level.as_deref().unwrap_or("info");
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-        tracing_subscriber::EnvFilter::new(format!(
-            "{default_level},rustdds=warn,rustdds::network::udp_sender=error,ros2_client=warn"
-        ))
-    });
+    let level = parsed.log_level.as_deref().unwrap_or("info");
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(args::log_filter(level)));
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

@@ -238,6 +238,33 @@ fn add_remap(out: &mut NodeArgs, rule: &str) -> Result<(), UsageError> {
     Ok(())
 }
 
+/// The log filter of the node when `RUST_LOG` is not set: this crate (the
+/// library and the binary) at `level` (`info` unless `--log-level` says
+/// otherwise), every other crate at `warn`, and the DDS stack only at
+/// `error`, so that a healthy node prints only its own lines:
+///
+/// - RustDDS 0.15.1 warns at every send from a writer to a reader of its
+///   own participant when the participant has only loopback locators
+///   (`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` on a host whose `lo` has no
+///   multicast, the Linux default): it sends to loopback locators only after
+///   it has seen a peer's traffic come from a loopback address, and it never
+///   records its own traffic (`MessageReceiver::record_observation`), so its
+///   own built-in readers stay unreachable ("send_message_to_readers: No
+///   locators for RtpsReaderProxy", about 40 lines a second). Nothing this
+///   node does needs that self-traffic: the node reads no topic it writes.
+/// - its multicast listener logs an error at shutdown when it leaves a
+///   group it never joined (`lo` without multicast): the `udp_listener`
+///   module has no other error line, it is off;
+/// - ros2-client warns when `ROS_DISTRO` is unset; [`ros_env`] does its own
+///   check (an unset `ROS_DISTRO` is fine for a binary built for one
+///   distribution, another distribution is a warning).
+pub fn log_filter(level: &str) -> String {
+    format!(
+        "warn,bfp_force={level},bfp_force_node={level},rustdds=error,\
+         rustdds::network::udp_listener=off,ros2_client=error,ros2_client::distributions=off"
+    )
+}
+
 /// How RustDDS finds its peers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DiscoveryRange {
@@ -354,6 +381,17 @@ pub fn ros_env(get: impl Fn(&str) -> Option<String>) -> Result<RosEnv, UsageErro
     };
     if get("ROS_STATIC_PEERS").is_some_and(|s| !s.trim().is_empty()) {
         warnings.push("ROS_STATIC_PEERS is not supported by bfp_force_node: ignored".into());
+    }
+    // The binary is built for one distribution: an unset ROS_DISTRO (a shell
+    // without a ROS setup sourced) is no problem, another one may be.
+    let built = ros2_client::COMPILED_ROS_DISTRO.as_str();
+    match get("ROS_DISTRO").map(|s| s.trim().to_string()) {
+        None => {}
+        Some(d) if d.is_empty() || d == built => {}
+        Some(d) => warnings.push(format!(
+            "ROS_DISTRO={d:?}: bfp_force_node speaks ROS 2 {built} (ros2-client's `{built}` \
+             feature); peers of another distribution may not interoperate"
+        )),
     }
     Ok(RosEnv {
         domain_id,
@@ -624,5 +662,23 @@ mod tests {
         assert!(!e.warnings.is_empty());
         let e = ros_env(env(&[("ROS_LOCALHOST_ONLY", "1")])).unwrap();
         assert_eq!(e.discovery, DiscoveryRange::Localhost);
+        // ROS_DISTRO: unset or the built one is quiet, another one is a warning.
+        assert!(ros_env(env(&[("ROS_DISTRO", "kilted")]))
+            .unwrap()
+            .warnings
+            .is_empty());
+        let e = ros_env(env(&[("ROS_DISTRO", "humble")])).unwrap();
+        assert!(e.warnings[0].contains("humble"), "{:?}", e.warnings);
+    }
+
+    #[test]
+    fn default_log_filter_quiets_third_parties() {
+        let f = log_filter("info");
+        assert!(f.starts_with("warn,bfp_force=info,bfp_force_node=info,"));
+        assert!(f.contains("rustdds=error"));
+        assert!(f.contains("ros2_client=error"));
+        assert!(f.contains("ros2_client::distributions=off"));
+        tracing_subscriber::EnvFilter::try_new(&f).unwrap();
+        tracing_subscriber::EnvFilter::try_new(log_filter("debug")).unwrap();
     }
 }
