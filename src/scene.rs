@@ -218,6 +218,60 @@ pub enum Reader<'a> {
     Node { namespace: &'a str, name: &'a str },
 }
 
+impl Reader<'_> {
+    /// The node keys that apply to this reader, least specific first (a
+    /// later entry's values win): `/**`, `/**/NAME`, `/NS/NAME` and, in the
+    /// root namespace only, the bare `NAME`. Empty for the CLI (it takes the
+    /// first entry, whatever its key).
+    pub fn node_keys(&self) -> Vec<String> {
+        match self {
+            Reader::Cli => Vec::new(),
+            Reader::Node { namespace, name } => {
+                let ns = namespace.trim_end_matches('/');
+                let mut keys = vec![
+                    "/**".to_string(),
+                    format!("/**/{name}"),
+                    format!("{ns}/{name}"),
+                ];
+                if ns.is_empty() {
+                    keys.push(name.to_string());
+                }
+                keys
+            }
+        }
+    }
+
+    /// The `ros__parameters` mappings of a params file that apply to this
+    /// reader, in the order their values take effect (see
+    /// [`Reader::node_keys`]). The one place that matches node keys.
+    pub fn entries<'d>(
+        &self,
+        doc: &'d serde_yaml_ng::Value,
+    ) -> Result<Vec<&'d serde_yaml_ng::Mapping>, ParamError> {
+        let top = doc
+            .as_mapping()
+            .ok_or_else(|| ParamError::File("top level must be a mapping of node names".into()))?;
+        let entries: Vec<&serde_yaml_ng::Value> = match self {
+            Reader::Cli => top.iter().next().map(|(_, v)| v).into_iter().collect(),
+            Reader::Node { .. } => self
+                .node_keys()
+                .iter()
+                .filter_map(|k| top.get(serde_yaml_ng::Value::String(k.clone())))
+                .collect(),
+        };
+        entries
+            .into_iter()
+            .map(|entry| {
+                entry
+                    .get("ros__parameters")
+                    .ok_or_else(|| ParamError::File("node entry has no ros__parameters".into()))?
+                    .as_mapping()
+                    .ok_or_else(|| ParamError::File("ros__parameters must be a mapping".into()))
+            })
+            .collect()
+    }
+}
+
 impl Params {
     /// Reads a ROS 2 params file.
     pub fn load(path: &Path, reader: Reader<'_>) -> Result<Params, ParamError> {
@@ -231,46 +285,8 @@ impl Params {
     pub fn from_yaml(text: &str, reader: Reader<'_>) -> Result<Params, ParamError> {
         let doc: serde_yaml_ng::Value =
             serde_yaml_ng::from_str(text).map_err(|e| ParamError::File(e.to_string()))?;
-        let top = doc
-            .as_mapping()
-            .ok_or_else(|| ParamError::File("top level must be a mapping of node names".into()))?;
-        let mut entries = Vec::new();
-        match reader {
-            Reader::Cli => {
-                if let Some((_, v)) = top.iter().next() {
-                    entries.push(v);
-                }
-            }
-            Reader::Node { namespace, name } => {
-                let ns = namespace.trim_end_matches('/');
-                let fqn = format!("{ns}/{name}");
-                let keys = [
-                    "/**".to_string(),
-                    format!("/**/{name}"),
-                    fqn.clone(),
-                    fqn.trim_start_matches('/').to_string(),
-                ];
-                for key in keys.iter() {
-                    if key.is_empty() {
-                        continue;
-                    }
-                    let bare_ok = key != fqn.trim_start_matches('/') || ns.is_empty();
-                    if let Some(v) = top.get(serde_yaml_ng::Value::String(key.clone())) {
-                        if bare_ok {
-                            entries.push(v);
-                        }
-                    }
-                }
-            }
-        }
         let mut params = Params::default();
-        for entry in entries {
-            let rp = entry
-                .get("ros__parameters")
-                .ok_or_else(|| ParamError::File("node entry has no ros__parameters".into()))?;
-            let map = rp
-                .as_mapping()
-                .ok_or_else(|| ParamError::File("ros__parameters must be a mapping".into()))?;
+        for map in reader.entries(&doc)? {
             for (k, v) in map {
                 let name = k
                     .as_str()

@@ -36,57 +36,64 @@ pub struct Loaded {
 
 /// Reads the params files (in order; later files override earlier ones) and
 /// applies the `-p` rules and `--record` on top. Without any file: the
-/// built-in default scene. A node entry applies as [`Reader::Node`] says
-/// (`/**`, `/**/NAME`, `/NS/NAME`, or `NAME` in the root namespace).
-/// `use_sim_time` may appear in a file or a rule (it is no scene parameter).
+/// built-in default scene. The entries of a file that apply to the node are
+/// those [`Reader::entries`] finds (`/**`, `/**/NAME`, `/NS/NAME`, or `NAME`
+/// in the root namespace). `use_sim_time` may appear in a file or a rule (it
+/// is no scene parameter).
 pub fn load(
     files: &[PathBuf],
     overrides: &[(String, String)],
     record: Option<&Path>,
     names: &Names,
 ) -> Result<Loaded, String> {
-    let reader = || Reader::Node {
+    let reader = Reader::Node {
         namespace: &names.namespace,
         name: &names.node,
     };
     let mut use_sim_time = false;
-    let mut params = match files {
-        [] => Params::default(),
-        [file] => {
-            let (doc, sim) = read_doc(file, names)?;
-            if let Some(b) = sim {
-                use_sim_time = b;
-                let text = serde_yaml_ng::to_string(&doc).map_err(|e| e.to_string())?;
-                Params::from_yaml(&text, reader())
-                    .map_err(|e| format!("{}: {e}", file.display()))?
-            } else {
-                Params::load(file, reader()).map_err(|e| e.to_string())?
-            }
-        }
-        _ => {
-            // Several files: the entries that apply, file after file, merged
-            // into one `/**` entry (later values win), then read as one.
-            let mut merged = Mapping::new();
-            for file in files {
-                let (doc, sim) = read_doc(file, names)?;
-                if let Some(b) = sim {
-                    use_sim_time = b;
-                }
-                for entry in applicable_entries(&doc, names) {
-                    for (k, v) in entry {
-                        merged.insert(k.clone(), v.clone());
-                    }
+    // The entries that apply, file after file, merged into one `/**` entry
+    // (later values win), then read as one parameter set.
+    let mut merged = Mapping::new();
+    for file in files {
+        let shown = || file.display();
+        let text = std::fs::read_to_string(file)
+            .map_err(|e| format!("params file {}: cannot read it: {e}", shown()))?;
+        let doc: Value =
+            serde_yaml_ng::from_str(&text).map_err(|e| format!("params file {}: {e}", shown()))?;
+        for entry in reader
+            .entries(&doc)
+            .map_err(|e| format!("{}: {e}", shown()))?
+        {
+            for (k, v) in entry {
+                if k.as_str() == Some(USE_SIM_TIME) {
+                    use_sim_time = v.as_bool().ok_or_else(|| {
+                        format!(
+                            "params file {}: use_sim_time must be true or false",
+                            shown()
+                        )
+                    })?;
+                } else {
+                    merged.insert(k.clone(), v.clone());
                 }
             }
-            let mut top = Mapping::new();
-            let mut entry = Mapping::new();
-            entry.insert(Value::from("ros__parameters"), Value::Mapping(merged));
-            top.insert(Value::from("/**"), Value::Mapping(entry));
-            let text = serde_yaml_ng::to_string(&Value::Mapping(top)).map_err(|e| e.to_string())?;
-            let shown: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-            Params::from_yaml(&text, reader())
-                .map_err(|e| format!("params files {}: {e}", shown.join(", ")))?
         }
+    }
+    let mut params = if files.is_empty() {
+        Params::default()
+    } else {
+        let mut entry = Mapping::new();
+        entry.insert(Value::from("ros__parameters"), Value::Mapping(merged));
+        let mut top = Mapping::new();
+        top.insert(Value::from("/**"), Value::Mapping(entry));
+        let text = serde_yaml_ng::to_string(&Value::Mapping(top)).map_err(|e| e.to_string())?;
+        let shown: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+        let what = if files.len() == 1 {
+            "params file"
+        } else {
+            "params files"
+        };
+        Params::from_yaml(&text, Reader::Cli)
+            .map_err(|e| format!("{what} {}: {e}", shown.join(", ")))?
     };
     let mut values = Vec::new();
     for (name, text) in overrides {
@@ -110,72 +117,6 @@ pub fn load(
         params,
         use_sim_time,
     })
-}
-
-/// A params file as YAML, with every `use_sim_time` taken out of it (and its
-/// value, if an entry that applies to this node sets it).
-fn read_doc(file: &Path, names: &Names) -> Result<(Value, Option<bool>), String> {
-    let text = std::fs::read_to_string(file)
-        .map_err(|e| format!("params file {}: cannot read it: {e}", file.display()))?;
-    let mut doc: Value = serde_yaml_ng::from_str(&text)
-        .map_err(|e| format!("params file {}: {e}", file.display()))?;
-    let mut sim = None;
-    let keys = applicable_keys(names);
-    if let Value::Mapping(top) = &mut doc {
-        // In the order of `applicable_keys`, so that the most specific wins.
-        for key in keys.iter() {
-            if let Some(rp) = top
-                .get_mut(Value::from(key.as_str()))
-                .and_then(|e| e.get_mut("ros__parameters"))
-                .and_then(Value::as_mapping_mut)
-            {
-                if let Some(v) = rp.remove(USE_SIM_TIME) {
-                    sim = Some(v.as_bool().ok_or_else(|| {
-                        format!(
-                            "params file {}: use_sim_time must be true or false",
-                            file.display()
-                        )
-                    })?);
-                }
-            }
-        }
-        // Entries for other nodes may carry it too: not ours to judge.
-        for (_, entry) in top.iter_mut() {
-            if let Some(rp) = entry
-                .get_mut("ros__parameters")
-                .and_then(Value::as_mapping_mut)
-            {
-                rp.remove(USE_SIM_TIME);
-            }
-        }
-    }
-    Ok((doc, sim))
-}
-
-/// The node keys of a params file that apply to this node, least specific
-/// first (the rules of [`Reader::Node`]).
-fn applicable_keys(names: &Names) -> Vec<String> {
-    let fqn = names.fully_qualified();
-    let mut keys = vec![
-        "/**".to_string(),
-        format!("/**/{}", names.node),
-        fqn.clone(),
-    ];
-    if names.namespace == "/" {
-        keys.push(names.node.clone());
-    }
-    keys
-}
-
-fn applicable_entries<'a>(doc: &'a Value, names: &Names) -> Vec<&'a Mapping> {
-    applicable_keys(names)
-        .iter()
-        .filter_map(|k| {
-            doc.get(k.as_str())
-                .and_then(|e| e.get("ros__parameters"))
-                .and_then(Value::as_mapping)
-        })
-        .collect()
 }
 
 /// The value of a `-p name:=text` rule, typed as the parameter is declared
@@ -450,7 +391,7 @@ mod tests {
         )
         .unwrap();
         assert_eq!(l.params.pressure, 300.0);
-        // One file without use_sim_time goes through Params::load.
+        // One file without use_sim_time.
         let l = load(std::slice::from_ref(&b), &[], None, &n).unwrap();
         assert_eq!(l.params.pressure, 250.0);
         assert!(!l.use_sim_time);
@@ -467,6 +408,15 @@ mod tests {
         assert!(e.contains("cell_radius"), "{e}");
         let e = load(&[PathBuf::from("/nonexistent/x.yaml")], &[], None, &n).unwrap_err();
         assert!(e.contains("/nonexistent/x.yaml"), "{e}");
+        let bad = tmp("bad.yaml", "/**:\n  ros__parameters:\n    tier: fast\n");
+        let e = load(&[bad], &[], None, &n).unwrap_err();
+        assert!(e.contains("bad.yaml") && e.contains("tier"), "{e}");
+        let sim = tmp(
+            "sim.yaml",
+            "/**:\n  ros__parameters:\n    use_sim_time: 1\n",
+        );
+        let e = load(&[sim], &[], None, &n).unwrap_err();
+        assert!(e.contains("use_sim_time must be true or false"), "{e}");
         assert_eq!(
             value_from_text("piezo_joint", "123").unwrap(),
             ParamValue::String("123".into())
