@@ -3,7 +3,10 @@
 //! Layers, each depending only on those above it:
 //! - [`model`]: the paper's physics, pure math (no I/O);
 //! - [`scene`]: the parameter set (ROS 2 params YAML) shared by node and CLI;
-//! - `ros` / `record` (feature `ros`): the ROS 2 adapter and the MCAP recorder.
+//! - `record` (feature `ros`): MCAP files as rosbag2 writes them (any
+//!   [`record::Recordable`] message; no ROS types);
+//! - `ros` (feature `ros`): the ROS 2 adapter (messages, the per-sample
+//!   pipeline, the node, `bfp analyze`), which records through `record`.
 
 // `!(x > limit)` is how this crate rejects NaN together with out-of-range values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

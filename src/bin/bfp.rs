@@ -231,7 +231,7 @@ fn run(cli: Cli) -> Result<()> {
             recorder: true,
             ..
         } => {
-            let report = bfp_force::record::bench::run(
+            let report = bfp_force::ros::recorder_bench::run(
                 &std::env::temp_dir(),
                 (samples as u64).max(100) * 50,
             )?;
@@ -748,8 +748,8 @@ struct AnalyzeArgs {
 fn analyze(a: AnalyzeArgs) -> Result<()> {
     use std::io::IsTerminal;
 
-    use bfp_force::record::analyze::{self, Topics};
     use bfp_force::record::Bag;
+    use bfp_force::ros::analyze::{self, Topics};
 
     let bag = Bag::read(&a.input)?;
     let mut params = analyze::scene_params(&bag, a.params.as_deref())?;
@@ -814,7 +814,7 @@ fn analyze(a: AnalyzeArgs) -> Result<()> {
 #[cfg(feature = "ros")]
 fn draw_analysis(
     path: &std::path::Path,
-    samples: &[bfp_force::record::analyze::Sample],
+    samples: &[bfp_force::ros::analyze::Sample],
 ) -> Result<()> {
     let valid: Vec<_> = samples.iter().filter(|s| s.estimate.valid).collect();
     let t0 = valid.first().map(|s| s.stamp).unwrap_or(0.0);

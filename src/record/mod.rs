@@ -1,9 +1,13 @@
 //! Recording to MCAP files laid out as rosbag2 writes them, and reading them
-//! back for offline re-analysis.
+//! back. This module knows the file layout, not the messages: a type it
+//! records is [`Recordable`] (its name, schema and CDR bytes come from the
+//! type; the node's messages are, in `crate::ros::msgs`). Nothing here
+//! imports the ROS layer; the ROS layer uses this one (the node's
+//! recordings, `bfp analyze`).
 //!
 //! Layout (the rosbag2 MCAP storage plugin's): header profile `ros2`;
 //! schemas `pkg/msg/Type` in `ros2msg` encoding with every dependency
-//! ([`crate::ros::msgs::schema_text`]); channels in `cdr` encoding with the
+//! ([`Recordable::schema`]); channels in `cdr` encoding with the
 //! `offered_qos_profiles` metadata key; payloads are CDR with the 4-byte
 //! encapsulation header; log time = receipt time, publish time = the
 //! header stamp. Chunks are zstd-compressed.
@@ -16,9 +20,6 @@
 //! at most the messages of that interval (plus those still queued), never
 //! what was flushed.
 
-pub mod analyze;
-pub mod bench;
-
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
@@ -29,7 +30,16 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::ros::msgs::{schema_text, to_cdr, RosMessage};
+/// A message type a recording can hold.
+pub trait Recordable {
+    /// The ROS type name, `pkg/msg/Type`.
+    const TYPE_NAME: &'static str;
+    /// The `ros2msg` schema text: the type's `.msg` text and every
+    /// dependency's, as rosbag2 writes it.
+    fn schema() -> String;
+    /// The CDR payload, with its 4-byte encapsulation header.
+    fn cdr(&self) -> Result<Vec<u8>, String>;
+}
 
 /// Metadata record name under which the node stores its scene.
 pub const SCENE_METADATA: &str = "bfp_force.scene";
@@ -122,7 +132,7 @@ enum Command {
     Channel {
         id: u16,
         topic: String,
-        type_name: &'static str,
+        type_name: String,
         schema: String,
         qos: String,
     },
@@ -204,26 +214,26 @@ impl Recorder {
     }
 
     /// Registers a topic of type `M` (fully qualified name, e.g. `/rig1/force/estimate`).
-    pub fn add_topic<M: RosMessage>(
+    pub fn add_topic<M: Recordable>(
         &mut self,
         topic: &str,
         qos: OfferedQos,
     ) -> Result<ChannelId, RecordError> {
-        self.add_topic_raw(topic, M::TYPE_NAME, qos)
+        self.add_topic_raw(topic, M::TYPE_NAME, M::schema(), qos)
     }
 
-    /// As [`Recorder::add_topic`], with the type given by name.
+    /// As [`Recorder::add_topic`], with the type given by its name and its
+    /// `ros2msg` schema text.
     pub fn add_topic_raw(
         &mut self,
         topic: &str,
-        type_name: &'static str,
+        type_name: &str,
+        schema: String,
         qos: OfferedQos,
     ) -> Result<ChannelId, RecordError> {
         if let Some(&id) = self.topics.get(topic) {
             return Ok(ChannelId(id));
         }
-        let schema =
-            schema_text(type_name).ok_or_else(|| RecordError::UnknownType(type_name.into()))?;
         let id = self.next_channel;
         self.next_channel += 1;
         // Registration must not be lost: block until the writer takes it.
@@ -231,7 +241,7 @@ impl Recorder {
             .send(Command::Channel {
                 id,
                 topic: topic.to_string(),
-                type_name,
+                type_name: type_name.to_string(),
                 schema,
                 qos: qos.yaml(),
             })
@@ -272,16 +282,16 @@ impl Recorder {
     }
 
     /// Serialises `message` to CDR and queues it.
-    pub fn record<M: RosMessage + serde::Serialize>(
+    pub fn record<M: Recordable>(
         &self,
         channel: ChannelId,
         log_time: u64,
         publish_time: u64,
         message: &M,
     ) -> Result<bool, RecordError> {
-        let payload = to_cdr(message).map_err(|e| RecordError::Serialise {
+        let payload = message.cdr().map_err(|message| RecordError::Serialise {
             type_name: M::TYPE_NAME,
-            message: e.to_string(),
+            message,
         })?;
         Ok(self.record_payload(channel, log_time, publish_time, payload))
     }
@@ -432,7 +442,7 @@ fn write_loop(
                 type_name,
                 schema,
                 qos,
-            }) => sink.channel(id, topic, type_name, &schema, qos)?,
+            }) => sink.channel(id, topic, &type_name, &schema, qos)?,
             Some(Command::Message {
                 channel,
                 log_time,

@@ -1,18 +1,23 @@
 //! The ROS 2 adapter (feature `ros`): message layouts, the node's per-sample
 //! pipeline, and the node itself on ros2-client + RustDDS + tokio.
 //!
-//! - [`msgs`]: every message layout (CDR, schemas);
+//! - [`msgs`]: every message layout (CDR, schemas; recordable by
+//!   [`crate::record`]);
 //! - [`pipeline`]: DDS-free per-sample logic, shared with `bfp analyze`;
+//! - [`analyze`]: `bfp analyze`, a recording re-run through the pipeline;
+//! - [`recorder_bench`]: `bfp bench --recorder`;
 //! - [`args`]: the node's command line and ROS 2 environment;
 //! - [`params`]: parameter loading and the parameter services' answers;
 //! - [`recording`]: the node side of MCAP recording;
 //! - [`worker`]: the sample worker and calibration threads;
 //! - [`node`]: the DDS wiring (topics, services, signals).
 
+pub mod analyze;
 pub mod args;
 pub mod msgs;
 pub mod node;
 pub mod params;
 pub mod pipeline;
+pub mod recorder_bench;
 pub mod recording;
 pub mod worker;

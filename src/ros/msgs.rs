@@ -147,6 +147,20 @@ pub trait RosMessage:
     }
 }
 
+/// Every message of this module can be recorded (the MCAP layer asks the
+/// type for its name, schema and bytes; it knows no ROS type itself).
+impl<M: RosMessage + Serialize> crate::record::Recordable for M {
+    const TYPE_NAME: &'static str = <M as RosMessage>::TYPE_NAME;
+
+    fn schema() -> String {
+        <M as RosMessage>::schema_text()
+    }
+
+    fn cdr(&self) -> Result<Vec<u8>, String> {
+        to_cdr(self).map_err(|e| e.to_string())
+    }
+}
+
 /// A ROS 2 service type: its request and response messages and its name.
 pub trait RosService {
     type Request: RosMessage;

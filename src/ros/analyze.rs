@@ -13,7 +13,8 @@ use crate::record::{
     SCENE_PARAMS_KEY,
 };
 use crate::ros::msgs::{
-    from_cdr, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness, WrenchStamped,
+    from_cdr, schema_text, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness,
+    WrenchStamped,
 };
 use crate::ros::pipeline::{Pipeline, PressureUpdate};
 use crate::scene::{Params, Reader};
@@ -273,9 +274,11 @@ pub fn write_bag(
                 } else {
                     FluidPressure::TYPE_NAME
                 };
+                let schema = schema_text(type_name)
+                    .ok_or_else(|| RecordError::UnknownType(type_name.into()))?;
                 input_channels.insert(
                     m.topic.clone(),
-                    rec.add_topic_raw(&m.topic, type_name, reliable)?,
+                    rec.add_topic_raw(&m.topic, type_name, schema, reliable)?,
                 );
             }
             rec.record_payload(

@@ -6,8 +6,8 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::record::analyze::{self, Topics};
 use crate::record::{Bag, OfferedQos, RecordError, Recorder, RecorderOptions};
+use crate::ros::analyze::{self, Topics};
 use crate::ros::msgs::{
     to_cdr, FluidPressure, ForceEstimate, Header, JointState, Time, Vector3, Wrench, WrenchStamped,
 };
