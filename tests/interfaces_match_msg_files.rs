@@ -688,3 +688,24 @@ fn bad_payloads_are_errors_not_panics() {
     p.truncate(p.len() - 3);
     assert!(from_cdr::<ForceEstimate>(&p).is_err());
 }
+
+/// `tare` speaks `std_srvs/srv/Trigger`: the Kilted text, an empty request
+/// that is one byte on the wire, a response of success and message.
+#[test]
+fn trigger_is_std_srvs_trigger() {
+    let (req, resp) = split_srv(TRIGGER_SRV);
+    assert_eq!(req, TriggerRequest::DEFINITION);
+    assert_eq!(resp, TriggerResponse::DEFINITION);
+    assert!(parse_msg(&req).fields.is_empty());
+    assert_eq!(parse_msg(&resp), described(&TriggerResponse::DESCRIPTION));
+    assert_eq!(
+        to_cdr(&TriggerRequest::default()).unwrap(),
+        vec![0x00, 0x01, 0x00, 0x00, 0x00]
+    );
+    let s = Trigger::service_type_name();
+    assert_eq!((s.package_name(), s.type_name()), ("std_srvs", "Trigger"));
+    let installed = repo().join(".venv/share/std_srvs/srv/Trigger.srv");
+    if installed.is_file() {
+        assert_eq!(read(&installed), TRIGGER_SRV);
+    }
+}

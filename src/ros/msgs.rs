@@ -764,6 +764,44 @@ impl RosService for RecomputeStiffness {
     const TYPE_NAME: &'static str = "bfp_interfaces/srv/RecomputeStiffness";
 }
 
+// ------------------------------------------------------------------ std_srvs/srv/Trigger
+
+/// `std_srvs/srv/Trigger` as installed by the ROS 2 Kilted wheel `ros-std-srvs`.
+pub const TRIGGER_SRV: &str = "---
+bool success   # indicate successful run of triggered service
+string message # informational, e.g. for error messages
+";
+
+/// Request of `std_srvs/srv/Trigger`: empty in the `.srv`; on the wire the
+/// one byte rosidl gives every empty structure (without it rclpy drops the
+/// request).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TriggerRequest {
+    pub structure_needs_at_least_one_member: u8,
+}
+ros_message!(TriggerRequest, "std_srvs/srv/Trigger_Request", srv_part(TRIGGER_SRV, false),
+    [structure_needs_at_least_one_member: "uint8"], []);
+
+/// Response of `std_srvs/srv/Trigger`.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TriggerResponse {
+    pub success: bool,
+    pub message: String,
+}
+ros_message!(TriggerResponse, "std_srvs/srv/Trigger_Response", srv_part(TRIGGER_SRV, true),
+    [success: "bool", message: "string"], []);
+
+/// `std_srvs/srv/Trigger` (the node's `tare`). Not in [`ALL_MESSAGES`]: it
+/// is never recorded, and its request's wire member is not in the `.srv`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Trigger;
+
+impl RosService for Trigger {
+    type Request = TriggerRequest;
+    type Response = TriggerResponse;
+    const TYPE_NAME: &'static str = "std_srvs/srv/Trigger";
+}
+
 // ------------------------------------------------------------------ registry and schemas
 
 /// Every message type of this module (service parts included).

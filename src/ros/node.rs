@@ -8,8 +8,9 @@
 //! - the sample worker thread computes and publishes `force/estimate`,
 //!   `force/wrench` and `/diagnostics`; the calibration thread publishes
 //!   `stiffness` (see the worker module);
-//! - the main task serves `recompute_stiffness` and the six parameter
-//!   services, starts and stops recordings, and waits for SIGINT/SIGTERM;
+//! - the main task serves `recompute_stiffness`, `tare` and the six
+//!   parameter services, starts and stops recordings, and waits for
+//!   SIGINT/SIGTERM;
 //! - ros2-client's spinner task handles discovery.
 //!
 //! QoS: inputs reliable, volatile, keep last 1000 (the readers are drained
@@ -45,7 +46,7 @@ use crate::ros::args::{DiscoveryRange, Mapping, Names, RosEnv};
 use crate::ros::msgs::{
     DiagnosticArray, FluidPressure, ForceEstimate, JointState, RecomputeStiffness,
     RecomputeStiffnessRequest, RecomputeStiffnessResponse, RosMessage, RosService, Stiffness,
-    WrenchStamped,
+    TriggerRequest, TriggerResponse, WrenchStamped,
 };
 use crate::ros::params::{self, Changes, ParamView, USE_SIM_TIME};
 use crate::ros::pipeline::Pipeline;
@@ -70,6 +71,8 @@ pub struct NodeConfig {
     pub topics: TopicNames,
     /// Fully qualified name of the `recompute_stiffness` service.
     pub service: String,
+    /// Fully qualified name of the `tare` service.
+    pub tare: String,
 }
 
 impl NodeConfig {
@@ -85,6 +88,7 @@ impl NodeConfig {
             diagnostics: r("/diagnostics")?,
         };
         let service = r("recompute_stiffness")?;
+        let tare = r("tare")?;
         Ok(NodeConfig {
             names,
             env,
@@ -92,6 +96,7 @@ impl NodeConfig {
             use_sim_time: loaded.use_sim_time,
             topics,
             service,
+            tare,
         })
     }
 }
@@ -269,6 +274,48 @@ impl Main<'_> {
         Ok(())
     }
 
+    /// `tare`: the latest piezo sample's position becomes `piezo_zero`,
+    /// through [`Main::apply`] like any parameter change (validated,
+    /// logged, on `/parameter_events`, visible to `get_parameters`).
+    /// Refused when there is no sample yet or the latest one had no usable
+    /// position.
+    async fn tare(&mut self) -> TriggerResponse {
+        let (tx, rx) = oneshot::channel();
+        self.worker.send(Command::LatestPosition { reply: tx });
+        let latest = rx
+            .await
+            .unwrap_or_else(|_| Err("the node is shutting down".to_string()));
+        let result = match latest {
+            Ok(x) => {
+                let changes = Changes {
+                    scene: vec![(
+                        "piezo_zero".to_string(),
+                        crate::scene::ParamValue::Double(x),
+                    )],
+                    use_sim_time: None,
+                };
+                self.apply(changes).await.map(|()| x)
+            }
+            Err(why) => Err(why),
+        };
+        match result {
+            Ok(x) => TriggerResponse {
+                success: true,
+                message: format!(
+                    "piezo_zero = {x:e} m (the latest piezo position): it now gives zero deflection"
+                ),
+            },
+            Err(why) => {
+                let message = format!("tare refused: {why}");
+                tracing::warn!("{message}");
+                TriggerResponse {
+                    success: false,
+                    message,
+                }
+            }
+        }
+    }
+
     /// `SetParameters`: each parameter is judged on its own, in order, on top
     /// of the ones accepted before it (as rclcpp does); the accepted ones are
     /// then applied together, so that the model is rebuilt once. Should the
@@ -383,6 +430,7 @@ pub async fn run(
         use_sim_time,
         topics,
         service,
+        tare: tare_name,
     } = config;
     let mut sigint =
         signal(SignalKind::interrupt()).map_err(|e| NodeError::Setup(e.to_string()))?;
@@ -475,6 +523,8 @@ pub async fn run(
         )
         .map_err(dds)?
     };
+    let tare: Server<TriggerRequest, TriggerResponse> =
+        server(&mut node, sm, &tare_name, "std_srvs", "Trigger", 100)?;
     let fqn = names.fully_qualified();
     let svc = |s: &str| format!("{fqn}/{s}");
     let rcl_pkg = "rcl_interfaces";
@@ -571,7 +621,7 @@ pub async fn run(
     let _ = spin_rx.await;
     tracing::info!(
         "node {fqn} on domain {} ({}, {:?} service mapping, discovery {:?}); \
-         inputs {} and {}, outputs {}, {}, {}, {}; service {service}",
+         inputs {} and {}, outputs {}, {}, {}, {}; services {service}, {tare_name}",
         env.domain_id,
         env.rmw,
         sm,
@@ -596,6 +646,7 @@ pub async fn run(
     };
     {
         let mut s_recompute = std::pin::pin!(recompute.receive_request_stream());
+        let mut s_tare = std::pin::pin!(tare.receive_request_stream());
         let mut s_get = std::pin::pin!(get_params.receive_request_stream());
         let mut s_types = std::pin::pin!(get_types.receive_request_stream());
         let mut s_set = std::pin::pin!(set_params.receive_request_stream());
@@ -635,6 +686,12 @@ pub async fn run(
                         tracing::warn!("recompute_stiffness: sending the response: {e:?}");
                     }
                 }
+                Some(r) = s_tare.next() => if let Ok((id, _)) = r {
+                    let resp = main.tare().await;
+                    if let Err(e) = tare.async_send_response(id, resp).await {
+                        tracing::warn!("tare: sending the response: {e:?}");
+                    }
+                },
                 Some(r) = s_get.next() => if let Ok((id, req)) = r {
                     let values = main.view().get(&req.names);
                     let _ = get_params.async_send_response(id, rcl::GetParametersResponse { values }).await;
@@ -687,6 +744,7 @@ pub async fn run(
     }
     drop((
         recompute,
+        tare,
         get_params,
         get_types,
         set_params,

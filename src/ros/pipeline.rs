@@ -90,6 +90,8 @@ pub struct Pipeline {
     last_status: Status,
     last_message: String,
     last_pressure_problem: Option<String>,
+    /// The latest piezo sample's position (m), or why it had none.
+    latest_position: Option<Result<f64, String>>,
 }
 
 impl Pipeline {
@@ -103,6 +105,7 @@ impl Pipeline {
             last_status: Status::Ok,
             last_message: String::new(),
             last_pressure_problem: None,
+            latest_position: None,
         })
     }
 
@@ -298,6 +301,11 @@ impl Pipeline {
                 )),
             }
         };
+        let latest = match &position {
+            Ok(x) if x.is_finite() => Ok(*x),
+            Ok(x) => Err(format!("piezo position {x} is not finite")),
+            Err(why) => Err(why.clone()),
+        };
         let estimate = match position {
             Ok(x) if x.is_finite() => {
                 let displacement = params.piezo_sign * (x - params.piezo_zero);
@@ -316,6 +324,12 @@ impl Pipeline {
         };
         let estimate = guard_finite(estimate);
         self.count(&estimate);
+        self.latest_position = Some(latest.map_err(|why| {
+            format!(
+                "the latest piezo sample (stamp {}.{:09} s) has no usable position: {why}",
+                header.stamp.sec, header.stamp.nanosec
+            )
+        }));
         let wrench = estimate.valid.then(|| WrenchStamped {
             header: header.clone(),
             wrench: Wrench {
@@ -331,6 +345,16 @@ impl Pipeline {
             estimate: estimate_message(header, &estimate),
             wrench,
         }
+    }
+
+    /// The position (m, as the JointState carries it) of the latest piezo
+    /// sample: what `tare` makes the new `piezo_zero`. An error says why
+    /// there is none: no sample yet, or the latest one had no usable
+    /// position.
+    pub fn latest_position(&self) -> Result<f64, String> {
+        self.latest_position
+            .clone()
+            .unwrap_or_else(|| Err("no piezo sample yet".to_string()))
     }
 
     fn bad_input(&self, why: String) -> Estimate {
@@ -574,6 +598,42 @@ mod tests {
         assert_eq!(out.estimate.status, ForceEstimate::OK);
         assert_eq!(p.health_level(), DiagnosticStatus::OK);
         assert_eq!(p.health("n").level, DiagnosticStatus::OK);
+    }
+
+    #[test]
+    fn latest_position_is_what_tare_takes() {
+        let mut p = Pipeline::new(&Params::default()).unwrap();
+        assert!(p
+            .latest_position()
+            .unwrap_err()
+            .contains("no piezo sample yet"));
+        p.on_piezo(&joint(&["z"], &[2.5e-6]));
+        assert_eq!(p.latest_position(), Ok(2.5e-6));
+        let why = {
+            p.on_piezo(&joint(&["z"], &[f64::NAN]));
+            p.latest_position().unwrap_err()
+        };
+        assert!(
+            why.contains("7.000000009 s") && why.contains("not finite"),
+            "{why}"
+        );
+        p.on_piezo(&joint(&[], &[]));
+        assert!(p.latest_position().unwrap_err().contains("no positions"));
+        // The new zero: that position gives no force, a deflection from it
+        // the same force as from the old zero.
+        let before = p.on_piezo(&joint(&["z"], &[4e-7])).estimate.force;
+        p.on_piezo(&joint(&["z"], &[2.5e-6]));
+        let params = Params {
+            piezo_zero: p.latest_position().unwrap(),
+            ..Params::default()
+        };
+        assert_eq!(p.set_params(&params), Ok(false));
+        assert_eq!(p.on_piezo(&joint(&["z"], &[2.5e-6])).estimate.force, 0.0);
+        let after = p.on_piezo(&joint(&["z"], &[2.5e-6 + 4e-7])).estimate.force;
+        assert!(
+            (after - before).abs() <= 1e-9 * before.abs(),
+            "{after} vs {before}"
+        );
     }
 
     #[test]

@@ -70,6 +70,11 @@ pub enum Command {
         pressure: f64,
         reply: Reply<Stiffness>,
     },
+    /// The latest piezo sample's position, for `tare` (after the samples
+    /// queued before this).
+    LatestPosition {
+        reply: Reply<f64>,
+    },
     /// Handle what is queued before this, then stop.
     Shutdown,
 }
@@ -562,6 +567,9 @@ impl<S: SampleOutlets> State<S> {
                     self.calibration
                         .submit(self.pipeline.calibration_at(dp), Some(reply));
                 }
+            }
+            Command::LatestPosition { reply } => {
+                let _ = reply.send(self.pipeline.latest_position());
             }
             Command::Shutdown => {}
         }
