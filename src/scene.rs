@@ -60,6 +60,42 @@ impl fmt::Display for Tier {
     }
 }
 
+/// The QoS of the node's input subscriptions (`input_qos`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputQos {
+    /// Reliable, volatile, keep last 1000: hears reliable publishers only.
+    Reliable,
+    /// rclcpp's SensorDataQoS: best effort, volatile, keep last 5; hears
+    /// best-effort and reliable publishers (REP 2003: sensor drivers
+    /// publish best effort).
+    SensorData,
+}
+
+impl InputQos {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            InputQos::Reliable => "reliable",
+            InputQos::SensorData => "sensor_data",
+        }
+    }
+}
+
+impl std::str::FromStr for InputQos {
+    type Err = ParamError;
+    fn from_str(s: &str) -> Result<Self, ParamError> {
+        match s {
+            "reliable" => Ok(InputQos::Reliable),
+            "sensor_data" => Ok(InputQos::SensorData),
+            _ => Err(ParamError::invalid(
+                "input_qos",
+                s,
+                "must be reliable or sensor_data",
+            )),
+        }
+    }
+}
+
 /// A parameter value as ROS 2 types it.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ParamValue {
@@ -114,6 +150,7 @@ pub const PARAMS: &[ParamSpec] = &[
     spec_d("piezo_sign", "+1 or -1: the piezo direction that lengthens the cell"),
     spec_d("pressure_offset", "subtracted from FluidPressure.fluid_pressure to give the suction (Pa)"),
     spec_d("pressure_tolerance", "relative pressure change that triggers a stiffness recompute"),
+    spec_s("input_qos", "reliable | sensor_data: QoS of the piezo and pressure subscriptions (reliable keep last 1000, or best effort keep last 5 as rclcpp's SensorDataQoS); read at start"),
     spec_s("record", "MCAP file the node records to; empty = no recording"),
 ];
 
@@ -178,6 +215,7 @@ pub struct Params {
     pub piezo_sign: f64,
     pub pressure_offset: f64,
     pub pressure_tolerance: f64,
+    pub input_qos: InputQos,
     pub record: String,
 }
 
@@ -203,6 +241,7 @@ impl Default for Params {
             piezo_sign: 1.0,
             pressure_offset: 0.0,
             pressure_tolerance: 1.0e-3,
+            input_qos: InputQos::Reliable,
             record: String::new(),
         }
     }
@@ -362,6 +401,7 @@ impl Params {
             "piezo_sign" => D(self.piezo_sign),
             "pressure_offset" => D(self.pressure_offset),
             "pressure_tolerance" => D(self.pressure_tolerance),
+            "input_qos" => S(self.input_qos.as_str().into()),
             "record" => S(self.record.clone()),
             _ => return Err(ParamError::Unknown(name.to_string())),
         })
@@ -436,6 +476,7 @@ impl Params {
                         }
                     }
                     "tier" => self.tier = s.parse()?,
+                    "input_qos" => self.input_qos = s.parse()?,
                     "piezo_joint" => self.piezo_joint = s,
                     "record" => self.record = s,
                     _ => unreachable!("every string parameter has a slot"),

@@ -963,6 +963,7 @@ fn params_set_refuses_bad_values() {
         ("piezo_sign", ParamValue::Double(0.5)),
         ("contact", ParamValue::String("glued".into())),
         ("tier", ParamValue::String("fast".into())),
+        ("input_qos", ParamValue::String("best_effort".into())),
         ("pressure", ParamValue::String("high".into())),
         ("contact", ParamValue::Double(1.0)),
     ];
@@ -1013,7 +1014,7 @@ fn params_set_refuses_bad_values() {
     assert_eq!(p, before);
 }
 
-const PARAMS_NAMES: [&str; 18] = [
+const PARAMS_NAMES: [&str; 19] = [
     "contact",
     "pipette_radius",
     "cell_radius",
@@ -1031,5 +1032,6 @@ const PARAMS_NAMES: [&str; 18] = [
     "piezo_sign",
     "pressure_offset",
     "pressure_tolerance",
+    "input_qos",
     "record",
 ];

@@ -13,9 +13,14 @@
 //!   SIGINT/SIGTERM;
 //! - ros2-client's spinner task handles discovery.
 //!
-//! QoS: inputs reliable, volatile, keep last 1000 (the readers are drained
-//! at once into the worker's queue, which is what holds samples while the
-//! worker is busy); `force/estimate` and `force/wrench` reliable, volatile,
+//! QoS: inputs reliable, volatile, keep last 1000 (`input_qos: reliable`,
+//! the default), or best effort, volatile, keep last 5 (`input_qos:
+//! sensor_data`, rclcpp's SensorDataQoS, which also hears best-effort
+//! publishers); either way the readers are drained at once into the
+//! worker's queue, which is what holds samples while the worker is busy. A
+//! publisher on an input topic whose QoS cannot match is reported on
+//! `/diagnostics` (checked once a second against RustDDS's discovered
+//! writers); `force/estimate` and `force/wrench` reliable, volatile,
 //! keep last 1000, never blocking the worker (a full reliable send window,
 //! i.e. a subscriber that stopped acknowledging, fails the publish: counted
 //! and reported on /diagnostics); `stiffness` reliable, transient local,
@@ -52,12 +57,12 @@ use crate::ros::params::{self, Changes, ParamView, USE_SIM_TIME};
 use crate::ros::pipeline::Pipeline;
 use crate::ros::recording::{
     self, now_ns, NodeRecording, RecordingSlot, Stream, TopicNames, DIAGNOSTICS_DEPTH, INPUT_DEPTH,
-    OUTPUT_DEPTH,
+    OUTPUT_DEPTH, SENSOR_DATA_DEPTH,
 };
 use crate::ros::worker::{
-    Command, SampleOutlets, StiffnessOutlet, Worker, WorkerSender, WorkerSetup,
+    Command, ProblemSlot, SampleOutlets, StiffnessOutlet, Worker, WorkerSender, WorkerSetup,
 };
-use crate::scene::Params;
+use crate::scene::{InputQos, Params};
 
 /// The line printed on stderr once everything is up (tests wait for it).
 pub const READY_LINE: &str = "bfp_force_node: ready";
@@ -127,6 +132,67 @@ fn qos(depth: usize, when_full: WhenFull, durability: Durability) -> QosProfile 
         .reliability(Reliability::Reliable { when_full })
         .durability(durability)
         .history(History::KeepLast { depth })
+}
+
+/// The QoS of the input subscriptions for `input_qos`.
+pub fn input_qos_profile(input_qos: InputQos) -> QosProfile {
+    match input_qos {
+        InputQos::Reliable => qos(
+            INPUT_DEPTH as usize,
+            WhenFull::DEFAULT,
+            Durability::Volatile,
+        ),
+        InputQos::SensorData => QosProfile::subscription_default()
+            .reliability(Reliability::BestEffort)
+            .durability(Durability::Volatile)
+            .history(History::KeepLast {
+                depth: SENSOR_DATA_DEPTH as usize,
+            }),
+    }
+}
+
+/// The publishers on the input topics (`(DDS topic name, ROS name)`) that
+/// the subscriptions, which request `requested`, can never match, in words
+/// (RustDDS discovers them but only logs the mismatch); None when there are
+/// none.
+fn input_qos_problems(
+    participant: &rustdds::DomainParticipant,
+    inputs: &[(String, String)],
+    requested: &QosProfile,
+    input_qos: InputQos,
+) -> Option<String> {
+    let requested = rustdds::QosPolicies::from(requested);
+    let mut found: Vec<String> = Vec::new();
+    for w in participant.discovered_writers() {
+        let topic = &w.publication_topic_data.topic_name;
+        let Some((_, ros_name)) = inputs.iter().find(|(dds, _)| dds == topic) else {
+            continue;
+        };
+        let offered = w.publication_topic_data.qos();
+        let Some(policy) = offered.compliance_failure_wrt(&requested) else {
+            continue;
+        };
+        let policy = format!("{policy:?}");
+        let why = if policy == "Reliability" {
+            format!(
+                "offers best effort, the node requests reliable (input_qos: {}): \
+                 set input_qos: sensor_data to hear it",
+                input_qos.as_str()
+            )
+        } else {
+            format!(
+                "offers a {policy} the node's subscription (input_qos: {}) cannot match",
+                input_qos.as_str()
+            )
+        };
+        found.push(format!(
+            "a publisher on {ros_name} (writer {:?}) {why}",
+            w.writer_proxy.remote_writer_guid.prefix
+        ));
+    }
+    found.sort();
+    found.dedup();
+    (!found.is_empty()).then(|| format!("not heard, QoS mismatch: {}", found.join("; ")))
 }
 
 fn topic_name(full: &str) -> Result<Name, NodeError> {
@@ -465,11 +531,7 @@ pub async fn run(
         spinner.spin().await
     });
 
-    let input = qos(
-        INPUT_DEPTH as usize,
-        WhenFull::DEFAULT,
-        Durability::Volatile,
-    );
+    let input = input_qos_profile(params.input_qos);
     let output = qos(OUTPUT_DEPTH as usize, WhenFull::Fail, Durability::Volatile);
     let latched = qos(1, WhenFull::DEFAULT, Durability::TransientLocal);
     let diag = qos(
@@ -487,10 +549,12 @@ pub async fn run(
         node.create_topic(&topic_name(name)?, t, q).map_err(dds)
     }
     let t = topic::<JointState>(&node, &topics.piezo, &input)?;
+    let mut input_topics = vec![(rustdds::TopicDescription::name(&t), topics.piezo.clone())];
     let sub_piezo = node
         .create_subscription::<JointState>(&t, Some(input.clone()))
         .map_err(dds)?;
     let t = topic::<FluidPressure>(&node, &topics.pressure, &input)?;
+    input_topics.push((rustdds::TopicDescription::name(&t), topics.pressure.clone()));
     let sub_pressure = node
         .create_subscription::<FluidPressure>(&t, Some(input.clone()))
         .map_err(dds)?;
@@ -580,6 +644,7 @@ pub async fn run(
 
     // ---------------------------------------------------------------- threads
     let slot = RecordingSlot::default();
+    let problems = ProblemSlot::default();
     if let Some(rec) = recording {
         tracing::info!("recording to {}", rec.path().display());
         slot.replace(Some(rec));
@@ -596,6 +661,7 @@ pub async fn run(
         node_name: names.node.clone(),
         node_fqn: fqn.clone(),
         diagnostics_period: Duration::from_secs(1),
+        problems: problems.clone(),
     })
     .map_err(|e| NodeError::Setup(format!("cannot start the worker threads: {e}")))?;
 
@@ -654,10 +720,23 @@ pub async fn run(
         let mut s_list = std::pin::pin!(list_params.receive_request_stream());
         let mut s_describe = std::pin::pin!(describe.receive_request_stream());
         let mut pending: FuturesUnordered<Pending> = FuturesUnordered::new();
+        let participant = context.domain_participant();
+        let input_qos = main.params.input_qos;
+        let mut qos_check = tokio::time::interval(Duration::from_secs(1));
+        qos_check.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         let why = loop {
             tokio::select! {
                 _ = sigint.recv() => break "SIGINT",
                 _ = sigterm.recv() => break "SIGTERM",
+                _ = qos_check.tick() => {
+                    let found = input_qos_problems(&participant, &input_topics, &input, input_qos);
+                    if problems.set(found.clone()) {
+                        match found {
+                            Some(p) => tracing::warn!("inputs: {p}"),
+                            None => tracing::info!("inputs: no QoS mismatch any more"),
+                        }
+                    }
+                },
                 Some(r) = s_recompute.next() => match r {
                     Ok((id, req)) => {
                         let (tx, rx) = oneshot::channel();

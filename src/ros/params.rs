@@ -27,6 +27,9 @@ use crate::scene::{ParamKind, ParamValue, Params, Reader, PARAMS};
 /// The built-in ROS parameter every node has; kept beside [`Params`].
 pub const USE_SIM_TIME: &str = "use_sim_time";
 
+/// The one parameter that cannot change once the node runs.
+pub const INPUT_QOS: &str = "input_qos";
+
 /// Parameters as loaded at start.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Loaded {
@@ -264,7 +267,7 @@ impl ParamView<'_> {
             r#type: ty,
             description: description.to_string(),
             additional_constraints: constraints.to_string(),
-            read_only: false,
+            read_only: name == INPUT_QOS,
             dynamic_typing: false,
             floating_point_range: Vec::new(),
             integer_range: Vec::new(),
@@ -285,6 +288,7 @@ fn constraints(name: &str) -> &'static str {
         "area_modulus" | "series_stiffness" => ">= 0 (0 = off)",
         "adhesion_energy" => ">= 0 (0 = off); > 0 needs contact free",
         "tier" => "linear, table, exact or auto",
+        "input_qos" => "reliable or sensor_data; read-only once the node runs (set it in the params file or with -p)",
         "error_budget" => "> 0",
         "piezo_sign" => "+1 or -1",
         "piezo_zero" | "pressure_offset" => "finite",
@@ -324,11 +328,20 @@ pub fn changes(requested: &[(String, ParameterValue)]) -> Result<Changes, String
 }
 
 /// The parameter set that `changes` would give, validated as a whole, or
-/// the reason it is refused (the current set is not touched).
+/// the reason it is refused (the current set is not touched). `input_qos`
+/// is read-only at run time (as ROS 2's QoS overrides are): setting it to
+/// another value is refused.
 pub fn candidate(current: &Params, changes: &Changes) -> Result<Params, String> {
     let mut next = current.clone();
     next.set_many(changes.scene.iter().map(|(n, v)| (n.as_str(), v.clone())))
         .map_err(|e| e.to_string())?;
+    if next.input_qos != current.input_qos {
+        return Err(format!(
+            "parameter {INPUT_QOS} is read-only: it sets the QoS of the input subscriptions \
+             when they are created; restart the node with -p {INPUT_QOS}:={}",
+            next.input_qos.as_str()
+        ));
+    }
     Ok(next)
 }
 
@@ -465,5 +478,17 @@ mod tests {
         ])
         .unwrap();
         assert!(candidate(&params, &both).is_ok());
+        // input_qos is read-only once the node runs: the same value passes.
+        let qos = |v: &str| changes(&[("input_qos".into(), ParameterValue::String(v.into()))]);
+        let e = candidate(&params, &qos("sensor_data").unwrap()).unwrap_err();
+        assert!(
+            e.contains("read-only") && e.contains("-p input_qos:=sensor_data"),
+            "{e}"
+        );
+        assert!(candidate(&params, &qos("reliable").unwrap()).is_ok());
+        assert!(candidate(&params, &qos("bogus").unwrap())
+            .unwrap_err()
+            .contains("sensor_data"));
+        assert!(view.describe(&["input_qos".into()])[0].read_only);
     }
 }

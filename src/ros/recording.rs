@@ -23,7 +23,7 @@ use crate::ros::msgs::{
     DiagnosticArray, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness, Time,
     WrenchStamped,
 };
-use crate::scene::Params;
+use crate::scene::{InputQos, Params};
 
 /// The node key the stored scene is written under (the CLI reads the first
 /// entry whatever its key; the node would read `bfp_force_node` back).
@@ -40,8 +40,12 @@ pub struct TopicNames {
     pub diagnostics: String,
 }
 
-/// QoS of the input subscriptions (reliable, volatile, keep last).
+/// QoS of the input subscriptions with `input_qos: reliable` (reliable,
+/// volatile, keep last).
 pub const INPUT_DEPTH: u32 = 1000;
+/// QoS of the input subscriptions with `input_qos: sensor_data` (best
+/// effort, volatile, keep last; rclcpp's SensorDataQoS).
+pub const SENSOR_DATA_DEPTH: u32 = 5;
 /// QoS of the per-sample outputs (reliable, volatile, keep last).
 pub const OUTPUT_DEPTH: u32 = 1000;
 /// QoS of `/diagnostics` (reliable, volatile, keep last).
@@ -77,9 +81,14 @@ impl NodeRecording {
     pub fn start(path: &Path, topics: &TopicNames, params: &Params) -> Result<Self, RecordError> {
         let mut recorder = Recorder::create(path, RecorderOptions::default())?;
         let reliable = |depth| OfferedQos::Reliable { depth };
-        let piezo = recorder.add_topic::<JointState>(&topics.piezo, reliable(INPUT_DEPTH))?;
-        let pressure =
-            recorder.add_topic::<FluidPressure>(&topics.pressure, reliable(INPUT_DEPTH))?;
+        let input = match params.input_qos {
+            InputQos::Reliable => reliable(INPUT_DEPTH),
+            InputQos::SensorData => OfferedQos::BestEffort {
+                depth: SENSOR_DATA_DEPTH,
+            },
+        };
+        let piezo = recorder.add_topic::<JointState>(&topics.piezo, input)?;
+        let pressure = recorder.add_topic::<FluidPressure>(&topics.pressure, input)?;
         let estimate =
             recorder.add_topic::<ForceEstimate>(&topics.estimate, reliable(OUTPUT_DEPTH))?;
         let wrench = recorder.add_topic::<WrenchStamped>(&topics.wrench, reliable(OUTPUT_DEPTH))?;

@@ -98,6 +98,26 @@ impl WorkerSender {
     }
 }
 
+/// A problem the node finds outside the sample worker (a publisher on an
+/// input topic whose QoS cannot match, say): reported on `/diagnostics`,
+/// at WARN, for as long as it is set.
+#[derive(Clone, Default)]
+pub struct ProblemSlot(Arc<Mutex<Option<String>>>);
+
+impl ProblemSlot {
+    /// Sets (or clears) the problem; true when it changed.
+    pub fn set(&self, problem: Option<String>) -> bool {
+        let mut slot = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let changed = *slot != problem;
+        *slot = problem;
+        changed
+    }
+
+    pub fn get(&self) -> Option<String> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+}
+
 /// What the worker needs besides its pipeline.
 pub struct WorkerSetup<S: SampleOutlets, T: StiffnessOutlet> {
     pub pipeline: Pipeline,
@@ -110,6 +130,8 @@ pub struct WorkerSetup<S: SampleOutlets, T: StiffnessOutlet> {
     pub node_fqn: String,
     /// Period of `/diagnostics`.
     pub diagnostics_period: Duration,
+    /// Problems found outside the worker, for `/diagnostics`.
+    pub problems: ProblemSlot,
 }
 
 /// The running worker (and its calibration thread).
@@ -127,7 +149,7 @@ impl Worker {
         let (tx, rx) = mpsc::channel();
         let queued = Arc::new(AtomicUsize::new(0));
         let calibration = Calibration::start(setup.stiffness, setup.recording.clone())?;
-        let state = State::new(
+        let mut state = State::new(
             setup.pipeline,
             setup.samples,
             setup.recording,
@@ -137,6 +159,7 @@ impl Worker {
             queued.clone(),
             calibration,
         );
+        state.problems = setup.problems;
         let thread = std::thread::Builder::new()
             .name("bfp-samples".into())
             .spawn(move || state.run(rx))?;
@@ -396,6 +419,7 @@ struct State<S: SampleOutlets> {
     rebuild_time: Duration,
     rebuild_problem: Option<String>,
     pressure_coalesced: u64,
+    problems: ProblemSlot,
     // logging
     log_bad_input: Limited,
     log_no_solution: Limited,
@@ -444,6 +468,7 @@ impl<S: SampleOutlets> State<S> {
             rebuild_time: Duration::ZERO,
             rebuild_problem: None,
             pressure_coalesced: 0,
+            problems: ProblemSlot::default(),
             log_bad_input: Limited::default(),
             log_no_solution: Limited::default(),
             log_pressure: Limited::default(),
@@ -731,6 +756,9 @@ impl<S: SampleOutlets> State<S> {
         if let Some(e) = self.calibration.last_error() {
             parts.push(e);
         }
+        if let Some(p) = self.problems.get() {
+            parts.push(p);
+        }
         let level = if parts.is_empty() {
             DiagnosticStatus::OK
         } else {
@@ -988,6 +1016,7 @@ mod tests {
             node_name: "n".into(),
             node_fqn: "/n".into(),
             diagnostics_period: Duration::from_secs(1),
+            problems: ProblemSlot::default(),
         })
         .unwrap();
         let s = worker.sender();
