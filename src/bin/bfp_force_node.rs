@@ -5,6 +5,7 @@ use std::io::IsTerminal;
 use std::process::ExitCode;
 
 use bfp_force::ros::args::{self, Command, Names};
+use bfp_force::ros::demo::{Demo, DemoConfig};
 use bfp_force::ros::node::{self, NodeConfig};
 use bfp_force::ros::params;
 use bfp_force::ros::pipeline::Pipeline;
@@ -86,7 +87,26 @@ fn main() -> ExitCode {
         Ok(r) => r,
         Err(e) => return fail(1, format!("cannot start the async runtime: {e}")),
     };
-    match runtime.block_on(node::run(config, pipeline, recording)) {
+    let demo = parsed.demo.then(|| DemoConfig {
+        env: config.env.clone(),
+        namespace: config.names.namespace.clone(),
+        topics: config.topics.clone(),
+        params: config.params.clone(),
+    });
+    let result = runtime.block_on(async {
+        // The demo instrument publishes into the node's inputs from a DDS
+        // participant of its own; the node's signal handling ends both.
+        let demo = match demo.map(Demo::start).transpose() {
+            Ok(d) => d,
+            Err(e) => return Err(node::NodeError::Setup(e)),
+        };
+        let result = node::run(config, pipeline, recording).await;
+        if let Some(d) = demo {
+            d.stop().await;
+        }
+        result
+    });
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => fail(1, e),
     }

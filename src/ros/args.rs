@@ -2,7 +2,7 @@
 //! (ros2-client parses neither).
 //!
 //! ```text
-//! bfp_force_node [--params-file FILE] [--record FILE.mcap]
+//! bfp_force_node [--demo] [--params-file FILE] [--record FILE.mcap]
 //!                [--ros-args [--params-file FILE] [-r __ns:=/ns] [-r __node:=name]
 //!                            [-r [node:]from:=to]... [-p name:=value]...
 //!                            [--log-level LEVEL] [--]]
@@ -69,6 +69,8 @@ pub struct NodeArgs {
     pub record: Option<PathBuf>,
     /// `--log-level LEVEL` (an env-filter directive: `debug`, `info`, ...).
     pub log_level: Option<String>,
+    /// `--demo`: run a simulated instrument beside the node.
+    pub demo: bool,
 }
 
 /// The outcome of parsing the command line.
@@ -84,11 +86,14 @@ pub const USAGE: &str = "\
 bfp_force_node: calibrated forces from pipette-aspiration force-probe signals (ROS 2 node)
 
 Usage:
-  bfp_force_node [--params-file FILE] [--record FILE.mcap]
+  bfp_force_node [--demo] [--params-file FILE] [--record FILE.mcap]
                  [--ros-args [--params-file FILE] [-r __ns:=/NS] [-r __node:=NAME]
                              [-r FROM:=TO]... [-p NAME:=VALUE]... [--log-level LEVEL] [--]]
 
 Options:
+  --demo               also run a simulated instrument (a piezo cycle and a
+                       pressure, published over DDS on the node's input
+                       topics) and print the live state once a second
   --params-file FILE   ROS 2 params file (node key `/**`, `/NS/NAME` or, in the
                        root namespace, `NAME`, then `ros__parameters`); several
                        files: later ones override earlier ones
@@ -110,7 +115,8 @@ Topics (relative to the namespace): subscribes piezo/position (sensor_msgs/Joint
 and pipette/pressure (sensor_msgs/FluidPressure, suction = fluid_pressure -
 pressure_offset); publishes force/estimate (bfp_interfaces/ForceEstimate),
 force/wrench (geometry_msgs/WrenchStamped), stiffness (bfp_interfaces/Stiffness,
-transient local) and /diagnostics; serves recompute_stiffness.
+transient local) and /diagnostics; serves recompute_stiffness and tare
+(std_srvs/Trigger: the latest piezo position becomes piezo_zero).
 
 Environment: ROS_DOMAIN_ID (default 0), RMW_IMPLEMENTATION (service mapping;
 default rmw_fastrtps_cpp), ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (DDS on
@@ -200,6 +206,7 @@ where
                 "--ros-args" => in_ros_args = true,
                 "--params-file" => out.params_files.push(PathBuf::from(take(&mut i)?)),
                 "--record" => out.record = Some(PathBuf::from(take(&mut i)?)),
+                "--demo" => out.demo = true,
                 "-h" | "--help" => return Ok(Command::Help),
                 "-V" | "--version" => return Ok(Command::Version),
                 // A stray `--` outside --ros-args ends nothing; ROS tools pass it.
@@ -573,6 +580,8 @@ mod tests {
         ]);
         assert_eq!(a.record, Some(PathBuf::from("r.mcap")));
         assert_eq!(a.overrides.len(), 1);
+        assert!(!a.demo);
+        assert!(run(&["--demo", "--params-file", "x.yaml"]).demo);
     }
 
     #[test]

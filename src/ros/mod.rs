@@ -7,6 +7,7 @@
 //! - [`analyze`]: `bfp analyze`, a recording re-run through the pipeline;
 //! - [`recorder_bench`]: `bfp bench --recorder`;
 //! - [`args`]: the node's command line and ROS 2 environment;
+//! - [`demo`]: `--demo`, a simulated instrument talking to the node over DDS;
 //! - [`params`]: parameter loading and the parameter services' answers;
 //! - [`recording`]: the node side of MCAP recording;
 //! - [`worker`]: the sample worker and calibration threads;
@@ -14,6 +15,7 @@
 
 pub mod analyze;
 pub mod args;
+pub mod demo;
 pub mod msgs;
 pub mod node;
 pub mod params;
