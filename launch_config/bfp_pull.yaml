@@ -18,3 +18,4 @@
     piezo_sign: 1.0
     pressure_offset: 0.0
     pressure_tolerance: 1.0e-3
+    input_qos: reliable          # or sensor_data, for a driver that publishes best effort (REP 2003)

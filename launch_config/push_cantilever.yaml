@@ -21,3 +21,4 @@
     piezo_sign: -1.0            # the piezo advances the pipette towards the cantilever
     pressure_offset: 0.0
     pressure_tolerance: 1.0e-3
+    input_qos: reliable          # or sensor_data, for a driver that publishes best effort (REP 2003)

@@ -201,7 +201,8 @@ impl Second {
 
 impl Demo {
     /// Opens the demo's participant and node and starts publishing and
-    /// listening. Prints the cycle it runs on stdout.
+    /// listening, until SIGINT or SIGTERM (or [`Demo::stop`]). Prints the
+    /// cycle it runs on stdout. Call it inside the tokio runtime.
     pub fn start(config: DemoConfig) -> Result<Demo, String> {
         let cycle = Cycle::for_scene(&config.params)?;
         let mut builder = DomainParticipantBuilder::new(config.env.domain_id);
@@ -269,7 +270,23 @@ impl Demo {
         };
         let suction = config.params.pressure + config.params.pressure_offset;
         let noise_std = 0.1 * config.params.pressure_tolerance * config.params.pressure;
+        // SIGINT or SIGTERM, which end the node, stop the instrument at once
+        // (tokio hands a signal to every listener).
+        let stopped = || -> Result<_, String> {
+            use tokio::signal::unix::{signal, SignalKind};
+            let mut int = signal(SignalKind::interrupt()).map_err(|e| dds("SIGINT", e))?;
+            let mut term = signal(SignalKind::terminate()).map_err(|e| dds("SIGTERM", e))?;
+            Ok(async move {
+                tokio::select! {
+                    _ = int.recv() => {},
+                    _ = term.recv() => {},
+                }
+            })
+        };
+        let stop_publisher = stopped()?;
+        let stop_listener = stopped()?;
         let publisher = tokio::spawn(async move {
+            let mut stop = std::pin::pin!(stop_publisher);
             let started = Instant::now();
             let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / DEMO_RATE_HZ));
             tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
@@ -277,9 +294,13 @@ impl Demo {
             let mut noise = Noise(0x9e37_79b9_7f4a_7c15);
             let mut n = 0u64;
             loop {
-                tick.tick().await;
+                tokio::select! {
+                    biased;
+                    _ = &mut stop => break,
+                    _ = tick.tick() => {},
+                }
                 let stamp = Time::now();
-                if n % per_pressure == 0 {
+                if n.is_multiple_of(per_pressure) {
                     let msg = FluidPressure {
                         header: Header::new(stamp, "pipette"),
                         fluid_pressure: suction + noise_std * noise.gaussian(),
@@ -303,6 +324,7 @@ impl Demo {
             }
         });
         let listener = tokio::spawn(async move {
+            let mut stop = std::pin::pin!(stop_listener);
             let mut stream = std::pin::pin!(estimates.async_stream());
             let mut report = tokio::time::interval(Duration::from_secs(1));
             report.tick().await;
@@ -310,6 +332,8 @@ impl Demo {
             let mut since = Instant::now();
             loop {
                 tokio::select! {
+                    biased;
+                    _ = &mut stop => break,
                     Some(r) = stream.next() => if let Ok((e, _)) = r {
                         let now = Time::now().to_nanos();
                         second.count += 1;

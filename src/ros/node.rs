@@ -162,7 +162,8 @@ fn input_qos_problems(
     input_qos: InputQos,
 ) -> Option<String> {
     let requested = rustdds::QosPolicies::from(requested);
-    let mut found: Vec<String> = Vec::new();
+    // (participant, why) -> the input topics it publishes so.
+    let mut found: std::collections::BTreeMap<(String, String), Vec<&str>> = Default::default();
     for w in participant.discovered_writers() {
         let topic = &w.publication_topic_data.topic_name;
         let Some((_, ros_name)) = inputs.iter().find(|(dds, _)| dds == topic) else {
@@ -175,24 +176,31 @@ fn input_qos_problems(
         let policy = format!("{policy:?}");
         let why = if policy == "Reliability" {
             format!(
-                "offers best effort, the node requests reliable (input_qos: {}): \
+                "best effort, the node requests reliable (input_qos: {}): \
                  set input_qos: sensor_data to hear it",
                 input_qos.as_str()
             )
         } else {
             format!(
-                "offers a {policy} the node's subscription (input_qos: {}) cannot match",
+                "with a {policy} the node's subscription (input_qos: {}) cannot match",
                 input_qos.as_str()
             )
         };
-        found.push(format!(
-            "a publisher on {ros_name} (writer {:?}) {why}",
-            w.writer_proxy.remote_writer_guid.prefix
-        ));
+        let who = format!("{:?}", w.writer_proxy.remote_writer_guid.prefix);
+        let topics = found.entry((who, why)).or_default();
+        if !topics.contains(&ros_name.as_str()) {
+            topics.push(ros_name);
+        }
     }
-    found.sort();
-    found.dedup();
-    (!found.is_empty()).then(|| format!("not heard, QoS mismatch: {}", found.join("; ")))
+    (!found.is_empty()).then(|| {
+        let parts: Vec<String> = found
+            .iter()
+            .map(|((who, why), topics)| {
+                format!("participant {who} publishes {} {why}", topics.join(" and "))
+            })
+            .collect();
+        format!("inputs not heard, QoS mismatch: {}", parts.join("; "))
+    })
 }
 
 fn topic_name(full: &str) -> Result<Name, NodeError> {
@@ -732,7 +740,7 @@ pub async fn run(
                     let found = input_qos_problems(&participant, &input_topics, &input, input_qos);
                     if problems.set(found.clone()) {
                         match found {
-                            Some(p) => tracing::warn!("inputs: {p}"),
+                            Some(p) => tracing::warn!("{p}"),
                             None => tracing::info!("inputs: no QoS mismatch any more"),
                         }
                     }

@@ -112,7 +112,7 @@ class Starter:
 
     def node(self, params: Path | None = None, *extra, namespace: str | None = None,
              node_name: str | None = None, ready_timeout: float = 20.0, env: dict | None = None,
-             wait: bool = True) -> nh.NodeProcess:
+             wait: bool = True, prefix=()) -> nh.NodeProcess:
         args: list[str] = []
         if params is not None:
             args += ["--params-file", str(params)]
@@ -125,7 +125,8 @@ class Starter:
         if ros_args:
             args += ["--ros-args", *ros_args]
         log = self.log_dir / f"node{len(self.nodes)}.log"
-        n = nh.NodeProcess(args, self.domain, env=env, binary=self._get_binaries()["node"], log_path=log)
+        n = nh.NodeProcess(args, self.domain, env=env, binary=self._get_binaries()["node"], log_path=log,
+                           prefix=prefix)
         self.nodes.append(n)
         if wait:
             n.wait_ready(ready_timeout)

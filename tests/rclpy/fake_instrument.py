@@ -189,7 +189,7 @@ class FakeInstrument:
     def __init__(self, node, joint: str = "piezo", extra_joints: Sequence[str] = (),
                  extra_first: bool = False, depth: int = 1000, frame_id: str = "piezo",
                  pressure_frame_id: str = "pipette", clock: Callable[[], int] = wall_clock,
-                 namespace: str = ""):
+                 namespace: str = "", qos=None):
         from sensor_msgs.msg import FluidPressure, JointState
 
         self._JointState, self._FluidPressure = JointState, FluidPressure
@@ -202,8 +202,11 @@ class FakeInstrument:
         self.clock = clock
         # namespace: where the topics go ("" = relative to the node's own).
         prefix = namespace.rstrip("/") + "/" if namespace else ""
-        self.piezo_pub = node.create_publisher(JointState, prefix + PIEZO_TOPIC, reliable_qos(depth))
-        self.pressure_pub = node.create_publisher(FluidPressure, prefix + PRESSURE_TOPIC, reliable_qos(depth))
+        # qos: the publishers' QoS (default reliable, keep last `depth`; a
+        # driver that follows REP 2003 publishes rclpy's qos_profile_sensor_data).
+        qos = qos or reliable_qos(depth)
+        self.piezo_pub = node.create_publisher(JointState, prefix + PIEZO_TOPIC, qos)
+        self.pressure_pub = node.create_publisher(FluidPressure, prefix + PRESSURE_TOPIC, qos)
         self.published = Published()
         self.last_stream_seconds = 0.0  # wall time of the last stream()
 

@@ -91,11 +91,14 @@ class NodeProcess:
     its default disposition (Popen's child inherits ours otherwise, and
     pytest's may be anything), in a session of its own so a leftover can be
     killed with its group. stderr is read on a thread; `ready` is set when
-    the node prints its ready line.
+    the node prints its ready line. In `env`, a value None removes the
+    variable. `prefix` goes before the command (a wrapper that execs it, so
+    the pid stays the node's: `unshare --net -- ...`, say).
     """
 
     def __init__(self, args: Sequence[str], domain: int, env: Optional[dict] = None,
-                 binary: Optional[Path] = None, log_path: Optional[Path] = None, ready_line: str = READY_LINE):
+                 binary: Optional[Path] = None, log_path: Optional[Path] = None, ready_line: str = READY_LINE,
+                 prefix: Sequence[str] = ()):
         self.args = [str(binary or NODE_BIN), *map(str, args)]
         self.ready_line = ready_line
         e = dict(os.environ)
@@ -105,14 +108,17 @@ class NodeProcess:
             "ROS_DISTRO": e.get("ROS_DISTRO", "kilted"),
             "RUST_BACKTRACE": "1",
         })
-        if env:
-            e.update(env)
+        for k, v in (env or {}).items():
+            if v is None:
+                e.pop(k, None)
+            else:
+                e[k] = v
         self.log_path = log_path
         self.lines: List[str] = []
         self.ready = threading.Event()
         self._lock = threading.Lock()
         self.proc = subprocess.Popen(
-            ["env", "--default-signal=INT", *self.args],
+            [*prefix, "env", "--default-signal=INT", *self.args],
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
             env=e, start_new_session=True, text=True, errors="replace",
         )
@@ -399,6 +405,17 @@ class Reference:
 
     def solve(self, params: Path, deflection: float, pressure: Optional[float] = None) -> dict:
         return self.solve_many(params, [deflection], pressure)[0]
+
+    def solve_force(self, params: Path, force: float) -> dict:
+        """`bfp solve --force F --json` (the state at a given force), cached."""
+        key = ("force", str(params), float(force))
+        if key not in self._cache:
+            cmd = [str(self.bfp), "solve", "--params", str(params), f"--force={force!r}", "--json"]
+            r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+            if r.returncode != 0:
+                raise HarnessError(f"{' '.join(cmd)}: {r.stderr.strip()}")
+            self._cache[key] = json.loads(r.stdout)
+        return self._cache[key]
 
 
 def close_rel(a: float, b: float, rel: float, abs_floor: float = 0.0) -> bool:

@@ -13,8 +13,8 @@ DOMAIN = 174
 KEYS = ("contact", "pipette_radius", "cell_radius", "contact_radius", "projection_length",
         "reference_pressure", "pressure", "area_modulus", "adhesion_energy", "series_stiffness", "tier",
         "error_budget", "piezo_joint", "piezo_zero", "piezo_sign", "pressure_offset", "pressure_tolerance",
-        "record")
-STRINGS = {"contact", "tier", "piezo_joint", "record"}
+        "input_qos", "record")
+STRINGS = {"contact", "tier", "piezo_joint", "input_qos", "record"}
 
 
 def pvalue(v):
