@@ -47,9 +47,10 @@ const PULL_FRACTION: f64 = 0.9;
 /// Fraction of the push limit's force the push reaches.
 const PUSH_FRACTION: f64 = 0.3;
 
-/// The piezo's motion, in seconds of a [`Cycle::PERIOD`] s cycle: rest
-/// (approach) 0-1, push 1-2, from the push to the pull 2-4, back to rest
-/// 4-5, rest 5-6; each move a half cosine (no jerk at the ends).
+/// The piezo's motion, in seconds of a [`Cycle::PERIOD`] s cycle: at rest
+/// (the approach, no load) 0-0.5, push 0.5-1.5, from the push to the pull
+/// 1.5-3.5, back to rest 3.5-4.5, at rest 4.5-5; each move a half cosine
+/// (smooth at its ends).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cycle {
     /// Displacement (m) at the deepest push (< 0, or 0 when the scene cannot push).
@@ -65,7 +66,7 @@ pub struct Cycle {
 }
 
 impl Cycle {
-    pub const PERIOD: f64 = 6.0;
+    pub const PERIOD: f64 = 5.0;
 
     /// The cycle of the scene `params`: the pull to 0.9 of its force
     /// maximum (glued contact) or f* (adhesion), none for a free contact
@@ -110,10 +111,10 @@ impl Cycle {
             from + (to - from) * 0.5 * (1.0 - (std::f64::consts::PI * s).cos())
         };
         match u {
-            u if u < 1.0 => 0.0,
-            u if u < 2.0 => ease(1.0, 2.0, 0.0, self.push),
-            u if u < 4.0 => ease(2.0, 4.0, self.push, self.pull),
-            u if u < 5.0 => ease(4.0, 5.0, self.pull, 0.0),
+            u if u < 0.5 => 0.0,
+            u if u < 1.5 => ease(0.5, 1.5, 0.0, self.push),
+            u if u < 3.5 => ease(1.5, 3.5, self.push, self.pull),
+            u if u < 4.5 => ease(3.5, 4.5, self.pull, 0.0),
             _ => 0.0,
         }
     }
@@ -388,11 +389,11 @@ mod tests {
         assert!((c.pull_force * 1e12 - 0.9 * 887.54).abs() < 0.1, "{c:?}");
         assert!((c.push_force * 1e12 + 0.3 * 989.19).abs() < 0.1, "{c:?}");
         assert!(c.push < 0.0 && c.pull > 0.0);
-        assert_eq!(c.displacement(0.5), 0.0);
-        assert!((c.displacement(2.0) - c.push).abs() < 1e-15);
-        assert!((c.displacement(4.0) - c.pull).abs() < 1e-15);
-        assert_eq!(c.displacement(5.5), 0.0);
-        assert_eq!(c.displacement(Cycle::PERIOD + 0.5), 0.0);
+        assert_eq!(c.displacement(0.25), 0.0);
+        assert!((c.displacement(1.5) - c.push).abs() < 1e-15);
+        assert!((c.displacement(3.5) - c.pull).abs() < 1e-15);
+        assert_eq!(c.displacement(4.75), 0.0);
+        assert_eq!(c.displacement(Cycle::PERIOD + 0.25), 0.0);
         // Continuous: no step bigger than the largest slope allows.
         let dt = 1.0 / DEMO_RATE_HZ;
         let fastest = [-c.push, (c.pull - c.push) / 2.0, c.pull]
@@ -421,7 +422,7 @@ mod tests {
         assert_eq!((c.pull, c.pull_force), (0.0, 0.0));
         assert!(c.push < 0.0);
         assert_eq!(c.position(0.0), 1e-5);
-        assert!((c.position(2.0) - (1e-5 - c.push)).abs() < 1e-18);
+        assert!((c.position(1.5) - (1e-5 - c.push)).abs() < 1e-18);
     }
 
     #[test]

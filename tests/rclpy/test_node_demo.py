@@ -46,7 +46,7 @@ def test_a_plain_rclpy_subscriber_receives_the_demos_estimates(start_node, peer)
     # rclpy's plainest subscription: default QoS, depth 10.
     sub = peer.node.create_subscription(ForceEstimate, "/force/estimate", got.append, 10)
     try:
-        # Two cycles (6 s each) of the demo's piezo: pushes, pulls, rests.
+        # Up to eight cycles (5 s each) of the demo's piezo: pushes, pulls, rests.
         deadline = time.monotonic() + 40
         while time.monotonic() < deadline:
             forces = [m.force for m in list(got) if m.valid]
