@@ -234,3 +234,107 @@ fn bad_files_fail_cleanly() {
     );
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// A recorded parameter change (a `tare` mid-session) takes effect in the
+/// re-analysis where it did live: the samples after it count from the new
+/// zero; `tier` changes stay the analysis's own.
+#[test]
+fn recorded_parameter_changes_apply_where_they_happened() {
+    use bfp_force::record::SCENE_FQN_KEY;
+    use bfp_force::ros::msgs::{Parameter, ParameterEvent, ParameterValue};
+    use bfp_force::scene::ParamValue;
+
+    let d = dir("params");
+    let params = Params::default();
+    let bag = d.join("tare.mcap");
+    let mut rec = Recorder::create(&bag, RecorderOptions::default()).unwrap();
+    let q = OfferedQos::Reliable { depth: 10 };
+    let p = rec
+        .add_topic::<FluidPressure>("/rig/pipette/pressure", q)
+        .unwrap();
+    let j = rec
+        .add_topic::<JointState>("/rig/piezo/position", q)
+        .unwrap();
+    let e = rec
+        .add_topic::<ParameterEvent>("/parameter_events", q)
+        .unwrap();
+    rec.metadata(
+        SCENE_METADATA,
+        [
+            (
+                SCENE_PARAMS_KEY.to_string(),
+                params.to_yaml("bfp_force_node"),
+            ),
+            (SCENE_FQN_KEY.to_string(), "/rig/bfp_force_node".to_string()),
+        ]
+        .into(),
+    )
+    .unwrap();
+    let pressure = FluidPressure {
+        fluid_pressure: params.pressure,
+        ..Default::default()
+    };
+    rec.record(p, 1, 0, &pressure).unwrap();
+    let event = |node: &str, name: &str, v: ParamValue| ParameterEvent {
+        node: node.into(),
+        changed_parameters: vec![Parameter {
+            name: name.into(),
+            value: ParameterValue::from_scene(&v),
+        }],
+        ..Default::default()
+    };
+    let x0 = 1.0e-6;
+    rec.record(j, 10, 0, &piezo(0, x0)).unwrap();
+    // The tare at x0, another node's change and a tier change (both ignored).
+    let tare = event("/rig/bfp_force_node", "piezo_zero", ParamValue::Double(x0));
+    rec.record(e, 11, 0, &tare).unwrap();
+    let other = event("/other/node", "piezo_zero", ParamValue::Double(5.0));
+    rec.record(e, 12, 0, &other).unwrap();
+    let tier = event(
+        "/rig/bfp_force_node",
+        "tier",
+        ParamValue::String("linear".into()),
+    );
+    rec.record(e, 13, 0, &tier).unwrap();
+    rec.record(j, 20, 0, &piezo(1, x0)).unwrap();
+    rec.record(j, 21, 0, &piezo(2, x0 + 4.3658e-7)).unwrap();
+    rec.finish().unwrap();
+
+    let csv = d.join("tare.csv");
+    let out = bfp(&[
+        "analyze",
+        bag.to_str().unwrap(),
+        "--tier",
+        "exact",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["parameter_changes"], 1, "{summary}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let force = |i: usize| -> f64 { rows[i][col("force")].parse().unwrap() };
+    assert!(force(0) > 4e-10, "before the tare: 1 um from the zero");
+    assert!(
+        force(1).abs() < 1e-20,
+        "after it, the same position gives no force: {}",
+        force(1)
+    );
+    assert!(
+        (force(2) - 2.5e-10).abs() < 1e-14,
+        "Fig. 3 from the new zero: {}",
+        force(2)
+    );
+    assert!(rows.iter().all(|r| r[col("tier")] == "exact"));
+}

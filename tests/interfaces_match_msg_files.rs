@@ -595,6 +595,41 @@ fn cdr_layout_and_round_trip_of_every_type() {
         force_minimum: -10.0,
     });
     check_layout(&RecomputeStiffnessRequest { pressure: 245.0 });
+    let tare = ParameterEvent {
+        stamp: Time {
+            sec: 1_700_000_000,
+            nanosec: 5,
+        },
+        node: "/rig/bfp_force_node".into(),
+        new_parameters: vec![],
+        changed_parameters: vec![
+            Parameter {
+                name: "piezo_zero".into(),
+                value: ParameterValue::from_scene(&bfp_force::scene::ParamValue::Double(1.25e-6)),
+            },
+            Parameter {
+                name: "tier".into(),
+                value: ParameterValue::from_scene(&bfp_force::scene::ParamValue::String(
+                    "exact".into(),
+                )),
+            },
+        ],
+        deleted_parameters: vec![Parameter::default()],
+    };
+    check_layout(&tare);
+    check_layout(&ParameterValue {
+        r#type: 9,
+        byte_array_value: vec![1, 2, 3],
+        bool_array_value: vec![true, false],
+        integer_array_value: vec![-1, 2],
+        double_array_value: vec![0.5],
+        string_array_value: vec!["a".into(), String::new()],
+        ..Default::default()
+    });
+    assert_eq!(
+        tare.changed_parameters[0].value.to_scene(),
+        Some(bfp_force::scene::ParamValue::Double(1.25e-6))
+    );
     check_layout(&RecomputeStiffnessResponse {
         success: true,
         message: "at 245 Pa".into(),

@@ -794,6 +794,7 @@ fn analyze(a: AnalyzeArgs) -> Result<()> {
         println!("valid               {:>12}", summary.valid);
         println!("past force maximum  {:>12}", summary.past_force_maximum);
         println!("pressure messages   {:>12}", summary.pressure_messages);
+        println!("parameter changes   {:>12}", summary.parameter_changes);
         println!("compared with live  {:>12}", summary.compared);
         println!(
             "max |live - now|    {:>12.4} pN",

@@ -45,6 +45,8 @@ pub trait Recordable {
 pub const SCENE_METADATA: &str = "bfp_force.scene";
 /// Key of the params YAML inside [`SCENE_METADATA`].
 pub const SCENE_PARAMS_KEY: &str = "params_yaml";
+/// Key of the recording node's fully qualified name inside [`SCENE_METADATA`].
+pub const SCENE_FQN_KEY: &str = "node";
 
 /// Why recording or reading failed.
 #[derive(Debug, thiserror::Error)]
@@ -563,6 +565,14 @@ impl Bag {
             return Err(bad("no footer: the file is truncated".into()));
         }
         Ok(bag)
+    }
+
+    /// The fully qualified name of the node that recorded the scene, if stored.
+    pub fn scene_node(&self) -> Option<&str> {
+        self.metadata
+            .get(SCENE_METADATA)
+            .and_then(|m| m.get(SCENE_FQN_KEY))
+            .map(String::as_str)
     }
 
     /// The params YAML the node stored, if any.

@@ -1,6 +1,10 @@
 //! Offline re-analysis of a recording: the recorded piezo and pressure
 //! streams run through the node's own [`Pipeline`] again, with any tier,
-//! and the result is compared with what the node published live.
+//! and the result is compared with what the node published live. The
+//! parameter changes the node recorded (`/parameter_events` of the node
+//! named in the scene metadata: a `tare`, a `piezo_sign`, a geometry) take
+//! effect where they did live, except `tier`, which is the analysis's own
+//! choice.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -13,8 +17,8 @@ use crate::record::{
     SCENE_PARAMS_KEY,
 };
 use crate::ros::msgs::{
-    from_cdr, schema_text, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness,
-    WrenchStamped,
+    from_cdr, schema_text, FluidPressure, ForceEstimate, JointState, ParameterEvent, RosMessage,
+    Stiffness, WrenchStamped,
 };
 use crate::ros::pipeline::{Pipeline, PressureUpdate};
 use crate::scene::{Params, Reader};
@@ -67,6 +71,8 @@ pub struct Summary {
     pub valid: u64,
     pub past_force_maximum: u64,
     pub pressure_messages: u64,
+    /// Recorded parameter changes applied on the way.
+    pub parameter_changes: u64,
     pub compared: u64,
     /// Over samples valid both live and now (N).
     pub max_force_difference: f64,
@@ -123,6 +129,11 @@ pub fn analyze(
         } else if topic_matches(&m.topic, &topics.pressure) {
             check_type(m, FluidPressure::TYPE_NAME)?;
             inputs.push(m);
+        } else if m.type_name == ParameterEvent::TYPE_NAME
+            && topic_matches(&m.topic, "/parameter_events")
+            && bag.scene_node().is_some()
+        {
+            inputs.push(m);
         } else if topic_matches(&m.topic, &topics.estimate) {
             check_type(m, ForceEstimate::TYPE_NAME)?;
             let e: ForceEstimate = decode(m)?;
@@ -149,10 +160,42 @@ pub fn analyze(
     inputs.sort_by_key(|m| m.log_time);
     let started = Instant::now();
     let mut pipeline = Pipeline::new(params)?;
+    let mut params = params.clone();
     let mut samples = Vec::with_capacity(piezo_count as usize);
     let mut summary = Summary::default();
     let mut sum_sq = 0.0;
     for m in inputs {
+        if m.type_name == ParameterEvent::TYPE_NAME {
+            let event: ParameterEvent = decode(m)?;
+            if Some(event.node.as_str()) != bag.scene_node() {
+                continue;
+            }
+            let changes: Vec<(&str, crate::scene::ParamValue)> = event
+                .changed_parameters
+                .iter()
+                .filter(|p| !matches!(p.name.as_str(), "tier" | "record" | "use_sim_time"))
+                .filter_map(|p| p.value.to_scene().map(|v| (p.name.as_str(), v)))
+                .collect();
+            if changes.is_empty() {
+                continue;
+            }
+            let mut next = params.clone();
+            match next
+                .set_many(changes)
+                .map_err(|e| e.to_string())
+                .and_then(|()| pipeline.set_params(&next).map_err(|e| e.to_string()))
+            {
+                Ok(_) => {
+                    params = next;
+                    summary.parameter_changes += 1;
+                }
+                Err(why) => tracing::warn!(
+                    "a recorded parameter change (log time {}) does not apply: {why}",
+                    m.log_time
+                ),
+            }
+            continue;
+        }
         if m.type_name == FluidPressure::TYPE_NAME {
             summary.pressure_messages += 1;
             let p: FluidPressure = decode(m)?;

@@ -373,6 +373,80 @@ std_msgs/Header header # for timestamp
 DiagnosticStatus[] status # an array of components being reported on
 "#;
 
+/// `rcl_interfaces/msg/ParameterValue` as installed by the ROS 2 Kilted wheel `ros-rcl-interfaces`.
+pub const PARAMETER_VALUE_MSG: &str = r#"# Used to determine which of the next *_value fields are set.
+# ParameterType.PARAMETER_NOT_SET indicates that the parameter was not set
+# (if gotten) or is uninitialized.
+# Values are enumerated in `ParameterType.msg`.
+
+# The type of this parameter, which corresponds to the appropriate field below.
+uint8 type
+
+# "Variant" style storage of the parameter value. Only the value corresponding
+# the type field will have valid information.
+
+# Boolean value, can be either true or false.
+bool bool_value
+
+# Integer value ranging from -9,223,372,036,854,775,808 to
+# 9,223,372,036,854,775,807.
+int64 integer_value
+
+# A double precision floating point value following IEEE 754.
+float64 double_value
+
+# A textual value with no practical length limit.
+string string_value
+
+# An array of bytes, used for non-textual information.
+byte[] byte_array_value
+
+# An array of boolean values.
+bool[] bool_array_value
+
+# An array of 64-bit integer values.
+int64[] integer_array_value
+
+# An array of 64-bit floating point values.
+float64[] double_array_value
+
+# An array of string values.
+string[] string_array_value
+"#;
+
+/// `rcl_interfaces/msg/Parameter` as installed by the ROS 2 Kilted wheel `ros-rcl-interfaces`.
+pub const PARAMETER_MSG: &str = r#"# This is the message to communicate a parameter. It is an open struct with an enum in
+# the descriptor to select which value is active.
+
+# The full name of the parameter.
+string name
+
+# The parameter's value which can be one of several types, see
+# `ParameterValue.msg` and `ParameterType.msg`.
+ParameterValue value
+"#;
+
+/// `rcl_interfaces/msg/ParameterEvent` as installed by the ROS 2 Kilted wheel `ros-rcl-interfaces`.
+pub const PARAMETER_EVENT_MSG: &str = r#"# This message contains a parameter event.
+# Because the parameter event was an atomic update, a specific parameter name
+# can only be in one of the three sets.
+
+# The time stamp when this parameter event occurred.
+builtin_interfaces/Time stamp
+
+# Fully qualified ROS path to node.
+string node
+
+# New parameters that have been set for this node.
+Parameter[] new_parameters
+
+# Parameters that have been changed during this event.
+Parameter[] changed_parameters
+
+# Parameters that have been deleted during this event.
+Parameter[] deleted_parameters
+"#;
+
 /// `bfp_interfaces/msg/ForceEstimate`: the file `msg/bfp_interfaces/msg/ForceEstimate.msg`.
 pub const FORCE_ESTIMATE_MSG: &str = include_str!("../../msg/bfp_interfaces/msg/ForceEstimate.msg");
 
@@ -764,6 +838,106 @@ impl RosService for RecomputeStiffness {
     const TYPE_NAME: &'static str = "bfp_interfaces/srv/RecomputeStiffness";
 }
 
+// ------------------------------------------------------------------ rcl_interfaces: parameter events
+
+/// `rcl_interfaces/msg/ParameterValue`: a parameter's type and value (the
+/// node's parameters are doubles and strings; the other kinds are kept for
+/// what other nodes send).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ParameterValue {
+    /// One of the `ParameterValue::NOT_SET` .. constants (`ParameterType.msg`).
+    pub r#type: u8,
+    pub bool_value: bool,
+    pub integer_value: i64,
+    pub double_value: f64,
+    pub string_value: String,
+    pub byte_array_value: Vec<u8>,
+    pub bool_array_value: Vec<bool>,
+    pub integer_array_value: Vec<i64>,
+    pub double_array_value: Vec<f64>,
+    pub string_array_value: Vec<String>,
+}
+
+// By hand: the macro would name the field `r#type`.
+impl Message for ParameterValue {}
+impl RosMessage for ParameterValue {
+    const DESCRIPTION: MsgDescription = MsgDescription {
+        type_name: "rcl_interfaces/msg/ParameterValue",
+        definition: PARAMETER_VALUE_MSG,
+        fields: &[
+            f("type", "uint8"),
+            f("bool_value", "bool"),
+            f("integer_value", "int64"),
+            f("double_value", "float64"),
+            f("string_value", "string"),
+            f("byte_array_value", "byte[]"),
+            f("bool_array_value", "bool[]"),
+            f("integer_array_value", "int64[]"),
+            f("double_array_value", "float64[]"),
+            f("string_array_value", "string[]"),
+        ],
+        constants: &[],
+    };
+}
+
+impl ParameterValue {
+    /// `rcl_interfaces/msg/ParameterType` values.
+    pub const NOT_SET: u8 = 0;
+    pub const BOOL: u8 = 1;
+    pub const INTEGER: u8 = 2;
+    pub const DOUBLE: u8 = 3;
+    pub const STRING: u8 = 4;
+
+    /// A scene parameter's value.
+    pub fn from_scene(v: &crate::scene::ParamValue) -> ParameterValue {
+        use crate::scene::ParamValue as P;
+        let mut out = ParameterValue::default();
+        match v {
+            P::Bool(b) => (out.r#type, out.bool_value) = (Self::BOOL, *b),
+            P::Integer(i) => (out.r#type, out.integer_value) = (Self::INTEGER, *i),
+            P::Double(x) => (out.r#type, out.double_value) = (Self::DOUBLE, *x),
+            P::String(s) => (out.r#type, out.string_value) = (Self::STRING, s.clone()),
+        }
+        out
+    }
+
+    /// As a scene parameter's value; None for the kinds no scene parameter takes.
+    pub fn to_scene(&self) -> Option<crate::scene::ParamValue> {
+        use crate::scene::ParamValue as P;
+        match self.r#type {
+            Self::BOOL => Some(P::Bool(self.bool_value)),
+            Self::INTEGER => Some(P::Integer(self.integer_value)),
+            Self::DOUBLE => Some(P::Double(self.double_value)),
+            Self::STRING => Some(P::String(self.string_value.clone())),
+            _ => None,
+        }
+    }
+}
+
+/// `rcl_interfaces/msg/Parameter`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Parameter {
+    pub name: String,
+    pub value: ParameterValue,
+}
+ros_message!(Parameter, "rcl_interfaces/msg/Parameter", PARAMETER_MSG,
+    [name: "string", value: "ParameterValue"], []);
+
+/// `rcl_interfaces/msg/ParameterEvent`: what `/parameter_events` carries;
+/// the node records one for every parameter change it accepts.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ParameterEvent {
+    pub stamp: Time,
+    /// The node's fully qualified name.
+    pub node: String,
+    pub new_parameters: Vec<Parameter>,
+    pub changed_parameters: Vec<Parameter>,
+    pub deleted_parameters: Vec<Parameter>,
+}
+ros_message!(ParameterEvent, "rcl_interfaces/msg/ParameterEvent", PARAMETER_EVENT_MSG,
+    [stamp: "builtin_interfaces/Time", node: "string", new_parameters: "Parameter[]",
+     changed_parameters: "Parameter[]", deleted_parameters: "Parameter[]"], []);
+
 // ------------------------------------------------------------------ std_srvs/srv/Trigger
 
 /// `std_srvs/srv/Trigger` as installed by the ROS 2 Kilted wheel `ros-std-srvs`.
@@ -820,6 +994,9 @@ pub const ALL_MESSAGES: &[MsgDescription] = &[
     Stiffness::DESCRIPTION,
     RecomputeStiffnessRequest::DESCRIPTION,
     RecomputeStiffnessResponse::DESCRIPTION,
+    ParameterValue::DESCRIPTION,
+    Parameter::DESCRIPTION,
+    ParameterEvent::DESCRIPTION,
 ];
 
 /// The description of a type given as `pkg/msg/Type` or `pkg/Type`.

@@ -49,9 +49,10 @@ use tokio::sync::oneshot;
 use crate::record::RecordError;
 use crate::ros::args::{DiscoveryRange, Mapping, Names, RosEnv};
 use crate::ros::msgs::{
-    DiagnosticArray, FluidPressure, ForceEstimate, JointState, RecomputeStiffness,
-    RecomputeStiffnessRequest, RecomputeStiffnessResponse, RosMessage, RosService, Stiffness,
-    TriggerRequest, TriggerResponse, WrenchStamped,
+    DiagnosticArray, FluidPressure, ForceEstimate, JointState, Parameter, ParameterEvent,
+    ParameterValue as MsgParameterValue, RecomputeStiffness, RecomputeStiffnessRequest,
+    RecomputeStiffnessResponse, RosMessage, RosService, Stiffness, Time, TriggerRequest,
+    TriggerResponse, WrenchStamped,
 };
 use crate::ros::params::{self, Changes, ParamView, USE_SIM_TIME};
 use crate::ros::pipeline::Pipeline;
@@ -91,6 +92,9 @@ impl NodeConfig {
             wrench: r("force/wrench")?,
             stiffness: r("stiffness")?,
             diagnostics: r("/diagnostics")?,
+            // rcl's name, which ros2-client publishes on unremapped.
+            parameter_events: "/parameter_events".to_string(),
+            node: names.fully_qualified(),
         };
         let service = r("recompute_stiffness")?;
         let tare = r("tare")?;
@@ -287,6 +291,9 @@ impl Main<'_> {
         } else {
             None
         };
+        // Samples received before this go through the worker before the
+        // change, those after it after: the recorded event's time.
+        let changed_ns = now_ns();
         let model = if changes.scene.is_empty() {
             Ok(false)
         } else {
@@ -330,6 +337,26 @@ impl Main<'_> {
                     tracing::info!("parameter {name} set to {x}")
                 }
                 other => tracing::info!("parameter {name} set to {other}"),
+            }
+        }
+        if !changes.scene.is_empty() {
+            if let Some(rec) = self.slot.current() {
+                let event = ParameterEvent {
+                    stamp: Time::from_nanos(changed_ns as i64),
+                    node: self.node.fully_qualified_name(),
+                    changed_parameters: changes
+                        .scene
+                        .iter()
+                        .filter_map(|(name, _)| {
+                            next.get(name).ok().map(|v| Parameter {
+                                name: name.clone(),
+                                value: MsgParameterValue::from_scene(&v),
+                            })
+                        })
+                        .collect(),
+                    ..ParameterEvent::default()
+                };
+                rec.record(Stream::ParameterEvents, changed_ns, event.stamp, &event);
             }
         }
         self.params = next;

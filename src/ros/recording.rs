@@ -1,6 +1,7 @@
 //! The node side of recording (issue 5): every input as received and every
 //! output as published, into one [`Recorder`] (rosbag2-layout MCAP), with the
-//! scene stored once as metadata.
+//! scene stored once as metadata, and every accepted parameter change as a
+//! `/parameter_events` message (so that `bfp analyze` follows a `tare`).
 //!
 //! Times: log time = when the node received (inputs) or published (outputs)
 //! the message, ns since the Unix epoch; publish time = the message's header
@@ -16,12 +17,12 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::record::{
-    ChannelId, OfferedQos, RecordError, RecordSummary, Recorder, RecorderOptions, SCENE_METADATA,
-    SCENE_PARAMS_KEY,
+    ChannelId, OfferedQos, RecordError, RecordSummary, Recorder, RecorderOptions, SCENE_FQN_KEY,
+    SCENE_METADATA, SCENE_PARAMS_KEY,
 };
 use crate::ros::msgs::{
-    DiagnosticArray, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness, Time,
-    WrenchStamped,
+    DiagnosticArray, FluidPressure, ForceEstimate, JointState, ParameterEvent, RosMessage,
+    Stiffness, Time, WrenchStamped,
 };
 use crate::scene::{InputQos, Params};
 
@@ -38,6 +39,10 @@ pub struct TopicNames {
     pub wrench: String,
     pub stiffness: String,
     pub diagnostics: String,
+    /// `/parameter_events` (where ROS 2 nodes announce parameter changes).
+    pub parameter_events: String,
+    /// The node's fully qualified name (stored with the scene).
+    pub node: String,
 }
 
 /// QoS of the input subscriptions with `input_qos: reliable` (reliable,
@@ -50,6 +55,8 @@ pub const SENSOR_DATA_DEPTH: u32 = 5;
 pub const OUTPUT_DEPTH: u32 = 1000;
 /// QoS of `/diagnostics` (reliable, volatile, keep last).
 pub const DIAGNOSTICS_DEPTH: u32 = 10;
+/// QoS of `/parameter_events` (rclcpp's ParameterEventsQoS: reliable, keep last 1000).
+pub const PARAMETER_EVENTS_DEPTH: u32 = 1000;
 
 /// One open recording of the node.
 pub struct NodeRecording {
@@ -60,6 +67,7 @@ pub struct NodeRecording {
     wrench: ChannelId,
     stiffness: ChannelId,
     diagnostics: ChannelId,
+    parameter_events: ChannelId,
     /// Messages that could not be serialised (never expected).
     failed: AtomicU64,
 }
@@ -73,6 +81,7 @@ pub enum Stream {
     Wrench,
     Stiffness,
     Diagnostics,
+    ParameterEvents,
 }
 
 impl NodeRecording {
@@ -96,9 +105,16 @@ impl NodeRecording {
             .add_topic::<Stiffness>(&topics.stiffness, OfferedQos::TransientLocal { depth: 1 })?;
         let diagnostics = recorder
             .add_topic::<DiagnosticArray>(&topics.diagnostics, reliable(DIAGNOSTICS_DEPTH))?;
+        let parameter_events = recorder.add_topic::<ParameterEvent>(
+            &topics.parameter_events,
+            reliable(PARAMETER_EVENTS_DEPTH),
+        )?;
         recorder.metadata(
             SCENE_METADATA,
-            BTreeMap::from([(SCENE_PARAMS_KEY.to_string(), params.to_yaml(SCENE_NODE_KEY))]),
+            BTreeMap::from([
+                (SCENE_PARAMS_KEY.to_string(), params.to_yaml(SCENE_NODE_KEY)),
+                (SCENE_FQN_KEY.to_string(), topics.node.clone()),
+            ]),
         )?;
         Ok(NodeRecording {
             recorder,
@@ -108,6 +124,7 @@ impl NodeRecording {
             wrench,
             stiffness,
             diagnostics,
+            parameter_events,
             failed: AtomicU64::new(0),
         })
     }
@@ -132,6 +149,7 @@ impl NodeRecording {
             Stream::Wrench => self.wrench,
             Stream::Stiffness => self.stiffness,
             Stream::Diagnostics => self.diagnostics,
+            Stream::ParameterEvents => self.parameter_events,
         };
         let publish_time = u64::try_from(stamp.to_nanos()).unwrap_or(0);
         if let Err(e) = self

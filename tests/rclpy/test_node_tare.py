@@ -3,8 +3,11 @@ becomes `piezo_zero` through the same path as `ros2 param set piezo_zero`
 (visible to get_parameters, announced on /parameter_events); after it the
 same position gives 0 N and the paper's Fig. 3 deflection from the new zero
 gives 250 pN. Refused with a reason when there is no sample yet, or the
-latest one had no usable position."""
+latest one had no usable position. A tare during a recording is in the
+recording, and `bfp analyze` follows it."""
+import json
 import re
+import subprocess
 
 import pytest
 
@@ -15,10 +18,10 @@ NS = "/tare"
 FQN = f"{NS}/bfp_force_node"
 
 
-def tare(peer):
+def tare(peer, ns=NS):
     from std_srvs.srv import Trigger
 
-    return peer.call(Trigger, f"{NS}/tare", Trigger.Request())
+    return peer.call(Trigger, f"{ns}/tare", Trigger.Request())
 
 
 def get_param(peer, name):
@@ -72,3 +75,33 @@ def test_tare_refuses_without_a_good_sample_then_sets_the_zero(start_node, peer,
     finally:
         rig.close()
         peer.destroy(events)
+
+
+@pytest.mark.timeout(120)
+def test_a_tare_during_a_recording_is_recorded_and_followed_by_bfp_analyze(start_node, peer, scenes, binaries,
+                                                                            tmp_path):
+    """The tare is in the recording (a /parameter_events message), so the
+    offline re-analysis counts from the new zero where the node did."""
+    ns = "/tare_rec"
+    bag = tmp_path / "tare.mcap"
+    node = start_node(scenes["bfp_pull"], "--record", str(bag), namespace=ns)
+    rig = nh.Rig(peer, ns).wait_matched()
+    try:
+        rig.set_pressure(nh.PRESSURE)
+        before = rig.send([k * 1e-7 for k in range(10)], rate=200.0)
+        assert before[-1]["force"] > 4e-10
+        p0 = before[-1]
+        r = tare(peer, ns)
+        assert r.success, r.message
+        after = rig.send([9e-7 + k * 1e-7 for k in range(10)], rate=200.0)
+        assert after[0]["force"] == 0.0 and after[-1]["force"] == pytest.approx(p0["force"], rel=1e-6)
+    finally:
+        rig.close()
+    assert node.stop() == 0
+    r = subprocess.run([str(binaries["bfp"]), "analyze", str(bag), "--json"], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary["parameter_changes"] == 1, summary
+    assert summary["compared"] == summary["samples"] == summary["valid"], summary
+    assert summary["max_force_difference"] < 1e-15, summary  # live and offline agree across the tare
