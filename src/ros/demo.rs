@@ -6,6 +6,10 @@
 //! namespace), on the node's input topics, so every sample takes the
 //! node's own path (reader task, worker, pipeline, publishers) and
 //! `ros2 topic echo`, Foxglove, rclpy and a recording see what a lab would.
+//! A participant of its own is also a need: RustDDS 0.15.1 cannot deliver
+//! between two endpoints of one participant that has loopback locators
+//! only (`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` on a loopback without
+//! multicast, see [`crate::ros::args::log_filter`]).
 //!
 //! - `piezo/position` (JointState, [`DEMO_RATE_HZ`]): a piezo [`Cycle`] of
 //!   the scene in force: approach (at rest, no load), push, pull towards the
