@@ -60,6 +60,42 @@ impl fmt::Display for Tier {
     }
 }
 
+/// The QoS of the node's input subscriptions (`input_qos`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputQos {
+    /// Reliable, volatile, keep last 1000: hears reliable publishers only.
+    Reliable,
+    /// rclcpp's SensorDataQoS: best effort, volatile, keep last 5; hears
+    /// best-effort and reliable publishers (REP 2003: sensor drivers
+    /// publish best effort).
+    SensorData,
+}
+
+impl InputQos {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            InputQos::Reliable => "reliable",
+            InputQos::SensorData => "sensor_data",
+        }
+    }
+}
+
+impl std::str::FromStr for InputQos {
+    type Err = ParamError;
+    fn from_str(s: &str) -> Result<Self, ParamError> {
+        match s {
+            "reliable" => Ok(InputQos::Reliable),
+            "sensor_data" => Ok(InputQos::SensorData),
+            _ => Err(ParamError::invalid(
+                "input_qos",
+                s,
+                "must be reliable or sensor_data",
+            )),
+        }
+    }
+}
+
 /// A parameter value as ROS 2 types it.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ParamValue {
@@ -115,6 +151,7 @@ pub const PARAMS: &[ParamSpec] = &[
     spec_d("pressure_offset", "subtracted from FluidPressure.fluid_pressure to give the suction (Pa)"),
     spec_d("pressure_tolerance", "relative pressure change that republishes the stiffness (the model follows every pressure)"),
     spec_d("pressure_time_constant", "time constant (s) of a first-order low-pass on the measured suction; 0 = off"),
+    spec_s("input_qos", "reliable | sensor_data: QoS of the piezo and pressure subscriptions (reliable keep last 1000, or best effort keep last 5 as rclcpp's SensorDataQoS); read at start"),
     spec_s("record", "MCAP file the node records to; empty = no recording"),
 ];
 
@@ -181,6 +218,7 @@ pub struct Params {
     pub pressure_tolerance: f64,
     /// s; 0 = the measured suction as it comes.
     pub pressure_time_constant: f64,
+    pub input_qos: InputQos,
     pub record: String,
 }
 
@@ -207,6 +245,7 @@ impl Default for Params {
             pressure_offset: 0.0,
             pressure_tolerance: 1.0e-3,
             pressure_time_constant: 0.0,
+            input_qos: InputQos::Reliable,
             record: String::new(),
         }
     }
@@ -222,6 +261,60 @@ pub enum Reader<'a> {
     Node { namespace: &'a str, name: &'a str },
 }
 
+impl Reader<'_> {
+    /// The node keys that apply to this reader, least specific first (a
+    /// later entry's values win): `/**`, `/**/NAME`, `/NS/NAME` and, in the
+    /// root namespace only, the bare `NAME`. Empty for the CLI (it takes the
+    /// first entry, whatever its key).
+    pub fn node_keys(&self) -> Vec<String> {
+        match self {
+            Reader::Cli => Vec::new(),
+            Reader::Node { namespace, name } => {
+                let ns = namespace.trim_end_matches('/');
+                let mut keys = vec![
+                    "/**".to_string(),
+                    format!("/**/{name}"),
+                    format!("{ns}/{name}"),
+                ];
+                if ns.is_empty() {
+                    keys.push(name.to_string());
+                }
+                keys
+            }
+        }
+    }
+
+    /// The `ros__parameters` mappings of a params file that apply to this
+    /// reader, in the order their values take effect (see
+    /// [`Reader::node_keys`]). The one place that matches node keys.
+    pub fn entries<'d>(
+        &self,
+        doc: &'d serde_yaml_ng::Value,
+    ) -> Result<Vec<&'d serde_yaml_ng::Mapping>, ParamError> {
+        let top = doc
+            .as_mapping()
+            .ok_or_else(|| ParamError::File("top level must be a mapping of node names".into()))?;
+        let entries: Vec<&serde_yaml_ng::Value> = match self {
+            Reader::Cli => top.iter().next().map(|(_, v)| v).into_iter().collect(),
+            Reader::Node { .. } => self
+                .node_keys()
+                .iter()
+                .filter_map(|k| top.get(serde_yaml_ng::Value::String(k.clone())))
+                .collect(),
+        };
+        entries
+            .into_iter()
+            .map(|entry| {
+                entry
+                    .get("ros__parameters")
+                    .ok_or_else(|| ParamError::File("node entry has no ros__parameters".into()))?
+                    .as_mapping()
+                    .ok_or_else(|| ParamError::File("ros__parameters must be a mapping".into()))
+            })
+            .collect()
+    }
+}
+
 impl Params {
     /// Reads a ROS 2 params file.
     pub fn load(path: &Path, reader: Reader<'_>) -> Result<Params, ParamError> {
@@ -235,46 +328,8 @@ impl Params {
     pub fn from_yaml(text: &str, reader: Reader<'_>) -> Result<Params, ParamError> {
         let doc: serde_yaml_ng::Value =
             serde_yaml_ng::from_str(text).map_err(|e| ParamError::File(e.to_string()))?;
-        let top = doc
-            .as_mapping()
-            .ok_or_else(|| ParamError::File("top level must be a mapping of node names".into()))?;
-        let mut entries = Vec::new();
-        match reader {
-            Reader::Cli => {
-                if let Some((_, v)) = top.iter().next() {
-                    entries.push(v);
-                }
-            }
-            Reader::Node { namespace, name } => {
-                let ns = namespace.trim_end_matches('/');
-                let fqn = format!("{ns}/{name}");
-                let keys = [
-                    "/**".to_string(),
-                    format!("/**/{name}"),
-                    fqn.clone(),
-                    fqn.trim_start_matches('/').to_string(),
-                ];
-                for key in keys.iter() {
-                    if key.is_empty() {
-                        continue;
-                    }
-                    let bare_ok = key != fqn.trim_start_matches('/') || ns.is_empty();
-                    if let Some(v) = top.get(serde_yaml_ng::Value::String(key.clone())) {
-                        if bare_ok {
-                            entries.push(v);
-                        }
-                    }
-                }
-            }
-        }
         let mut params = Params::default();
-        for entry in entries {
-            let rp = entry
-                .get("ros__parameters")
-                .ok_or_else(|| ParamError::File("node entry has no ros__parameters".into()))?;
-            let map = rp
-                .as_mapping()
-                .ok_or_else(|| ParamError::File("ros__parameters must be a mapping".into()))?;
+        for map in reader.entries(&doc)? {
             for (k, v) in map {
                 let name = k
                     .as_str()
@@ -351,6 +406,7 @@ impl Params {
             "pressure_offset" => D(self.pressure_offset),
             "pressure_tolerance" => D(self.pressure_tolerance),
             "pressure_time_constant" => D(self.pressure_time_constant),
+            "input_qos" => S(self.input_qos.as_str().into()),
             "record" => S(self.record.clone()),
             _ => return Err(ParamError::Unknown(name.to_string())),
         })
@@ -426,6 +482,7 @@ impl Params {
                         }
                     }
                     "tier" => self.tier = s.parse()?,
+                    "input_qos" => self.input_qos = s.parse()?,
                     "piezo_joint" => self.piezo_joint = s,
                     "record" => self.record = s,
                     _ => unreachable!("every string parameter has a slot"),

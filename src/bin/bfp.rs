@@ -239,7 +239,7 @@ fn run(cli: Cli) -> Result<()> {
             recorder: true,
             ..
         } => {
-            let report = bfp_force::record::bench::run(
+            let report = bfp_force::ros::recorder_bench::run(
                 &std::env::temp_dir(),
                 (samples as u64).max(100) * 50,
             )?;
@@ -822,8 +822,8 @@ fn load_node(a: LoadArgs) -> Result<()> {
 fn analyze(a: AnalyzeArgs) -> Result<()> {
     use std::io::IsTerminal;
 
-    use bfp_force::record::analyze::{self, Topics};
     use bfp_force::record::Bag;
+    use bfp_force::ros::analyze::{self, Topics};
 
     let bag = Bag::read(&a.input)?;
     let mut params = analyze::scene_params(&bag, a.params.as_deref())?;
@@ -868,6 +868,7 @@ fn analyze(a: AnalyzeArgs) -> Result<()> {
         println!("valid               {:>12}", summary.valid);
         println!("past force maximum  {:>12}", summary.past_force_maximum);
         println!("pressure messages   {:>12}", summary.pressure_messages);
+        println!("parameter changes   {:>12}", summary.parameter_changes);
         println!("compared with live  {:>12}", summary.compared);
         println!(
             "max |live - now|    {:>12.4} pN",
@@ -888,7 +889,7 @@ fn analyze(a: AnalyzeArgs) -> Result<()> {
 #[cfg(feature = "ros")]
 fn draw_analysis(
     path: &std::path::Path,
-    samples: &[bfp_force::record::analyze::Sample],
+    samples: &[bfp_force::ros::analyze::Sample],
 ) -> Result<()> {
     let valid: Vec<_> = samples.iter().filter(|s| s.estimate.valid).collect();
     let t0 = valid.first().map(|s| s.stamp).unwrap_or(0.0);

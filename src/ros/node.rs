@@ -8,13 +8,19 @@
 //! - the sample worker thread computes and publishes `force/estimate`,
 //!   `force/wrench` and `/diagnostics`; the calibration thread publishes
 //!   `stiffness` (see the worker module);
-//! - the main task serves `recompute_stiffness` and the six parameter
-//!   services, starts and stops recordings, and waits for SIGINT/SIGTERM;
+//! - the main task serves `recompute_stiffness`, `tare` and the six
+//!   parameter services, starts and stops recordings, and waits for
+//!   SIGINT/SIGTERM;
 //! - ros2-client's spinner task handles discovery.
 //!
-//! QoS: inputs reliable, volatile, keep last 1000 (the readers are drained
-//! at once into the worker's queue, which is what holds samples while the
-//! worker is busy); `force/estimate` and `force/wrench` reliable, volatile,
+//! QoS: inputs reliable, volatile, keep last 1000 (`input_qos: reliable`,
+//! the default), or best effort, volatile, keep last 5 (`input_qos:
+//! sensor_data`, rclcpp's SensorDataQoS, which also hears best-effort
+//! publishers); either way the readers are drained at once into the
+//! worker's queue, which is what holds samples while the worker is busy. A
+//! publisher on an input topic whose QoS cannot match is reported on
+//! `/diagnostics` (checked once a second against RustDDS's discovered
+//! writers); `force/estimate` and `force/wrench` reliable, volatile,
 //! keep last 1000, never blocking the worker (a full reliable send window,
 //! i.e. a subscriber that stopped acknowledging, fails the publish: counted
 //! and reported on /diagnostics); `stiffness` reliable, transient local,
@@ -43,20 +49,21 @@ use tokio::sync::oneshot;
 use crate::record::RecordError;
 use crate::ros::args::{DiscoveryRange, Mapping, Names, RosEnv};
 use crate::ros::msgs::{
-    DiagnosticArray, FluidPressure, ForceEstimate, JointState, RecomputeStiffness,
-    RecomputeStiffnessRequest, RecomputeStiffnessResponse, RosMessage, RosService, Stiffness,
-    WrenchStamped,
+    DiagnosticArray, FluidPressure, ForceEstimate, JointState, Parameter, ParameterEvent,
+    ParameterValue as MsgParameterValue, RecomputeStiffness, RecomputeStiffnessRequest,
+    RecomputeStiffnessResponse, RosMessage, RosService, Stiffness, Time, TriggerRequest,
+    TriggerResponse, WrenchStamped,
 };
 use crate::ros::params::{self, Changes, ParamView, USE_SIM_TIME};
 use crate::ros::pipeline::Pipeline;
 use crate::ros::recording::{
     self, now_ns, NodeRecording, RecordingSlot, Stream, TopicNames, DIAGNOSTICS_DEPTH, INPUT_DEPTH,
-    OUTPUT_DEPTH,
+    OUTPUT_DEPTH, SENSOR_DATA_DEPTH,
 };
 use crate::ros::worker::{
-    Command, SampleOutlets, StiffnessOutlet, Worker, WorkerSender, WorkerSetup,
+    Command, ProblemSlot, SampleOutlets, StiffnessOutlet, Worker, WorkerSender, WorkerSetup,
 };
-use crate::scene::Params;
+use crate::scene::{InputQos, Params};
 
 /// The line printed on stderr once everything is up (tests wait for it).
 pub const READY_LINE: &str = "bfp_force_node: ready";
@@ -70,6 +77,8 @@ pub struct NodeConfig {
     pub topics: TopicNames,
     /// Fully qualified name of the `recompute_stiffness` service.
     pub service: String,
+    /// Fully qualified name of the `tare` service.
+    pub tare: String,
 }
 
 impl NodeConfig {
@@ -83,8 +92,12 @@ impl NodeConfig {
             wrench: r("force/wrench")?,
             stiffness: r("stiffness")?,
             diagnostics: r("/diagnostics")?,
+            // rcl's name, which ros2-client publishes on unremapped.
+            parameter_events: "/parameter_events".to_string(),
+            node: names.fully_qualified(),
         };
         let service = r("recompute_stiffness")?;
+        let tare = r("tare")?;
         Ok(NodeConfig {
             names,
             env,
@@ -92,6 +105,7 @@ impl NodeConfig {
             use_sim_time: loaded.use_sim_time,
             topics,
             service,
+            tare,
         })
     }
 }
@@ -122,6 +136,75 @@ fn qos(depth: usize, when_full: WhenFull, durability: Durability) -> QosProfile 
         .reliability(Reliability::Reliable { when_full })
         .durability(durability)
         .history(History::KeepLast { depth })
+}
+
+/// The QoS of the input subscriptions for `input_qos`.
+pub fn input_qos_profile(input_qos: InputQos) -> QosProfile {
+    match input_qos {
+        InputQos::Reliable => qos(
+            INPUT_DEPTH as usize,
+            WhenFull::DEFAULT,
+            Durability::Volatile,
+        ),
+        InputQos::SensorData => QosProfile::subscription_default()
+            .reliability(Reliability::BestEffort)
+            .durability(Durability::Volatile)
+            .history(History::KeepLast {
+                depth: SENSOR_DATA_DEPTH as usize,
+            }),
+    }
+}
+
+/// The publishers on the input topics (`(DDS topic name, ROS name)`) that
+/// the subscriptions, which request `requested`, can never match, in words
+/// (RustDDS discovers them but only logs the mismatch); None when there are
+/// none.
+fn input_qos_problems(
+    participant: &rustdds::DomainParticipant,
+    inputs: &[(String, String)],
+    requested: &QosProfile,
+    input_qos: InputQos,
+) -> Option<String> {
+    let requested = rustdds::QosPolicies::from(requested);
+    // (participant, why) -> the input topics it publishes so.
+    let mut found: std::collections::BTreeMap<(String, String), Vec<&str>> = Default::default();
+    for w in participant.discovered_writers() {
+        let topic = &w.publication_topic_data.topic_name;
+        let Some((_, ros_name)) = inputs.iter().find(|(dds, _)| dds == topic) else {
+            continue;
+        };
+        let offered = w.publication_topic_data.qos();
+        let Some(policy) = offered.compliance_failure_wrt(&requested) else {
+            continue;
+        };
+        let policy = format!("{policy:?}");
+        let why = if policy == "Reliability" {
+            format!(
+                "best effort, the node requests reliable (input_qos: {}): \
+                 set input_qos: sensor_data to hear it",
+                input_qos.as_str()
+            )
+        } else {
+            format!(
+                "with a {policy} the node's subscription (input_qos: {}) cannot match",
+                input_qos.as_str()
+            )
+        };
+        let who = format!("{:?}", w.writer_proxy.remote_writer_guid.prefix);
+        let topics = found.entry((who, why)).or_default();
+        if !topics.contains(&ros_name.as_str()) {
+            topics.push(ros_name);
+        }
+    }
+    (!found.is_empty()).then(|| {
+        let parts: Vec<String> = found
+            .iter()
+            .map(|((who, why), topics)| {
+                format!("participant {who} publishes {} {why}", topics.join(" and "))
+            })
+            .collect();
+        format!("inputs not heard, QoS mismatch: {}", parts.join("; "))
+    })
 }
 
 fn topic_name(full: &str) -> Result<Name, NodeError> {
@@ -208,6 +291,9 @@ impl Main<'_> {
         } else {
             None
         };
+        // Samples received before this go through the worker before the
+        // change, those after it after: the recorded event's time.
+        let changed_ns = now_ns();
         let model = if changes.scene.is_empty() {
             Ok(false)
         } else {
@@ -253,6 +339,26 @@ impl Main<'_> {
                 other => tracing::info!("parameter {name} set to {other}"),
             }
         }
+        if !changes.scene.is_empty() {
+            if let Some(rec) = self.slot.current() {
+                let event = ParameterEvent {
+                    stamp: Time::from_nanos(changed_ns as i64),
+                    node: self.node.fully_qualified_name(),
+                    changed_parameters: changes
+                        .scene
+                        .iter()
+                        .filter_map(|(name, _)| {
+                            next.get(name).ok().map(|v| Parameter {
+                                name: name.clone(),
+                                value: MsgParameterValue::from_scene(&v),
+                            })
+                        })
+                        .collect(),
+                    ..ParameterEvent::default()
+                };
+                rec.record(Stream::ParameterEvents, changed_ns, event.stamp, &event);
+            }
+        }
         self.params = next;
         if record_changed {
             let old = self.slot.replace(new_recording);
@@ -267,6 +373,48 @@ impl Main<'_> {
             }
         }
         Ok(())
+    }
+
+    /// `tare`: the latest piezo sample's position becomes `piezo_zero`,
+    /// through [`Main::apply`] like any parameter change (validated,
+    /// logged, on `/parameter_events`, visible to `get_parameters`).
+    /// Refused when there is no sample yet or the latest one had no usable
+    /// position.
+    async fn tare(&mut self) -> TriggerResponse {
+        let (tx, rx) = oneshot::channel();
+        self.worker.send(Command::LatestPosition { reply: tx });
+        let latest = rx
+            .await
+            .unwrap_or_else(|_| Err("the node is shutting down".to_string()));
+        let result = match latest {
+            Ok(x) => {
+                let changes = Changes {
+                    scene: vec![(
+                        "piezo_zero".to_string(),
+                        crate::scene::ParamValue::Double(x),
+                    )],
+                    use_sim_time: None,
+                };
+                self.apply(changes).await.map(|()| x)
+            }
+            Err(why) => Err(why),
+        };
+        match result {
+            Ok(x) => TriggerResponse {
+                success: true,
+                message: format!(
+                    "piezo_zero = {x:e} m (the latest piezo position): it now gives zero deflection"
+                ),
+            },
+            Err(why) => {
+                let message = format!("tare refused: {why}");
+                tracing::warn!("{message}");
+                TriggerResponse {
+                    success: false,
+                    message,
+                }
+            }
+        }
     }
 
     /// `SetParameters`: each parameter is judged on its own, in order, on top
@@ -383,6 +531,7 @@ pub async fn run(
         use_sim_time,
         topics,
         service,
+        tare: tare_name,
     } = config;
     let mut sigint =
         signal(SignalKind::interrupt()).map_err(|e| NodeError::Setup(e.to_string()))?;
@@ -417,11 +566,7 @@ pub async fn run(
         spinner.spin().await
     });
 
-    let input = qos(
-        INPUT_DEPTH as usize,
-        WhenFull::DEFAULT,
-        Durability::Volatile,
-    );
+    let input = input_qos_profile(params.input_qos);
     let output = qos(OUTPUT_DEPTH as usize, WhenFull::Fail, Durability::Volatile);
     let latched = qos(1, WhenFull::DEFAULT, Durability::TransientLocal);
     let diag = qos(
@@ -439,10 +584,12 @@ pub async fn run(
         node.create_topic(&topic_name(name)?, t, q).map_err(dds)
     }
     let t = topic::<JointState>(&node, &topics.piezo, &input)?;
+    let mut input_topics = vec![(rustdds::TopicDescription::name(&t), topics.piezo.clone())];
     let sub_piezo = node
         .create_subscription::<JointState>(&t, Some(input.clone()))
         .map_err(dds)?;
     let t = topic::<FluidPressure>(&node, &topics.pressure, &input)?;
+    input_topics.push((rustdds::TopicDescription::name(&t), topics.pressure.clone()));
     let sub_pressure = node
         .create_subscription::<FluidPressure>(&t, Some(input.clone()))
         .map_err(dds)?;
@@ -475,6 +622,8 @@ pub async fn run(
         )
         .map_err(dds)?
     };
+    let tare: Server<TriggerRequest, TriggerResponse> =
+        server(&mut node, sm, &tare_name, "std_srvs", "Trigger", 100)?;
     let fqn = names.fully_qualified();
     let svc = |s: &str| format!("{fqn}/{s}");
     let rcl_pkg = "rcl_interfaces";
@@ -530,6 +679,7 @@ pub async fn run(
 
     // ---------------------------------------------------------------- threads
     let slot = RecordingSlot::default();
+    let problems = ProblemSlot::default();
     if let Some(rec) = recording {
         tracing::info!("recording to {}", rec.path().display());
         slot.replace(Some(rec));
@@ -546,6 +696,7 @@ pub async fn run(
         node_name: names.node.clone(),
         node_fqn: fqn.clone(),
         diagnostics_period: Duration::from_secs(1),
+        problems: problems.clone(),
     })
     .map_err(|e| NodeError::Setup(format!("cannot start the worker threads: {e}")))?;
 
@@ -571,7 +722,7 @@ pub async fn run(
     let _ = spin_rx.await;
     tracing::info!(
         "node {fqn} on domain {} ({}, {:?} service mapping, discovery {:?}); \
-         inputs {} and {}, outputs {}, {}, {}, {}; service {service}",
+         inputs {} and {}, outputs {}, {}, {}, {}; services {service}, {tare_name}",
         env.domain_id,
         env.rmw,
         sm,
@@ -596,6 +747,7 @@ pub async fn run(
     };
     {
         let mut s_recompute = std::pin::pin!(recompute.receive_request_stream());
+        let mut s_tare = std::pin::pin!(tare.receive_request_stream());
         let mut s_get = std::pin::pin!(get_params.receive_request_stream());
         let mut s_types = std::pin::pin!(get_types.receive_request_stream());
         let mut s_set = std::pin::pin!(set_params.receive_request_stream());
@@ -603,10 +755,23 @@ pub async fn run(
         let mut s_list = std::pin::pin!(list_params.receive_request_stream());
         let mut s_describe = std::pin::pin!(describe.receive_request_stream());
         let mut pending: FuturesUnordered<Pending> = FuturesUnordered::new();
+        let participant = context.domain_participant();
+        let input_qos = main.params.input_qos;
+        let mut qos_check = tokio::time::interval(Duration::from_secs(1));
+        qos_check.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         let why = loop {
             tokio::select! {
                 _ = sigint.recv() => break "SIGINT",
                 _ = sigterm.recv() => break "SIGTERM",
+                _ = qos_check.tick() => {
+                    let found = input_qos_problems(&participant, &input_topics, &input, input_qos);
+                    if problems.set(found.clone()) {
+                        match found {
+                            Some(p) => tracing::warn!("{p}"),
+                            None => tracing::info!("inputs: no QoS mismatch any more"),
+                        }
+                    }
+                },
                 Some(r) = s_recompute.next() => match r {
                     Ok((id, req)) => {
                         let (tx, rx) = oneshot::channel();
@@ -635,6 +800,12 @@ pub async fn run(
                         tracing::warn!("recompute_stiffness: sending the response: {e:?}");
                     }
                 }
+                Some(r) = s_tare.next() => if let Ok((id, _)) = r {
+                    let resp = main.tare().await;
+                    if let Err(e) = tare.async_send_response(id, resp).await {
+                        tracing::warn!("tare: sending the response: {e:?}");
+                    }
+                },
                 Some(r) = s_get.next() => if let Ok((id, req)) = r {
                     let values = main.view().get(&req.names);
                     let _ = get_params.async_send_response(id, rcl::GetParametersResponse { values }).await;
@@ -687,6 +858,7 @@ pub async fn run(
     }
     drop((
         recompute,
+        tare,
         get_params,
         get_types,
         set_params,

@@ -27,6 +27,9 @@ use crate::scene::{ParamKind, ParamValue, Params, Reader, PARAMS};
 /// The built-in ROS parameter every node has; kept beside [`Params`].
 pub const USE_SIM_TIME: &str = "use_sim_time";
 
+/// The one parameter that cannot change once the node runs.
+pub const INPUT_QOS: &str = "input_qos";
+
 /// Parameters as loaded at start.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Loaded {
@@ -36,57 +39,64 @@ pub struct Loaded {
 
 /// Reads the params files (in order; later files override earlier ones) and
 /// applies the `-p` rules and `--record` on top. Without any file: the
-/// built-in default scene. A node entry applies as [`Reader::Node`] says
-/// (`/**`, `/**/NAME`, `/NS/NAME`, or `NAME` in the root namespace).
-/// `use_sim_time` may appear in a file or a rule (it is no scene parameter).
+/// built-in default scene. The entries of a file that apply to the node are
+/// those [`Reader::entries`] finds (`/**`, `/**/NAME`, `/NS/NAME`, or `NAME`
+/// in the root namespace). `use_sim_time` may appear in a file or a rule (it
+/// is no scene parameter).
 pub fn load(
     files: &[PathBuf],
     overrides: &[(String, String)],
     record: Option<&Path>,
     names: &Names,
 ) -> Result<Loaded, String> {
-    let reader = || Reader::Node {
+    let reader = Reader::Node {
         namespace: &names.namespace,
         name: &names.node,
     };
     let mut use_sim_time = false;
-    let mut params = match files {
-        [] => Params::default(),
-        [file] => {
-            let (doc, sim) = read_doc(file, names)?;
-            if let Some(b) = sim {
-                use_sim_time = b;
-                let text = serde_yaml_ng::to_string(&doc).map_err(|e| e.to_string())?;
-                Params::from_yaml(&text, reader())
-                    .map_err(|e| format!("{}: {e}", file.display()))?
-            } else {
-                Params::load(file, reader()).map_err(|e| e.to_string())?
-            }
-        }
-        _ => {
-            // Several files: the entries that apply, file after file, merged
-            // into one `/**` entry (later values win), then read as one.
-            let mut merged = Mapping::new();
-            for file in files {
-                let (doc, sim) = read_doc(file, names)?;
-                if let Some(b) = sim {
-                    use_sim_time = b;
-                }
-                for entry in applicable_entries(&doc, names) {
-                    for (k, v) in entry {
-                        merged.insert(k.clone(), v.clone());
-                    }
+    // The entries that apply, file after file, merged into one `/**` entry
+    // (later values win), then read as one parameter set.
+    let mut merged = Mapping::new();
+    for file in files {
+        let shown = || file.display();
+        let text = std::fs::read_to_string(file)
+            .map_err(|e| format!("params file {}: cannot read it: {e}", shown()))?;
+        let doc: Value =
+            serde_yaml_ng::from_str(&text).map_err(|e| format!("params file {}: {e}", shown()))?;
+        for entry in reader
+            .entries(&doc)
+            .map_err(|e| format!("{}: {e}", shown()))?
+        {
+            for (k, v) in entry {
+                if k.as_str() == Some(USE_SIM_TIME) {
+                    use_sim_time = v.as_bool().ok_or_else(|| {
+                        format!(
+                            "params file {}: use_sim_time must be true or false",
+                            shown()
+                        )
+                    })?;
+                } else {
+                    merged.insert(k.clone(), v.clone());
                 }
             }
-            let mut top = Mapping::new();
-            let mut entry = Mapping::new();
-            entry.insert(Value::from("ros__parameters"), Value::Mapping(merged));
-            top.insert(Value::from("/**"), Value::Mapping(entry));
-            let text = serde_yaml_ng::to_string(&Value::Mapping(top)).map_err(|e| e.to_string())?;
-            let shown: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-            Params::from_yaml(&text, reader())
-                .map_err(|e| format!("params files {}: {e}", shown.join(", ")))?
         }
+    }
+    let mut params = if files.is_empty() {
+        Params::default()
+    } else {
+        let mut entry = Mapping::new();
+        entry.insert(Value::from("ros__parameters"), Value::Mapping(merged));
+        let mut top = Mapping::new();
+        top.insert(Value::from("/**"), Value::Mapping(entry));
+        let text = serde_yaml_ng::to_string(&Value::Mapping(top)).map_err(|e| e.to_string())?;
+        let shown: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+        let what = if files.len() == 1 {
+            "params file"
+        } else {
+            "params files"
+        };
+        Params::from_yaml(&text, Reader::Cli)
+            .map_err(|e| format!("{what} {}: {e}", shown.join(", ")))?
     };
     let mut values = Vec::new();
     for (name, text) in overrides {
@@ -110,72 +120,6 @@ pub fn load(
         params,
         use_sim_time,
     })
-}
-
-/// A params file as YAML, with every `use_sim_time` taken out of it (and its
-/// value, if an entry that applies to this node sets it).
-fn read_doc(file: &Path, names: &Names) -> Result<(Value, Option<bool>), String> {
-    let text = std::fs::read_to_string(file)
-        .map_err(|e| format!("params file {}: cannot read it: {e}", file.display()))?;
-    let mut doc: Value = serde_yaml_ng::from_str(&text)
-        .map_err(|e| format!("params file {}: {e}", file.display()))?;
-    let mut sim = None;
-    let keys = applicable_keys(names);
-    if let Value::Mapping(top) = &mut doc {
-        // In the order of `applicable_keys`, so that the most specific wins.
-        for key in keys.iter() {
-            if let Some(rp) = top
-                .get_mut(Value::from(key.as_str()))
-                .and_then(|e| e.get_mut("ros__parameters"))
-                .and_then(Value::as_mapping_mut)
-            {
-                if let Some(v) = rp.remove(USE_SIM_TIME) {
-                    sim = Some(v.as_bool().ok_or_else(|| {
-                        format!(
-                            "params file {}: use_sim_time must be true or false",
-                            file.display()
-                        )
-                    })?);
-                }
-            }
-        }
-        // Entries for other nodes may carry it too: not ours to judge.
-        for (_, entry) in top.iter_mut() {
-            if let Some(rp) = entry
-                .get_mut("ros__parameters")
-                .and_then(Value::as_mapping_mut)
-            {
-                rp.remove(USE_SIM_TIME);
-            }
-        }
-    }
-    Ok((doc, sim))
-}
-
-/// The node keys of a params file that apply to this node, least specific
-/// first (the rules of [`Reader::Node`]).
-fn applicable_keys(names: &Names) -> Vec<String> {
-    let fqn = names.fully_qualified();
-    let mut keys = vec![
-        "/**".to_string(),
-        format!("/**/{}", names.node),
-        fqn.clone(),
-    ];
-    if names.namespace == "/" {
-        keys.push(names.node.clone());
-    }
-    keys
-}
-
-fn applicable_entries<'a>(doc: &'a Value, names: &Names) -> Vec<&'a Mapping> {
-    applicable_keys(names)
-        .iter()
-        .filter_map(|k| {
-            doc.get(k.as_str())
-                .and_then(|e| e.get("ros__parameters"))
-                .and_then(Value::as_mapping)
-        })
-        .collect()
 }
 
 /// The value of a `-p name:=text` rule, typed as the parameter is declared
@@ -323,7 +267,7 @@ impl ParamView<'_> {
             r#type: ty,
             description: description.to_string(),
             additional_constraints: constraints.to_string(),
-            read_only: false,
+            read_only: name == INPUT_QOS,
             dynamic_typing: false,
             floating_point_range: Vec::new(),
             integer_range: Vec::new(),
@@ -344,6 +288,7 @@ fn constraints(name: &str) -> &'static str {
         "area_modulus" | "series_stiffness" => ">= 0 (0 = off)",
         "adhesion_energy" => ">= 0 (0 = off); > 0 needs contact free",
         "tier" => "linear, table, exact or auto",
+        "input_qos" => "reliable or sensor_data; read-only once the node runs (set it in the params file or with -p)",
         "error_budget" => "> 0",
         "piezo_sign" => "+1 or -1",
         "piezo_zero" | "pressure_offset" => "finite",
@@ -384,11 +329,20 @@ pub fn changes(requested: &[(String, ParameterValue)]) -> Result<Changes, String
 }
 
 /// The parameter set that `changes` would give, validated as a whole, or
-/// the reason it is refused (the current set is not touched).
+/// the reason it is refused (the current set is not touched). `input_qos`
+/// is read-only at run time (as ROS 2's QoS overrides are): setting it to
+/// another value is refused.
 pub fn candidate(current: &Params, changes: &Changes) -> Result<Params, String> {
     let mut next = current.clone();
     next.set_many(changes.scene.iter().map(|(n, v)| (n.as_str(), v.clone())))
         .map_err(|e| e.to_string())?;
+    if next.input_qos != current.input_qos {
+        return Err(format!(
+            "parameter {INPUT_QOS} is read-only: it sets the QoS of the input subscriptions \
+             when they are created; restart the node with -p {INPUT_QOS}:={}",
+            next.input_qos.as_str()
+        ));
+    }
     Ok(next)
 }
 
@@ -451,7 +405,7 @@ mod tests {
         )
         .unwrap();
         assert_eq!(l.params.pressure, 300.0);
-        // One file without use_sim_time goes through Params::load.
+        // One file without use_sim_time.
         let l = load(std::slice::from_ref(&b), &[], None, &n).unwrap();
         assert_eq!(l.params.pressure, 250.0);
         assert!(!l.use_sim_time);
@@ -468,6 +422,15 @@ mod tests {
         assert!(e.contains("cell_radius"), "{e}");
         let e = load(&[PathBuf::from("/nonexistent/x.yaml")], &[], None, &n).unwrap_err();
         assert!(e.contains("/nonexistent/x.yaml"), "{e}");
+        let bad = tmp("bad.yaml", "/**:\n  ros__parameters:\n    tier: fast\n");
+        let e = load(&[bad], &[], None, &n).unwrap_err();
+        assert!(e.contains("bad.yaml") && e.contains("tier"), "{e}");
+        let sim = tmp(
+            "sim.yaml",
+            "/**:\n  ros__parameters:\n    use_sim_time: 1\n",
+        );
+        let e = load(&[sim], &[], None, &n).unwrap_err();
+        assert!(e.contains("use_sim_time must be true or false"), "{e}");
         assert_eq!(
             value_from_text("piezo_joint", "123").unwrap(),
             ParamValue::String("123".into())
@@ -516,5 +479,17 @@ mod tests {
         ])
         .unwrap();
         assert!(candidate(&params, &both).is_ok());
+        // input_qos is read-only once the node runs: the same value passes.
+        let qos = |v: &str| changes(&[("input_qos".into(), ParameterValue::String(v.into()))]);
+        let e = candidate(&params, &qos("sensor_data").unwrap()).unwrap_err();
+        assert!(
+            e.contains("read-only") && e.contains("-p input_qos:=sensor_data"),
+            "{e}"
+        );
+        assert!(candidate(&params, &qos("reliable").unwrap()).is_ok());
+        assert!(candidate(&params, &qos("bogus").unwrap())
+            .unwrap_err()
+            .contains("sensor_data"));
+        assert!(view.describe(&["input_qos".into()])[0].read_only);
     }
 }

@@ -1,6 +1,7 @@
 //! The node side of recording (issue 5): every input as received and every
 //! output as published, into one [`Recorder`] (rosbag2-layout MCAP), with the
-//! scene stored once as metadata.
+//! scene stored once as metadata, and every accepted parameter change as a
+//! `/parameter_events` message (so that `bfp analyze` follows a `tare`).
 //!
 //! Times: log time = when the node received (inputs) or published (outputs)
 //! the message, ns since the Unix epoch; publish time = the message's header
@@ -16,14 +17,14 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::record::{
-    ChannelId, OfferedQos, RecordError, RecordSummary, Recorder, RecorderOptions, SCENE_METADATA,
-    SCENE_PARAMS_KEY,
+    ChannelId, OfferedQos, RecordError, RecordSummary, Recorder, RecorderOptions, SCENE_FQN_KEY,
+    SCENE_METADATA, SCENE_PARAMS_KEY,
 };
 use crate::ros::msgs::{
-    DiagnosticArray, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness, Time,
-    WrenchStamped,
+    DiagnosticArray, FluidPressure, ForceEstimate, JointState, ParameterEvent, RosMessage,
+    Stiffness, Time, WrenchStamped,
 };
-use crate::scene::Params;
+use crate::scene::{InputQos, Params};
 
 /// The node key the stored scene is written under (the CLI reads the first
 /// entry whatever its key; the node would read `bfp_force_node` back).
@@ -38,14 +39,24 @@ pub struct TopicNames {
     pub wrench: String,
     pub stiffness: String,
     pub diagnostics: String,
+    /// `/parameter_events` (where ROS 2 nodes announce parameter changes).
+    pub parameter_events: String,
+    /// The node's fully qualified name (stored with the scene).
+    pub node: String,
 }
 
-/// QoS of the input subscriptions (reliable, volatile, keep last).
+/// QoS of the input subscriptions with `input_qos: reliable` (reliable,
+/// volatile, keep last).
 pub const INPUT_DEPTH: u32 = 1000;
+/// QoS of the input subscriptions with `input_qos: sensor_data` (best
+/// effort, volatile, keep last; rclcpp's SensorDataQoS).
+pub const SENSOR_DATA_DEPTH: u32 = 5;
 /// QoS of the per-sample outputs (reliable, volatile, keep last).
 pub const OUTPUT_DEPTH: u32 = 1000;
 /// QoS of `/diagnostics` (reliable, volatile, keep last).
 pub const DIAGNOSTICS_DEPTH: u32 = 10;
+/// QoS of `/parameter_events` (rclcpp's ParameterEventsQoS: reliable, keep last 1000).
+pub const PARAMETER_EVENTS_DEPTH: u32 = 1000;
 
 /// One open recording of the node.
 pub struct NodeRecording {
@@ -56,6 +67,7 @@ pub struct NodeRecording {
     wrench: ChannelId,
     stiffness: ChannelId,
     diagnostics: ChannelId,
+    parameter_events: ChannelId,
     /// Messages that could not be serialised (never expected).
     failed: AtomicU64,
 }
@@ -69,6 +81,7 @@ pub enum Stream {
     Wrench,
     Stiffness,
     Diagnostics,
+    ParameterEvents,
 }
 
 impl NodeRecording {
@@ -77,9 +90,14 @@ impl NodeRecording {
     pub fn start(path: &Path, topics: &TopicNames, params: &Params) -> Result<Self, RecordError> {
         let mut recorder = Recorder::create(path, RecorderOptions::default())?;
         let reliable = |depth| OfferedQos::Reliable { depth };
-        let piezo = recorder.add_topic::<JointState>(&topics.piezo, reliable(INPUT_DEPTH))?;
-        let pressure =
-            recorder.add_topic::<FluidPressure>(&topics.pressure, reliable(INPUT_DEPTH))?;
+        let input = match params.input_qos {
+            InputQos::Reliable => reliable(INPUT_DEPTH),
+            InputQos::SensorData => OfferedQos::BestEffort {
+                depth: SENSOR_DATA_DEPTH,
+            },
+        };
+        let piezo = recorder.add_topic::<JointState>(&topics.piezo, input)?;
+        let pressure = recorder.add_topic::<FluidPressure>(&topics.pressure, input)?;
         let estimate =
             recorder.add_topic::<ForceEstimate>(&topics.estimate, reliable(OUTPUT_DEPTH))?;
         let wrench = recorder.add_topic::<WrenchStamped>(&topics.wrench, reliable(OUTPUT_DEPTH))?;
@@ -87,9 +105,16 @@ impl NodeRecording {
             .add_topic::<Stiffness>(&topics.stiffness, OfferedQos::TransientLocal { depth: 1 })?;
         let diagnostics = recorder
             .add_topic::<DiagnosticArray>(&topics.diagnostics, reliable(DIAGNOSTICS_DEPTH))?;
+        let parameter_events = recorder.add_topic::<ParameterEvent>(
+            &topics.parameter_events,
+            reliable(PARAMETER_EVENTS_DEPTH),
+        )?;
         recorder.metadata(
             SCENE_METADATA,
-            BTreeMap::from([(SCENE_PARAMS_KEY.to_string(), params.to_yaml(SCENE_NODE_KEY))]),
+            BTreeMap::from([
+                (SCENE_PARAMS_KEY.to_string(), params.to_yaml(SCENE_NODE_KEY)),
+                (SCENE_FQN_KEY.to_string(), topics.node.clone()),
+            ]),
         )?;
         Ok(NodeRecording {
             recorder,
@@ -99,6 +124,7 @@ impl NodeRecording {
             wrench,
             stiffness,
             diagnostics,
+            parameter_events,
             failed: AtomicU64::new(0),
         })
     }
@@ -123,6 +149,7 @@ impl NodeRecording {
             Stream::Wrench => self.wrench,
             Stream::Stiffness => self.stiffness,
             Stream::Diagnostics => self.diagnostics,
+            Stream::ParameterEvents => self.parameter_events,
         };
         let publish_time = u64::try_from(stamp.to_nanos()).unwrap_or(0);
         if let Err(e) = self

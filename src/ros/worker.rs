@@ -77,6 +77,11 @@ pub enum Command {
         result: Result<Box<Table>, String>,
         took: Duration,
     },
+    /// The latest piezo sample's position, for `tare` (after the samples
+    /// queued before this).
+    LatestPosition {
+        reply: Reply<f64>,
+    },
     /// Handle what is queued before this, then stop.
     Shutdown,
 }
@@ -100,6 +105,26 @@ impl WorkerSender {
     }
 }
 
+/// A problem the node finds outside the sample worker (a publisher on an
+/// input topic whose QoS cannot match, say): reported on `/diagnostics`,
+/// at WARN, for as long as it is set.
+#[derive(Clone, Default)]
+pub struct ProblemSlot(Arc<Mutex<Option<String>>>);
+
+impl ProblemSlot {
+    /// Sets (or clears) the problem; true when it changed.
+    pub fn set(&self, problem: Option<String>) -> bool {
+        let mut slot = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let changed = *slot != problem;
+        *slot = problem;
+        changed
+    }
+
+    pub fn get(&self) -> Option<String> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+}
+
 /// What the worker needs besides its pipeline.
 pub struct WorkerSetup<S: SampleOutlets, T: StiffnessOutlet> {
     pub pipeline: Pipeline,
@@ -112,6 +137,8 @@ pub struct WorkerSetup<S: SampleOutlets, T: StiffnessOutlet> {
     pub node_fqn: String,
     /// Period of `/diagnostics`.
     pub diagnostics_period: Duration,
+    /// Problems found outside the worker, for `/diagnostics`.
+    pub problems: ProblemSlot,
 }
 
 /// The running worker (and its calibration thread).
@@ -133,7 +160,7 @@ impl Worker {
             tx: tx.clone(),
             queued: queued.clone(),
         })?;
-        let state = State::new(
+        let mut state = State::new(
             setup.pipeline,
             setup.samples,
             setup.recording,
@@ -144,6 +171,7 @@ impl Worker {
             calibration,
             builder,
         );
+        state.problems = setup.problems;
         let thread = std::thread::Builder::new()
             .name("bfp-samples".into())
             .spawn(move || state.run(rx))?;
@@ -471,6 +499,7 @@ struct State<S: SampleOutlets> {
     rebuild_time: Duration,
     rebuild_problem: Option<String>,
     pressure_coalesced: u64,
+    problems: ProblemSlot,
     // logging
     log_bad_input: Limited,
     log_no_solution: Limited,
@@ -527,6 +556,7 @@ impl<S: SampleOutlets> State<S> {
             rebuild_time: Duration::ZERO,
             rebuild_problem: None,
             pressure_coalesced: 0,
+            problems: ProblemSlot::default(),
             log_bad_input: Limited::default(),
             log_no_solution: Limited::default(),
             log_pressure: Limited::default(),
@@ -690,6 +720,9 @@ impl<S: SampleOutlets> State<S> {
                     self.calibration
                         .submit(self.pipeline.calibration_at(dp), Some(reply));
                 }
+            }
+            Command::LatestPosition { reply } => {
+                let _ = reply.send(self.pipeline.latest_position());
             }
             Command::Shutdown => {}
         }
@@ -869,6 +902,9 @@ impl<S: SampleOutlets> State<S> {
         }
         if let Some(e) = self.calibration.last_error() {
             parts.push(e);
+        }
+        if let Some(p) = self.problems.get() {
+            parts.push(p);
         }
         let level = if parts.is_empty() {
             DiagnosticStatus::OK
@@ -1138,6 +1174,7 @@ mod tests {
             node_name: "n".into(),
             node_fqn: "/n".into(),
             diagnostics_period: Duration::from_secs(1),
+            problems: ProblemSlot::default(),
         })
         .unwrap();
         let s = worker.sender();
