@@ -130,5 +130,7 @@ def test_a_demo_recording_gives_a_first_picture(start_node, binaries, tmp_path):
     summary = json.loads(r.stdout)
     assert summary["samples"] > 1000 and summary["valid"] == summary["samples"], summary
     assert summary["compared"] == summary["samples"]
-    assert summary["max_force_difference"] < 1e-15, summary  # live (auto) vs exact: < 0.001 pN
+    # Live (auto, error_budget 1e-3) against the exact re-analysis: within
+    # the budget of the demo's largest force (~0.9 nN), 1 pN.
+    assert summary["max_force_difference"] < 1e-12, summary
     assert svg.stat().st_size > 10_000 and svg.read_text().lstrip().startswith("<svg")
