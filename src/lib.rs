@@ -10,6 +10,7 @@
 
 pub mod bench;
 pub mod curve;
+pub mod events;
 pub mod model;
 pub mod plot;
 #[cfg(feature = "ros")]

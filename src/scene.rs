@@ -9,6 +9,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use crate::events::EventParams;
 use crate::model::{Cell, Contact, ModelScene};
 
 /// Suction pressure of the paper's example: 2.5 cmH2O in Pa.
@@ -115,6 +116,16 @@ pub const PARAMS: &[ParamSpec] = &[
     spec_d("pressure_offset", "subtracted from FluidPressure.fluid_pressure to give the suction (Pa)"),
     spec_d("pressure_tolerance", "relative pressure change that triggers a stiffness recompute"),
     spec_s("record", "MCAP file the node records to; empty = no recording"),
+    // The contact-event detector (src/events.rs); thresholds in units of the baseline noise.
+    spec_d("event_contact_threshold", "contact events: a compressive excursion starts this many noise (standard deviations of the baseline) below the baseline"),
+    spec_d("event_bond_threshold", "contact events: a tensile excursion (a bond) starts this many noise above the baseline"),
+    spec_d("event_clamp_threshold", "contact events: least improvement (in noise) of a ramp + plateau fit over one line for a force clamp"),
+    spec_d("event_baseline_duration", "contact events: seconds of samples that give the first baseline level and noise"),
+    spec_d("event_min_contact", "contact events: shortest compressive excursion that is a contact (s)"),
+    spec_d("event_min_bond", "contact events: shortest tensile excursion that is a bond (s)"),
+    spec_d("event_separation", "contact events: time at the baseline that ends a cycle (s)"),
+    spec_d("event_rupture_time", "contact events: longest fall from half the bond's load to the baseline that is a rupture (s)"),
+    spec_d("event_clamp_min_duration", "contact events: shortest plateau before a rupture that is a force clamp (s)"),
 ];
 
 const fn spec_d(name: &'static str, description: &'static str) -> ParamSpec {
@@ -179,6 +190,8 @@ pub struct Params {
     pub pressure_offset: f64,
     pub pressure_tolerance: f64,
     pub record: String,
+    /// The contact-event detector's parameters (`event_*`).
+    pub events: EventParams,
 }
 
 impl Default for Params {
@@ -204,6 +217,7 @@ impl Default for Params {
             pressure_offset: 0.0,
             pressure_tolerance: 1.0e-3,
             record: String::new(),
+            events: EventParams::default(),
         }
     }
 }
@@ -347,6 +361,15 @@ impl Params {
             "pressure_offset" => D(self.pressure_offset),
             "pressure_tolerance" => D(self.pressure_tolerance),
             "record" => S(self.record.clone()),
+            "event_contact_threshold" => D(self.events.contact_threshold),
+            "event_bond_threshold" => D(self.events.bond_threshold),
+            "event_clamp_threshold" => D(self.events.clamp_threshold),
+            "event_baseline_duration" => D(self.events.baseline_duration),
+            "event_min_contact" => D(self.events.min_contact),
+            "event_min_bond" => D(self.events.min_bond),
+            "event_separation" => D(self.events.separation),
+            "event_rupture_time" => D(self.events.rupture_time),
+            "event_clamp_min_duration" => D(self.events.clamp_min_duration),
             _ => return Err(ParamError::Unknown(name.to_string())),
         })
     }
@@ -402,6 +425,15 @@ impl Params {
                     "piezo_sign" => &mut self.piezo_sign,
                     "pressure_offset" => &mut self.pressure_offset,
                     "pressure_tolerance" => &mut self.pressure_tolerance,
+                    "event_contact_threshold" => &mut self.events.contact_threshold,
+                    "event_bond_threshold" => &mut self.events.bond_threshold,
+                    "event_clamp_threshold" => &mut self.events.clamp_threshold,
+                    "event_baseline_duration" => &mut self.events.baseline_duration,
+                    "event_min_contact" => &mut self.events.min_contact,
+                    "event_min_bond" => &mut self.events.min_bond,
+                    "event_separation" => &mut self.events.separation,
+                    "event_rupture_time" => &mut self.events.rupture_time,
+                    "event_clamp_min_duration" => &mut self.events.clamp_min_duration,
                     _ => unreachable!("every double parameter has a slot"),
                 };
                 *slot = x;
@@ -516,12 +548,52 @@ impl Params {
                 ),
             ));
         }
+        self.validate_events()?;
         if self.adhesion_energy > 0.0 && self.contact == Contact::Fixed {
             return Err(ParamError::invalid(
                 "adhesion_energy",
                 self.adhesion_energy,
                 "needs contact: free (a fixed contact is glued, its radius does not follow adhesion)",
             ));
+        }
+        Ok(())
+    }
+
+    /// The contact-event detector's limits: thresholds finite and > 0 (in
+    /// units of the noise), durations finite and >= 0 (the baseline, the
+    /// separation and the rupture time > 0), at most an hour.
+    fn validate_events(&self) -> Result<(), ParamError> {
+        let e = &self.events;
+        for (name, x) in [
+            ("event_contact_threshold", e.contact_threshold),
+            ("event_bond_threshold", e.bond_threshold),
+            ("event_clamp_threshold", e.clamp_threshold),
+        ] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(ParamError::invalid(
+                    name,
+                    x,
+                    "must be finite and > 0 (a threshold in units of the baseline noise)",
+                ));
+            }
+        }
+        for (name, x, zero_ok) in [
+            ("event_baseline_duration", e.baseline_duration, false),
+            ("event_min_contact", e.min_contact, true),
+            ("event_min_bond", e.min_bond, true),
+            ("event_separation", e.separation, false),
+            ("event_rupture_time", e.rupture_time, false),
+            ("event_clamp_min_duration", e.clamp_min_duration, true),
+        ] {
+            let ok = x.is_finite() && (x > 0.0 || (zero_ok && x == 0.0)) && x <= 3600.0;
+            if !ok {
+                let limit = if zero_ok { ">= 0" } else { "> 0" };
+                return Err(ParamError::invalid(
+                    name,
+                    x,
+                    format!("must be a duration {limit} and <= 3600 s"),
+                ));
+            }
         }
         Ok(())
     }

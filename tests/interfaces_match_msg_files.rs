@@ -121,6 +121,7 @@ fn bfp_interfaces_msg_files_match_the_rust_structs() {
     for (file, d) in [
         ("msg/ForceEstimate.msg", ForceEstimate::DESCRIPTION),
         ("msg/Stiffness.msg", Stiffness::DESCRIPTION),
+        ("msg/ContactEvent.msg", ContactEvent::DESCRIPTION),
     ] {
         let text = read(&pkg.join(file));
         assert_eq!(parse_msg(&text), described(&d), "{file} vs {}", d.type_name);
@@ -594,6 +595,37 @@ fn cdr_layout_and_round_trip_of_every_type() {
         force_maximum: 9.0,
         force_minimum: -10.0,
     });
+    let t = |sec, nanosec| Time { sec, nanosec };
+    let ev = ContactEvent {
+        header: header("piezo"),
+        cycle: 7,
+        contact_start: t(1_700_000_000, 1),
+        contact_end: t(1_700_000_000, 250_000_001),
+        contact_duration: 0.25,
+        compressive_force: -2.0e-11,
+        compressive_force_error: 1.0e-15,
+        contact_radius: 7.5e-7,
+        bond: true,
+        rupture_stamp: t(1_700_000_001, 3),
+        rupture_force: 3.0e-11,
+        rupture_force_error: 2.0e-15,
+        loading_rate: 3.0e-10,
+        loading_rate_error: 4.0e-14,
+        clamp_force: 1.0e-11,
+        clamp_force_error: 5.0e-16,
+        lifetime: 0.5,
+        noise: 6.4e-13,
+        baseline: 1.0e-14,
+        samples: 1234,
+        invalid_samples: 5,
+    };
+    check_layout(&ev);
+    check_layout(&ContactEvent {
+        bond: false,
+        header: header(""),
+        ..ev.clone()
+    });
+    check_layout(&ContactEvent::default());
     check_layout(&RecomputeStiffnessRequest { pressure: 245.0 });
     check_layout(&RecomputeStiffnessResponse {
         success: true,

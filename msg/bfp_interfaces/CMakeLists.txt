@@ -8,6 +8,7 @@ find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ForceEstimate.msg"
+  "msg/ContactEvent.msg"
   "msg/Stiffness.msg"
   "srv/RecomputeStiffness.srv"
   DEPENDENCIES std_msgs builtin_interfaces

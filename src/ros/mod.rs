@@ -2,6 +2,7 @@
 //! pipeline, and the node itself on ros2-client + RustDDS + tokio.
 //!
 //! - [`msgs`]: every message layout (CDR, schemas);
+//! - [`events`]: the contact-event detector on ForceEstimate messages;
 //! - [`pipeline`]: DDS-free per-sample logic, shared with `bfp analyze`;
 //! - [`args`]: the node's command line and ROS 2 environment;
 //! - [`params`]: parameter loading and the parameter services' answers;
@@ -10,6 +11,7 @@
 //! - [`node`]: the DDS wiring (topics, services, signals).
 
 pub mod args;
+pub mod events;
 pub mod msgs;
 pub mod node;
 pub mod params;

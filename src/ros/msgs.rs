@@ -362,6 +362,9 @@ DiagnosticStatus[] status # an array of components being reported on
 /// `bfp_interfaces/msg/ForceEstimate`: the file `msg/bfp_interfaces/msg/ForceEstimate.msg`.
 pub const FORCE_ESTIMATE_MSG: &str = include_str!("../../msg/bfp_interfaces/msg/ForceEstimate.msg");
 
+/// `bfp_interfaces/msg/ContactEvent`: the file `msg/bfp_interfaces/msg/ContactEvent.msg`.
+pub const CONTACT_EVENT_MSG: &str = include_str!("../../msg/bfp_interfaces/msg/ContactEvent.msg");
+
 /// `bfp_interfaces/msg/Stiffness`: the file `msg/bfp_interfaces/msg/Stiffness.msg`.
 pub const STIFFNESS_MSG: &str = include_str!("../../msg/bfp_interfaces/msg/Stiffness.msg");
 
@@ -669,6 +672,42 @@ ros_message!(Stiffness, "bfp_interfaces/msg/Stiffness", STIFFNESS_MSG,
      projection_length: "float64", linear_range: "float64", force_maximum: "float64",
      force_minimum: "float64"], []);
 
+/// `bfp_interfaces/msg/ContactEvent`: one contact cycle (SI; NaN, or a zero
+/// stamp, where a value does not apply; see the `.msg` for each field).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactEvent {
+    pub header: Header,
+    pub cycle: u32,
+    pub contact_start: Time,
+    pub contact_end: Time,
+    pub contact_duration: f64,
+    pub compressive_force: f64,
+    pub compressive_force_error: f64,
+    pub contact_radius: f64,
+    pub bond: bool,
+    pub rupture_stamp: Time,
+    pub rupture_force: f64,
+    pub rupture_force_error: f64,
+    pub loading_rate: f64,
+    pub loading_rate_error: f64,
+    pub clamp_force: f64,
+    pub clamp_force_error: f64,
+    pub lifetime: f64,
+    pub noise: f64,
+    pub baseline: f64,
+    pub samples: u32,
+    pub invalid_samples: u32,
+}
+ros_message!(ContactEvent, "bfp_interfaces/msg/ContactEvent", CONTACT_EVENT_MSG,
+    [header: "std_msgs/Header", cycle: "uint32", contact_start: "builtin_interfaces/Time",
+     contact_end: "builtin_interfaces/Time", contact_duration: "float64",
+     compressive_force: "float64", compressive_force_error: "float64",
+     contact_radius: "float64", bond: "bool", rupture_stamp: "builtin_interfaces/Time",
+     rupture_force: "float64", rupture_force_error: "float64", loading_rate: "float64",
+     loading_rate_error: "float64", clamp_force: "float64", clamp_force_error: "float64",
+     lifetime: "float64", noise: "float64", baseline: "float64", samples: "uint32",
+     invalid_samples: "uint32"], []);
+
 /// Request of `bfp_interfaces/srv/RecomputeStiffness`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RecomputeStiffnessRequest {
@@ -766,6 +805,7 @@ pub const ALL_MESSAGES: &[MsgDescription] = &[
     DiagnosticArray::DESCRIPTION,
     ForceEstimate::DESCRIPTION,
     Stiffness::DESCRIPTION,
+    ContactEvent::DESCRIPTION,
     RecomputeStiffnessRequest::DESCRIPTION,
     RecomputeStiffnessResponse::DESCRIPTION,
 ];

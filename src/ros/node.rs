@@ -43,15 +43,15 @@ use tokio::sync::oneshot;
 use crate::record::RecordError;
 use crate::ros::args::{DiscoveryRange, Mapping, Names, RosEnv};
 use crate::ros::msgs::{
-    DiagnosticArray, FluidPressure, ForceEstimate, JointState, RecomputeStiffness,
+    ContactEvent, DiagnosticArray, FluidPressure, ForceEstimate, JointState, RecomputeStiffness,
     RecomputeStiffnessRequest, RecomputeStiffnessResponse, RosMessage, RosService, Stiffness,
     WrenchStamped,
 };
 use crate::ros::params::{self, Changes, ParamView, USE_SIM_TIME};
 use crate::ros::pipeline::Pipeline;
 use crate::ros::recording::{
-    self, now_ns, NodeRecording, RecordingSlot, Stream, TopicNames, DIAGNOSTICS_DEPTH, INPUT_DEPTH,
-    OUTPUT_DEPTH,
+    self, now_ns, NodeRecording, RecordingSlot, Stream, TopicNames, DIAGNOSTICS_DEPTH,
+    EVENTS_DEPTH, INPUT_DEPTH, OUTPUT_DEPTH,
 };
 use crate::ros::worker::{
     Command, SampleOutlets, StiffnessOutlet, Worker, WorkerSender, WorkerSetup,
@@ -83,6 +83,7 @@ impl NodeConfig {
             wrench: r("force/wrench")?,
             stiffness: r("stiffness")?,
             diagnostics: r("/diagnostics")?,
+            events: r("contact_events")?,
         };
         let service = r("recompute_stiffness")?;
         Ok(NodeConfig {
@@ -133,6 +134,7 @@ struct DdsSamples {
     estimate: Publisher<ForceEstimate>,
     wrench: Publisher<WrenchStamped>,
     diagnostics: Publisher<DiagnosticArray>,
+    events: Publisher<ContactEvent>,
 }
 
 impl SampleOutlets for DdsSamples {
@@ -144,6 +146,9 @@ impl SampleOutlets for DdsSamples {
     }
     fn diagnostics(&self, msg: DiagnosticArray) -> Result<(), String> {
         self.diagnostics.publish(msg).map_err(|e| format!("{e:?}"))
+    }
+    fn event(&self, msg: ContactEvent) -> Result<(), String> {
+        self.events.publish(msg).map_err(|e| format!("{e:?}"))
     }
 }
 
@@ -462,6 +467,11 @@ pub async fn run(
     let pub_diagnostics = node
         .create_publisher::<DiagnosticArray>(&t, Some(diag.clone()))
         .map_err(dds)?;
+    let events_qos = qos(EVENTS_DEPTH as usize, WhenFull::Fail, Durability::Volatile);
+    let t = topic::<ContactEvent>(&node, &topics.events, &events_qos)?;
+    let pub_events = node
+        .create_publisher::<ContactEvent>(&t, Some(events_qos.clone()))
+        .map_err(dds)?;
 
     let sm = mapping(env.mapping);
     let recompute: Server<RecomputeStiffnessRequest, RecomputeStiffnessResponse> = {
@@ -540,6 +550,7 @@ pub async fn run(
             estimate: pub_estimate,
             wrench: pub_wrench,
             diagnostics: pub_diagnostics,
+            events: pub_events,
         },
         stiffness: DdsStiffness(pub_stiffness),
         recording: slot.clone(),
@@ -571,7 +582,7 @@ pub async fn run(
     let _ = spin_rx.await;
     tracing::info!(
         "node {fqn} on domain {} ({}, {:?} service mapping, discovery {:?}); \
-         inputs {} and {}, outputs {}, {}, {}, {}; service {service}",
+         inputs {} and {}, outputs {}, {}, {}, {}, {}; service {service}",
         env.domain_id,
         env.rmw,
         sm,
@@ -582,6 +593,7 @@ pub async fn run(
         topics.wrench,
         topics.stiffness,
         topics.diagnostics,
+        topics.events,
     );
     eprintln!("{READY_LINE}");
 

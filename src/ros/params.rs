@@ -349,6 +349,11 @@ fn constraints(name: &str) -> &'static str {
         "piezo_zero" | "pressure_offset" => "finite",
         "pressure_tolerance" => ">= 0",
         "record" => "a file path the node can create, or empty (no recording)",
+        "event_contact_threshold" | "event_bond_threshold" | "event_clamp_threshold" => {
+            "> 0 (units of the baseline noise)"
+        }
+        "event_baseline_duration" | "event_separation" | "event_rupture_time" => "> 0 s, <= 3600 s",
+        "event_min_contact" | "event_min_bond" | "event_clamp_min_duration" => ">= 0 s, <= 3600 s",
         _ => "",
     }
 }

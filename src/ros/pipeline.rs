@@ -4,9 +4,10 @@
 //! parameters reproduces what the node published.
 
 use crate::model::{ModelError, ModelScene, SolveOptions, Solver};
+use crate::ros::events::Events;
 use crate::ros::msgs::{
-    DiagnosticStatus, FluidPressure, ForceEstimate, Header, JointState, KeyValue, Stiffness,
-    Vector3, Wrench, WrenchStamped,
+    ContactEvent, DiagnosticStatus, FluidPressure, ForceEstimate, Header, JointState, KeyValue,
+    Stiffness, Vector3, Wrench, WrenchStamped,
 };
 use crate::scene::Params;
 use crate::tiers::{Estimate, Estimator, Status};
@@ -74,6 +75,8 @@ pub struct Outputs {
     pub estimate: ForceEstimate,
     /// The WrenchStamped mirror, only for valid estimates.
     pub wrench: Option<WrenchStamped>,
+    /// The contact cycle this sample ended, if it ended one.
+    pub event: Option<ContactEvent>,
 }
 
 /// The node's state between messages.
@@ -90,6 +93,8 @@ pub struct Pipeline {
     last_status: Status,
     last_message: String,
     last_pressure_problem: Option<String>,
+    /// The contact-event detector, fed every estimate.
+    events: Events,
 }
 
 impl Pipeline {
@@ -103,6 +108,7 @@ impl Pipeline {
             last_status: Status::Ok,
             last_message: String::new(),
             last_pressure_problem: None,
+            events: Events::new(params.events),
         })
     }
 
@@ -118,6 +124,11 @@ impl Pipeline {
 
     pub fn counters(&self) -> &Counters {
         &self.counters
+    }
+
+    /// The contact-event detector (its summary, its state).
+    pub fn events(&self) -> &Events {
+        &self.events
     }
 
     pub fn pressure_seen(&self) -> bool {
@@ -159,6 +170,7 @@ impl Pipeline {
         if !self.pressure_seen {
             self.latest_pressure = params.pressure;
         }
+        self.events.set_params(params.events);
         self.params = params.clone();
         Ok(rebuild)
     }
@@ -327,9 +339,12 @@ impl Pipeline {
                 torque: Vector3::default(),
             },
         });
+        let estimate = estimate_message(header, &estimate);
+        let event = self.events.push(&estimate);
         Outputs {
-            estimate: estimate_message(header, &estimate),
+            estimate,
             wrench,
+            event,
         }
     }
 
@@ -426,7 +441,10 @@ impl Pipeline {
                 KeyValue::new("tier_fallback", c.fallback),
                 KeyValue::new("past_force_maximum", c.past_force_maximum),
                 KeyValue::new("rejected_pressures", c.rejected_pressures),
-            ],
+            ]
+            .into_iter()
+            .chain(self.events.diagnostic_values())
+            .collect(),
         }
     }
 }

@@ -20,8 +20,8 @@ use crate::record::{
     SCENE_PARAMS_KEY,
 };
 use crate::ros::msgs::{
-    DiagnosticArray, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness, Time,
-    WrenchStamped,
+    ContactEvent, DiagnosticArray, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness,
+    Time, WrenchStamped,
 };
 use crate::scene::Params;
 
@@ -38,6 +38,8 @@ pub struct TopicNames {
     pub wrench: String,
     pub stiffness: String,
     pub diagnostics: String,
+    /// `contact_events`.
+    pub events: String,
 }
 
 /// QoS of the input subscriptions (reliable, volatile, keep last).
@@ -46,6 +48,8 @@ pub const INPUT_DEPTH: u32 = 1000;
 pub const OUTPUT_DEPTH: u32 = 1000;
 /// QoS of `/diagnostics` (reliable, volatile, keep last).
 pub const DIAGNOSTICS_DEPTH: u32 = 10;
+/// QoS of `contact_events` (reliable, volatile, keep last).
+pub const EVENTS_DEPTH: u32 = 100;
 
 /// One open recording of the node.
 pub struct NodeRecording {
@@ -56,6 +60,7 @@ pub struct NodeRecording {
     wrench: ChannelId,
     stiffness: ChannelId,
     diagnostics: ChannelId,
+    events: ChannelId,
     /// Messages that could not be serialised (never expected).
     failed: AtomicU64,
 }
@@ -69,10 +74,11 @@ pub enum Stream {
     Wrench,
     Stiffness,
     Diagnostics,
+    Events,
 }
 
 impl NodeRecording {
-    /// Creates `path` (truncating it), registers the six topics and stores
+    /// Creates `path` (truncating it), registers the seven topics and stores
     /// the scene (`params` as a params YAML, under [`SCENE_NODE_KEY`]).
     pub fn start(path: &Path, topics: &TopicNames, params: &Params) -> Result<Self, RecordError> {
         let mut recorder = Recorder::create(path, RecorderOptions::default())?;
@@ -87,6 +93,7 @@ impl NodeRecording {
             .add_topic::<Stiffness>(&topics.stiffness, OfferedQos::TransientLocal { depth: 1 })?;
         let diagnostics = recorder
             .add_topic::<DiagnosticArray>(&topics.diagnostics, reliable(DIAGNOSTICS_DEPTH))?;
+        let events = recorder.add_topic::<ContactEvent>(&topics.events, reliable(EVENTS_DEPTH))?;
         recorder.metadata(
             SCENE_METADATA,
             BTreeMap::from([(SCENE_PARAMS_KEY.to_string(), params.to_yaml(SCENE_NODE_KEY))]),
@@ -99,6 +106,7 @@ impl NodeRecording {
             wrench,
             stiffness,
             diagnostics,
+            events,
             failed: AtomicU64::new(0),
         })
     }
@@ -123,6 +131,7 @@ impl NodeRecording {
             Stream::Wrench => self.wrench,
             Stream::Stiffness => self.stiffness,
             Stream::Diagnostics => self.diagnostics,
+            Stream::Events => self.events,
         };
         let publish_time = u64::try_from(stamp.to_nanos()).unwrap_or(0);
         if let Err(e) = self

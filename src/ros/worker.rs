@@ -26,8 +26,8 @@ use std::time::{Duration, Instant};
 use tokio::sync::oneshot;
 
 use crate::ros::msgs::{
-    DiagnosticArray, DiagnosticStatus, FluidPressure, ForceEstimate, Header, JointState, KeyValue,
-    Stiffness, Time, WrenchStamped,
+    ContactEvent, DiagnosticArray, DiagnosticStatus, FluidPressure, ForceEstimate, Header,
+    JointState, KeyValue, Stiffness, Time, WrenchStamped,
 };
 use crate::ros::pipeline::{CalibrationJob, Pipeline, PressureChange};
 use crate::ros::recording::{now_ns, RecordingSlot, Stream};
@@ -39,6 +39,10 @@ pub trait SampleOutlets: Send + 'static {
     fn estimate(&self, msg: ForceEstimate) -> Result<(), String>;
     fn wrench(&self, msg: WrenchStamped) -> Result<(), String>;
     fn diagnostics(&self, msg: DiagnosticArray) -> Result<(), String>;
+    /// A contact event (`contact_events`); outlets without it drop it.
+    fn event(&self, _msg: ContactEvent) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// Where stiffness reports go.
@@ -591,6 +595,7 @@ impl<S: SampleOutlets> State<S> {
                         ),
                     ),
                     wrench: None,
+                    event: None,
                 }
             }
         };
@@ -618,6 +623,14 @@ impl<S: SampleOutlets> State<S> {
         });
         if let Some(w) = out.wrench {
             self.emit(&recording, Stream::Wrench, stamp, w, |o, m| o.wrench(m));
+        }
+        if let Some(ev) = out.event {
+            tracing::info!(
+                "contact cycle {}: {}",
+                ev.cycle,
+                crate::ros::events::describe(&ev)
+            );
+            self.emit(&recording, Stream::Events, stamp, ev, |o, m| o.event(m));
         }
         let latency = now_ns().saturating_sub(received_ns);
         self.latency_sum += latency;
