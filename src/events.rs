@@ -1141,8 +1141,8 @@ fn fit_ramp_or_clamp(pts: &[Pt], level: f64, noise: f64, params: &EventParams) -
     let t_end = xs[n - 1];
     // Plateau b..n: at least clamp_min_duration and 3 samples; ramp 0..b: at least 3.
     let mut best: Option<(usize, f64)> = None;
-    for b in 3..=n - 3 {
-        if t_end - xs[b] < params.clamp_min_duration * (1.0 - 1e-9) {
+    for (b, &xb) in xs.iter().enumerate().take(n - 2).skip(3) {
+        if t_end - xb < params.clamp_min_duration * (1.0 - 1e-9) {
             break;
         }
         let sse2 = pre.sse_line(0, b) + pre.sse_const(b, n);

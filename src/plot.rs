@@ -263,3 +263,197 @@ pub fn draw_loglog(
     }
     Ok(())
 }
+
+/// A horizontal stroke from x0 to x1 at y (a contact, a clamp plateau).
+pub struct Span {
+    pub x0: f64,
+    pub x1: f64,
+    pub y: f64,
+}
+
+/// Labelled marks on a trace: spans and points of one colour.
+pub struct Marks {
+    pub label: String,
+    pub color: RGBColor,
+    pub spans: Vec<Span>,
+    pub points: Vec<(f64, f64)>,
+    /// Filled circles, or crosses.
+    pub filled: bool,
+}
+
+/// A trace (time, value) with marks on it, above a histogram of `values`
+/// (`bins` equal bins over their range), into `path` (.svg or .png).
+#[allow(clippy::too_many_arguments)]
+pub fn draw_trace_and_histogram(
+    path: &Path,
+    title: &str,
+    trace: &Series,
+    marks: &[Marks],
+    (x_label, y_label): (&str, &str),
+    values: &[f64],
+    bins: usize,
+    (hist_x_label, hist_y_label): (&str, &str),
+) -> Result<()> {
+    register_font()?;
+    let size = (1100, 820);
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    macro_rules! render {
+        ($root:expr) => {{
+            let root = $root.into_drawing_area();
+            let err = |e| anyhow!("drawing the plot: {e:?}");
+            root.fill(&WHITE).map_err(err)?;
+            let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+            let (top, bottom) = root.split_vertically(520);
+            // The trace.
+            let (mut x0, mut x1, mut y0, mut y1) = (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            );
+            for &(x, y) in &trace.points {
+                if x.is_finite() && y.is_finite() {
+                    x0 = x0.min(x);
+                    x1 = x1.max(x);
+                    y0 = y0.min(y);
+                    y1 = y1.max(y);
+                }
+            }
+            if !(x0 < x1) {
+                x1 = x0 + 1.0;
+            }
+            if !(y0 < y1) {
+                y1 = y0 + 1.0;
+            }
+            let pad = 0.08 * (y1 - y0);
+            let mut chart = ChartBuilder::on(&top)
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(y_label)
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(err)?;
+            let color = trace.color;
+            chart
+                .draw_series(LineSeries::new(
+                    trace
+                        .points
+                        .iter()
+                        .copied()
+                        .filter(|(x, y)| x.is_finite() && y.is_finite()),
+                    ShapeStyle::from(&color).stroke_width(1),
+                ))
+                .map_err(err)?
+                .label(trace.label.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+            for m in marks {
+                let color = m.color;
+                let style = ShapeStyle::from(&color).stroke_width(4);
+                let spans: Vec<Vec<(f64, f64)>> = m
+                    .spans
+                    .iter()
+                    .filter(|s| s.x0.is_finite() && s.x1.is_finite() && s.y.is_finite())
+                    .map(|s| vec![(s.x0, s.y), (s.x1, s.y)])
+                    .collect();
+                let filled = m.filled;
+                let points: Vec<(f64, f64)> = m
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|(x, y)| x.is_finite() && y.is_finite())
+                    .collect();
+                let anno = if !spans.is_empty() {
+                    chart
+                        .draw_series(spans.into_iter().map(move |p| PathElement::new(p, style)))
+                        .map_err(err)?
+                } else {
+                    chart
+                        .draw_series(points.iter().map(move |&(x, y)| {
+                            if filled {
+                                Circle::new((x, y), 5, ShapeStyle::from(&color).filled()).into_dyn()
+                            } else {
+                                Cross::new((x, y), 5, ShapeStyle::from(&color).stroke_width(2))
+                                    .into_dyn()
+                            }
+                        }))
+                        .map_err(err)?
+                };
+                anno.label(m.label.as_str()).legend(move |(x, y)| {
+                    PathElement::new(
+                        vec![(x, y), (x + 20, y)],
+                        ShapeStyle::from(&color).stroke_width(4),
+                    )
+                });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(err)?;
+            // The histogram.
+            let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+            let (h0, h1) = finite
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                    (a.min(v), b.max(v))
+                });
+            let (h0, h1) = if finite.is_empty() {
+                (0.0, 1.0)
+            } else if h0 < h1 {
+                let w = h1 - h0;
+                (h0 - 0.05 * w, h1 + 0.05 * w)
+            } else {
+                (h0 - 1.0, h1 + 1.0)
+            };
+            let bins = bins.max(1);
+            let width = (h1 - h0) / bins as f64;
+            let mut counts = vec![0u32; bins];
+            for v in &finite {
+                let i = (((v - h0) / width) as usize).min(bins - 1);
+                counts[i] += 1;
+            }
+            let top_count = counts.iter().copied().max().unwrap_or(0).max(1);
+            let mut hist = ChartBuilder::on(&bottom)
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(h0..h1, 0.0..(top_count as f64 * 1.15))
+                .map_err(err)?;
+            hist.configure_mesh()
+                .x_desc(hist_x_label)
+                .y_desc(hist_y_label)
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(err)?;
+            let bar = RGBColor(200, 30, 30);
+            hist.draw_series(counts.iter().enumerate().map(|(i, &c)| {
+                let a = h0 + i as f64 * width;
+                Rectangle::new(
+                    [(a + 0.05 * width, 0.0), (a + 0.95 * width, c as f64)],
+                    ShapeStyle::from(&bar).filled(),
+                )
+            }))
+            .map_err(err)?;
+            root.present()
+                .with_context(|| format!("writing {}", path.display()))?;
+        }};
+    }
+    match ext.as_deref() {
+        Some("svg") => render!(SVGBackend::new(path, size)),
+        Some("png") => render!(BitMapBackend::new(path, size)),
+        _ => bail!("plot file {} must end in .svg or .png", path.display()),
+    }
+    Ok(())
+}

@@ -713,9 +713,10 @@ fn draw_curve(
 struct AnalyzeArgs {
     /// The recording: the node's --record file, or a `ros2 bag record` MCAP with the input topics
     input: PathBuf,
-    /// Tier to re-analyse with
-    #[arg(long, default_value = "exact")]
-    tier: String,
+    /// Tier to re-analyse with [default: exact]; with --events, giving it
+    /// re-analyses (else the recorded estimates are used)
+    #[arg(long, value_name = "linear|table|exact|auto")]
+    tier: Option<String>,
     /// Scene to use instead of the one stored in the bag
     #[arg(long, value_name = "FILE")]
     params: Option<PathBuf>,
@@ -727,12 +728,21 @@ struct AnalyzeArgs {
         conflicts_with = "csv"
     )]
     output: Option<PathBuf>,
-    /// Write the re-analysed samples as CSV
+    /// Write the re-analysed samples (with --events: the events) as CSV
     #[arg(long, value_name = "OUT.csv")]
     csv: Option<PathBuf>,
-    /// Draw force against time and against deflection into FILE.svg or FILE.png
+    /// Draw force against time and against deflection (with --events: the
+    /// force trace with the events marked, and the rupture-force histogram)
+    /// into FILE.svg or FILE.png
     #[arg(long, value_name = "FILE")]
     plot: Option<PathBuf>,
+    /// Contact events (cycles, bonds, ruptures, loading rates, clamps and
+    /// lifetimes): from the recorded force/estimate messages, so they are
+    /// the node's live ones exactly, or from a re-analysis when --tier is
+    /// given or the bag has no estimates. --csv, --json and --plot then
+    /// give the events
+    #[arg(long)]
+    events: bool,
     /// Topic (suffix) of the piezo JointState
     #[arg(long, default_value = "piezo/position")]
     piezo_topic: String,
@@ -753,14 +763,18 @@ fn analyze(a: AnalyzeArgs) -> Result<()> {
 
     let bag = Bag::read(&a.input)?;
     let mut params = analyze::scene_params(&bag, a.params.as_deref())?;
+    let tier = a.tier.clone().unwrap_or_else(|| "exact".to_string());
     params
-        .set("tier", bfp_force::scene::ParamValue::String(a.tier.clone()))
+        .set("tier", bfp_force::scene::ParamValue::String(tier.clone()))
         .context("--tier")?;
     let topics = Topics {
-        piezo: a.piezo_topic,
-        pressure: a.pressure_topic,
+        piezo: a.piezo_topic.clone(),
+        pressure: a.pressure_topic.clone(),
         ..Topics::default()
     };
+    if a.events {
+        return analyze_events(&a, &bag, &params, &topics);
+    }
     let bar = indicatif::ProgressBar::new(0);
     if a.json || !std::io::stderr().is_terminal() {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -805,10 +819,307 @@ fn analyze(a: AnalyzeArgs) -> Result<()> {
         );
         println!(
             "time                {:>12.3} s ({:.2} s per million samples, tier {})",
-            summary.seconds, summary.seconds_per_million_samples, a.tier
+            summary.seconds, summary.seconds_per_million_samples, tier
         );
     }
     Ok(())
+}
+
+/// `bfp analyze --events`: the events, their summary, the comparison with
+/// the live ones recorded; CSV, JSON (an array of events) and a figure.
+#[cfg(feature = "ros")]
+fn analyze_events(
+    a: &AnalyzeArgs,
+    bag: &bfp_force::record::Bag,
+    params: &Params,
+    topics: &bfp_force::record::analyze::Topics,
+) -> Result<()> {
+    use bfp_force::record::{analyze, events};
+
+    let recorded_source = a.tier.is_none() && events::recorded_estimate_count(bag, topics) > 0;
+    let mut samples = Vec::new();
+    let report = if recorded_source && a.output.is_none() {
+        events::from_recorded_estimates(bag, params, topics)?
+    } else {
+        let (s, summary) = analyze::analyze(bag, params, topics, |_, _| {})?;
+        samples = s;
+        if let Some(path) = &a.output {
+            analyze::write_bag(path, bag, params, topics, &samples)?;
+        }
+        if recorded_source {
+            events::from_recorded_estimates(bag, params, topics)?
+        } else {
+            events::from_reanalysis(bag, &samples, summary.events, topics)?
+        }
+    };
+    if let Some(path) = &a.csv {
+        events::write_csv(path, &report.events)?;
+    }
+    if let Some(path) = &a.plot {
+        let trace: Vec<(f64, f64)> = if report.source == events::Source::Recorded {
+            recorded_trace(bag, topics)?
+        } else {
+            samples
+                .iter()
+                .filter(|s| s.estimate.valid)
+                .map(|s| (s.stamp, s.estimate.force))
+                .collect()
+        };
+        draw_events(path, &trace, &report)?;
+        eprintln!("bfp: wrote {}", path.display());
+    }
+    let s = &report.summary;
+    let (lo, hi) = s.adhesion_frequency_interval();
+    let matching = report.matching_recorded();
+    let source = match report.source {
+        events::Source::Recorded => "the recorded estimates".to_string(),
+        events::Source::Reanalysed => {
+            format!(
+                "a re-analysis, tier {}",
+                a.tier.as_deref().unwrap_or("exact")
+            )
+        }
+    };
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&events::records(&report.events))?
+        );
+        eprintln!(
+            "bfp analyze: {} events from {source}; {} of {} recorded live events identical",
+            report.events.len(),
+            matching,
+            report.recorded.len()
+        );
+        return Ok(());
+    }
+    let t0 = report
+        .events
+        .first()
+        .map(|e| e.contact_start.to_secs_f64())
+        .unwrap_or(0.0);
+    println!(
+        "{:>5} {:>10} {:>9} {:>10} {:>5} {:>10} {:>11} {:>9} {:>9}",
+        "cycle",
+        "start s",
+        "contact s",
+        "comp pN",
+        "bond",
+        "rupt pN",
+        "rate pN/s",
+        "clamp pN",
+        "life s"
+    );
+    let cell = |v: f64, scale: f64, prec: usize| {
+        if v.is_finite() {
+            format!("{:.*}", prec, v * scale)
+        } else {
+            "-".to_string()
+        }
+    };
+    for e in &report.events {
+        println!(
+            "{:>5} {:>10.3} {:>9.3} {:>10} {:>5} {:>10} {:>11} {:>9} {:>9}",
+            e.cycle,
+            e.contact_start.to_secs_f64() - t0,
+            e.contact_duration,
+            cell(e.compressive_force, 1e12, 2),
+            if e.bond { "yes" } else { "no" },
+            cell(e.rupture_force, 1e12, 2),
+            cell(e.loading_rate, 1e12, 1),
+            cell(e.clamp_force, 1e12, 2),
+            cell(e.lifetime, 1.0, 3),
+        );
+    }
+    println!("cycles              {:>12}", s.cycles);
+    println!("bonds               {:>12}", s.bonds);
+    println!(
+        "adhesion frequency  {:>12.4} (95 % Wilson interval {:.4} .. {:.4})",
+        s.adhesion_frequency(),
+        lo,
+        hi
+    );
+    println!(
+        "bonds per contact   {:>12.4} (-ln(1 - P_a))",
+        s.bonds_per_contact()
+    );
+    println!(
+        "median rupture      {:>12.3} pN ({} ruptures, {} clamps)",
+        s.median_rupture_force() * 1e12,
+        s.ruptures,
+        s.clamps
+    );
+    println!(
+        "mean contact        {:>12.4} s, area {:.4} um^2 (pi Rc^2)",
+        s.mean_contact_duration(),
+        s.mean_contact_area() * 1e12
+    );
+    println!("discarded cycles    {:>12}", s.discarded);
+    println!("events from         {source}");
+    println!(
+        "recorded live       {:>12} ({} identical)",
+        report.recorded.len(),
+        matching
+    );
+    Ok(())
+}
+
+/// (stamp s, force N) of the valid recorded estimates.
+#[cfg(feature = "ros")]
+fn recorded_trace(
+    bag: &bfp_force::record::Bag,
+    topics: &bfp_force::record::analyze::Topics,
+) -> Result<Vec<(f64, f64)>> {
+    use bfp_force::ros::msgs::{from_cdr, ForceEstimate};
+    let suffix = format!("/{}", topics.estimate.trim_start_matches('/'));
+    let mut out = Vec::new();
+    for m in &bag.messages {
+        if m.topic == topics.estimate || m.topic.ends_with(&suffix) {
+            let e: ForceEstimate = from_cdr(&m.data)
+                .map_err(|e| anyhow::anyhow!("a force/estimate message does not decode: {e}"))?;
+            if e.valid {
+                out.push((e.header.stamp.to_secs_f64(), e.force));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The force trace with the contacts, ruptures and clamps marked, above the
+/// rupture-force histogram. The trace is drawn as the minimum and maximum
+/// of each of 3000 time columns (every excursion stays visible).
+#[cfg(feature = "ros")]
+fn draw_events(
+    path: &std::path::Path,
+    trace: &[(f64, f64)],
+    report: &bfp_force::record::events::EventsReport,
+) -> Result<()> {
+    use plotters::style::RGBColor;
+    let t0 = trace.first().map(|p| p.0).unwrap_or(0.0);
+    let t1 = trace.last().map(|p| p.0).unwrap_or(1.0);
+    let columns = 3000usize;
+    let width = ((t1 - t0) / columns as f64).max(1e-9);
+    let mut points: Vec<(f64, f64)> = Vec::with_capacity(2 * columns);
+    // (column, its lowest point, its highest point)
+    type Column = (usize, (f64, f64), (f64, f64));
+    let mut column: Option<Column> = None;
+    let flush = |c: Column, points: &mut Vec<(f64, f64)>| {
+        let (_, lo, hi) = c;
+        if lo.0 <= hi.0 {
+            points.push(lo);
+            points.push(hi);
+        } else {
+            points.push(hi);
+            points.push(lo);
+        }
+    };
+    for &(t, f) in trace {
+        let x = t - t0;
+        let y = f * 1e12;
+        let k = (x / width) as usize;
+        column = match column {
+            Some((ck, lo, hi)) if ck == k => Some((
+                ck,
+                if y < lo.1 { (x, y) } else { lo },
+                if y > hi.1 { (x, y) } else { hi },
+            )),
+            other => {
+                if let Some(c) = other {
+                    flush(c, &mut points);
+                }
+                Some((k, (x, y), (x, y)))
+            }
+        };
+    }
+    if let Some(c) = column {
+        flush(c, &mut points);
+    }
+    let rel = |t: bfp_force::ros::msgs::Time| t.to_secs_f64() - t0;
+    let ev = &report.events;
+    let marks = vec![
+        plot::Marks {
+            label: "contact (impingement force)".into(),
+            color: RGBColor(30, 90, 200),
+            spans: ev
+                .iter()
+                .map(|e| plot::Span {
+                    x0: rel(e.contact_start),
+                    x1: rel(e.contact_end),
+                    y: e.compressive_force * 1e12,
+                })
+                .collect(),
+            points: vec![],
+            filled: true,
+        },
+        plot::Marks {
+            label: "clamp (force, lifetime)".into(),
+            color: RGBColor(0, 150, 70),
+            spans: ev
+                .iter()
+                .filter(|e| e.clamp_force.is_finite())
+                .map(|e| plot::Span {
+                    x0: rel(e.rupture_stamp) - e.lifetime,
+                    x1: rel(e.rupture_stamp),
+                    y: e.clamp_force * 1e12,
+                })
+                .collect(),
+            points: vec![],
+            filled: true,
+        },
+        plot::Marks {
+            label: "rupture".into(),
+            color: RGBColor(200, 30, 30),
+            spans: vec![],
+            points: ev
+                .iter()
+                .filter(|e| e.rupture_force.is_finite())
+                .map(|e| (rel(e.rupture_stamp), e.rupture_force * 1e12))
+                .collect(),
+            filled: true,
+        },
+        plot::Marks {
+            label: "no bond".into(),
+            color: RGBColor(120, 120, 120),
+            spans: vec![],
+            points: ev
+                .iter()
+                .filter(|e| !e.bond)
+                .map(|e| (rel(e.contact_end), 0.0))
+                .collect(),
+            filled: false,
+        },
+    ];
+    let s = &report.summary;
+    let (lo, hi) = s.adhesion_frequency_interval();
+    let title = format!(
+        "contact events: {} cycles, adhesion frequency {:.2} (95 % Wilson {:.2}..{:.2}), median rupture {:.1} pN",
+        s.cycles,
+        s.adhesion_frequency(),
+        lo,
+        hi,
+        s.median_rupture_force() * 1e12
+    );
+    let ruptures: Vec<f64> = ev
+        .iter()
+        .filter(|e| e.rupture_force.is_finite())
+        .map(|e| e.rupture_force * 1e12)
+        .collect();
+    let bins = ((ruptures.len() as f64).sqrt().ceil() as usize).clamp(5, 30);
+    plot::draw_trace_and_histogram(
+        path,
+        &title,
+        &Series {
+            label: "force".into(),
+            color: RGBColor(0, 0, 0),
+            dashed: false,
+            points,
+        },
+        &marks,
+        ("time [s]", "force [pN]"),
+        &ruptures,
+        bins,
+        ("rupture force [pN]", "cycles"),
+    )
 }
 
 #[cfg(feature = "ros")]

@@ -13,9 +13,10 @@ use crate::record::{
     SCENE_PARAMS_KEY,
 };
 use crate::ros::msgs::{
-    from_cdr, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness, WrenchStamped,
+    from_cdr, ContactEvent, FluidPressure, ForceEstimate, JointState, RosMessage, Stiffness,
+    WrenchStamped,
 };
-use crate::ros::pipeline::{Pipeline, PressureUpdate};
+use crate::ros::pipeline::{Outputs, Pipeline, PressureUpdate};
 use crate::scene::{Params, Reader};
 
 /// Why an analysis could not run.
@@ -37,6 +38,8 @@ pub struct Topics {
     pub piezo: String,
     pub pressure: String,
     pub estimate: String,
+    /// The node's `contact_events`.
+    pub events: String,
 }
 
 impl Default for Topics {
@@ -45,6 +48,7 @@ impl Default for Topics {
             piezo: "piezo/position".into(),
             pressure: "pipette/pressure".into(),
             estimate: "force/estimate".into(),
+            events: "contact_events".into(),
         }
     }
 }
@@ -57,6 +61,8 @@ pub struct Sample {
     pub estimate: ForceEstimate,
     /// What the node published live for the same input, if recorded.
     pub live_force: Option<f64>,
+    /// The contact cycle this sample ended (the pipeline's detector).
+    pub event: Option<ContactEvent>,
 }
 
 /// What an analysis found.
@@ -72,6 +78,8 @@ pub struct Summary {
     pub rms_force_difference: f64,
     pub seconds: f64,
     pub seconds_per_million_samples: f64,
+    /// The contact events of the re-analysed stream, summed up.
+    pub events: crate::events::Summary,
 }
 
 fn topic_matches(topic: &str, suffix: &str) -> bool {
@@ -161,8 +169,9 @@ pub fn analyze(
             continue;
         }
         let j: JointState = decode(m)?;
-        let out = pipeline.on_piezo(&j);
-        let e = out.estimate;
+        let Outputs {
+            estimate: e, event, ..
+        } = pipeline.on_piezo(&j);
         summary.samples += 1;
         if e.valid {
             summary.valid += 1;
@@ -185,10 +194,12 @@ pub fn analyze(
             stamp: j.header.stamp.to_secs_f64(),
             estimate: e,
             live_force,
+            event,
         });
         progress(summary.samples, piezo_count);
     }
     let elapsed = started.elapsed();
+    summary.events = pipeline.events().summary().clone();
     summary.rms_force_difference = if summary.compared > 0 {
         (sum_sq / summary.compared as f64).sqrt()
     } else {

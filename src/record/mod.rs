@@ -18,6 +18,7 @@
 
 pub mod analyze;
 pub mod bench;
+pub mod events;
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;

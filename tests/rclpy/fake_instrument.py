@@ -14,6 +14,25 @@ It can also misbehave the way real rigs do (--garbage): NaN or infinite
 positions, a JointState without the configured joint, empty arrays, names
 without positions, negative, zero or NaN pressures.
 
+BFP cycle mode (--wave bfp): cycles of touch, hold and retract of a
+biomembrane force probe, with known truth. The schedule is drawn in force
+(baseline 0; approach to a compressive force, hold for the contact time;
+retract at a loading rate through 0; with probability --bond-probability a
+bond then loads at that rate until it ruptures, or up to a clamp force,
+held until it ruptures), then turned into the bead deflection the node's
+own model maps to that force: `bfp curve --params FILE --from F1 --to F2
+--json` is run once (the scene the node reads, at the first pressure step)
+and interpolated, and the position is piezo_zero + piezo_sign x that
+deflection (the scene's values), plus Gaussian tracking noise
+(--tracking-noise, m). Rupture forces follow the Bell model of a slip
+bond, k(f) = k0 exp(f / f_b) (--bell k0,f_b): loaded at rate r from f = 0
+the bond breaks at f = f_b ln(1 - (r / (k0 f_b)) ln U); held at a clamp
+force F it lives an exponential time of mean 1 / k(F). --rupture-force
+MEAN,SD draws ramp ruptures from a normal distribution instead. Forces
+below --min-rupture-force and lifetimes outside --lifetime-range are drawn
+again (a bond the tests must see). --truth FILE writes the truth of every
+cycle as JSON (see bfp_truth_record()).
+
 As a demo, next to a running node:
 
   cargo run --release --bin bfp_force_node &
@@ -63,7 +82,7 @@ PRESSURE_GARBAGE = (
     "inf-pressure",       # fluid_pressure = +inf
 )
 GARBAGE = PIEZO_GARBAGE + PRESSURE_GARBAGE
-WAVES = ("ramp", "triangle", "sine", "steps", "constant")
+WAVES = ("ramp", "triangle", "sine", "steps", "constant", "bfp")
 
 
 def reliable_qos(depth: int = 1000):
@@ -149,6 +168,211 @@ def waveform(kind: str, rate: float, duration: float, amplitude: float = 1e-7,
             raise ValueError(f"unknown waveform {kind!r} (one of {', '.join(WAVES)})")
         out.append(x)
     return out
+
+
+# ------------------------------------------------------------------ BFP cycles
+@dataclass
+class BfpSettings:
+    """A BFP run's design (SI units: N, N/s, s)."""
+
+    cycles: int = 36
+    rate: float = 1000.0                    # samples per second (stamps)
+    bond_probability: float = 0.6
+    loading_rates: Sequence[float] = (100e-12, 300e-12, 1000e-12)   # cycled
+    clamp_forces: Sequence[float] = (0.0,)  # cycled with the rates; 0 = a ramp to rupture
+    compressive_force: float = 20e-12       # impingement, held flat
+    contact_times: Sequence[float] = (0.2,)  # cycled
+    approach_rate: float = 2000e-12         # N/s into compression
+    baseline_time: float = 0.3              # s of f = 0 before each cycle (and at the end)
+    lead_time: float = 0.5                  # s of f = 0 at the start (the node's baseline)
+    bell: Tuple[float, float] = (0.5, 5e-12)  # k0 (1/s), f_b (N)
+    rupture_force: Optional[Tuple[float, float]] = None  # (mean, sd) instead of Bell
+    min_rupture_force: float = 0.0
+    lifetime_range: Tuple[float, float] = (0.0, math.inf)
+    seed: int = 1
+
+
+@dataclass
+class BfpCycle:
+    """The truth of one cycle (stamps in s since the epoch, forces in N,
+    NaN where not applicable). contact_start/end: when the scheduled force
+    leaves 0 and comes back to it (continuous time); rupture_stamp and
+    rupture_force: the last loaded sample and its scheduled force; lifetime:
+    from reaching the clamp force to that sample."""
+
+    cycle: int
+    bond: bool
+    kind: str                 # "none", "ramp" or "clamp" (a clamp cycle can rupture in its ramp: "ramp")
+    loading_rate: float
+    contact_start: float
+    contact_end: float
+    compressive_force: float
+    rupture_stamp: float = math.nan
+    rupture_stamp_ns: Optional[int] = None
+    rupture_force: float = math.nan
+    clamp_force: float = math.nan
+    lifetime: float = math.nan
+    planned_clamp: float = math.nan
+
+
+def bfp_truth_record(c: BfpCycle) -> dict:
+    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in c.__dict__.items()}
+
+
+def _bell_force(rng, rate: float, k0: float, fb: float) -> float:
+    """Rupture force of a Bell slip bond loaded at `rate` from 0."""
+    u = 1.0 - rng.random()  # (0, 1]
+    return fb * math.log(1.0 - (rate / (k0 * fb)) * math.log(u))
+
+
+def bfp_schedule(cfg: BfpSettings, start_s: float = 1.7e9) -> Tuple[List[float], List[BfpCycle], List[int]]:
+    """Forces (N) of every sample, the truth of every cycle, and the sample
+    stamps (ns, exactly start + i / rate). Every phase boundary falls half a
+    sample between two stamps, so no sample sits on a corner."""
+    import random
+
+    rng = random.Random(cfg.seed)
+    dt = 1.0 / cfg.rate
+    t0_ns = int(round(start_s * 1e9))
+    period_ns = int(round(1e9 / cfg.rate))
+    # Pieces of the schedule: (t_begin, t_end, f(t)) in s from the first sample.
+    pieces: List[Tuple[float, float, Callable[[float], float]]] = []
+    truths: List[BfpCycle] = []
+    t = cfg.lead_time - 0.5 * dt
+    k0, fb = cfg.bell
+    for i in range(cfg.cycles):
+        rate = cfg.loading_rates[i % len(cfg.loading_rates)]
+        clamp = cfg.clamp_forces[i % len(cfg.clamp_forces)]
+        contact_time = cfg.contact_times[i % len(cfg.contact_times)]
+        bond = rng.random() < cfg.bond_probability
+        fi = cfg.compressive_force
+        ta = t                                   # touch
+        tp = ta + fi / cfg.approach_rate          # plateau reached
+        tr = tp + contact_time                    # retraction starts
+        tz = tr + fi / rate                       # back at 0
+        pieces.append((ta, tp, lambda x, ta=ta: -cfg.approach_rate * (x - ta)))
+        pieces.append((tp, tr, lambda x: -fi))
+        pieces.append((tr, tz, lambda x, tr=tr, r=rate: -fi + r * (x - tr)))
+        c = BfpCycle(cycle=i + 1, bond=bond, kind="none", loading_rate=rate,
+                     contact_start=start_s + ta, contact_end=start_s + tz, compressive_force=-fi,
+                     planned_clamp=clamp if clamp > 0 else math.nan)
+        end = tz
+        c._tz = tz
+        if bond:
+            while True:
+                if cfg.rupture_force is not None:
+                    fr = rng.gauss(*cfg.rupture_force)
+                else:
+                    fr = _bell_force(rng, rate, k0, fb)
+                if fr >= cfg.min_rupture_force:
+                    break
+            if clamp > 0 and fr >= clamp:
+                tc = tz + clamp / rate
+                while True:
+                    tau = rng.expovariate(k0 * math.exp(clamp / fb))
+                    if cfg.lifetime_range[0] <= tau <= cfg.lifetime_range[1]:
+                        break
+                pieces.append((tz, tc, lambda x, tz=tz, r=rate: r * (x - tz)))
+                pieces.append((tc, tc + tau, lambda x, f=clamp: f))
+                c.kind, c.clamp_force = "clamp", clamp
+                end = tc + tau
+                c._clamp_reached = tc
+            else:
+                tb = tz + fr / rate
+                pieces.append((tz, tb, lambda x, tz=tz, r=rate: r * (x - tz)))
+                c.kind = "ramp"
+                end = tb
+        truths.append(c)
+        # The next cycle's touch, on the half-sample grid.
+        t = math.floor((end + cfg.baseline_time) / dt) * dt + 0.5 * dt
+    total = t + cfg.baseline_time
+    n = int(math.ceil(total / dt))
+    forces = [0.0] * n
+    for (a, b, f) in pieces:
+        i0 = max(0, int(math.ceil(a / dt)))
+        i1 = min(n, int(math.ceil(b / dt)))
+        for i in range(i0, i1):
+            forces[i] = f(i * dt)
+    # The truth of the bonds: the last loaded sample before each rupture.
+    for c in truths:
+        if not c.bond:
+            c.__dict__.pop("_tz")
+            continue
+        # The bond's pieces run on from the zero crossing to the rupture.
+        last = _bond_end(pieces, c.__dict__.pop("_tz"))
+        i_last = int(math.ceil(last / dt)) - 1
+        c.rupture_stamp_ns = t0_ns + i_last * period_ns
+        c.rupture_stamp = c.rupture_stamp_ns / 1e9
+        c.rupture_force = forces[i_last]
+        if c.kind == "clamp":
+            c.lifetime = i_last * dt - c.__dict__.pop("_clamp_reached")
+    stamps = [t0_ns + i * period_ns for i in range(n)]
+    return forces, truths, stamps
+
+
+def _bond_end(pieces, tz: float) -> float:
+    """End (s) of the contiguous tensile pieces that start at tz."""
+    end = tz
+    for (a, b, _f) in pieces:
+        if abs(a - end) < 1e-12:
+            end = b
+    return end
+
+
+class ForceToPosition:
+    """Scheduled force -> piezo/position of the node's scene: `bfp curve
+    --json` at `pressure` from f_lo to f_hi (N), linearly interpolated in
+    force (the points 0.2 pN apart or closer: the interpolation error is
+    below 1e-5 pN), then piezo_zero + piezo_sign x displacement."""
+
+    def __init__(self, bfp: str, params: str, f_lo: float, f_hi: float, pressure: Optional[float] = None,
+                 points: Optional[int] = None):
+        import subprocess
+        import yaml
+
+        doc = yaml.safe_load(open(params))
+        (entry,) = list(doc.values())[:1]
+        rp = entry.get("ros__parameters", {})
+        self.zero = float(rp.get("piezo_zero", 0.0))
+        self.sign = float(rp.get("piezo_sign", 1.0))
+        n = points or max(50, int(math.ceil((f_hi - f_lo) / 0.2e-12)) + 1)
+        cmd = [bfp, "curve", "--params", params, f"--from={f_lo!r}", f"--to={f_hi!r}",
+               "--points", str(n), "--json"]
+        if pressure is not None:
+            cmd.append(f"--pressure={pressure!r}")
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        if r.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)}: {r.stderr.strip() or r.stdout.strip()} "
+                               "(BFP mode needs a scene that pushes and pulls, e.g. a fixed contact)")
+        rows = json.loads(r.stdout)
+        self.forces = [row["force"] for row in rows]
+        self.displacements = [row["displacement"] for row in rows]
+
+    def displacement(self, f: float) -> float:
+        import bisect
+
+        fs, xs = self.forces, self.displacements
+        i = min(max(bisect.bisect_left(fs, f), 1), len(fs) - 1)
+        u = (f - fs[i - 1]) / (fs[i] - fs[i - 1])
+        return xs[i - 1] + u * (xs[i] - xs[i - 1])
+
+    def position(self, f: float) -> float:
+        return self.zero + self.sign * self.displacement(f)
+
+
+def bfp_positions(cfg: BfpSettings, bfp: str, params: str, tracking_noise: float,
+                  pressure: Optional[float] = None, start_s: float = 1.7e9):
+    """(positions, truths, forces, stamps) of a BFP run: the schedule in
+    force, turned into piezo positions by the scene's model, plus Gaussian
+    tracking noise (m; its own generator, seeded with cfg.seed + 1)."""
+    import random
+
+    forces, truths, stamps = bfp_schedule(cfg, start_s)
+    conv = ForceToPosition(bfp, params, min(forces) - 2e-12, max(max(forces), 0.0) + 2e-12, pressure)
+    noise = random.Random(cfg.seed + 1)
+    positions = [conv.position(f) + (noise.gauss(0.0, tracking_noise) if tracking_noise > 0 else 0.0)
+                 for f in forces]
+    return positions, truths, forces, stamps
 
 
 # ------------------------------------------------------------------ the rig
@@ -399,6 +623,26 @@ def parse_args(argv=None):
     p.add_argument("--linger", type=float, default=1.0,
                    help="seconds to keep the publishers up after the last sample (reliable repair)")
     p.add_argument("--log", default=None, help="write a JSON line per published message to this file")
+    b = p.add_argument_group("BFP cycle mode (--wave bfp; SI units; lists are cycled)")
+    b.add_argument("--cycles", type=int, default=36, help="touch-hold-retract cycles")
+    b.add_argument("--bond-probability", type=float, default=0.6, help="chance of a bond per cycle")
+    b.add_argument("--loading-rates", default="1e-10,3e-10,1e-9", help="retraction loading rates (N/s)")
+    b.add_argument("--clamp-forces", default="0", help="clamp forces (N); 0 = a ramp to rupture")
+    b.add_argument("--compressive-force", type=float, default=20e-12, help="impingement force (N, > 0)")
+    b.add_argument("--contact-times", default="0.2", help="hold times in contact (s)")
+    b.add_argument("--approach-rate", type=float, default=2000e-12, help="loading rate into compression (N/s)")
+    b.add_argument("--baseline-time", type=float, default=0.3, help="s at f = 0 between cycles")
+    b.add_argument("--bell", default="0.5,5e-12", help="Bell slip bond k0 (1/s), f_b (N)")
+    b.add_argument("--rupture-force", default=None, help="MEAN,SD (N): normal ramp ruptures instead of Bell")
+    b.add_argument("--min-rupture-force", type=float, default=0.0, help="ruptures below it are drawn again (N)")
+    b.add_argument("--lifetime-range", default="0,inf", help="MIN,MAX clamp lifetimes kept (s)")
+    b.add_argument("--tracking-noise", type=float, default=1e-9, help="Gaussian noise on the position (m)")
+    b.add_argument("--seed", type=int, default=1, help="random seed of the schedule (noise: seed + 1)")
+    b.add_argument("--params", default=None, help="the node's params file (default: launch_config/bfp_pull.yaml)")
+    b.add_argument("--bfp", default=None, help="the bfp binary (default: target/release/bfp of this checkout)")
+    b.add_argument("--speed", type=float, default=1.0,
+                   help="publish this many times faster than --rate (the stamps stay 1 / rate apart)")
+    b.add_argument("--truth", default=None, help="write the truth of every cycle (JSON) to this file")
     p.add_argument("--quiet", action="store_true", help="print only the JSON summary")
     args = p.parse_args(argv)
     args.garbage = [g for g in args.garbage.split(",") if g]
@@ -413,7 +657,48 @@ def parse_args(argv=None):
     except ValueError as e:
         p.error(str(e))
     args.extra_joints = [j for j in args.extra_joints.split(",") if j]
+    try:
+        floats = lambda text: [float(v) for v in text.split(",") if v.strip()]  # noqa: E731
+        args.loading_rates = floats(args.loading_rates)
+        args.clamp_forces = floats(args.clamp_forces)
+        args.contact_times = floats(args.contact_times)
+        args.bell = tuple(floats(args.bell))
+        args.lifetime_range = tuple(floats(args.lifetime_range))
+        args.rupture_force = tuple(floats(args.rupture_force)) if args.rupture_force else None
+    except ValueError as e:
+        p.error(str(e))
+    if args.wave == "bfp":
+        if not args.loading_rates or any(r <= 0 for r in args.loading_rates):
+            p.error("--loading-rates must be > 0")
+        if len(args.bell) != 2 or min(args.bell) <= 0:
+            p.error("--bell takes k0,f_b, both > 0")
+        if len(args.lifetime_range) != 2 or args.rupture_force is not None and len(args.rupture_force) != 2:
+            p.error("--lifetime-range and --rupture-force take two numbers")
+        if not 0.0 <= args.bond_probability <= 1.0:
+            p.error("--bond-probability must be within 0..1")
+        if args.compressive_force <= 0 or args.speed <= 0:
+            p.error("--compressive-force and --speed must be > 0")
     return args
+
+
+def bfp_run(args):
+    """The BFP mode's positions and truth (stamps start at --stamp-start)."""
+    import os
+
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    cfg = BfpSettings(
+        cycles=args.cycles, rate=args.rate, bond_probability=args.bond_probability,
+        loading_rates=args.loading_rates, clamp_forces=args.clamp_forces or (0.0,),
+        compressive_force=args.compressive_force, contact_times=args.contact_times or (0.2,),
+        approach_rate=args.approach_rate, baseline_time=args.baseline_time, bell=args.bell,
+        rupture_force=args.rupture_force, min_rupture_force=args.min_rupture_force,
+        lifetime_range=args.lifetime_range, seed=args.seed)
+    params = args.params or os.path.join(root, "launch_config", "bfp_pull.yaml")
+    bfp = args.bfp or os.path.join(root, "target", "release", "bfp")
+    pressure = args.pressure_steps[0] if args.pressure_steps else None
+    positions, truths, _forces, _stamps = bfp_positions(cfg, bfp, params, args.tracking_noise,
+                                                        pressure=pressure, start_s=args.stamp_start)
+    return positions, truths
 
 
 def main(argv=None) -> int:
@@ -431,6 +716,17 @@ def main(argv=None) -> int:
 
     from rclpy.signals import SignalHandlerOptions
 
+    truths = None
+    if args.wave == "bfp":
+        try:
+            bfp_positions_list, truths = bfp_run(args)
+        except (RuntimeError, OSError) as e:
+            print(f"fake_instrument: {e}", file=sys.stderr)
+            return 2
+        args.stamp = "synthetic"  # the truth is in stamps
+        if args.truth:
+            with open(args.truth, "w") as f:
+                json.dump([bfp_truth_record(c) for c in truths], f, indent=1)
     rclpy.init(domain_id=args.domain, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(args.node_name, namespace=args.namespace)
     clock = SyntheticClock(int(args.stamp_start * 1e9), args.rate) if args.stamp == "synthetic" else wall_clock
@@ -448,9 +744,13 @@ def main(argv=None) -> int:
             say(f"fake_instrument: no {args.wait_subscribers} subscriber(s) within {args.wait_timeout} s")
             rc = 3
 
-    n = args.count if args.count is not None else int(round(args.rate * args.duration))
-    positions = waveform(args.wave, args.rate, n / args.rate, args.amplitude, args.offset,
-                         args.period, args.levels)
+    if truths is not None:
+        positions = bfp_positions_list
+        n = len(positions)
+    else:
+        n = args.count if args.count is not None else int(round(args.rate * args.duration))
+        positions = waveform(args.wave, args.rate, n / args.rate, args.amplitude, args.offset,
+                             args.period, args.levels)
     # Pressure: one message before the first sample, then pressure_rate per s.
     every = max(1, int(round(args.rate / args.pressure_rate))) if args.pressure_steps else 0
     p_garbage = [g for g in args.garbage if g in PRESSURE_GARBAGE]
@@ -470,7 +770,7 @@ def main(argv=None) -> int:
     if rc == 0:
         say(f"fake_instrument: {n} samples of {args.wave} at {args.rate:g} Hz on "
             f"{node.get_namespace().rstrip('/')}/{PIEZO_TOPIC}")
-        inst.stream(positions, args.rate, garbage=j_garbage, garbage_every=args.garbage_every,
+        inst.stream(positions, args.rate * args.speed, garbage=j_garbage, garbage_every=args.garbage_every,
                     pressure_at=pressure_at, stop=lambda: stop["now"])
         deadline = time.monotonic() + args.linger
         while time.monotonic() < deadline and not stop["now"]:
@@ -488,6 +788,9 @@ def main(argv=None) -> int:
     summary = inst.published.summary()
     summary["interrupted"] = stop["now"]
     summary["stream_seconds"] = round(inst.last_stream_seconds, 6)
+    if truths is not None:
+        summary["cycles"] = len(truths)
+        summary["bonds"] = sum(1 for c in truths if c.bond)
     print(json.dumps(summary), flush=True)
     executor.shutdown()
     node.destroy_node()

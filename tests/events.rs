@@ -1,0 +1,265 @@
+//! Contact events offline equal the live ones: a synthetic BFP session (the
+//! model's own deflections for a force schedule, tracking noise, 1 kHz) runs
+//! through the node's pipeline as the node would and is recorded as the
+//! node records it; `bfp analyze --events` on that bag gives the same
+//! events, field for field, from the recorded estimates and from a
+//! re-analysis with the node's tier, and writes the CSV and the figure.
+#![cfg(feature = "ros")]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use bfp_force::model::{SolveOptions, Solver};
+use bfp_force::ros::events::EventRecord;
+use bfp_force::ros::msgs::{ContactEvent, FluidPressure, Header, JointState, Time};
+use bfp_force::ros::pipeline::Pipeline;
+use bfp_force::ros::recording::{NodeRecording, Stream, TopicNames};
+use bfp_force::scene::Params;
+
+const PN: f64 = 1e-12;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bfp-events-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// xorshift64* and Box-Muller: the same noise on every run.
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn gauss(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+/// (bond, loading rate pN/s, rupture pN, clamp (pN, lifetime s))
+type Spec = (bool, f64, f64, Option<(f64, f64)>);
+
+/// Forces of a session at 1 kHz: 0.5 s of baseline, then per cycle an
+/// approach at 2000 pN/s to -20 pN, 0.2 s held, a retraction at the
+/// loading rate through 0 and, with a bond, on to the rupture (or to the
+/// clamp, held for the lifetime); 0.3 s of baseline after each.
+fn schedule(specs: &[Spec]) -> Vec<f64> {
+    let dt = 1e-3;
+    let mut f = vec![0.0; 500];
+    for &(bond, rate, rupture, clamp) in specs {
+        let mut k = 0.0;
+        loop {
+            let x = -2000.0 * (k + 0.5) * dt;
+            if x <= -20.0 {
+                break;
+            }
+            f.push(x * PN);
+            k += 1.0;
+        }
+        f.extend(std::iter::repeat_n(-20.0 * PN, 200));
+        let mut k = 0.0;
+        loop {
+            let x = -20.0 + rate * (k + 0.5) * dt;
+            k += 1.0;
+            if x < 0.0 {
+                f.push(x * PN);
+                continue;
+            }
+            if !bond {
+                break;
+            }
+            if let Some((fc, life)) = clamp {
+                if x >= fc {
+                    f.extend(std::iter::repeat_n(fc * PN, (life / dt) as usize));
+                    break;
+                }
+            }
+            if x > rupture {
+                break;
+            }
+            f.push(x * PN);
+        }
+        f.extend(std::iter::repeat_n(0.0, 300));
+    }
+    f
+}
+
+fn topics() -> TopicNames {
+    TopicNames {
+        piezo: "/piezo/position".into(),
+        pressure: "/pipette/pressure".into(),
+        estimate: "/force/estimate".into(),
+        wrench: "/force/wrench".into(),
+        stiffness: "/stiffness".into(),
+        diagnostics: "/diagnostics".into(),
+        events: "/contact_events".into(),
+    }
+}
+
+/// The session through the pipeline, recorded as the node records it;
+/// the events the pipeline gave.
+fn record_session(path: &Path, params: &Params, specs: &[Spec]) -> Vec<ContactEvent> {
+    let forces = schedule(specs);
+    // Force -> the model's displacement, on a 0.25 pN grid (linear between).
+    let solver = Solver::new(
+        &params.model_scene(),
+        params.pressure,
+        SolveOptions::default(),
+    )
+    .unwrap();
+    let grid: Vec<(f64, f64)> = (-100..=240)
+        .map(|i| {
+            let f = i as f64 * 0.25 * PN;
+            (f, solver.solve_force(f).unwrap().displacement)
+        })
+        .collect();
+    let x_of = |f: f64| {
+        let i = grid.partition_point(|g| g.0 < f).clamp(1, grid.len() - 1);
+        let (a, b) = (grid[i - 1], grid[i]);
+        a.1 + (f - a.0) / (b.0 - a.0) * (b.1 - a.1)
+    };
+    let mut rng = Rng(0x5eed);
+    let rec = NodeRecording::start(path, &topics(), params).unwrap();
+    let mut pipeline = Pipeline::new(params).unwrap();
+    let t0 = 1_700_000_000_000_000_000i64;
+    let mut log = 1_000u64;
+    let mut events = Vec::new();
+    let pressure = FluidPressure {
+        header: Header::new(Time::from_nanos(t0), "pipette"),
+        fluid_pressure: params.pressure,
+        variance: 0.0,
+    };
+    rec.record(Stream::Pressure, log, pressure.header.stamp, &pressure);
+    pipeline.apply_pressure(&pressure);
+    for (i, f) in forces.iter().enumerate() {
+        let stamp = Time::from_nanos(t0 + i as i64 * 1_000_000);
+        let msg = JointState {
+            header: Header::new(stamp, "piezo"),
+            name: vec!["piezo".into()],
+            // 1 nm of tracking noise.
+            position: vec![x_of(*f) + 1e-9 * rng.gauss()],
+            ..Default::default()
+        };
+        log += 1_000_000;
+        rec.record(Stream::Piezo, log, stamp, &msg);
+        let out = pipeline.on_piezo(&msg);
+        rec.record(Stream::Estimate, log + 1, stamp, &out.estimate);
+        if let Some(ev) = out.event {
+            rec.record(Stream::Events, log + 2, stamp, &ev);
+            events.push(ev);
+        }
+    }
+    rec.finish().unwrap();
+    events
+}
+
+fn bfp(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_bfp"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn specs() -> Vec<Spec> {
+    vec![
+        (true, 300.0, 25.0, None),
+        (false, 300.0, 0.0, None),
+        (true, 1000.0, 35.0, None),
+        (true, 300.0, 100.0, Some((10.0, 0.25))),
+        (false, 1000.0, 0.0, None),
+        (true, 100.0, 18.0, None),
+    ]
+}
+
+#[test]
+fn analyze_events_equals_the_live_events_from_the_recording_and_a_reanalysis() {
+    let d = dir("live");
+    let bag = d.join("session.mcap");
+    let params = Params::default();
+    let live = record_session(&bag, &params, &specs());
+    assert_eq!(live.len(), 6, "{live:?}");
+    let bonds: Vec<bool> = live.iter().map(|e| e.bond).collect();
+    assert_eq!(bonds, [true, false, true, true, false, true]);
+    assert!(live[3].clamp_force.is_finite() && (live[3].lifetime / 0.25 - 1.0).abs() < 0.1);
+    // The JSON text itself (serde_json's default parser does not round
+    // every float exactly; its writer does).
+    let records: Vec<EventRecord> = live.iter().map(EventRecord::of).collect();
+    let want = serde_json::to_string_pretty(&records).unwrap();
+    // From the recorded estimates (the default).
+    let b = bag.to_str().unwrap();
+    let (rc, out, err) = bfp(&["analyze", b, "--events", "--json"]);
+    assert_eq!(rc, 0, "{err}");
+    assert_eq!(out.trim_end(), want);
+    assert!(
+        err.contains("6 of 6 recorded live events identical"),
+        "{err}"
+    );
+    // From a re-analysis with the node's tier: the same events.
+    let (rc, out, err) = bfp(&["analyze", b, "--events", "--tier", "auto", "--json"]);
+    assert_eq!(rc, 0, "{err}");
+    assert_eq!(out.trim_end(), want);
+    // CSV, the table, the figure.
+    let csv = d.join("events.csv");
+    let svg = d.join("events.svg");
+    let (rc, out, err) = bfp(&[
+        "analyze",
+        b,
+        "--events",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 7);
+    assert!(lines[0].starts_with("stamp,cycle,contact_start,contact_end"));
+    assert!(
+        out.contains("adhesion frequency") && out.contains("Wilson"),
+        "{out}"
+    );
+    assert!(out.contains("6 identical"), "{out}");
+    assert!(std::fs::metadata(&svg).unwrap().len() > 10_000);
+}
+
+#[test]
+fn detector_parameters_come_from_the_bag_or_params_and_are_checked() {
+    let d = dir("params");
+    let bag = d.join("session.mcap");
+    let params = Params::default();
+    record_session(&bag, &params, &specs()[..2]);
+    let b = bag.to_str().unwrap();
+    // A bond threshold above every excursion: no bonds.
+    let yaml = d.join("strict.yaml");
+    let mut strict = params.clone();
+    strict.events.bond_threshold = 1000.0;
+    std::fs::write(&yaml, strict.to_yaml("bfp_force_node")).unwrap();
+    let (rc, out, err) = bfp(&[
+        "analyze",
+        b,
+        "--events",
+        "--json",
+        "--params",
+        yaml.to_str().unwrap(),
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    let got: Vec<serde_json::Value> = serde_json::from_str(&out).unwrap();
+    assert_eq!(got.len(), 2);
+    assert!(got.iter().all(|e| e["bond"] == false));
+    // Bad values are refused by name.
+    let mut bad = params.to_yaml("bfp_force_node");
+    bad.push_str("    event_separation: 0.0\n");
+    std::fs::write(&yaml, bad).unwrap();
+    let (rc, _, err) = bfp(&["analyze", b, "--events", "--params", yaml.to_str().unwrap()]);
+    assert_eq!(rc, 2);
+    assert!(err.contains("event_separation"), "{err}");
+}
