@@ -18,7 +18,8 @@
 //! keep last 1000, never blocking the worker (a full reliable send window,
 //! i.e. a subscriber that stopped acknowledging, fails the publish: counted
 //! and reported on /diagnostics); `stiffness` reliable, transient local,
-//! keep last 1; `/diagnostics` reliable, volatile, keep last 10; services
+//! keep last 1; `contact_events` reliable, transient local, keep last 100,
+//! never blocking; `/diagnostics` reliable, volatile, keep last 10; services
 //! reliable, keep last 100.
 
 use std::future::Future;
@@ -467,7 +468,13 @@ pub async fn run(
     let pub_diagnostics = node
         .create_publisher::<DiagnosticArray>(&t, Some(diag.clone()))
         .map_err(dds)?;
-    let events_qos = qos(EVENTS_DEPTH as usize, WhenFull::Fail, Durability::Volatile);
+    // Transient local: a subscriber that joins late (a dashboard, or one
+    // whose match with this writer is still under way) gets the recent ones.
+    let events_qos = qos(
+        EVENTS_DEPTH as usize,
+        WhenFull::Fail,
+        Durability::TransientLocal,
+    );
     let t = topic::<ContactEvent>(&node, &topics.events, &events_qos)?;
     let pub_events = node
         .create_publisher::<ContactEvent>(&t, Some(events_qos.clone()))

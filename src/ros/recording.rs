@@ -48,7 +48,7 @@ pub const INPUT_DEPTH: u32 = 1000;
 pub const OUTPUT_DEPTH: u32 = 1000;
 /// QoS of `/diagnostics` (reliable, volatile, keep last).
 pub const DIAGNOSTICS_DEPTH: u32 = 10;
-/// QoS of `contact_events` (reliable, volatile, keep last).
+/// QoS of `contact_events` (reliable, transient local, keep last).
 pub const EVENTS_DEPTH: u32 = 100;
 
 /// One open recording of the node.
@@ -93,7 +93,12 @@ impl NodeRecording {
             .add_topic::<Stiffness>(&topics.stiffness, OfferedQos::TransientLocal { depth: 1 })?;
         let diagnostics = recorder
             .add_topic::<DiagnosticArray>(&topics.diagnostics, reliable(DIAGNOSTICS_DEPTH))?;
-        let events = recorder.add_topic::<ContactEvent>(&topics.events, reliable(EVENTS_DEPTH))?;
+        let events = recorder.add_topic::<ContactEvent>(
+            &topics.events,
+            OfferedQos::TransientLocal {
+                depth: EVENTS_DEPTH,
+            },
+        )?;
         recorder.metadata(
             SCENE_METADATA,
             BTreeMap::from([(SCENE_PARAMS_KEY.to_string(), params.to_yaml(SCENE_NODE_KEY))]),
