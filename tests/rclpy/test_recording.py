@@ -28,9 +28,11 @@ START_S = 1_700_000_000
 PIEZO, PRESSURE_T = f"{NS}/piezo/position", f"{NS}/pipette/pressure"
 ESTIMATE, WRENCH, STIFFNESS = f"{NS}/force/estimate", f"{NS}/force/wrench", f"{NS}/stiffness"
 DIAGNOSTICS = "/diagnostics"
+EVENTS = f"{NS}/contact_events"  # registered at start; this session may have no cycles
 TYPES = {PIEZO: "sensor_msgs/msg/JointState", PRESSURE_T: "sensor_msgs/msg/FluidPressure",
          ESTIMATE: "bfp_interfaces/msg/ForceEstimate", WRENCH: "geometry_msgs/msg/WrenchStamped",
-         STIFFNESS: "bfp_interfaces/msg/Stiffness", DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"}
+         STIFFNESS: "bfp_interfaces/msg/Stiffness", DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+         EVENTS: "bfp_interfaces/msg/ContactEvent"}
 
 
 @pytest.fixture(scope="module")
@@ -272,7 +274,8 @@ def test_rosbags_anyreader_reads_and_deserialises_every_message(session, decoded
     counts = Counter(c.topic for _, c, _, _ in decoded)
     got = Counter()
     with AnyReader([session["bag"]], default_typestore=get_typestore(Stores.ROS2_KILTED)) as reader:
-        assert {c.topic: c.msgtype for c in reader.connections} == {t: TYPES[t] for t in counts}
+        conns = {c.topic: c.msgtype for c in reader.connections}
+        assert conns == {t: TYPES[t] for t in set(counts) | ({EVENTS} & set(conns))}
         for conn, _t, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)
             got[conn.topic] += 1
