@@ -1598,6 +1598,62 @@ mod tests {
     }
 
     #[test]
+    fn loading_rates_slower_than_the_separation_allows_look_like_no_bond() {
+        // 0.64 pN of noise: the force must climb 5 noise within 0.1 s of the
+        // contact's end, about 32 pN/s; a bond at 60 pN/s is seen, at 20 not.
+        let sigma = 0.64 * PN;
+        for (rate, seen) in [(60.0, true), (20.0, false)] {
+            let spec = CycleSpec {
+                bond: true,
+                rate: rate * PN,
+                rupture: 15.0 * PN,
+                clamp: None,
+            };
+            let (samples, _) = stream(&[spec], sigma, 9);
+            let (events, _) = run(&samples, EventParams::default());
+            assert!(!events.is_empty(), "{rate} pN/s");
+            assert_eq!(events[0].bond, seen, "{rate} pN/s: {:?}", events[0]);
+        }
+    }
+
+    #[test]
+    fn a_new_touch_within_the_separation_continues_the_contact() {
+        let sample = |i: i64, f: f64| Sample {
+            stamp_ns: i * MS,
+            force: f * PN,
+            force_error: 0.0,
+            contact_radius: 0.0,
+            valid: true,
+        };
+        let mut f = vec![0.0; 300];
+        f.extend(std::iter::repeat_n(-10.0, 50));
+        f.extend(std::iter::repeat_n(0.0, 50)); // 50 ms < event_separation
+        f.extend(std::iter::repeat_n(-10.0, 50));
+        f.extend(std::iter::repeat_n(0.0, 300));
+        let samples: Vec<Sample> = f
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| sample(i as i64, x))
+            .collect();
+        let (events, _) = run(&samples, EventParams::default());
+        assert_eq!(events.len(), 1);
+        assert_eq!(events[0].contact_start_ns / MS, 300);
+        assert_eq!(events[0].contact_end_ns / MS, 449);
+        // Further apart than the separation: two cycles.
+        let mut f = vec![0.0; 300];
+        f.extend(std::iter::repeat_n(-10.0, 50));
+        f.extend(std::iter::repeat_n(0.0, 150));
+        f.extend(std::iter::repeat_n(-10.0, 50));
+        f.extend(std::iter::repeat_n(0.0, 300));
+        let samples: Vec<Sample> = f
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| sample(i as i64, x))
+            .collect();
+        assert_eq!(run(&samples, EventParams::default()).0.len(), 2);
+    }
+
+    #[test]
     fn wilson_interval_matches_published_values() {
         // Newcombe (1998), Table I: 81/263 -> 0.2553 .. 0.3662; 15/148 -> 0.0624 .. 0.1605.
         let (lo, hi) = wilson_interval(81, 263, Z95);

@@ -328,12 +328,13 @@ pub fn draw_trace_and_histogram(
             if !(y0 < y1) {
                 y1 = y0 + 1.0;
             }
+            // Room above the trace for the legend.
             let pad = 0.08 * (y1 - y0);
             let mut chart = ChartBuilder::on(&top)
                 .margin(12)
                 .x_label_area_size(40)
                 .y_label_area_size(70)
-                .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+                .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + 0.45 * (y1 - y0)))
                 .map_err(err)?;
             chart
                 .configure_mesh()

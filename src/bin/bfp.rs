@@ -1104,7 +1104,7 @@ fn draw_events(
         .filter(|e| e.rupture_force.is_finite())
         .map(|e| e.rupture_force * 1e12)
         .collect();
-    let bins = ((ruptures.len() as f64).sqrt().ceil() as usize).clamp(5, 30);
+    let bins = (2 * (ruptures.len() as f64).sqrt().ceil() as usize).clamp(8, 40);
     plot::draw_trace_and_histogram(
         path,
         &title,

@@ -38,7 +38,7 @@ RUN = ["--wave", "bfp", "--cycles", CYCLES, "--rate", RATE, "--speed", 4, "--see
        "--compressive-force", 20e-12, "--bell", "0.1,6e-12", "--min-rupture-force", 20e-12,
        "--lifetime-range", "0.05,1.0", "--tracking-noise", NOISE_M,
        "--stamp-start", START_S, "--pressure-steps", nh.PRESSURE, "--wait-subscribers", 1,
-       "--linger", 1, "--quiet"]
+       "--wait-timeout", 40, "--linger", 1]
 
 
 def secs(t):
@@ -83,8 +83,8 @@ def run(module_starter, peer, tmp_path_factory, scenes, binaries):
     peer.destroy(est)  # the node's own counters say it took every sample
     p = module_starter.instrument(*RUN, "--params", scenes["bfp_pull"], "--bfp", binaries["bfp"],
                                   "--truth", truth_file, namespace=NS)
-    out, err = p.communicate(timeout=120)
-    assert p.returncode == 0, err
+    out, err = p.communicate(timeout=150)
+    assert p.returncode == 0, f"fake instrument: rc {p.returncode}\n{out}\n{err}\nnode:\n{node.output()}"
     summary = json.loads(out.strip().splitlines()[-1])
     truth = json.loads(truth_file.read_text())
     n = summary["piezo_total"]
@@ -231,3 +231,27 @@ def test_diagnostics_summarise_the_cycles(run):
     ruptures = [e["rupture_force"] for e in live if e["rupture_force"] is not None]
     assert float(v["median_rupture_force"]) == pytest.approx(statistics.median(ruptures), rel=1e-12)
     assert int(v["event_clamps"]) == sum(1 for e in live if e["clamp_force"] is not None)
+
+
+EVENT_PARAMS = {"event_contact_threshold": 5.0, "event_bond_threshold": 5.0, "event_clamp_threshold": 8.0,
+                "event_baseline_duration": 0.2, "event_min_contact": 0.005, "event_min_bond": 0.002,
+                "event_separation": 0.1, "event_rupture_time": 0.003, "event_clamp_min_duration": 0.02}
+
+
+@pytest.mark.timeout(120)
+def test_the_detectors_parameters_are_declared_validated_and_set(run, start_node, peer, scenes):
+    from test_node_parameters import Params
+
+    start_node(scenes["bfp_pull"], namespace="/evp")
+    params = Params(peer, "/evp/bfp_force_node")
+    names = params.list()
+    assert set(EVENT_PARAMS) <= set(names), names
+    assert params.get(*EVENT_PARAMS) == EVENT_PARAMS
+    # Refused with the reason, nothing changes.
+    for name, bad in (("event_separation", 0.0), ("event_bond_threshold", -1.0), ("event_min_bond", math.nan)):
+        ((ok, reason),) = params.set(**{name: bad})
+        assert not ok and name in reason, (name, reason)
+    assert params.get(*EVENT_PARAMS) == EVENT_PARAMS
+    ((ok, reason),) = params.set(event_bond_threshold=6.0)
+    assert ok, reason
+    assert params.get("event_bond_threshold") == {"event_bond_threshold": 6.0}
