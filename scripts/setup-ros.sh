@@ -181,6 +181,9 @@ m = ForceEstimate(force=1.5e-12, tier="exact", status=ForceEstimate.PAST_FORCE_M
 assert deserialize_message(serialize_message(m), ForceEstimate) == m
 s = Stiffness(k_eq29=2.0e-4)
 assert deserialize_message(serialize_message(s), Stiffness) == s
+from bfp_interfaces.msg import ContactEvent
+e = ContactEvent(cycle=3, bond=True, rupture_force=2.5e-11)
+assert deserialize_message(serialize_message(e), ContactEvent) == e
 RecomputeStiffness.Request(pressure=245.0); RecomputeStiffness.Response(success=True)
 EOF
 }
