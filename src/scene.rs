@@ -114,7 +114,8 @@ pub const PARAMS: &[ParamSpec] = &[
     spec_d("piezo_zero", "piezo position at zero deflection (m)"),
     spec_d("piezo_sign", "+1 or -1: the piezo direction that lengthens the cell"),
     spec_d("pressure_offset", "subtracted from FluidPressure.fluid_pressure to give the suction (Pa)"),
-    spec_d("pressure_tolerance", "relative pressure change that triggers a stiffness recompute"),
+    spec_d("pressure_tolerance", "relative pressure change that republishes the stiffness (the model follows every pressure)"),
+    spec_d("pressure_time_constant", "time constant (s) of a first-order low-pass on the measured suction; 0 = off"),
     spec_s("record", "MCAP file the node records to; empty = no recording"),
     // The contact-event detector (src/events.rs); thresholds in units of the baseline noise.
     spec_d("event_contact_threshold", "contact events: a compressive excursion starts this many noise (standard deviations of the baseline) below the baseline"),
@@ -189,6 +190,8 @@ pub struct Params {
     pub piezo_sign: f64,
     pub pressure_offset: f64,
     pub pressure_tolerance: f64,
+    /// s; 0 = the measured suction as it comes.
+    pub pressure_time_constant: f64,
     pub record: String,
     /// The contact-event detector's parameters (`event_*`).
     pub events: EventParams,
@@ -216,6 +219,7 @@ impl Default for Params {
             piezo_sign: 1.0,
             pressure_offset: 0.0,
             pressure_tolerance: 1.0e-3,
+            pressure_time_constant: 0.0,
             record: String::new(),
             events: EventParams::default(),
         }
@@ -360,6 +364,7 @@ impl Params {
             "piezo_sign" => D(self.piezo_sign),
             "pressure_offset" => D(self.pressure_offset),
             "pressure_tolerance" => D(self.pressure_tolerance),
+            "pressure_time_constant" => D(self.pressure_time_constant),
             "record" => S(self.record.clone()),
             "event_contact_threshold" => D(self.events.contact_threshold),
             "event_bond_threshold" => D(self.events.bond_threshold),
@@ -434,6 +439,7 @@ impl Params {
                     "event_separation" => &mut self.events.separation,
                     "event_rupture_time" => &mut self.events.rupture_time,
                     "event_clamp_min_duration" => &mut self.events.clamp_min_duration,
+                    "pressure_time_constant" => &mut self.pressure_time_constant,
                     _ => unreachable!("every double parameter has a slot"),
                 };
                 *slot = x;
@@ -503,6 +509,7 @@ impl Params {
         non_negative("pressure_offset", self.pressure_offset.abs())?;
         positive("error_budget", self.error_budget)?;
         non_negative("pressure_tolerance", self.pressure_tolerance)?;
+        non_negative("pressure_time_constant", self.pressure_time_constant)?;
         if !self.piezo_zero.is_finite() {
             return Err(ParamError::invalid(
                 "piezo_zero",

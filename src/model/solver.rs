@@ -148,6 +148,10 @@ pub struct Solver {
     /// [`Solver::snap_through`]: its own, since the series compliance in
     /// model units (dp R0 / k) moves with the pressure.
     snap: OnceLock<Option<Solution>>,
+    /// The 1 % linear range in units of R0 (with k_eq29 in units of dp R0
+    /// it is the same at every pressure of a scene that rescales): shared
+    /// like the limits.
+    linear_range: Arc<OnceLock<f64>>,
 }
 
 fn finite_positive(quantity: &'static str, value: f64) -> Result<(), ModelError> {
@@ -169,6 +173,39 @@ impl Solver {
         pressure: f64,
         options: SolveOptions,
     ) -> Result<Solver, ModelError> {
+        let (problem, tol) = Solver::problem_at(scene, pressure, options)?;
+        let Some(guess) = sphere_guess(&problem) else {
+            // A glued cell at its reference pressure always has one (R0
+            // itself): this is a free or adhesive contact, or another
+            // pressure, where the cell's area and volume fit no sphere.
+            return Err(ModelError::InvalidInput {
+                quantity: "pressure",
+                value: pressure,
+                limit: "no f = 0 state: no sphere with this contact (and, with K_A, this tension) has the reference cell's area and volume".into(),
+            });
+        };
+        let zero = problem
+            .solve(Solver::zero_target(&problem), guess, tol, None)
+            .map_err(|e| no_convergence("the f = 0 state", e))?;
+        Solver::with_zero(scene, pressure, problem, tol, zero)
+    }
+
+    /// A free contact's f = 0 is the point contact p = Rc^2 = 0 itself
+    /// (f = -2 pi sigma p / R): pinned there, Newton cannot step to p < 0,
+    /// where no meridian starts.
+    fn zero_target(problem: &ShapeProblem) -> Target {
+        match problem.contact {
+            ContactLaw::Free => Target::ContactParameter(0.0),
+            _ => Target::Force(0.0),
+        }
+    }
+
+    /// The scene's shape problem at `pressure`, every input checked.
+    fn problem_at(
+        scene: &ModelScene,
+        pressure: f64,
+        options: SolveOptions,
+    ) -> Result<(ShapeProblem, Tolerance), ModelError> {
         finite_positive("pressure", pressure)?;
         let cell = scene.cell;
         finite_positive("cell_radius", cell.cell_radius)?;
@@ -290,36 +327,30 @@ impl Solver {
                 );
             }
         }
-        let Some(guess) = sphere_guess(&problem) else {
-            // A glued cell at its reference pressure always has one (R0
-            // itself): this is a free or adhesive contact, or another
-            // pressure, where the cell's area and volume fit no sphere.
-            return geometry_limit(
-                "pressure",
-                pressure,
-                "no f = 0 state: no sphere with this contact (and, with K_A, this tension) has the reference cell's area and volume".into(),
-            );
-        };
-        // A free contact's f = 0 is the point contact p = Rc^2 = 0 itself
-        // (f = -2 pi sigma p / R): pinned there, Newton cannot step to p < 0,
-        // where no meridian starts.
-        let target = match contact {
-            ContactLaw::Free => Target::ContactParameter(0.0),
-            _ => Target::Force(0.0),
-        };
-        let zero = problem
-            .solve(target, guess, tol, None)
-            .map_err(|e| no_convergence("the f = 0 state", e))?;
+        Ok((problem, tol))
+    }
+
+    /// The solver of a scene whose f = 0 state `zero` is solved, after the
+    /// domain check of that state.
+    fn with_zero(
+        scene: &ModelScene,
+        pressure: f64,
+        problem: ShapeProblem,
+        tol: Tolerance,
+        zero: Solution,
+    ) -> Result<Solver, ModelError> {
+        let cell = scene.cell;
+        let a = cell.cell_radius;
         let rp = cell.pipette_radius;
         if zero.shot.projection_length * a < rp {
-            return geometry_limit(
-                "projection_length",
-                cell.projection_length,
-                format!(
+            return Err(ModelError::InvalidInput {
+                quantity: "projection_length",
+                value: cell.projection_length,
+                limit: format!(
                     "the f = 0 state at this pressure leaves no projection in the pipette (Lp = {:e} m < Rp)",
                     zero.shot.projection_length * a
                 ),
-            );
+            });
         }
         // A wide adhesive contact (Rc > Rp, even psi_c > 90 deg) is a valid
         // truncated sphere: at f = 0, sin(psi_p) = Rp/R > 0, the membrane
@@ -333,6 +364,7 @@ impl Solver {
             zero,
             limits: Arc::new(OnceLock::new()),
             snap: OnceLock::new(),
+            linear_range: Arc::new(OnceLock::new()),
         })
     }
 
@@ -343,13 +375,26 @@ impl Solver {
     /// up anew (one f = 0 solve; the limits are walked again when asked for).
     pub fn at_pressure(&self, pressure: f64) -> Result<Solver, ModelError> {
         if !self.scene.shape_scales_with_pressure() {
-            return Solver::new(
-                &self.scene,
-                pressure,
-                SolveOptions {
-                    tolerance: self.tol.rtol,
-                },
-            );
+            // The f = 0 state moves a little with the pressure: solved from
+            // the one in hand (a warm Newton, a few integrations), from
+            // the sphere if that fails.
+            let options = SolveOptions {
+                tolerance: self.tol.rtol,
+            };
+            let (problem, tol) = Solver::problem_at(&self.scene, pressure, options)?;
+            let warm = problem
+                .solve(
+                    Solver::zero_target(&problem),
+                    self.zero.shot.x,
+                    tol,
+                    Some(&self.zero),
+                )
+                .ok()
+                .filter(|z| distance(&z.shot.x, &self.zero.shot.x) < 0.05);
+            return match warm {
+                Some(zero) => Solver::with_zero(&self.scene, pressure, problem, tol, zero),
+                None => Solver::new(&self.scene, pressure, options),
+            };
         }
         finite_positive("pressure", pressure)?;
         Ok(Solver {
@@ -361,6 +406,7 @@ impl Solver {
             zero: self.zero.clone(),
             limits: Arc::clone(&self.limits),
             snap: OnceLock::new(),
+            linear_range: Arc::clone(&self.linear_range),
         })
     }
 
@@ -438,7 +484,10 @@ impl Solver {
             extension: zero.extension,
             area: zero.area,
             volume: zero.volume,
-            linear_range: self.linear_range(k29, 0.01)?,
+            linear_range: *self
+                .linear_range
+                .get_or_init(|| self.linear_range(k29, 0.01) / self.length)
+                * self.length,
             force_maximum: self.force_limit().map(|l| l.state.force),
             force_minimum: self.push_limit().map(|l| l.state.force),
         })
@@ -630,7 +679,13 @@ impl Solver {
             });
         }
         let x_hat = displacement / self.length;
-        let solved = match self.warm_start(near) {
+        // X = 0 is the f = 0 state itself (the only state of the branch
+        // there); continuing to it from a push would end on a point contact,
+        // where every path but the force is singular.
+        if x_hat == 0.0 {
+            return Ok(self.zero_force());
+        }
+        let solved = match self.warm_start(near, displacement, |s| s.displacement) {
             Some(s) => self
                 .continue_to(s, Path::Displacement, x_hat)
                 .or_else(|_| self.continue_to(&self.zero, Path::Displacement, x_hat)),
@@ -706,7 +761,9 @@ impl Solver {
             });
         }
         let goal = self.zero.shot.extension + deflection / self.length;
-        let start = self.warm_start(near).unwrap_or(&self.zero);
+        let start = self
+            .warm_start(near, deflection, |s| s.deflection)
+            .unwrap_or(&self.zero);
         let sol = self
             .continue_to(start, Path::Extension, goal)
             .map_err(|e| no_convergence(format!("deflection {deflection:e} m"), e))?;
@@ -715,11 +772,22 @@ impl Solver {
     }
 
     /// A nearby state to continue from, unless it is a free point contact
-    /// (a singular start: see [`Solver::continue_to`]).
-    fn warm_start<'a>(&self, near: Option<&'a State>) -> Option<&'a Solution> {
-        let s = &near?.solution;
-        let point_contact = self.problem.contact == ContactLaw::Free && s.shot.x[2] <= 0.0;
-        (!point_contact).then_some(s)
+    /// (a singular start: see [`Solver::continue_to`]), or a free contact's
+    /// target lies much nearer the point contact than it: there the seeded
+    /// start from f = 0 (Eq. 15) is the short way, a continuation towards
+    /// the singularity the long one.
+    fn warm_start<'a>(
+        &self,
+        near: Option<&'a State>,
+        target: f64,
+        of: fn(&State) -> f64,
+    ) -> Option<&'a Solution> {
+        let state = near?;
+        let s = &state.solution;
+        let free = self.problem.contact == ContactLaw::Free;
+        let point_contact = free && s.shot.x[2] <= 0.0;
+        let towards_point = free && target.abs() < 0.1 * of(state).abs();
+        (!point_contact && !towards_point).then_some(s)
     }
 
     /// A solution the equations allow but the experiment does not: the
@@ -1237,7 +1305,7 @@ impl Solver {
 
     /// Largest |dD| within which k * dD stays within `rel` of the exact force,
     /// on every side the scene allows.
-    fn linear_range(&self, k: f64, rel: f64) -> Result<f64, ModelError> {
+    fn linear_range(&self, k: f64, rel: f64) -> f64 {
         let k_hat = k / (self.pressure * self.length);
         let mut range = f64::INFINITY;
         let pull = !matches!(self.problem.contact, ContactLaw::Free);
@@ -1286,7 +1354,7 @@ impl Solver {
             }
             range = range.min(lo * self.length);
         }
-        Ok(range)
+        range
     }
 
     /// A corrector may converge onto another branch of the family (past the
