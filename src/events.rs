@@ -27,17 +27,22 @@
 //!    [`NOISE_FLOOR`]. Each cycle is judged with the level and noise of the
 //!    moment it starts, and reports them (`baseline`, `noise`).
 //! 2. **Contact.** A sample more than `contact_threshold` noise below the
-//!    level starts a cycle. The contact runs from the first sample of the
-//!    run more than one noise below the level that leads to that crossing
-//!    (`contact_start`) to the last sample of that run, before the force
-//!    comes back to within one noise of the level (`contact_end`): the
-//!    crossings of one noise below the baseline, about the zero crossings of
-//!    the force (one noise off, so that baseline noise does not stretch the
-//!    contact: it would, by a sample in two, taking the level itself). A compressive
-//!    excursion shorter than `min_contact` is a glitch and ignored. The
-//!    impingement force is the mean over the plateau: the contact's samples
-//!    within [`PLATEAU_BAND`] noise of their median (refined once about
-//!    their mean); the contact radius is the model's over the same samples.
+//!    level opens a cycle; its samples run from the first of the run more
+//!    than one noise below the level that leads to that crossing, to the
+//!    last before the force comes back to within one noise of the level. A
+//!    compressive excursion shorter than `min_contact` is a glitch and
+//!    ignored. The plateau's level: from the contact's 10th percentile, the
+//!    mean of the samples within [`PLATEAU_BAND`] noise, four times over.
+//!    Lines fitted to the approach and the retraction where they are
+//!    unambiguous (between the contact threshold and four fifths of the way
+//!    to the plateau) give `contact_start` and `contact_end` where they cross
+//!    the baseline level (kept within the samples' own bracket: the start
+//!    no further before the run's first sample than the threshold crossing
+//!    is after it, the end likewise after the sample that ended the
+//!    contact), and bound the plateau where they cross its level: the
+//!    impingement force is the mean of the samples between, within
+//!    [`PLATEAU_BAND`] noise of the level; the contact radius is the
+//!    model's over the same samples.
 //! 3. **Bond.** After the contact, a sample more than `bond_threshold` noise
 //!    above the level starts a tensile excursion; it is a bond if the
 //!    excursion (first to last sample above the threshold, short dips
@@ -592,6 +597,9 @@ impl EventDetector {
         }
         match self.phase {
             Phase::Warmup => {
+                if self.warmup.len() >= MAX_CYCLE_SAMPLES {
+                    self.warmup.clear(); // stamps that hardly advance: start again
+                }
                 self.warmup.push(p);
                 let first = self.warmup[0].t;
                 if p.t - first >= secs_to_ns(self.params.baseline_duration) {
