@@ -38,8 +38,9 @@
 //!    to the plateau) give `contact_start` and `contact_end` where they cross
 //!    the baseline level (kept within the samples' own bracket: the start
 //!    no further before the run's first sample than the threshold crossing
-//!    is after it, the end likewise after the sample that ended the
-//!    contact), and bound the plateau where they cross its level: the
+//!    is after it, or than the line takes to fall three noise; the end
+//!    likewise after the sample that ended the contact), and bound the
+//!    plateau where they cross its level: the
 //!    impingement force is the mean of the samples between, within
 //!    [`PLATEAU_BAND`] noise of the level; the contact radius is the
 //!    model's over the same samples.
@@ -787,17 +788,25 @@ impl EventDetector {
         let i2 = if i2 == i1 { (i1 + 1).min(ce) } else { i2 };
         let approach = &pts[i1..=i2];
         // Within the samples' own bracket: the start no earlier before the
-        // run's first sample than that is before the threshold crossing, the
-        // end as far after the sample that ended the contact.
+        // run's first sample than that is before the threshold crossing (or
+        // than the line takes to fall three noise), the end as far after the
+        // sample that ended the contact.
+        let allowance = |seg: &[Pt], span: i64| {
+            let rise = fit_line_any(seg, seg[0].t)
+                .map_or(0, |(slope, _, _)| secs_to_ns(3.0 * noise / slope.abs()));
+            span.max(rise.min(secs_to_ns(MAX_GAP)))
+        };
+        let lead = allowance(approach, pts[i1].t - pts[0].t);
         let start = crossing(approach, level, 4.0 * noise, true)
-            .map_or(pts[0].t, |t| t.clamp(2 * pts[0].t - pts[i1].t, pts[i1].t));
+            .map_or(pts[0].t, |t| t.clamp(pts[0].t - lead, pts[i1].t));
         let j2 = (0..=ce).rev().find(|&k| pts[k].f < threshold).unwrap_or(ce);
         let j1 = (0..=j2).rev().find(|&k| pts[k].f < deep).unwrap_or(j2);
         let j1 = if j1 == j2 { j1.saturating_sub(1) } else { j1 };
         let retraction = &pts[j1..=j2];
         let exit = pts.get(ce + 1).map_or(pts[ce].t, |p| p.t);
+        let lag = allowance(retraction, exit - pts[j2].t);
         let end = crossing(retraction, level, 4.0 * noise, false)
-            .map_or(pts[ce].t, |t| t.clamp(pts[j2].t, 2 * exit - pts[j2].t));
+            .map_or(pts[ce].t, |t| t.clamp(pts[j2].t, exit + lag));
         let top_from = line_time_at(approach, top).unwrap_or(i64::MIN);
         let top_to = line_time_at(retraction, top).unwrap_or(i64::MAX);
         let on_top: Vec<Pt> = contact
@@ -1725,10 +1734,11 @@ mod tests {
     }
 
     proptest! {
-        // A fixed seed: the same 64 cases on every run. 30 000 random cases
-        // of each were run once while writing this (PROPTEST_CASES=30000):
-        // every ramp passed; one clamp in about 24 000 missed, its loading
-        // rate 10.2 % off on a 16-sample ramp (a four-standard-error case).
+        // A fixed seed: the same 64 cases on every run. With
+        // PROPTEST_CASES=30000 this seed passes every case; other seeds
+        // (PROPTEST_RNG_SEED) miss about one case in 15 000, a loading rate
+        // 10-11 % off on a ramp at the `resolvable` limit: a
+        // four-standard-error case, as expected that often.
         #![proptest_config(ProptestConfig {
             cases: 64,
             max_global_rejects: 1_000_000,

@@ -140,8 +140,11 @@ def test_every_cycle_is_found_once_and_bonds_are_classified_right(run):
     assert len(live) == len(truth), [e["cycle"] for e in live]
     assert [e["cycle"] for e in live] == list(range(1, len(truth) + 1))
     sigma = noise_force()
+    worst = {"start_ms": 0.0, "end_ms": 0.0}
     for t, e in matched(run):
         where = f"cycle {t['cycle']} ({t['kind']}, {t['loading_rate'] / PN:g} pN/s)"
+        worst["start_ms"] = max(worst["start_ms"], abs(e["contact_start"] - t["contact_start"]) * 1e3)
+        worst["end_ms"] = max(worst["end_ms"], abs(e["contact_end"] - t["contact_end"]) * 1e3)
         # Contact crossings: 3 ms plus six noise widths of the ramp.
         assert abs(e["contact_start"] - t["contact_start"]) <= 3e-3 + 6 * sigma / 2000e-12, where
         assert abs(e["contact_end"] - t["contact_end"]) <= 3e-3 + 6 * sigma / t["loading_rate"], where
@@ -153,6 +156,7 @@ def test_every_cycle_is_found_once_and_bonds_are_classified_right(run):
             assert e["rupture_force"] is None and e["rupture_stamp"] is None, where
         else:
             assert (e["clamp_force"] is not None) == (t["kind"] == "clamp"), where
+    print(f"\nworst contact crossings against the truth: {worst}")
 
 
 @pytest.mark.timeout(240)
