@@ -3,6 +3,8 @@
 //!
 //! - [`msgs`]: every message layout (CDR, schemas; recordable by
 //!   [`crate::record`]);
+//! - [`events`]: the contact-event detector on ForceEstimate messages;
+//! - [`analyze_events`]: the same events offline, from a recording;
 //! - [`pipeline`]: DDS-free per-sample logic, shared with `bfp analyze`;
 //! - [`analyze`]: `bfp analyze`, a recording re-run through the pipeline;
 //! - [`recorder_bench`]: `bfp bench --recorder`;
@@ -15,8 +17,10 @@
 //! - [`load`]: `bfp load`, a native load generator and receiver for a node.
 
 pub mod analyze;
+pub mod analyze_events;
 pub mod args;
 pub mod demo;
+pub mod events;
 pub mod load;
 pub mod msgs;
 pub mod node;

@@ -24,7 +24,8 @@
 //! keep last 1000, never blocking the worker (a full reliable send window,
 //! i.e. a subscriber that stopped acknowledging, fails the publish: counted
 //! and reported on /diagnostics); `stiffness` reliable, transient local,
-//! keep last 1; `/diagnostics` reliable, volatile, keep last 10; services
+//! keep last 1; `contact_events` reliable, transient local, keep last 100,
+//! never blocking; `/diagnostics` reliable, volatile, keep last 10; services
 //! reliable, keep last 100.
 
 use std::future::Future;
@@ -49,16 +50,16 @@ use tokio::sync::oneshot;
 use crate::record::RecordError;
 use crate::ros::args::{DiscoveryRange, Mapping, Names, RosEnv};
 use crate::ros::msgs::{
-    DiagnosticArray, FluidPressure, ForceEstimate, JointState, Parameter, ParameterEvent,
-    ParameterValue as MsgParameterValue, RecomputeStiffness, RecomputeStiffnessRequest,
-    RecomputeStiffnessResponse, RosMessage, RosService, Stiffness, Time, TriggerRequest,
-    TriggerResponse, WrenchStamped,
+    ContactEvent, DiagnosticArray, FluidPressure, ForceEstimate, JointState, Parameter,
+    ParameterEvent, ParameterValue as MsgParameterValue, RecomputeStiffness,
+    RecomputeStiffnessRequest, RecomputeStiffnessResponse, RosMessage, RosService, Stiffness, Time,
+    TriggerRequest, TriggerResponse, WrenchStamped,
 };
 use crate::ros::params::{self, Changes, ParamView, USE_SIM_TIME};
 use crate::ros::pipeline::Pipeline;
 use crate::ros::recording::{
-    self, now_ns, NodeRecording, RecordingSlot, Stream, TopicNames, DIAGNOSTICS_DEPTH, INPUT_DEPTH,
-    OUTPUT_DEPTH, SENSOR_DATA_DEPTH,
+    self, now_ns, NodeRecording, RecordingSlot, Stream, TopicNames, DIAGNOSTICS_DEPTH,
+    EVENTS_DEPTH, INPUT_DEPTH, OUTPUT_DEPTH, SENSOR_DATA_DEPTH,
 };
 use crate::ros::worker::{
     Command, ProblemSlot, SampleOutlets, StiffnessOutlet, Worker, WorkerSender, WorkerSetup,
@@ -95,6 +96,7 @@ impl NodeConfig {
             // rcl's name, which ros2-client publishes on unremapped.
             parameter_events: "/parameter_events".to_string(),
             node: names.fully_qualified(),
+            events: r("contact_events")?,
         };
         let service = r("recompute_stiffness")?;
         let tare = r("tare")?;
@@ -216,6 +218,7 @@ struct DdsSamples {
     estimate: Publisher<ForceEstimate>,
     wrench: Publisher<WrenchStamped>,
     diagnostics: Publisher<DiagnosticArray>,
+    events: Publisher<ContactEvent>,
 }
 
 impl SampleOutlets for DdsSamples {
@@ -227,6 +230,9 @@ impl SampleOutlets for DdsSamples {
     }
     fn diagnostics(&self, msg: DiagnosticArray) -> Result<(), String> {
         self.diagnostics.publish(msg).map_err(|e| format!("{e:?}"))
+    }
+    fn event(&self, msg: ContactEvent) -> Result<(), String> {
+        self.events.publish(msg).map_err(|e| format!("{e:?}"))
     }
 }
 
@@ -609,6 +615,17 @@ pub async fn run(
     let pub_diagnostics = node
         .create_publisher::<DiagnosticArray>(&t, Some(diag.clone()))
         .map_err(dds)?;
+    // Transient local: a subscriber that joins late (a dashboard, or one
+    // whose match with this writer is still under way) gets the recent ones.
+    let events_qos = qos(
+        EVENTS_DEPTH as usize,
+        WhenFull::Fail,
+        Durability::TransientLocal,
+    );
+    let t = topic::<ContactEvent>(&node, &topics.events, &events_qos)?;
+    let pub_events = node
+        .create_publisher::<ContactEvent>(&t, Some(events_qos.clone()))
+        .map_err(dds)?;
 
     let sm = mapping(env.mapping);
     let recompute: Server<RecomputeStiffnessRequest, RecomputeStiffnessResponse> = {
@@ -690,6 +707,7 @@ pub async fn run(
             estimate: pub_estimate,
             wrench: pub_wrench,
             diagnostics: pub_diagnostics,
+            events: pub_events,
         },
         stiffness: DdsStiffness(pub_stiffness),
         recording: slot.clone(),
@@ -722,7 +740,7 @@ pub async fn run(
     let _ = spin_rx.await;
     tracing::info!(
         "node {fqn} on domain {} ({}, {:?} service mapping, discovery {:?}); \
-         inputs {} and {}, outputs {}, {}, {}, {}; services {service}, {tare_name}",
+         inputs {} and {}, outputs {}, {}, {}, {}, {}; services {service}, {tare_name}",
         env.domain_id,
         env.rmw,
         sm,
@@ -733,6 +751,7 @@ pub async fn run(
         topics.wrench,
         topics.stiffness,
         topics.diagnostics,
+        topics.events,
     );
     eprintln!("{READY_LINE}");
 

@@ -21,8 +21,8 @@ use crate::record::{
     SCENE_METADATA, SCENE_PARAMS_KEY,
 };
 use crate::ros::msgs::{
-    DiagnosticArray, FluidPressure, ForceEstimate, JointState, ParameterEvent, RosMessage,
-    Stiffness, Time, WrenchStamped,
+    ContactEvent, DiagnosticArray, FluidPressure, ForceEstimate, JointState, ParameterEvent,
+    RosMessage, Stiffness, Time, WrenchStamped,
 };
 use crate::scene::{InputQos, Params};
 
@@ -43,6 +43,8 @@ pub struct TopicNames {
     pub parameter_events: String,
     /// The node's fully qualified name (stored with the scene).
     pub node: String,
+    /// `contact_events`.
+    pub events: String,
 }
 
 /// QoS of the input subscriptions with `input_qos: reliable` (reliable,
@@ -57,6 +59,8 @@ pub const OUTPUT_DEPTH: u32 = 1000;
 pub const DIAGNOSTICS_DEPTH: u32 = 10;
 /// QoS of `/parameter_events` (rclcpp's ParameterEventsQoS: reliable, keep last 1000).
 pub const PARAMETER_EVENTS_DEPTH: u32 = 1000;
+/// QoS of `contact_events` (reliable, transient local, keep last).
+pub const EVENTS_DEPTH: u32 = 100;
 
 /// One open recording of the node.
 pub struct NodeRecording {
@@ -68,6 +72,7 @@ pub struct NodeRecording {
     stiffness: ChannelId,
     diagnostics: ChannelId,
     parameter_events: ChannelId,
+    events: ChannelId,
     /// Messages that could not be serialised (never expected).
     failed: AtomicU64,
 }
@@ -82,10 +87,11 @@ pub enum Stream {
     Stiffness,
     Diagnostics,
     ParameterEvents,
+    Events,
 }
 
 impl NodeRecording {
-    /// Creates `path` (truncating it), registers the six topics and stores
+    /// Creates `path` (truncating it), registers the seven topics and stores
     /// the scene (`params` as a params YAML, under [`SCENE_NODE_KEY`]).
     pub fn start(path: &Path, topics: &TopicNames, params: &Params) -> Result<Self, RecordError> {
         let mut recorder = Recorder::create(path, RecorderOptions::default())?;
@@ -109,6 +115,12 @@ impl NodeRecording {
             &topics.parameter_events,
             reliable(PARAMETER_EVENTS_DEPTH),
         )?;
+        let events = recorder.add_topic::<ContactEvent>(
+            &topics.events,
+            OfferedQos::TransientLocal {
+                depth: EVENTS_DEPTH,
+            },
+        )?;
         recorder.metadata(
             SCENE_METADATA,
             BTreeMap::from([
@@ -125,6 +137,7 @@ impl NodeRecording {
             stiffness,
             diagnostics,
             parameter_events,
+            events,
             failed: AtomicU64::new(0),
         })
     }
@@ -150,6 +163,7 @@ impl NodeRecording {
             Stream::Stiffness => self.stiffness,
             Stream::Diagnostics => self.diagnostics,
             Stream::ParameterEvents => self.parameter_events,
+            Stream::Events => self.events,
         };
         let publish_time = u64::try_from(stamp.to_nanos()).unwrap_or(0);
         if let Err(e) = self

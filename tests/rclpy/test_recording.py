@@ -29,10 +29,11 @@ PIEZO, PRESSURE_T = f"{NS}/piezo/position", f"{NS}/pipette/pressure"
 ESTIMATE, WRENCH, STIFFNESS = f"{NS}/force/estimate", f"{NS}/force/wrench", f"{NS}/stiffness"
 DIAGNOSTICS = "/diagnostics"
 PARAMETER_EVENTS = "/parameter_events"  # the node's accepted parameter changes (none in this session)
+EVENTS = f"{NS}/contact_events"  # registered at start; this session may have no cycles
 TYPES = {PIEZO: "sensor_msgs/msg/JointState", PRESSURE_T: "sensor_msgs/msg/FluidPressure",
          ESTIMATE: "bfp_interfaces/msg/ForceEstimate", WRENCH: "geometry_msgs/msg/WrenchStamped",
          STIFFNESS: "bfp_interfaces/msg/Stiffness", DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
-         PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent"}
+         PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent", EVENTS: "bfp_interfaces/msg/ContactEvent"}
 
 
 @pytest.fixture(scope="module")
