@@ -31,6 +31,11 @@ cargo build --release --all-targets
 cargo test --release
 
 if [ -d tests/rclpy ]; then
+  # The binaries as the rclpy harness builds them: without the dev-dependency
+  # features that --all-targets unifies in, so this is a second build of the
+  # library, and it must not happen inside a test's deadline.
+  say "node binaries for the rclpy tests"
+  cargo build --release --bin bfp_force_node --bin bfp
   say "ROS 2 venv and interface package"
   scripts/setup-ros.sh --quiet
   say "rclpy tests (private network namespace)"

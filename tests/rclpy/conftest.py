@@ -36,6 +36,20 @@ def pytest_configure(config):
     config.addinivalue_line("markers", "timeout(seconds): deadline of one test (default 120 s)")
 
 
+_BUILD_ERROR = None
+
+
+def pytest_sessionstart(session):
+    # Build before the first test, outside every test's deadline: on a fresh
+    # machine this build takes minutes (the bins-only feature set is a second
+    # build of the library after `cargo build --all-targets`).
+    global _BUILD_ERROR
+    try:
+        nh.build_binaries()
+    except (nh.HarnessError, subprocess.TimeoutExpired) as e:
+        _BUILD_ERROR = str(e)
+
+
 class DeadlineExceeded(Exception):
     pass
 
@@ -61,6 +75,8 @@ def _deadline(request):
 
 @pytest.fixture(scope="session")
 def binaries():
+    if _BUILD_ERROR is not None:
+        pytest.fail(_BUILD_ERROR)
     faulthandler.dump_traceback_later(1900, exit=True)
     try:
         return nh.build_binaries()
