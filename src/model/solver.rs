@@ -137,7 +137,7 @@ struct Limits {
 }
 
 /// A scene at one pressure, ready to solve.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Solver {
     scene: ModelScene,
     pressure: f64,

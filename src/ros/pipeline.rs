@@ -3,7 +3,7 @@
 //! `bfp analyze` both run it, so a recording re-analysed with the same
 //! parameters reproduces what the node published.
 
-use crate::model::{ModelError, ModelScene, SolveOptions, Solver};
+use crate::model::{ModelError, Solver};
 use crate::ros::events::Events;
 use crate::ros::msgs::{
     ContactEvent, DiagnosticStatus, FluidPressure, ForceEstimate, Header, JointState, KeyValue,
@@ -43,19 +43,23 @@ pub enum PressureChange {
 /// The stiffness report of one scene at one pressure, as a job that needs
 /// nothing of the [`Pipeline`] (it is `Send`): the node runs it on a thread
 /// of its own so that samples never wait for it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct CalibrationJob {
-    pub scene: ModelScene,
+    /// The model in hand when the job was made.
+    solver: Solver,
     /// Suction dp (Pa).
     pub pressure: f64,
-    pub options: SolveOptions,
 }
 
 impl CalibrationJob {
-    /// Solves the f = 0 state at the job's pressure and reports its springs
-    /// and limits (what the `stiffness` topic and the service carry).
+    /// The springs and limits at the job's pressure (what the `stiffness`
+    /// topic and the service carry), from the model in hand moved there
+    /// ([`Solver::at_pressure`]): for a scene whose shape scales with the
+    /// pressure a rescaling with the limits already walked (microseconds, not
+    /// the 16 ms of a fresh scene); otherwise a warm f = 0 solve and a walk
+    /// of that pressure's own limits.
     pub fn run(&self) -> Result<Stiffness, ModelError> {
-        let solver = Solver::new(&self.scene, self.pressure, self.options)?;
+        let solver = self.solver.at_pressure(self.pressure)?;
         stiffness_message(&solver.stiffness_report()?)
     }
 }
@@ -198,11 +202,8 @@ impl Pipeline {
     /// [`CalibrationJob::run`] refuses an unusable one).
     pub fn calibration_at(&self, pressure: f64) -> CalibrationJob {
         CalibrationJob {
-            scene: self.estimator.params().model_scene(),
+            solver: self.estimator.solver().clone(),
             pressure,
-            options: SolveOptions {
-                tolerance: self.estimator.solver().tolerance(),
-            },
         }
     }
 
