@@ -837,4 +837,43 @@ mod tests {
         assert_eq!(p.stiffness_at(0.0).unwrap(), now);
         assert_eq!(p.stiffness_at(300.0).unwrap().pressure, 300.0);
     }
+
+    /// The job moves the model in hand to its pressure (a rescaling, or a
+    /// warm f = 0 solve with K_A); a scene set up from scratch at that
+    /// pressure, limits walked anew, must report the same.
+    #[test]
+    fn calibration_from_the_model_in_hand_equals_a_fresh_scene() {
+        use crate::model::SolveOptions;
+        for area_modulus in [0.0, 0.5] {
+            let params = Params {
+                area_modulus,
+                ..Params::default()
+            };
+            let p = Pipeline::new(&params).unwrap();
+            for dp in [150.0, 245.16625, 400.0] {
+                let job = p.calibration_at(dp).run().unwrap();
+                let fresh = Solver::new(&params.model_scene(), dp, SolveOptions::default())
+                    .and_then(|s| s.stiffness_report())
+                    .and_then(|r| stiffness_message(&r))
+                    .unwrap();
+                let pairs = [
+                    (job.k_eq29, fresh.k_eq29),
+                    (job.k_eq30, fresh.k_eq30),
+                    (job.k_evans, fresh.k_evans),
+                    (job.tension, fresh.tension),
+                    (job.cell_radius, fresh.cell_radius),
+                    (job.projection_length, fresh.projection_length),
+                    (job.linear_range, fresh.linear_range),
+                    (job.force_maximum, fresh.force_maximum),
+                    (job.force_minimum, fresh.force_minimum),
+                ];
+                for (i, (a, b)) in pairs.into_iter().enumerate() {
+                    assert!(
+                        (a - b).abs() <= 1e-6 * b.abs(),
+                        "K_A {area_modulus}, dp {dp}: field {i}: {a:e} vs {b:e}"
+                    );
+                }
+            }
+        }
+    }
 }

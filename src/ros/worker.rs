@@ -1143,6 +1143,21 @@ mod tests {
     use super::*;
     use std::sync::mpsc::Receiver as StdReceiver;
 
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn background_threads_run_under_sched_idle_and_the_caller_does_not() {
+        // SAFETY: plain syscall, pid 0 = the calling thread.
+        let policy = || unsafe { libc::sched_getscheduler(0) };
+        let background = std::thread::spawn(move || {
+            background_priority();
+            policy()
+        })
+        .join()
+        .unwrap();
+        assert_eq!(background, libc::SCHED_IDLE);
+        assert_eq!(policy(), libc::SCHED_OTHER);
+    }
+
     #[derive(Clone)]
     struct Collect(mpsc::Sender<(String, String)>);
 
