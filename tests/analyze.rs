@@ -337,4 +337,39 @@ fn recorded_parameter_changes_apply_where_they_happened() {
         force(2)
     );
     assert!(rows.iter().all(|r| r[col("tier")] == "exact"));
+
+    // -o keeps the parameter changes (and the node they belong to), so the
+    // new bag analyses again with the tare where it happened.
+    let again = d.join("again.mcap");
+    let out = bfp(&[
+        "analyze",
+        bag.to_str().unwrap(),
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = bfp(&[
+        "analyze",
+        again.to_str().unwrap(),
+        "--tier",
+        "exact",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["parameter_changes"], 1, "{summary}");
+    assert_eq!(summary["samples"], 3, "{summary}");
+    assert!(
+        summary["max_force_difference"].as_f64().unwrap() < 1e-16,
+        "the forces of the second analysis are the first's: {summary}"
+    );
+    std::fs::remove_dir_all(&d).ok();
 }

@@ -13,8 +13,8 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::record::{
-    Bag, BagMessage, OfferedQos, RecordError, Recorder, RecorderOptions, SCENE_METADATA,
-    SCENE_PARAMS_KEY,
+    Bag, BagMessage, OfferedQos, RecordError, Recorder, RecorderOptions, SCENE_FQN_KEY,
+    SCENE_METADATA, SCENE_PARAMS_KEY,
 };
 use crate::ros::msgs::{
     from_cdr, schema_text, ContactEvent, FluidPressure, ForceEstimate, JointState, ParameterEvent,
@@ -299,8 +299,9 @@ pub fn write_csv(path: &Path, samples: &[Sample]) -> Result<(), AnalyzeError> {
     w.flush().map_err(io)
 }
 
-/// A new bag in the same layout: the inputs as recorded, the re-analysed
-/// estimates and wrenches, the calibrations, and the scene used.
+/// A new bag in the same layout: the inputs and the node's parameter
+/// changes as recorded, the re-analysed estimates, wrenches and contact
+/// events, the calibration, and the scene used.
 pub fn write_bag(
     path: &Path,
     bag: &Bag,
@@ -320,9 +321,18 @@ pub fn write_bag(
     let reliable = OfferedQos::Reliable { depth: 1000 };
     let mut input_channels = HashMap::new();
     for m in &bag.messages {
-        if topic_matches(&m.topic, &topics.piezo) || topic_matches(&m.topic, &topics.pressure) {
+        // The inputs, and the recorded parameter changes that `analyze`
+        // applies (so the new bag analyses again as this one did).
+        let parameter_event = m.type_name == ParameterEvent::TYPE_NAME
+            && topic_matches(&m.topic, "/parameter_events");
+        if topic_matches(&m.topic, &topics.piezo)
+            || topic_matches(&m.topic, &topics.pressure)
+            || parameter_event
+        {
             if !input_channels.contains_key(&m.topic) {
-                let type_name = if m.type_name == JointState::TYPE_NAME {
+                let type_name = if parameter_event {
+                    ParameterEvent::TYPE_NAME
+                } else if m.type_name == JointState::TYPE_NAME {
                     JointState::TYPE_NAME
                 } else {
                     FluidPressure::TYPE_NAME
@@ -346,11 +356,16 @@ pub fn write_bag(
     let wrench = rec.add_topic::<WrenchStamped>("/force/wrench", reliable)?;
     let stiffness =
         rec.add_topic::<Stiffness>("/stiffness", OfferedQos::TransientLocal { depth: 1 })?;
-    let yaml = params.to_yaml("bfp_force_node");
-    rec.metadata(
-        SCENE_METADATA,
-        [(SCENE_PARAMS_KEY.to_string(), yaml)].into(),
-    )?;
+    let events = rec
+        .add_topic::<ContactEvent>("/contact_events", OfferedQos::TransientLocal { depth: 100 })?;
+    let mut scene = vec![(
+        SCENE_PARAMS_KEY.to_string(),
+        params.to_yaml("bfp_force_node"),
+    )];
+    if let Some(node) = bag.scene_node() {
+        scene.push((SCENE_FQN_KEY.to_string(), node.to_string()));
+    }
+    rec.metadata(SCENE_METADATA, scene.into_iter().collect())?;
     let pipeline = Pipeline::new(params)?;
     if let Ok(s) = pipeline.stiffness_now() {
         rec.record(
@@ -376,6 +391,9 @@ pub fn write_bag(
                 },
             };
             rec.record(wrench, s.log_time, stamp, &w)?;
+        }
+        if let Some(event) = &s.event {
+            rec.record(events, s.log_time, stamp, event)?;
         }
     }
     rec.finish()?;
