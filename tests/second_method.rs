@@ -465,6 +465,37 @@ fn regressions() {
             -1.0,
             0.012381940442187704,
         ),
+        // Free pushes where the continuation in f from f = 0 lands on a state
+        // of the same force past the face: the march finds the one on the
+        // branch (these were refused as "past the push limit").
+        case(
+            glued(
+                1.7197729134961264e-6,
+                1.3679436138428077e-6,
+                0.0,
+                1.0998766826728738e-5,
+            ),
+            Contact::Free,
+            508.56297894216937,
+            [0.0, 0.0, 0.012159822623474701],
+            401.6467443703138,
+            -1.0,
+            0.9028987247313409,
+        ),
+        case(
+            glued(
+                5.193993140807607e-6,
+                4.148276627800735e-6,
+                0.0,
+                4.236838634775665e-5,
+            ),
+            Contact::Free,
+            5.52603271469703,
+            [0.0, 0.0, 4.790141702488807e-5],
+            8.41722111395298,
+            -1.0,
+            0.8804898203134767,
+        ),
         // A glued contact wider than the pipette, pulled to the neck at the mouth.
         case(
             glued(3e-6, 1e-6, 1.5e-6, 4e-6),

@@ -545,10 +545,14 @@ impl Solver {
         }
         // The limits cost a walk along the branch: consult them only when
         // the direct way fails or ends past the fold.
+        // A direct continuation can also land on a state of the same force
+        // beyond a limit (a free contact's push past the face, where the
+        // force turns back): then the march along the branch decides.
         let direct = self
             .continue_to(&self.zero, Path::Force, f_hat)
             .ok()
-            .filter(|s| force <= 0.0 || s.stiffness > 0.0);
+            .filter(|s| force <= 0.0 || s.stiffness > 0.0)
+            .filter(|s| self.check_domain(s, "force", force).is_ok());
         if direct.is_none() {
             self.check_force_limits(force)?;
         }
@@ -693,13 +697,25 @@ impl Solver {
         if x_hat == 0.0 {
             return Ok(self.zero_force());
         }
-        let solved = match self.warm_start(near, displacement, |s| s.displacement) {
+        let direct = match self.warm_start(near, displacement, |s| s.displacement) {
             Some(s) => self
                 .continue_to(s, Path::Displacement, x_hat)
                 .or_else(|_| self.continue_to(&self.zero, Path::Displacement, x_hat)),
             None => self.continue_to(&self.zero, Path::Displacement, x_hat),
-        }
-        .or_else(|_| self.displacement_by_march(x_hat));
+        };
+        let solved = match direct {
+            // Landed on a state of the same X off the branch's domain (past
+            // the face, say) although X is within displacement control:
+            // the march along the branch decides.
+            Ok(sol)
+                if self.check_domain(&sol, "deflection", displacement).is_err()
+                    && self.within_displacement_control(displacement) =>
+            {
+                self.displacement_by_march(x_hat).or(Ok(sol))
+            }
+            Ok(sol) => Ok(sol),
+            Err(_) => self.displacement_by_march(x_hat),
+        };
         match solved {
             Ok(sol) => {
                 self.check_domain(&sol, "deflection", displacement)?;
@@ -772,6 +788,17 @@ impl Solver {
                 }
                 Err(no_convergence(format!("deflection {displacement:e} m"), e))
             }
+        }
+    }
+
+    /// X (m) lies before the end of displacement control on its side (the
+    /// push's end, or the glued pull's), so a state must exist there.
+    fn within_displacement_control(&self, displacement: f64) -> bool {
+        if displacement < 0.0 {
+            self.displacement_end_state()
+                .is_none_or(|end| displacement > end.displacement)
+        } else {
+            self.pull_end().is_none_or(|end| displacement < end)
         }
     }
 
