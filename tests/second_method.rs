@@ -496,6 +496,24 @@ fn regressions() {
             -1.0,
             0.8804898203134767,
         ),
+        // Strong adhesion with K_A: the push's force turns in a sharp S (a
+        // fold at -546 nN and its return within 2 % of the force), which a
+        // whole march step straddled; the shooting then walked on to the
+        // face at -843 nN. Step doubling sees into it.
+        case(
+            glued(
+                3.6990220651926174e-6,
+                2.9059900923958412e-6,
+                0.0,
+                2.5919455750785405e-5,
+            ),
+            Contact::Free,
+            2115.789509951168,
+            [3.739031254989851, 3.818581160469779e-5, 0.0],
+            1581.9524781814553,
+            -1.0,
+            0.9,
+        ),
         // A glued contact wider than the pipette, pulled to the neck at the mouth.
         case(
             glued(3e-6, 1e-6, 1.5e-6, 4e-6),

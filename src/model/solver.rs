@@ -1279,6 +1279,27 @@ impl Solver {
     /// direction `dir`. Refused when the corrector lands far from its
     /// predictor (another branch) or on a looped meridian.
     fn arc_step(&self, from: &Solution, dir: [f64; 3], ds: f64) -> Result<Solution, ShootError> {
+        let sol = self.arc_step_once(from, dir, ds)?;
+        // Step doubling: two half steps must land where the whole one did.
+        // A step can straddle a sharp S of the family (a fold and its
+        // return both inside it) with end tangents alike; the half steps
+        // see into it.
+        if ds.abs() > 1e-3 {
+            let half = self.arc_step_once(from, dir, 0.5 * ds)?;
+            let again = self.arc_step_once(&half, oriented(half.tangent, dir), 0.5 * ds)?;
+            if distance(&again.shot.x, &sol.shot.x) > 0.05 * ds.abs() {
+                return Err(ShootError::WrongBranch);
+            }
+        }
+        Ok(sol)
+    }
+
+    fn arc_step_once(
+        &self,
+        from: &Solution,
+        dir: [f64; 3],
+        ds: f64,
+    ) -> Result<Solution, ShootError> {
         let x0 = from.shot.x;
         let predicted: [f64; 3] = std::array::from_fn(|i| x0[i] + dir[i] * ds);
         let target = Target::Arclength {
