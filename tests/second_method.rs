@@ -336,8 +336,18 @@ fn config(cases: u32, seed: u64) -> Config {
     }
 }
 
+/// CI's seed, or another from `BFP_SECOND_METHOD_SEED` (to look for
+/// disagreements beyond the cases CI sees; the README lists what other
+/// seeds found).
+fn seed() -> u64 {
+    std::env::var("BFP_SECOND_METHOD_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20261215)
+}
+
 proptest! {
-    #![proptest_config(config(1200, 20261215))]
+    #![proptest_config(config(1200, seed()))]
 
     #[test]
     fn shooting_agrees_with_the_quadrature(c in case()) {
