@@ -1208,22 +1208,7 @@ mod tests {
     const PN: f64 = 1e-12;
     const MS: i64 = 1_000_000;
 
-    /// A small deterministic generator (xorshift64*), Gaussian by Box-Muller.
-    struct Rng(u64);
-
-    impl Rng {
-        fn uniform(&mut self) -> f64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            let x = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
-            ((x >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        }
-        fn gauss(&mut self) -> f64 {
-            let (u, v) = (self.uniform(), self.uniform());
-            (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-        }
-    }
+    use crate::noise::Noise;
 
     /// The truth of one synthetic cycle.
     #[derive(Clone, Debug)]
@@ -1256,7 +1241,7 @@ mod tests {
     /// schedule says plus Gaussian noise `sigma`.
     fn stream(specs: &[CycleSpec], sigma: f64, seed: u64) -> (Vec<Sample>, Vec<Truth>) {
         let dt = 1e-3;
-        let mut rng = Rng(seed | 1);
+        let mut rng = Noise::new(seed | 1);
         let mut forces: Vec<f64> = Vec::new();
         let mut truths = Vec::new();
         let idx_t = |i: usize| 1_000_000_000_000 + i as i64 * MS;
@@ -1347,7 +1332,7 @@ mod tests {
             .enumerate()
             .map(|(i, f)| Sample {
                 stamp_ns: idx_t(i),
-                force: f + sigma * rng.gauss(),
+                force: f + sigma * rng.gaussian(),
                 force_error: 1e-16,
                 contact_radius: 0.75e-6,
                 valid: true,

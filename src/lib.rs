@@ -15,6 +15,7 @@ pub mod bench;
 pub mod curve;
 pub mod events;
 pub mod model;
+pub mod noise;
 pub mod plot;
 #[cfg(feature = "ros")]
 pub mod record;

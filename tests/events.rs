@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use bfp_force::model::{SolveOptions, Solver};
+use bfp_force::noise::Noise;
 use bfp_force::ros::events::EventRecord;
 use bfp_force::ros::msgs::{ContactEvent, FluidPressure, Header, JointState, Time};
 use bfp_force::ros::pipeline::Pipeline;
@@ -22,21 +23,6 @@ fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("bfp-events-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-/// xorshift64* and Box-Muller: the same noise on every run.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn gauss(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
 }
 
 /// (bond, loading rate pN/s, rupture pN, clamp (pN, lifetime s))
@@ -123,7 +109,7 @@ fn record_session(path: &Path, params: &Params, specs: &[Spec]) -> Vec<ContactEv
         let (a, b) = (grid[i - 1], grid[i]);
         a.1 + (f - a.0) / (b.0 - a.0) * (b.1 - a.1)
     };
-    let mut rng = Rng(0x5eed);
+    let mut rng = Noise::new(0x5eed);
     let rec = NodeRecording::start(path, &topics(), params).unwrap();
     let mut pipeline = Pipeline::new(params).unwrap();
     let t0 = 1_700_000_000_000_000_000i64;
@@ -142,7 +128,7 @@ fn record_session(path: &Path, params: &Params, specs: &[Spec]) -> Vec<ContactEv
             header: Header::new(stamp, "piezo"),
             name: vec!["piezo".into()],
             // 1 nm of tracking noise.
-            position: vec![x_of(*f) + 1e-9 * rng.gauss()],
+            position: vec![x_of(*f) + 1e-9 * rng.gaussian()],
             ..Default::default()
         };
         log += 1_000_000;

@@ -358,7 +358,7 @@ proptest! {
 /// Cases the random scenes once found disagreeing, each checked as above.
 #[test]
 fn regressions() {
-    let glued = |r0: f64, rp: f64, rc: f64, lp: f64| Cell {
+    let cell = |r0: f64, rp: f64, rc: f64, lp: f64| Cell {
         pipette_radius: rp,
         cell_radius: r0,
         contact_radius: rc,
@@ -377,25 +377,25 @@ fn regressions() {
         side,
         fraction,
     };
-    let folded = glued(
+    let folded = cell(
         1e-5,
         7.285334110383938e-6,
         4.536747777815393e-6,
         3.4737746994912564e-5,
     );
-    let folded_rc = glued(
+    let folded_rc = cell(
         2.4066870412519737e-6,
         1.7533519194652004e-6,
         0.0,
         1.84431108426874e-5,
     );
-    let lengthening = glued(
+    let lengthening = cell(
         1e-5,
         7.97483020570471e-6,
         3.4297484508147383e-6,
         5.433737461365929e-5,
     );
-    let two_spheres = glued(
+    let two_spheres = cell(
         3.705986318210274e-6,
         2.8456014470522744e-6,
         1.1283526834576841e-6,
@@ -462,7 +462,7 @@ fn regressions() {
         ),
         // A glued push that raises psi_c (f = 0 just past a fold in p).
         case(
-            glued(
+            cell(
                 4.747715831074787e-6,
                 3.15126100178547e-6,
                 2.7203520720739363e-6,
@@ -479,7 +479,7 @@ fn regressions() {
         // of the same force past the face: the march finds the one on the
         // branch (these were refused as "past the push limit").
         case(
-            glued(
+            cell(
                 1.7197729134961264e-6,
                 1.3679436138428077e-6,
                 0.0,
@@ -493,7 +493,7 @@ fn regressions() {
             0.9028987247313409,
         ),
         case(
-            glued(
+            cell(
                 5.193993140807607e-6,
                 4.148276627800735e-6,
                 0.0,
@@ -511,7 +511,7 @@ fn regressions() {
         // whole march step straddled; the shooting then walked on to the
         // face at -843 nN. Step doubling sees into it.
         case(
-            glued(
+            cell(
                 3.6990220651926174e-6,
                 2.9059900923958412e-6,
                 0.0,
@@ -526,7 +526,7 @@ fn regressions() {
         ),
         // A glued contact wider than the pipette, pulled to the neck at the mouth.
         case(
-            glued(3e-6, 1e-6, 1.5e-6, 4e-6),
+            cell(3e-6, 1e-6, 1.5e-6, 4e-6),
             Contact::Fixed,
             245.0,
             [0.0; 3],

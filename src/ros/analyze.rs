@@ -379,17 +379,7 @@ pub fn write_bag(
         let stamp = s.estimate.header.stamp.to_nanos().max(0) as u64;
         rec.record(estimate, s.log_time, stamp, &s.estimate)?;
         if s.estimate.valid {
-            let w = WrenchStamped {
-                header: s.estimate.header.clone(),
-                wrench: crate::ros::msgs::Wrench {
-                    force: crate::ros::msgs::Vector3 {
-                        x: 0.0,
-                        y: 0.0,
-                        z: s.estimate.force,
-                    },
-                    torque: Default::default(),
-                },
-            };
+            let w = WrenchStamped::axial(s.estimate.header.clone(), s.estimate.force);
             rec.record(wrench, s.log_time, stamp, &w)?;
         }
         if let Some(event) = &s.event {

@@ -34,6 +34,7 @@ use ros2_client::{Context, Name, NodeName, NodeOptions, QosProfile};
 use rustdds::DomainParticipantBuilder;
 
 use crate::model::{SolveOptions, Solver};
+use crate::noise::Noise;
 use crate::ros::args::{DiscoveryRange, RosEnv};
 use crate::ros::msgs::{FluidPressure, ForceEstimate, Header, JointState, RosMessage, Time};
 use crate::ros::recording::TopicNames;
@@ -126,25 +127,6 @@ impl Cycle {
     /// The piezo position (m) the instrument reports at `t` s.
     pub fn position(&self, t: f64) -> f64 {
         self.zero + self.sign * self.displacement(t)
-    }
-}
-
-/// A small deterministic Gaussian source (xorshift64* and Box-Muller): the
-/// demo's noise needs no cryptography and no dependency.
-struct Noise(u64);
-
-impl Noise {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let x = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
-        ((x >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-
-    fn gaussian(&mut self) -> f64 {
-        let (a, b) = (self.uniform(), self.uniform());
-        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
     }
 }
 
@@ -296,7 +278,7 @@ impl Demo {
             let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / DEMO_RATE_HZ));
             tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
             let per_pressure = (DEMO_RATE_HZ / DEMO_PRESSURE_HZ).round().max(1.0) as u64;
-            let mut noise = Noise(0x9e37_79b9_7f4a_7c15);
+            let mut noise = Noise::new(0x9e37_79b9_7f4a_7c15);
             let mut n = 0u64;
             loop {
                 tokio::select! {
@@ -431,7 +413,7 @@ mod tests {
 
     #[test]
     fn the_noise_is_gaussian_enough() {
-        let mut n = Noise(1);
+        let mut n = Noise::new(1);
         let xs: Vec<f64> = (0..20_000).map(|_| n.gaussian()).collect();
         let mean = xs.iter().sum::<f64>() / xs.len() as f64;
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64;

@@ -18,6 +18,7 @@ use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProf
 use rustdds::DomainParticipantBuilder;
 use serde::Serialize;
 
+use crate::noise::Noise;
 use crate::ros::args::{DiscoveryRange, RosEnv};
 use crate::ros::msgs::{FluidPressure, ForceEstimate, Header, JointState, RosMessage, Time};
 use crate::ros::recording::INPUT_DEPTH;
@@ -73,25 +74,6 @@ fn qos() -> QosProfile {
         .history(History::KeepLast {
             depth: INPUT_DEPTH as usize,
         })
-}
-
-/// A small deterministic generator (splitmix64) for the pressure noise.
-struct Noise(u64);
-
-impl Noise {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Box-Muller.
-    fn gaussian(&mut self) -> f64 {
-        let (u, v) = (self.uniform().max(1e-300), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
 }
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -211,7 +193,7 @@ async fn run_async(options: LoadOptions, env: RosEnv) -> Result<LoadReport, Stri
 
     // Discovery: probe until the node answers (its reliable readers then
     // match ours), at most 20 s.
-    let mut noise = Noise(0x5EED);
+    let mut noise = Noise::new(0x5EED);
     let found = Instant::now();
     loop {
         pressure.publish(pressure_msg(&mut noise)).map_err(dds)?;

@@ -647,6 +647,23 @@ pub struct WrenchStamped {
 ros_message!(WrenchStamped, "geometry_msgs/msg/WrenchStamped", WRENCH_STAMPED_MSG,
     [header: "std_msgs/Header", wrench: "Wrench"], []);
 
+impl WrenchStamped {
+    /// The mirror of an axial force (N): force.z, nothing else.
+    pub fn axial(header: Header, force: f64) -> WrenchStamped {
+        WrenchStamped {
+            header,
+            wrench: Wrench {
+                force: Vector3 {
+                    x: 0.0,
+                    y: 0.0,
+                    z: force,
+                },
+                torque: Vector3::default(),
+            },
+        }
+    }
+}
+
 // ------------------------------------------------------------------ diagnostic_msgs
 
 /// `diagnostic_msgs/msg/KeyValue`.

@@ -7,7 +7,7 @@ use crate::model::{ModelError, Solver};
 use crate::ros::events::Events;
 use crate::ros::msgs::{
     ContactEvent, DiagnosticStatus, FluidPressure, ForceEstimate, Header, JointState, KeyValue,
-    Stiffness, Vector3, Wrench, WrenchStamped,
+    Stiffness, WrenchStamped,
 };
 use crate::scene::Params;
 use crate::tiers::{Estimate, Estimator, Status};
@@ -356,6 +356,7 @@ impl Pipeline {
     pub fn on_piezo(&mut self, msg: &JointState) -> Outputs {
         let header = msg.header.clone();
         let params = self.params();
+        // The position, or why this sample has none usable.
         let position = if params.piezo_joint.is_empty() {
             msg.position
                 .first()
@@ -374,14 +375,16 @@ impl Pipeline {
                     params.piezo_joint, msg.name
                 )),
             }
-        };
-        let latest = match &position {
-            Ok(x) if x.is_finite() => Ok(*x),
-            Ok(x) => Err(format!("piezo position {x} is not finite")),
-            Err(why) => Err(why.clone()),
-        };
-        let estimate = match position {
-            Ok(x) if x.is_finite() => {
+        }
+        .and_then(|x| {
+            if x.is_finite() {
+                Ok(x)
+            } else {
+                Err(format!("piezo position {x} is not finite"))
+            }
+        });
+        let estimate = match &position {
+            Ok(x) => {
                 let displacement = params.piezo_sign * (x - params.piezo_zero);
                 let mut e = self.estimator.estimate(displacement);
                 if !self.pressure_seen && e.valid && e.status == Status::Ok {
@@ -393,28 +396,19 @@ impl Pipeline {
                 }
                 e
             }
-            Ok(x) => self.bad_input(format!("piezo position {x} is not finite")),
-            Err(why) => self.bad_input(why),
+            Err(why) => self.bad_input(why.clone()),
         };
         let estimate = guard_finite(estimate);
         self.count(&estimate);
-        self.latest_position = Some(latest.map_err(|why| {
+        self.latest_position = Some(position.map_err(|why| {
             format!(
                 "the latest piezo sample (stamp {}.{:09} s) has no usable position: {why}",
                 header.stamp.sec, header.stamp.nanosec
             )
         }));
-        let wrench = estimate.valid.then(|| WrenchStamped {
-            header: header.clone(),
-            wrench: Wrench {
-                force: Vector3 {
-                    x: 0.0,
-                    y: 0.0,
-                    z: estimate.force,
-                },
-                torque: Vector3::default(),
-            },
-        });
+        let wrench = estimate
+            .valid
+            .then(|| WrenchStamped::axial(header.clone(), estimate.force));
         let estimate = estimate_message(header, &estimate);
         let event = self.events.push(&estimate);
         Outputs {

@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::record::{Bag, OfferedQos, RecordError, Recorder, RecorderOptions};
 use crate::ros::analyze::{self, Topics};
 use crate::ros::msgs::{
-    to_cdr, FluidPressure, ForceEstimate, Header, JointState, Time, Vector3, Wrench, WrenchStamped,
+    to_cdr, FluidPressure, ForceEstimate, Header, JointState, Time, WrenchStamped,
 };
 use crate::ros::pipeline::Pipeline;
 use crate::scene::{Params, Tier};
@@ -52,13 +52,9 @@ pub fn run(dir: &Path, samples: u64) -> Result<RecorderReport, analyze::AnalyzeE
                 effort: vec![],
             };
             let out = pipeline.on_piezo(&j);
-            let w = out.wrench.unwrap_or(WrenchStamped {
-                header: j.header.clone(),
-                wrench: Wrench {
-                    force: Vector3::default(),
-                    torque: Vector3::default(),
-                },
-            });
+            let w = out
+                .wrench
+                .unwrap_or_else(|| WrenchStamped::axial(j.header.clone(), 0.0));
             (j, out.estimate, w)
         })
         .collect();
