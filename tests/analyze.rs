@@ -78,6 +78,22 @@ fn bfp(args: &[&str]) -> std::process::Output {
         .expect("bfp runs")
 }
 
+/// `bfp args`, which must succeed; its stdout.
+fn bfp_ok(args: &[&str]) -> Vec<u8> {
+    let out = bfp(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
+}
+
+/// `bfp args` (with `--json`), which must succeed; its JSON.
+fn bfp_json(args: &[&str]) -> serde_json::Value {
+    serde_json::from_slice(&bfp_ok(args)).unwrap()
+}
+
 #[test]
 fn exact_reanalysis_reproduces_solve() {
     let d = dir("exact");
@@ -90,7 +106,7 @@ fn exact_reanalysis_reproduces_solve() {
     let bag = d.join("session.mcap");
     write_session(&bag, &params, &positions, true);
     let csv = d.join("out.csv");
-    let out = bfp(&[
+    let summary = bfp_json(&[
         "analyze",
         bag.to_str().unwrap(),
         "--tier",
@@ -99,12 +115,6 @@ fn exact_reanalysis_reproduces_solve() {
         csv.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(summary["samples"], 200);
     assert_eq!(summary["valid"], 200);
     assert_eq!(summary["pressure_messages"], 1);
@@ -139,7 +149,7 @@ fn exact_reanalysis_reproduces_solve() {
 
     // -o writes a bag of the same layout that analyses again to the same forces.
     let again = d.join("again.mcap");
-    let out = bfp(&[
+    bfp_ok(&[
         "analyze",
         bag.to_str().unwrap(),
         "--tier",
@@ -148,24 +158,13 @@ fn exact_reanalysis_reproduces_solve() {
         again.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = bfp(&[
+    let s = bfp_json(&[
         "analyze",
         again.to_str().unwrap(),
         "--tier",
         "exact",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(s["samples"], 200);
     assert_eq!(
         s["compared"], 200,
@@ -301,7 +300,7 @@ fn recorded_parameter_changes_apply_where_they_happened() {
     rec.finish().unwrap();
 
     let csv = d.join("tare.csv");
-    let out = bfp(&[
+    let summary = bfp_json(&[
         "analyze",
         bag.to_str().unwrap(),
         "--tier",
@@ -310,12 +309,6 @@ fn recorded_parameter_changes_apply_where_they_happened() {
         csv.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(summary["parameter_changes"], 1, "{summary}");
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
@@ -341,30 +334,19 @@ fn recorded_parameter_changes_apply_where_they_happened() {
     // -o keeps the parameter changes (and the node they belong to), so the
     // new bag analyses again with the tare where it happened.
     let again = d.join("again.mcap");
-    let out = bfp(&[
+    bfp_ok(&[
         "analyze",
         bag.to_str().unwrap(),
         "-o",
         again.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = bfp(&[
+    let summary = bfp_json(&[
         "analyze",
         again.to_str().unwrap(),
         "--tier",
         "exact",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(summary["parameter_changes"], 1, "{summary}");
     assert_eq!(summary["samples"], 3, "{summary}");
     assert!(
