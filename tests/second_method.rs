@@ -524,6 +524,59 @@ fn regressions() {
             -1.0,
             0.9,
         ),
+        // Free contact with K_A at a pressure below the reference, pushed
+        // towards the face: a second family of states (the one through the
+        // f = 0 root near R = Rp) comes within 0.4 % in R of the branch and
+        // overlaps it in force. The shooting's force continuation landed on
+        // it at 0.89 of the limit (Rc^2 0.38 R0^2 against 0.505), and the
+        // quadrature's march stepped onto it and reported the face at
+        // -337 nN instead of -224.7 nN. Both now keep the handedness of the
+        // branch (the sense of its own tangent, or the sign of the fixed-p
+        // Jacobian) from step to step.
+        case(
+            cell(
+                4.991265500551679e-6,
+                3.909139045469979e-6,
+                0.0,
+                3.307522397446443e-5,
+            ),
+            Contact::Free,
+            366.0313978138448,
+            [1.0766612510305682, 0.0, 0.0],
+            336.12000495848,
+            -1.0,
+            0.8945,
+        ),
+        case(
+            cell(
+                4.991265500551679e-6,
+                3.909139045469979e-6,
+                0.0,
+                3.307522397446443e-5,
+            ),
+            Contact::Free,
+            366.0313978138448,
+            [1.0766612510305682, 0.0, 0.0],
+            336.12000495848,
+            -1.0,
+            0.969,
+        ),
+        // The same kind of scene above the reference pressure: the
+        // quadrature's march reported the face at -72.7 nN instead of -50.7.
+        case(
+            cell(
+                7.15962205495234e-6,
+                5.5510163182141765e-6,
+                0.0,
+                5.8217446142864516e-5,
+            ),
+            Contact::Free,
+            31.862164708682236,
+            [0.18700360465003787, 0.0, 0.0],
+            38.772487294578056,
+            -1.0,
+            0.95,
+        ),
         // A glued contact wider than the pipette, pulled to the neck at the mouth.
         case(
             cell(3e-6, 1e-6, 1.5e-6, 4e-6),

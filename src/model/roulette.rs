@@ -946,6 +946,18 @@ impl Point {
         self.tr / self.tp
     }
 
+    /// Which way along the branch the oriented tangent runs: +1 along the
+    /// curve's own normal-rotated gradient (-F_p, F_R), -1 against it.
+    /// That field is continuous along a regular piece of F = 0, through
+    /// folds in p, f and D, so a step keeps the sign; two pieces that come
+    /// close without meeting (an imperfect crossing, at fixed p two roots
+    /// where F crosses zero opposite ways) have opposite signs there, so a
+    /// step that jumps between them flips it.
+    fn handedness(&self, ps: f64) -> f64 {
+        let f = self.e.residual;
+        (self.tr * -f.p + self.tp * f.r / (ps * ps)).signum()
+    }
+
     /// The same point with its tangent pointing towards increasing p when
     /// `sign` > 0 (decreasing when < 0).
     fn towards(mut self, sign: f64) -> Point {
@@ -1104,14 +1116,16 @@ impl Model {
 
     /// One step of length ds along the branch from `from` (tangent
     /// predictor, `arc` corrector), accepted only where the tangent turns
-    /// by less than MAX_TURN and the corrector lands near the prediction:
-    /// a step that jumps to another part of the curve is refused.
+    /// by less than MAX_TURN, the corrector lands near the prediction and
+    /// the handedness holds: a step that jumps to another part of the curve
+    /// is refused.
     fn step(&self, from: &Point, ds: f64) -> Result<Point, Fail> {
         let start = (from.e.r.v + ds * from.tr, from.p + ds * from.tp);
         let pt = self.arc(from, (from.tr, from.tp), ds, start)?;
         let turn = self.dot((from.tr, from.tp), (pt.tr, pt.tp));
         let off = (pt.e.r.v - start.0).hypot((pt.p - start.1) / self.ps);
-        if turn >= MAX_TURN.cos() && off <= MAX_TURN * ds {
+        let same_piece = from.singular || pt.handedness(self.ps) == from.handedness(self.ps);
+        if turn >= MAX_TURN.cos() && off <= MAX_TURN * ds && same_piece {
             Ok(pt)
         } else {
             Err(Fail::NoConvergence)

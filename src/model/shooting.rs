@@ -17,7 +17,7 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, SVector, Vector3};
 
 use super::dopri5::{integrate, Mesh, Tolerance};
 use super::shape::{start, tension, Meridian, ShapeEquation};
@@ -157,6 +157,23 @@ impl Solution {
     /// itself turns (the end of a deflection-controlled branch).
     pub fn extension_per_parameter(&self) -> f64 {
         self.extension_rate / self.tangent[2]
+    }
+
+    /// The sign of the (R, l) Jacobian of the closure (rho(L) = Rp and the
+    /// area law) at fixed p: the p component of grad(rho_end) x grad(area).
+    /// It changes only at a fold in p. Where two families come close
+    /// without meeting, the two states of one p have opposite signs, so a
+    /// solve that keeps it has not jumped to the other family.
+    pub fn fixed_parameter_sign(&self) -> f64 {
+        let (a, b) = (&self.linearization.rho_end, &self.linearization.area);
+        (a[0] * b[1] - a[1] * b[0]).signum()
+    }
+
+    /// The family's own tangent, grad(rho_end) x grad(area) normalised:
+    /// continuous along a regular family through every fold, unlike
+    /// `tangent`, which is flipped where D turns.
+    pub fn family_tangent(&self) -> [f64; 3] {
+        self.tangent.map(|t| t * self.orientation)
     }
 
     /// df/dp along the family: zero at the force maximum.
@@ -348,9 +365,116 @@ impl ShapeProblem {
         Vector3::new(a, b, self.target_residual(s, target))
     }
 
-    /// Gradients at `shot`: R and p by forward differences on the given
-    /// mesh (so there is no step-size jitter in them), l from the
-    /// right-hand side at the pipette end.
+    /// d(Rc, psi_c, c)/dR and d(Rc, psi_c, c)/dp of [`ShapeProblem::boundary`]
+    /// (Eq. 11 at the contact edge, Eq. 18 for an adhesive one). None where
+    /// they do not exist: a free point contact (dRc/dp infinite), an
+    /// adhesive contact angle of 0 or 180 deg.
+    fn boundary_derivatives(&self, r: f64, p: f64, rc: f64, psi_c: f64) -> Option<[[f64; 3]; 2]> {
+        let (sin, cos) = psi_c.sin_cos();
+        match self.contact {
+            // c = Rc sin(p) - Rc^2 / R.
+            ContactLaw::Fixed { contact_radius } => Some([
+                [0.0, 0.0, contact_radius * contact_radius / (r * r)],
+                [0.0, 1.0, contact_radius * cos],
+            ]),
+            // Rc = sqrt(p), c = -p / R.
+            ContactLaw::Free => {
+                (p > 0.0).then(|| [[0.0, 0.0, p / (r * r)], [0.5 / rc, 0.0, -1.0 / r]])
+            }
+            // Rc = p, cos psi_c = 1 - gamma / sigma(R), c = p sin psi_c - p^2 / R.
+            ContactLaw::Adhesion { adhesion_energy } => {
+                if !(sin > 0.0) {
+                    return None;
+                }
+                let rp = self.pipette_radius;
+                let sigma = tension(r, rp);
+                let dsigma = -0.5 * rp * rp / ((r - rp) * (r - rp));
+                let dpsi = -(adhesion_energy / (sigma * sigma) * dsigma) / sin;
+                Some([
+                    [0.0, dpsi, p * cos * dpsi + p * p / (r * r)],
+                    [1.0, 0.0, sin - 2.0 * p / r],
+                ])
+            }
+        }
+    }
+
+    /// d(meridian end)/dR and d(meridian end)/dp at `shot` on `mesh`: the
+    /// variational equations integrated beside the meridian with the same
+    /// steps, which is the exact derivative of the discrete map. A forward
+    /// difference of two shots loses most digits to cancellation where a
+    /// quantity moves little (a small contact's D ~ Rc^2 ln Rc), and the
+    /// turns of D are roots of such derivatives.
+    fn sensitivities(
+        &self,
+        shot: &Shot,
+        mesh: &[f64],
+        evaluations: &mut usize,
+    ) -> Option<[Meridian; 2]> {
+        let [r, ell, p] = shot.x;
+        let (rc, psi_c, c) = (shot.contact_radius, shot.contact_angle, shot.c);
+        let db = self.boundary_derivatives(r, p, rc, psi_c)?;
+        let eq = ShapeEquation {
+            inv_curvature_radius: 1.0 / r,
+            c,
+        };
+        let d_inv_r = [-1.0 / (r * r), 0.0];
+        let dc = [db[0][2], db[1][2]];
+        let rhs = |yy: &SVector<f64, 21>| -> Option<SVector<f64, 21>> {
+            let y: Meridian = yy.fixed_rows::<7>(0).into_owned();
+            let rho = y[0];
+            if !(rho > 0.0) {
+                return None;
+            }
+            let f = eq.rhs(&y)?;
+            let (cos_psi, sin_psi) = (y[1], y[2]);
+            let dpsi = f[6];
+            let mut out = SVector::<f64, 21>::zeros();
+            out.fixed_rows_mut::<7>(0).copy_from(&f);
+            for k in 0..2 {
+                let o = 7 + 7 * k;
+                let (drho, dcos, dsin) = (yy[o], yy[o + 1], yy[o + 2]);
+                // psi' = 1/R - c / rho^2 (see ShapeEquation), varied.
+                let bend = if c == 0.0 {
+                    0.0
+                } else {
+                    2.0 * c / (rho * rho * rho) * drho
+                };
+                let ddpsi = d_inv_r[k] - dc[k] / (rho * rho) + bend;
+                out[o] = dcos;
+                out[o + 1] = -(dsin * dpsi + sin_psi * ddpsi);
+                out[o + 2] = dcos * dpsi + cos_psi * ddpsi;
+                out[o + 3] = 2.0 * PI * drho;
+                out[o + 4] = PI * (2.0 * rho * drho * sin_psi + rho * rho * dsin);
+                out[o + 5] = -dsin;
+                out[o + 6] = ddpsi;
+            }
+            Some(out)
+        };
+        let mut y0 = SVector::<f64, 21>::zeros();
+        y0.fixed_rows_mut::<7>(0).copy_from(&start(rc, psi_c));
+        let (sin, cos) = psi_c.sin_cos();
+        for k in 0..2 {
+            let (drc, dpsi) = (db[k][0], db[k][1]);
+            let o = 7 + 7 * k;
+            y0[o] = drc;
+            y0[o + 1] = -sin * dpsi;
+            y0[o + 2] = cos * dpsi;
+            y0[o + 6] = dpsi;
+        }
+        let tol = Tolerance::default();
+        let (end, n) = integrate(rhs, y0, ell, tol, Mesh::Replay(mesh)).ok()?;
+        *evaluations += n;
+        Some([
+            end.fixed_rows::<7>(7).into_owned(),
+            end.fixed_rows::<7>(14).into_owned(),
+        ])
+    }
+
+    /// Gradients at `shot`: R and p from the variational equations (see
+    /// [`ShapeProblem::sensitivities`]), or where those do not apply (f = 0,
+    /// a point contact) by forward differences on the given mesh (so there
+    /// is no step-size jitter in them); l from the right-hand side at the
+    /// pipette end.
     fn linearize(
         &self,
         shot: &Shot,
@@ -367,6 +491,44 @@ impl ShapeProblem {
             contact_angle: Vector3::zeros(),
         };
         let required = |s: &Shot| s.area - self.area_required(s.tension);
+        let exact = if shot.c.abs() < 1e-12 {
+            None
+        } else {
+            self.sensitivities(shot, mesh, evaluations)
+        };
+        if let Some(d) = exact {
+            let [r, _, p] = shot.x;
+            let rp = self.pipette_radius;
+            let db = self
+                .boundary_derivatives(r, p, shot.contact_radius, shot.contact_angle)
+                .expect("sensitivities had them");
+            let dsigma = -0.5 * rp * rp / ((r - rp) * (r - rp));
+            let drequired = match self.area_law {
+                AreaLaw::Constant => 0.0,
+                AreaLaw::Stretch {
+                    reference_area,
+                    compliance,
+                } => reference_area * compliance * dsigma,
+            };
+            for (k, col) in [0usize, 2].into_iter().enumerate() {
+                let dy = &d[k];
+                let [drc, dpsi, dc] = db[k];
+                let dsig = if col == 0 { dsigma } else { 0.0 };
+                // Lp = (V0 - V1 + pi Rp^3 / 3) / (pi Rp^2), A = pi Rc^2 + A1 + 2 pi Rp Lp.
+                let darea = 2.0 * PI * shot.contact_radius * drc + dy[3] - 2.0 * dy[4] / rp;
+                lin.rho_end[col] = dy[0];
+                lin.area[col] = darea - if col == 0 { drequired } else { 0.0 };
+                lin.force[col] = 2.0 * PI * (dsig * shot.c + shot.tension * dc);
+                lin.extension[col] = -dy[5];
+                lin.contact_angle[col] = dpsi;
+            }
+            let (cos_psi, sin_psi) = shot.end_tangent();
+            let rho = shot.end[0];
+            lin.rho_end[1] = cos_psi;
+            lin.area[1] = 2.0 * PI * rho - 2.0 / rp * PI * rho * rho * sin_psi;
+            lin.extension[1] = sin_psi;
+            return Some(lin);
+        }
         let step = |col: usize, x: f64| match (col, self.contact) {
             // A free contact's p = Rc^2 can be tiny: step relative to it.
             (2, ContactLaw::Free) => FD_STEP * x.abs().max(1e-4),
@@ -618,6 +780,101 @@ impl ShapeProblem {
             mesh_origin,
             iterations,
             evaluations,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The variational gradients against central differences of whole shots
+    /// on the same mesh (an independent way to the same derivatives), for
+    /// every contact law, with and without K_A, at shapes that are no
+    /// solution (the derivatives of the map hold anywhere).
+    #[test]
+    fn variational_gradients_match_central_differences() {
+        let stretch = AreaLaw::Stretch {
+            reference_area: 12.0,
+            compliance: 2e-3,
+        };
+        let cases = [
+            (
+                ContactLaw::Fixed {
+                    contact_radius: 0.3,
+                },
+                AreaLaw::Constant,
+                [1.1, 2.0, 0.4],
+            ),
+            (
+                ContactLaw::Fixed {
+                    contact_radius: 0.3,
+                },
+                stretch,
+                [1.05, 2.2, -0.3],
+            ),
+            (ContactLaw::Free, AreaLaw::Constant, [1.02, 2.1, 0.04]),
+            (ContactLaw::Free, stretch, [0.95, 1.9, 2.5e-4]),
+            (
+                ContactLaw::Adhesion {
+                    adhesion_energy: 0.2,
+                },
+                stretch,
+                [1.08, 2.3, 0.35],
+            ),
+        ];
+        for (contact, area_law, x) in cases {
+            let problem = ShapeProblem {
+                pipette_radius: 0.7,
+                area: 12.5,
+                volume: 4.0,
+                contact,
+                area_law,
+            };
+            let tol = Tolerance::default();
+            let mut evaluations = 0;
+            let mut mesh = Vec::new();
+            let shot = problem
+                .shoot(x, tol, Mesh::Adaptive(&mut mesh), &mut evaluations)
+                .expect("a meridian");
+            assert!(
+                shot.c.abs() > 1e-6,
+                "the case exercises the variational path"
+            );
+            let lin = problem
+                .linearize(&shot, tol, &mesh, &mut evaluations)
+                .expect("gradients");
+            let required = |s: &Shot| s.area - problem.area_required(s.tension);
+            for col in [0usize, 2] {
+                let h = 1e-5 * x[col].abs();
+                let mut at = |sign: f64| {
+                    let mut xs = x;
+                    xs[col] += sign * h;
+                    problem
+                        .shoot(xs, tol, Mesh::Replay(&mesh), &mut evaluations)
+                        .expect("a meridian nearby")
+                };
+                let up = at(1.0);
+                let down = at(-1.0);
+                let central = |q: &dyn Fn(&Shot) -> f64| (q(&up) - q(&down)) / (2.0 * h);
+                let pairs = [
+                    ("rho_end", lin.rho_end[col], central(&|s| s.end[0])),
+                    ("area", lin.area[col], central(&|s| required(s))),
+                    ("force", lin.force[col], central(&|s| s.force)),
+                    ("extension", lin.extension[col], central(&|s| s.extension)),
+                    (
+                        "contact_angle",
+                        lin.contact_angle[col],
+                        central(&|s| s.contact_angle),
+                    ),
+                ];
+                for (name, exact, fd) in pairs {
+                    assert!(
+                        (exact - fd).abs() <= 1e-6 * fd.abs().max(1.0),
+                        "{contact:?} {area_law:?} d{name}/dx{col}: variational {exact:e}, central {fd:e}"
+                    );
+                }
+            }
         }
     }
 }

@@ -548,10 +548,20 @@ impl Solver {
         // A direct continuation can also land on a state of the same force
         // beyond a limit (a free contact's push past the face, where the
         // force turns back): then the march along the branch decides.
+        // Continuation in f also passes where D turns with f still falling
+        // (the push's end when the force does not turn first): the states
+        // beyond, df/dD of the other sign, are no answer.
+        let sd = self.lengthens_when_pulled();
         let direct = self
             .continue_to(&self.zero, Path::Force, f_hat)
             .ok()
-            .filter(|s| force <= 0.0 || s.stiffness > 0.0)
+            .filter(|s| {
+                if force > 0.0 {
+                    s.stiffness > 0.0
+                } else {
+                    s.stiffness * sd >= 0.0
+                }
+            })
             .filter(|s| self.check_domain(s, "force", force).is_ok());
         if direct.is_none() {
             self.check_force_limits(force)?;
@@ -633,11 +643,13 @@ impl Solver {
         let x_of = move |s: &Solution| s.shot.extension - zero + s.shot.force * compliance;
         let short = move |s: &Solution, _: &[f64; 3]| sign * (x_hat - x_of(s));
         let heading = move |s: &Solution, d: &[f64; 3]| sign * x_rate(s, d);
-        let at = match self
-            .march(&self.zero, dir, &[&short, &heading], &[], false)
-            .end
-        {
-            MarchEnd::Crossed(0, s) => s,
+        let m = self.march(&self.zero, dir, &[&short, &heading], &[], false);
+        let at = match (m.end, m.step_from) {
+            (MarchEnd::Crossed(0, s), _) => s,
+            // X turned within the last step after passing the target.
+            (MarchEnd::Crossed(1, turn), Some((from, d))) if short(&turn, &d) < 0.0 => {
+                self.refine_crossing(&from, d, &turn, &short)
+            }
             _ => return Err(ShootError::BadGuess),
         };
         let target = self.target(Path::Displacement, x_hat);
@@ -657,8 +669,16 @@ impl Solver {
         let sign = f_hat.signum();
         let dir = self.direction_from_zero(f_hat > 0.0);
         let short = move |s: &Solution, _: &[f64; 3]| sign * (f_hat - s.shot.force);
-        let at = match self.march(&self.zero, dir, &[&short], &[], false).end {
-            MarchEnd::Crossed(_, s) => s,
+        // A step can pass a fold in f with the target inside it (the force
+        // crosses it twice): the turn stops the march, and the target lies
+        // between the step's start and the turn if the turn went past it.
+        let heading = move |s: &Solution, d: &[f64; 3]| sign * rate(&s.linearization.force, d);
+        let m = self.march(&self.zero, dir, &[&short, &heading], &[], false);
+        let at = match (m.end, m.step_from) {
+            (MarchEnd::Crossed(0, s), _) => s,
+            (MarchEnd::Crossed(1, turn), Some((from, d))) if short(&turn, &d) < 0.0 => {
+                self.refine_crossing(&from, d, &turn, &short)
+            }
             _ => return Err(ShootError::BadGuess),
         };
         let polished = self
@@ -1319,7 +1339,19 @@ impl Solver {
         let turn = (t[0] * dir[0] + t[1] * dir[1] + t[2] * dir[2])
             .clamp(-1.0, 1.0)
             .acos();
-        if jump <= 0.25 * ds.abs() + 1e-4 && turn < 0.3 && sol.shot.pipette_angle() < 1.5 * PI {
+        // The family's own tangent keeps its sense relative to the march
+        // along a family; a step onto a nearby family (an imperfect
+        // crossing) reverses it.
+        let along = |s: &Solution, d: &[f64; 3]| {
+            let f = s.family_tangent();
+            (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]).signum()
+        };
+        let same_family = along(&sol, &t) == along(from, &dir);
+        if jump <= 0.25 * ds.abs() + 1e-4
+            && turn < 0.3
+            && same_family
+            && sol.shot.pipette_angle() < 1.5 * PI
+        {
             Ok(sol)
         } else {
             Err(ShootError::WrongBranch)
@@ -1356,6 +1388,7 @@ impl Solver {
                         return March {
                             end: MarchEnd::Stuck(prev),
                             notes: recorded,
+                            step_from: None,
                         };
                     }
                     continue;
@@ -1371,6 +1404,7 @@ impl Solver {
                 return March {
                     end: MarchEnd::Noted,
                     notes: recorded,
+                    step_from: None,
                 };
             }
             // Of the stops crossed along the step, the one whose root comes first.
@@ -1386,6 +1420,7 @@ impl Solver {
                 return March {
                     end: MarchEnd::Crossed(k, at),
                     notes: recorded,
+                    step_from: Some((prev, dir)),
                 };
             }
             travelled += ds;
@@ -1396,6 +1431,7 @@ impl Solver {
         March {
             end: MarchEnd::Exhausted,
             notes: recorded,
+            step_from: None,
         }
     }
 
@@ -1434,10 +1470,24 @@ impl Solver {
                     length: theta * length,
                 };
                 let guess: [f64; 3] = std::array::from_fn(|i| a.shot.x[i] + chord[i] * theta);
+                // Near a fold the corrector can run off to a far state
+                // of the plane (another family): only one near the chord
+                // counts.
+                let near = |s: &Solution| {
+                    let sign = s.fixed_parameter_sign();
+                    distance(&s.shot.x, &guess) <= 0.5 * length
+                        && (sign == a.fixed_parameter_sign() || sign == b.fixed_parameter_sign())
+                };
                 self.problem
                     .solve(target, guess, self.tol, Some(&lo.1))
-                    .or_else(|_| self.problem.solve(target, guess, self.tol, Some(&hi.1)))
                     .ok()
+                    .filter(near)
+                    .or_else(|| {
+                        self.problem
+                            .solve(target, guess, self.tol, Some(&hi.1))
+                            .ok()
+                            .filter(near)
+                    })
             };
             // A secant step the corrector cannot reach gets a bisection.
             let Some((theta, s)) = at(theta)
@@ -1528,10 +1578,16 @@ impl Solver {
     fn accept(
         &self,
         path: Path,
-        x0: [f64; 3],
+        from: &Solution,
         predicted: [f64; 3],
         sol: Solution,
     ) -> Result<Solution, ShootError> {
+        // Continuation along one path cannot pass a fold in p (the march
+        // does): a changed sign is another family, or such a fold.
+        if sol.fixed_parameter_sign() != from.fixed_parameter_sign() {
+            return Err(ShootError::WrongBranch);
+        }
+        let x0 = from.shot.x;
         let jump = (0..3)
             .map(|i| (sol.shot.x[i] - predicted[i]).abs())
             .fold(0.0, f64::max);
@@ -1567,7 +1623,9 @@ impl Solver {
                 .problem
                 .solve(Target::Force(value), guess, self.tol, None)
             {
-                if self.on_branch(&sol, Path::Force) {
+                if self.on_branch(&sol, Path::Force)
+                    && sol.fixed_parameter_sign() == from.fixed_parameter_sign()
+                {
                     return Ok(sol);
                 }
             }
@@ -1624,7 +1682,7 @@ impl Solver {
                 .solve(target, predicted, self.tol, Some(&current))
                 .or_else(|_| self.problem.solve(target, x0, self.tol, None));
             // Halved when the corrector lands off the branch (see accept).
-            let attempt = attempt.and_then(|sol| self.accept(path, x0, predicted, sol));
+            let attempt = attempt.and_then(|sol| self.accept(path, &current, predicted, sol));
             match attempt {
                 Ok(sol) => {
                     failures = 0;
@@ -1757,6 +1815,9 @@ struct March {
     end: MarchEnd,
     /// Per note, where it first turned negative.
     notes: Vec<Option<Solution>>,
+    /// For a crossing: the state the last step started from, and the
+    /// march's direction there.
+    step_from: Option<(Solution, [f64; 3])>,
 }
 
 /// d/ds of a quantity with gradient `grad` along the unit tangent `t`.
