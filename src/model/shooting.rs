@@ -453,8 +453,7 @@ impl ShapeProblem {
         let mut y0 = SVector::<f64, 21>::zeros();
         y0.fixed_rows_mut::<7>(0).copy_from(&start(rc, psi_c));
         let (sin, cos) = psi_c.sin_cos();
-        for k in 0..2 {
-            let (drc, dpsi) = (db[k][0], db[k][1]);
+        for (k, &[drc, dpsi, _]) in db.iter().enumerate() {
             let o = 7 + 7 * k;
             y0[o] = drc;
             y0[o + 1] = -sin * dpsi;
