@@ -577,6 +577,24 @@ fn regressions() {
             -1.0,
             0.95,
         ),
+        // Free contact with K_A pushed: p = Rc^2 folds at Rc = 0.0196 R0,
+        // inside the quadrature's first piece (continuation in p from the
+        // point contact), which took the fold for the branch's end, 1.5e-4
+        // short of the force's turn at -102.18 pN.
+        case(
+            cell(
+                3.076050258417085e-6,
+                1.9887714053941404e-6,
+                0.0,
+                2.020413557073941e-5,
+            ),
+            Contact::Free,
+            2853.758029134247,
+            [0.13694693462323307, 0.0, 0.0],
+            3523.205885109976,
+            -1.0,
+            0.5,
+        ),
         // A glued contact wider than the pipette, pulled to the neck at the mouth.
         case(
             cell(3e-6, 1e-6, 1.5e-6, 4e-6),

@@ -1738,15 +1738,22 @@ impl Roulette {
                 let p_next = cur.p + dir * ds * self.m.ps;
                 match self.m.track(&cur, p_next, dir) {
                     Ok(pt) => (Seg::P, pt),
+                    // p itself can fold within the first piece (a contact
+                    // a few hundredths of R0 wide whose p turns back): from
+                    // the last point trackable in p the arc length goes on,
+                    // and only where it cannot either does the branch end.
                     Err(_) => {
                         let end = self.branch_end(cur, p_next, dir);
-                        br.segs.push(Seg::P);
-                        br.pts.push(end);
-                        br.limit = Some(Limit {
-                            kind: RouletteLimit::BranchEnd,
-                            point: end,
-                        });
-                        return Ok(br);
+                        if end.singular || end.p == cur.p {
+                            br.segs.push(Seg::P);
+                            br.pts.push(end);
+                            br.limit = Some(Limit {
+                                kind: RouletteLimit::BranchEnd,
+                                point: end,
+                            });
+                            return Ok(br);
+                        }
+                        (Seg::P, end)
                     }
                 }
             } else {
