@@ -239,19 +239,17 @@ fn check(c: Case) -> Result<(), TestCaseError> {
     } else {
         (shooting.push_limit(), quadrature.push_limit())
     };
-    // A limit where D turns with f still moving is located by the root of
-    // dD/ds, which the shooting takes from finite differences: its force is
-    // known to about 1e-5 there (2e-5 seen); every other limit is a margin
-    // crossing (or a fold, where f is flat) and meets 1e-7.
-    let turn = limit_s
-        .as_ref()
-        .is_some_and(|l| l.kind == bfp_force::model::LimitKind::BranchEnd);
+    // Every limit is a margin crossing, a fold (where f is flat) or a turn
+    // of D (a root of dD/ds, which both methods take from exact
+    // derivatives: the quadrature's dual numbers, the shooting's
+    // variational equations), and meets 1e-7. With forward differences the
+    // turns of D were up to 1.3e-3 off.
     let limit_s = limit_s.map(|l| l.state);
     let limit = match (&limit_s, &limit_q) {
         (Some(s), Some(q)) => {
             let e = rel(s.force, q.force, q.force.abs());
             prop_assert!(
-                e <= if turn { 1e-4 } else { 1e-7 },
+                e <= 1e-7,
                 "limit force: shooting {:e}, quadrature {:e}, relative {e:e} ({c:?})",
                 s.force,
                 q.force
