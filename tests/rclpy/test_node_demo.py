@@ -50,7 +50,11 @@ def test_a_plain_rclpy_subscriber_receives_the_demos_estimates(start_node, peer)
         deadline = time.monotonic() + 40
         while time.monotonic() < deadline:
             forces = [m.force for m in list(got) if m.valid]
-            if forces and min(forces) < 0.99 * 0.3 * PUSH_LIMIT and max(forces) > 0.99 * 0.9 * F_MAX:
+            # A subscriber that starts mid-push sees the push and the pull
+            # before the first rest: wait for all three.
+            pushed = forces and min(forces) < 0.99 * 0.3 * PUSH_LIMIT
+            pulled = forces and max(forces) > 0.99 * 0.9 * F_MAX
+            if pushed and pulled and any(f == 0.0 for f in forces):
                 break
             time.sleep(0.1)
         msgs = list(got)
