@@ -399,6 +399,22 @@ fn regressions() {
         1.1283526834576841e-6,
         2.8584584073244003e-5,
     );
+    let pushed_near_face = |fraction| {
+        case(
+            cell(
+                4.991265500551679e-6,
+                3.909139045469979e-6,
+                0.0,
+                3.307522397446443e-5,
+            ),
+            Contact::Free,
+            366.0313978138448,
+            [1.0766612510305682, 0.0, 0.0],
+            336.12000495848,
+            -1.0,
+            fraction,
+        )
+    };
     let cases = [
         // A glued push past its fold in psi_c (to the force minimum).
         case(
@@ -531,34 +547,8 @@ fn regressions() {
         // -337 nN instead of -224.7 nN. Both now keep the handedness of the
         // branch (the sense of its own tangent, or the sign of the fixed-p
         // Jacobian) from step to step.
-        case(
-            cell(
-                4.991265500551679e-6,
-                3.909139045469979e-6,
-                0.0,
-                3.307522397446443e-5,
-            ),
-            Contact::Free,
-            366.0313978138448,
-            [1.0766612510305682, 0.0, 0.0],
-            336.12000495848,
-            -1.0,
-            0.8945,
-        ),
-        case(
-            cell(
-                4.991265500551679e-6,
-                3.909139045469979e-6,
-                0.0,
-                3.307522397446443e-5,
-            ),
-            Contact::Free,
-            366.0313978138448,
-            [1.0766612510305682, 0.0, 0.0],
-            336.12000495848,
-            -1.0,
-            0.969,
-        ),
+        pushed_near_face(0.8945),
+        pushed_near_face(0.969),
         // The same kind of scene above the reference pressure: the
         // quadrature's march reported the face at -72.7 nN instead of -50.7.
         case(

@@ -27,6 +27,12 @@ pub fn tension(curvature_radius: f64, pipette_radius: f64) -> f64 {
     0.5 * curvature_radius * pipette_radius / (curvature_radius - pipette_radius)
 }
 
+/// d(sigma)/dR of Eq. 12: -(dp / 2) Rp^2 / (R - Rp)^2.
+pub fn tension_slope(curvature_radius: f64, pipette_radius: f64) -> f64 {
+    let gap = curvature_radius - pipette_radius;
+    -0.5 * pipette_radius * pipette_radius / (gap * gap)
+}
+
 /// The right-hand side of the ODE table for one (R, c).
 ///
 /// psi' is Eq. 13 with sin(psi)/rho replaced by its first integral Eq. 11,

@@ -20,7 +20,7 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix3, SVector, Vector3};
 
 use super::dopri5::{integrate, Mesh, Tolerance};
-use super::shape::{start, tension, Meridian, ShapeEquation};
+use super::shape::{start, tension, tension_slope, Meridian, ShapeEquation};
 
 /// How the contact edge is set (see the module doc for p).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -100,7 +100,7 @@ pub struct Shot {
 }
 
 /// Gradients in x of the quantities the residuals are made of, at one shot.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Linearization {
     pub rho_end: Vector3<f64>,
     pub area: Vector3<f64>,
@@ -317,6 +317,17 @@ impl ShapeProblem {
         })
     }
 
+    /// d(area_required)/d(sigma).
+    fn area_required_per_tension(&self) -> f64 {
+        match self.area_law {
+            AreaLaw::Constant => 0.0,
+            AreaLaw::Stretch {
+                reference_area,
+                compliance,
+            } => reference_area * compliance,
+        }
+    }
+
     /// The area the law asks for at this tension.
     fn area_required(&self, sigma: f64) -> f64 {
         match self.area_law {
@@ -388,8 +399,7 @@ impl ShapeProblem {
                 }
                 let rp = self.pipette_radius;
                 let sigma = tension(r, rp);
-                let dsigma = -0.5 * rp * rp / ((r - rp) * (r - rp));
-                let dpsi = -(adhesion_energy / (sigma * sigma) * dsigma) / sin;
+                let dpsi = -(adhesion_energy / (sigma * sigma) * tension_slope(r, rp)) / sin;
                 Some([
                     [0.0, dpsi, p * cos * dpsi + p * p / (r * r)],
                     [1.0, 0.0, sin - 2.0 * p / r],
@@ -398,21 +408,23 @@ impl ShapeProblem {
         }
     }
 
-    /// d(meridian end)/dR and d(meridian end)/dp at `shot` on `mesh`: the
-    /// variational equations integrated beside the meridian with the same
-    /// steps, which is the exact derivative of the discrete map. A forward
-    /// difference of two shots loses most digits to cancellation where a
-    /// quantity moves little (a small contact's D ~ Rc^2 ln Rc), and the
-    /// turns of D are roots of such derivatives.
+    /// d(meridian end)/dR and d(meridian end)/dp at `shot` on `mesh`, `db`
+    /// the boundary's derivatives: the variational equations integrated
+    /// beside the meridian with the same steps, which is the exact
+    /// derivative of the discrete map. A forward difference of two shots
+    /// loses most digits to cancellation where a quantity moves little (a
+    /// small contact's D ~ Rc^2 ln Rc), and the turns of D are roots of
+    /// such derivatives.
     fn sensitivities(
         &self,
         shot: &Shot,
+        db: &[[f64; 3]; 2],
+        tol: Tolerance,
         mesh: &[f64],
         evaluations: &mut usize,
     ) -> Option<[Meridian; 2]> {
-        let [r, ell, p] = shot.x;
+        let [r, ell, _] = shot.x;
         let (rc, psi_c, c) = (shot.contact_radius, shot.contact_angle, shot.c);
-        let db = self.boundary_derivatives(r, p, rc, psi_c)?;
         let eq = ShapeEquation {
             inv_curvature_radius: 1.0 / r,
             c,
@@ -460,7 +472,6 @@ impl ShapeProblem {
             y0[o + 2] = cos * dpsi;
             y0[o + 6] = dpsi;
         }
-        let tol = Tolerance::default();
         let (end, n) = integrate(rhs, y0, ell, tol, Mesh::Replay(mesh)).ok()?;
         *evaluations += n;
         Some([
@@ -481,53 +492,47 @@ impl ShapeProblem {
         mesh: &[f64],
         evaluations: &mut usize,
     ) -> Option<Linearization> {
-        const FD_STEP: f64 = 1e-7;
-        let mut lin = Linearization {
-            rho_end: Vector3::zeros(),
-            area: Vector3::zeros(),
-            force: Vector3::zeros(),
-            extension: Vector3::zeros(),
-            contact_angle: Vector3::zeros(),
+        let [r, _, p] = shot.x;
+        let exact = (shot.c.abs() >= 1e-12)
+            .then(|| self.boundary_derivatives(r, p, shot.contact_radius, shot.contact_angle))
+            .flatten()
+            .and_then(|db| {
+                let d = self.sensitivities(shot, &db, tol, mesh, evaluations)?;
+                Some((db, d))
+            });
+        let Some((db, d)) = exact else {
+            return self.difference_linearization(shot, tol, mesh, evaluations);
         };
-        let required = |s: &Shot| s.area - self.area_required(s.tension);
-        let exact = if shot.c.abs() < 1e-12 {
-            None
-        } else {
-            self.sensitivities(shot, mesh, evaluations)
-        };
-        if let Some(d) = exact {
-            let [r, _, p] = shot.x;
-            let rp = self.pipette_radius;
-            let db = self
-                .boundary_derivatives(r, p, shot.contact_radius, shot.contact_angle)
-                .expect("sensitivities had them");
-            let dsigma = -0.5 * rp * rp / ((r - rp) * (r - rp));
-            let drequired = match self.area_law {
-                AreaLaw::Constant => 0.0,
-                AreaLaw::Stretch {
-                    reference_area,
-                    compliance,
-                } => reference_area * compliance * dsigma,
-            };
-            for (k, col) in [0usize, 2].into_iter().enumerate() {
-                let dy = &d[k];
-                let [drc, dpsi, dc] = db[k];
-                let dsig = if col == 0 { dsigma } else { 0.0 };
-                // Lp = (V0 - V1 + pi Rp^3 / 3) / (pi Rp^2), A = pi Rc^2 + A1 + 2 pi Rp Lp.
-                let darea = 2.0 * PI * shot.contact_radius * drc + dy[3] - 2.0 * dy[4] / rp;
-                lin.rho_end[col] = dy[0];
-                lin.area[col] = darea - if col == 0 { drequired } else { 0.0 };
-                lin.force[col] = 2.0 * PI * (dsig * shot.c + shot.tension * dc);
-                lin.extension[col] = -dy[5];
-                lin.contact_angle[col] = dpsi;
-            }
-            let (cos_psi, sin_psi) = shot.end_tangent();
-            let rho = shot.end[0];
-            lin.rho_end[1] = cos_psi;
-            lin.area[1] = 2.0 * PI * rho - 2.0 / rp * PI * rho * rho * sin_psi;
-            lin.extension[1] = sin_psi;
-            return Some(lin);
+        let mut lin = Linearization::default();
+        let rp = self.pipette_radius;
+        let dsigma = tension_slope(r, rp);
+        for (k, col) in [0usize, 2].into_iter().enumerate() {
+            let dy = &d[k];
+            let [drc, dpsi, dc] = db[k];
+            let dsig = [dsigma, 0.0][k];
+            // Lp = (V0 - V1 + pi Rp^3 / 3) / (pi Rp^2), A = pi Rc^2 + A1 + 2 pi Rp Lp.
+            let darea = 2.0 * PI * shot.contact_radius * drc + dy[3] - 2.0 * dy[4] / rp;
+            lin.rho_end[col] = dy[0];
+            lin.area[col] = darea - self.area_required_per_tension() * dsig;
+            lin.force[col] = 2.0 * PI * (dsig * shot.c + shot.tension * dc);
+            lin.extension[col] = -dy[5];
+            lin.contact_angle[col] = dpsi;
         }
+        self.arc_length_column(shot, &mut lin);
+        Some(lin)
+    }
+
+    /// [`ShapeProblem::linearize`] by forward differences in R and p.
+    fn difference_linearization(
+        &self,
+        shot: &Shot,
+        tol: Tolerance,
+        mesh: &[f64],
+        evaluations: &mut usize,
+    ) -> Option<Linearization> {
+        const FD_STEP: f64 = 1e-7;
+        let mut lin = Linearization::default();
+        let required = |s: &Shot| s.area - self.area_required(s.tension);
         let step = |col: usize, x: f64| match (col, self.contact) {
             // A free contact's p = Rc^2 can be tiny: step relative to it.
             (2, ContactLaw::Free) => FD_STEP * x.abs().max(1e-4),
@@ -565,13 +570,19 @@ impl ShapeProblem {
             lin.extension[col] = (s.extension - shot.extension) / dx;
             lin.contact_angle[col] = (s.contact_angle - shot.contact_angle) / dx;
         }
+        self.arc_length_column(shot, &mut lin);
+        Some(lin)
+    }
+
+    /// The l column: rho_end, area and D move with the pipette end's
+    /// tangent (cos psi, sin psi) as the arc lengthens.
+    fn arc_length_column(&self, shot: &Shot, lin: &mut Linearization) {
         let (cos_psi, sin_psi) = shot.end_tangent();
         let rho = shot.end[0];
         let rp = self.pipette_radius;
         lin.rho_end[1] = cos_psi;
         lin.area[1] = 2.0 * PI * rho - 2.0 / rp * PI * rho * rho * sin_psi;
         lin.extension[1] = sin_psi;
-        Some(lin)
     }
 
     fn jacobian(&self, lin: &Linearization, shot: &Shot, target: Target) -> Matrix3<f64> {

@@ -548,20 +548,11 @@ impl Solver {
         // A direct continuation can also land on a state of the same force
         // beyond a limit (a free contact's push past the face, where the
         // force turns back): then the march along the branch decides.
-        // Continuation in f also passes where D turns with f still falling
-        // (the push's end when the force does not turn first): the states
-        // beyond, df/dD of the other sign, are no answer.
-        let sd = self.lengthens_when_pulled();
+        // (The states past a fold or a turn of D, df/dD of the other sign,
+        // are off the force-controlled branch: see `on_branch`.)
         let direct = self
             .continue_to(&self.zero, Path::Force, f_hat)
             .ok()
-            .filter(|s| {
-                if force > 0.0 {
-                    s.stiffness > 0.0
-                } else {
-                    s.stiffness * sd >= 0.0
-                }
-            })
             .filter(|s| self.check_domain(s, "force", force).is_ok());
         if direct.is_none() {
             self.check_force_limits(force)?;
@@ -643,15 +634,7 @@ impl Solver {
         let x_of = move |s: &Solution| s.shot.extension - zero + s.shot.force * compliance;
         let short = move |s: &Solution, _: &[f64; 3]| sign * (x_hat - x_of(s));
         let heading = move |s: &Solution, d: &[f64; 3]| sign * x_rate(s, d);
-        let m = self.march(&self.zero, dir, &[&short, &heading], &[], false);
-        let at = match (m.end, m.step_from) {
-            (MarchEnd::Crossed(0, s), _) => s,
-            // X turned within the last step after passing the target.
-            (MarchEnd::Crossed(1, turn), Some((from, d))) if short(&turn, &d) < 0.0 => {
-                self.refine_crossing(&from, d, &turn, &short)
-            }
-            _ => return Err(ShootError::BadGuess),
-        };
+        let at = self.march_to(dir, &short, &heading)?;
         let target = self.target(Path::Displacement, x_hat);
         let polished = self
             .problem
@@ -659,6 +642,31 @@ impl Solver {
             .ok()
             .filter(|s| distance(&s.shot.x, &at.shot.x) < 1e-6);
         Ok(polished.unwrap_or(at))
+    }
+
+    /// March from f = 0 along `dir` to where `short` (>= 0 short of the
+    /// target) crosses zero, unless `heading` (>= 0 while the controlled
+    /// quantity moves towards the target) turns first. A step can pass a
+    /// fold with the target inside it (crossed twice): then the turn stops
+    /// the march past the target, which lies between the step's start and
+    /// the turn.
+    fn march_to(
+        &self,
+        dir: [f64; 3],
+        short: Gauge,
+        heading: Gauge,
+    ) -> Result<Solution, ShootError> {
+        match self
+            .march(&self.zero, dir, &[short, heading], &[], false)
+            .end
+        {
+            MarchEnd::Crossed(0, at, _) => Ok(at),
+            MarchEnd::Crossed(1, turn, step) if short(&turn, &step.1) < 0.0 => {
+                let (from, d) = *step;
+                Ok(self.refine_crossing(&from, d, &turn, short))
+            }
+            _ => Err(ShootError::BadGuess),
+        }
     }
 
     /// Where continuation in f itself fails (near a fold, or where D turns
@@ -669,18 +677,8 @@ impl Solver {
         let sign = f_hat.signum();
         let dir = self.direction_from_zero(f_hat > 0.0);
         let short = move |s: &Solution, _: &[f64; 3]| sign * (f_hat - s.shot.force);
-        // A step can pass a fold in f with the target inside it (the force
-        // crosses it twice): the turn stops the march, and the target lies
-        // between the step's start and the turn if the turn went past it.
         let heading = move |s: &Solution, d: &[f64; 3]| sign * rate(&s.linearization.force, d);
-        let m = self.march(&self.zero, dir, &[&short, &heading], &[], false);
-        let at = match (m.end, m.step_from) {
-            (MarchEnd::Crossed(0, s), _) => s,
-            (MarchEnd::Crossed(1, turn), Some((from, d))) if short(&turn, &d) < 0.0 => {
-                self.refine_crossing(&from, d, &turn, &short)
-            }
-            _ => return Err(ShootError::BadGuess),
-        };
+        let at = self.march_to(dir, &short, &heading)?;
         let polished = self
             .problem
             .solve(Target::Force(f_hat), at.shot.x, self.tol, Some(&at))
@@ -1095,7 +1093,7 @@ impl Solver {
         };
         let grows = |s: &Solution, d: &[f64; 3]| rate(&s.linearization.extension, d);
         match self.march(fold, dir, &[&snap, &grows], &[], false).end {
-            MarchEnd::Crossed(_, s) => Some(s),
+            MarchEnd::Crossed(_, s, _) => Some(s),
             _ => None,
         }
     }
@@ -1180,7 +1178,7 @@ impl Solver {
                 );
                 let fold = m.notes.into_iter().next().flatten();
                 let stopped = match m.end {
-                    MarchEnd::Crossed(k, s) => Some((k, s)),
+                    MarchEnd::Crossed(k, s, _) => Some((k, s)),
                     _ => None,
                 };
                 limits.pull = match (fold, &stopped) {
@@ -1213,7 +1211,7 @@ impl Solver {
                     false,
                 );
                 limits.pull = match m.end {
-                    MarchEnd::Crossed(0, s) => {
+                    MarchEnd::Crossed(0, s, _) => {
                         // Polish onto Eq. 21 itself.
                         let u = self
                             .problem
@@ -1221,9 +1219,9 @@ impl Solver {
                             .unwrap_or(s);
                         Some((LimitKind::Unbinding, u))
                     }
-                    MarchEnd::Crossed(1, s) => Some((LimitKind::ProjectionEnd, s)),
-                    MarchEnd::Crossed(2, s) => Some((LimitKind::EquatorAtMouth, s)),
-                    MarchEnd::Crossed(_, s) => Some((LimitKind::BranchEnd, s)),
+                    MarchEnd::Crossed(1, s, _) => Some((LimitKind::ProjectionEnd, s)),
+                    MarchEnd::Crossed(2, s, _) => Some((LimitKind::EquatorAtMouth, s)),
+                    MarchEnd::Crossed(_, s, _) => Some((LimitKind::BranchEnd, s)),
                     _ => None,
                 };
             }
@@ -1286,7 +1284,7 @@ impl Solver {
         let m = self.march(&self.zero, dir, &stops, &[end], false);
         let ended = m.notes.into_iter().next().flatten();
         let limit = match m.end {
-            MarchEnd::Crossed(i, s) => Some((kinds[i], s)),
+            MarchEnd::Crossed(i, s, _) => Some((kinds[i], s)),
             // The march could go no further: the branch ends there.
             MarchEnd::Stuck(s) if s.shot.x != self.zero.shot.x => Some((LimitKind::BranchEnd, s)),
             _ => None,
@@ -1388,7 +1386,6 @@ impl Solver {
                         return March {
                             end: MarchEnd::Stuck(prev),
                             notes: recorded,
-                            step_from: None,
                         };
                     }
                     continue;
@@ -1404,7 +1401,6 @@ impl Solver {
                 return March {
                     end: MarchEnd::Noted,
                     notes: recorded,
-                    step_from: None,
                 };
             }
             // Of the stops crossed along the step, the one whose root comes first.
@@ -1418,9 +1414,8 @@ impl Solver {
                 });
             if let Some((k, at)) = first {
                 return March {
-                    end: MarchEnd::Crossed(k, at),
+                    end: MarchEnd::Crossed(k, at, Box::new((prev, dir))),
                     notes: recorded,
-                    step_from: Some((prev, dir)),
                 };
             }
             travelled += ds;
@@ -1431,7 +1426,6 @@ impl Solver {
         March {
             end: MarchEnd::Exhausted,
             notes: recorded,
-            step_from: None,
         }
     }
 
@@ -1719,9 +1713,8 @@ impl Solver {
     /// one solution can tell: its meridian does not loop, and, for a
     /// deflection-controlled path, pulling lengthens the cell (the other way
     /// round for an unstable f = 0 state) and D moves along the family's own
-    /// tangent the way it does at f = 0. A force-controlled path may pass
-    /// where D turns (a soft or wide cell): there the jump and loop checks
-    /// and the continuation from f = 0 keep it on the branch.
+    /// tangent the way it does at f = 0; for a force-controlled path, df/dD
+    /// keeps its f = 0 sign (force control ends where f or D turns).
     fn on_branch(&self, s: &Solution, path: Path) -> bool {
         // The same equations have solutions whose meridian turns a full
         // circle more (psi_p past 360 deg, sin psi_p harmless again), found
@@ -1729,7 +1722,16 @@ impl Solver {
         // face (psi_p = 180 deg).
         let simple = s.shot.pipette_angle() < 1.5 * PI;
         if path == Path::Force {
-            return simple;
+            // Force control holds while df/dD keeps its f = 0 sign: a pull
+            // ends at its fold (f_max), a push where f or D turns, and the
+            // states beyond, of the same force, belong to no force-controlled
+            // branch.
+            let stable = if s.shot.force > 0.0 {
+                s.stiffness > 0.0
+            } else {
+                s.stiffness * self.lengthens_when_pulled() >= 0.0
+            };
+            return simple && stable;
         }
         let dd = s.shot.extension - self.zero.shot.extension;
         let f = s.shot.force * self.lengthens_when_pulled();
@@ -1801,8 +1803,9 @@ type Gauge<'a> = &'a dyn Fn(&Solution, &[f64; 3]) -> f64;
 
 /// How a [`Solver::march`] ended.
 enum MarchEnd {
-    /// Stop `k` turned negative: the last state inside.
-    Crossed(usize, Solution),
+    /// Stop `k` turned negative: the last state inside, and the state the
+    /// last step started from with the march's direction there.
+    Crossed(usize, Solution, Box<(Solution, [f64; 3])>),
     /// No step went further.
     Stuck(Solution),
     /// The march ran its whole length.
@@ -1815,9 +1818,6 @@ struct March {
     end: MarchEnd,
     /// Per note, where it first turned negative.
     notes: Vec<Option<Solution>>,
-    /// For a crossing: the state the last step started from, and the
-    /// march's direction there.
-    step_from: Option<(Solution, [f64; 3])>,
 }
 
 /// d/ds of a quantity with gradient `grad` along the unit tangent `t`.

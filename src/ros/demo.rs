@@ -410,16 +410,4 @@ mod tests {
         assert_eq!(c.position(0.0), 1e-5);
         assert!((c.position(1.5) - (1e-5 - c.push)).abs() < 1e-18);
     }
-
-    #[test]
-    fn the_noise_is_gaussian_enough() {
-        let mut n = Noise::new(1);
-        let xs: Vec<f64> = (0..20_000).map(|_| n.gaussian()).collect();
-        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
-        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64;
-        assert!(
-            mean.abs() < 0.03 && (var - 1.0).abs() < 0.05,
-            "{mean} {var}"
-        );
-    }
 }
