@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's latency figures: `bfp load` against bfp_force_node at 1, 10
+# The latency figures of docs/tiers.md: `bfp load` against bfp_force_node at 1, 10
 # and 20 kHz, constant area and K_A, quiet and noisy (0.5 Pa) pressure, and
 # against a plain rclpy echo node (tests/rclpy/bench_latency.py --echo-node)
 # at the same rates. Everything inside a private network namespace; one

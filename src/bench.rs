@@ -40,7 +40,7 @@ pub struct BenchScene {
     pub displacements: Vec<f64>,
 }
 
-/// The scenes of the README's table: the paper's example cell pulled to
+/// The scenes of the bench table in docs/tiers.md: the paper's example cell pulled to
 /// 0.95 f_max, a cantilever push with area stretch and a series spring to
 /// 0.99 of the push limit, and a stretchable cell pulled at twice its
 /// reference pressure (its table is rebuilt at that pressure).

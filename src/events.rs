@@ -15,7 +15,7 @@
 //! cycles: the adhesion frequency with its Wilson score interval, the
 //! median rupture force, the mean contact area.
 //!
-//! The rules (the README's "Contact events" says the same in prose):
+//! The rules (docs/events.md, "The detector's rules", says the same in prose):
 //!
 //! 1. **Baseline.** The first `baseline_duration` seconds of valid samples
 //!    (after the start, a reset or a parameter change) give the baseline

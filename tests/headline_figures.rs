@@ -1,6 +1,7 @@
-//! The figures the README states, each computed by the shooting (the exact
-//! tier) and by the second method (the quadrature, src/model/roulette.rs),
-//! which must agree to 1e-8, and each equal to the README's printed digits.
+//! The figures the README and docs/physics.md state (the CLI examples, the
+//! limits table), each computed by the shooting (the exact tier) and by the
+//! second method (the quadrature, src/model/roulette.rs), which must agree
+//! to 1e-8, and each equal to the printed digits.
 
 use bfp_force::model::roulette::{Roulette, RouletteLimit};
 use bfp_force::model::{Contact, LimitKind, ModelScene, SolveOptions, Solver};

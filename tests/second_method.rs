@@ -335,7 +335,7 @@ fn config(cases: u32, seed: u64) -> Config {
 }
 
 /// CI's seed, or another from `BFP_SECOND_METHOD_SEED` (to look for
-/// disagreements beyond the cases CI sees; the README lists what other
+/// disagreements beyond the cases CI sees; docs/physics.md lists what other
 /// seeds found).
 fn seed() -> u64 {
     std::env::var("BFP_SECOND_METHOD_SEED")

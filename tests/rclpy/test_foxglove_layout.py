@@ -1,4 +1,4 @@
-"""docs/foxglove-layout.json, the Foxglove layout the README names: it
+"""docs/foxglove-layout.json, the Foxglove layout docs/recording.md names: it
 parses; its plots show force, contact radius and pressure against time; it
 has the diagnostics and the stiffness; and every topic it names is one the
 node publishes, with a type whose fields the layout's message paths reach."""
