@@ -10,7 +10,7 @@ use serde_json::json;
 use bfp_force::bench::{self, BenchRow};
 use bfp_force::curve::{self, CurvePoint, Sweep};
 use bfp_force::model::{SolveOptions, Solver, State, StiffnessReport};
-use bfp_force::plot::{self, Panel, Series};
+use bfp_force::plot;
 use bfp_force::scene::{Params, Reader, Tier, CMH2O};
 use bfp_force::tiers::{Estimate, Estimator};
 
@@ -217,7 +217,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             let rows = curve::sweep(&solver, &report, sweep, points)?;
             if let Some(path) = &plot {
-                draw_curve(path, &params, &solver, &rows)?;
+                plot::curve::draw(path, &params, &solver, &rows)?;
                 eprintln!("bfp: wrote {}", path.display());
             }
             if scene.json {
@@ -292,7 +292,7 @@ fn run(cli: Cli) -> Result<()> {
                 print_bench(&rows);
             }
             if let Some(path) = &plot {
-                draw_bench(path, &rows)?;
+                plot::bench::draw(path, &rows)?;
                 eprintln!("bfp: wrote {}", path.display());
             }
         }
@@ -335,43 +335,6 @@ fn print_bench(rows: &[BenchRow]) {
             over
         );
     }
-}
-
-fn draw_bench(path: &std::path::Path, rows: &[BenchRow]) -> Result<()> {
-    let colors = [
-        plotters::style::RGBColor(200, 30, 30),
-        plotters::style::RGBColor(30, 90, 200),
-        plotters::style::RGBColor(0, 130, 60),
-        plotters::style::RGBColor(150, 60, 160),
-    ];
-    let mut scenes: Vec<&str> = rows.iter().map(|r| r.scene.as_str()).collect();
-    scenes.dedup();
-    let groups: Vec<plot::Scatter> = scenes
-        .iter()
-        .enumerate()
-        .map(|(i, s)| plot::Scatter {
-            label: s.to_string(),
-            color: colors[i % colors.len()],
-            points: rows
-                .iter()
-                .filter(|r| r.scene == *s)
-                .map(|r| {
-                    (
-                        r.ns_per_sample,
-                        r.max_rel_error.max(1e-16),
-                        format!("{} {}", r.tier, r.setting),
-                    )
-                })
-                .collect(),
-        })
-        .collect();
-    plot::draw_loglog(
-        path,
-        "bfp tiers: cost against accuracy",
-        "time per sample [ns]",
-        "max relative force error",
-        &groups,
-    )
 }
 
 /// `bfp solve`: a force is solved exactly; a measured deflection goes
@@ -642,86 +605,6 @@ fn print_curve(rows: &[CurvePoint]) {
     }
 }
 
-fn draw_curve(
-    path: &std::path::Path,
-    params: &Params,
-    solver: &Solver,
-    rows: &[CurvePoint],
-) -> Result<()> {
-    let dd: Vec<f64> = rows.iter().map(|r| r.state.deflection * 1e9).collect();
-    let line = |label: &str, color, dashed, ys: Vec<f64>| Series {
-        label: label.to_string(),
-        color,
-        dashed,
-        points: dd.iter().copied().zip(ys).collect(),
-    };
-    let force = Panel {
-        x_label: "deflection dD [nm]".into(),
-        y_label: "force f [pN]".into(),
-        series: vec![
-            line(
-                "exact (shooting solve)",
-                plotters::style::RGBColor(0, 0, 0),
-                false,
-                rows.iter().map(|r| r.state.force * 1e12).collect(),
-            ),
-            line(
-                "linear, Eq. 29",
-                plotters::style::RGBColor(200, 30, 30),
-                true,
-                rows.iter().map(|r| r.force_eq29 * 1e12).collect(),
-            ),
-            line(
-                "linear, Eq. 30",
-                plotters::style::RGBColor(230, 140, 0),
-                true,
-                rows.iter().map(|r| r.force_eq30 * 1e12).collect(),
-            ),
-            line(
-                "linear, Evans et al. 1995",
-                plotters::style::RGBColor(30, 90, 200),
-                true,
-                rows.iter().map(|r| r.force_evans * 1e12).collect(),
-            ),
-        ],
-    };
-    // A glued contact keeps its radius: show how its angle turns instead.
-    let contact = if params.contact == bfp_force::model::Contact::Fixed {
-        Panel {
-            x_label: "deflection dD [nm]".into(),
-            y_label: "contact angle psi_c [deg]".into(),
-            series: vec![line(
-                "contact angle (f_max near 90 deg)",
-                plotters::style::RGBColor(0, 120, 60),
-                false,
-                rows.iter()
-                    .map(|r| r.state.contact_angle.to_degrees())
-                    .collect(),
-            )],
-        }
-    } else {
-        Panel {
-            x_label: "deflection dD [nm]".into(),
-            y_label: "contact radius Rc [um]".into(),
-            series: vec![line(
-                "contact radius",
-                plotters::style::RGBColor(0, 120, 60),
-                false,
-                rows.iter().map(|r| r.state.contact_radius * 1e6).collect(),
-            )],
-        }
-    };
-    let title = format!(
-        "{} contact, R0 {} um, Rp {} um, Rc {} um, dp {:.3} cmH2O",
-        params.contact.as_str(),
-        params.cell_radius * 1e6,
-        params.pipette_radius * 1e6,
-        params.contact_radius * 1e6,
-        solver.pressure() / CMH2O
-    );
-    plot::draw(path, &title, &[force, contact])
-}
-
 #[cfg(feature = "ros")]
 #[derive(Args)]
 struct AnalyzeArgs {
@@ -873,7 +756,7 @@ fn analyze(a: AnalyzeArgs) -> Result<()> {
         analyze::write_bag(path, &bag, &params, &topics, &samples)?;
     }
     if let Some(path) = &a.plot {
-        draw_analysis(path, &samples)?;
+        plot::analysis::draw(path, &samples)?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -940,7 +823,7 @@ fn analyze_events(
                 .map(|s| (s.stamp, s.estimate.force))
                 .collect()
         };
-        draw_events(path, &trace, &report)?;
+        plot::events::draw(path, &trace, &report)?;
         eprintln!("bfp: wrote {}", path.display());
     }
     let s = &report.summary;
@@ -1058,194 +941,4 @@ fn recorded_trace(
         }
     }
     Ok(out)
-}
-
-/// The force trace with the contacts, ruptures and clamps marked, above the
-/// rupture-force histogram. The trace is drawn as the minimum and maximum
-/// of each of 3000 time columns (every excursion stays visible).
-#[cfg(feature = "ros")]
-fn draw_events(
-    path: &std::path::Path,
-    trace: &[(f64, f64)],
-    report: &bfp_force::ros::analyze_events::EventsReport,
-) -> Result<()> {
-    use plotters::style::RGBColor;
-    let t0 = trace.first().map(|p| p.0).unwrap_or(0.0);
-    let t1 = trace.last().map(|p| p.0).unwrap_or(1.0);
-    let columns = 3000usize;
-    let width = ((t1 - t0) / columns as f64).max(1e-9);
-    let mut points: Vec<(f64, f64)> = Vec::with_capacity(2 * columns);
-    // (column, its lowest point, its highest point)
-    type Column = (usize, (f64, f64), (f64, f64));
-    let mut column: Option<Column> = None;
-    let flush = |c: Column, points: &mut Vec<(f64, f64)>| {
-        let (_, lo, hi) = c;
-        if lo.0 <= hi.0 {
-            points.push(lo);
-            points.push(hi);
-        } else {
-            points.push(hi);
-            points.push(lo);
-        }
-    };
-    for &(t, f) in trace {
-        let x = t - t0;
-        let y = f * 1e12;
-        let k = (x / width) as usize;
-        column = match column {
-            Some((ck, lo, hi)) if ck == k => Some((
-                ck,
-                if y < lo.1 { (x, y) } else { lo },
-                if y > hi.1 { (x, y) } else { hi },
-            )),
-            other => {
-                if let Some(c) = other {
-                    flush(c, &mut points);
-                }
-                Some((k, (x, y), (x, y)))
-            }
-        };
-    }
-    if let Some(c) = column {
-        flush(c, &mut points);
-    }
-    let rel = |t: bfp_force::ros::msgs::Time| t.to_secs_f64() - t0;
-    let ev = &report.events;
-    let marks = vec![
-        plot::Marks {
-            label: "contact (impingement force)".into(),
-            color: RGBColor(30, 90, 200),
-            spans: ev
-                .iter()
-                .map(|e| plot::Span {
-                    x0: rel(e.contact_start),
-                    x1: rel(e.contact_end),
-                    y: e.compressive_force * 1e12,
-                })
-                .collect(),
-            points: vec![],
-            filled: true,
-        },
-        plot::Marks {
-            label: "clamp (force, lifetime)".into(),
-            color: RGBColor(0, 150, 70),
-            spans: ev
-                .iter()
-                .filter(|e| e.clamp_force.is_finite())
-                .map(|e| plot::Span {
-                    x0: rel(e.rupture_stamp) - e.lifetime,
-                    x1: rel(e.rupture_stamp),
-                    y: e.clamp_force * 1e12,
-                })
-                .collect(),
-            points: vec![],
-            filled: true,
-        },
-        plot::Marks {
-            label: "rupture".into(),
-            color: RGBColor(200, 30, 30),
-            spans: vec![],
-            points: ev
-                .iter()
-                .filter(|e| e.rupture_force.is_finite())
-                .map(|e| (rel(e.rupture_stamp), e.rupture_force * 1e12))
-                .collect(),
-            filled: true,
-        },
-        plot::Marks {
-            label: "no bond".into(),
-            color: RGBColor(120, 120, 120),
-            spans: vec![],
-            points: ev
-                .iter()
-                .filter(|e| !e.bond)
-                .map(|e| (rel(e.contact_end), 0.0))
-                .collect(),
-            filled: false,
-        },
-    ];
-    let s = &report.summary;
-    let (lo, hi) = s.adhesion_frequency_interval();
-    let title = format!(
-        "contact events: {} cycles, adhesion frequency {:.2} (95 % Wilson {:.2}..{:.2}), median rupture {:.1} pN",
-        s.cycles,
-        s.adhesion_frequency(),
-        lo,
-        hi,
-        s.median_rupture_force() * 1e12
-    );
-    let ruptures: Vec<f64> = ev
-        .iter()
-        .filter(|e| e.rupture_force.is_finite())
-        .map(|e| e.rupture_force * 1e12)
-        .collect();
-    let bins = (2 * (ruptures.len() as f64).sqrt().ceil() as usize).clamp(8, 40);
-    plot::draw_trace_and_histogram(
-        path,
-        &title,
-        &Series {
-            label: "force".into(),
-            color: RGBColor(0, 0, 0),
-            dashed: false,
-            points,
-        },
-        &marks,
-        ("time [s]", "force [pN]"),
-        &ruptures,
-        bins,
-        ("rupture force [pN]", "cycles"),
-    )
-}
-
-#[cfg(feature = "ros")]
-fn draw_analysis(
-    path: &std::path::Path,
-    samples: &[bfp_force::ros::analyze::Sample],
-) -> Result<()> {
-    let valid: Vec<_> = samples.iter().filter(|s| s.estimate.valid).collect();
-    let t0 = valid.first().map(|s| s.stamp).unwrap_or(0.0);
-    let black = plotters::style::RGBColor(0, 0, 0);
-    let red = plotters::style::RGBColor(200, 30, 30);
-    let mut time_series = vec![Series {
-        label: "re-analysed".into(),
-        color: black,
-        dashed: false,
-        points: valid
-            .iter()
-            .map(|s| (s.stamp - t0, s.estimate.force * 1e12))
-            .collect(),
-    }];
-    let live: Vec<(f64, f64)> = valid
-        .iter()
-        .filter_map(|s| s.live_force.map(|f| (s.stamp - t0, f * 1e12)))
-        .collect();
-    if !live.is_empty() {
-        time_series.push(Series {
-            label: "live (recorded)".into(),
-            color: red,
-            dashed: true,
-            points: live,
-        });
-    }
-    let panels = [
-        Panel {
-            x_label: "time [s]".into(),
-            y_label: "force [pN]".into(),
-            series: time_series,
-        },
-        Panel {
-            x_label: "deflection dD [nm]".into(),
-            y_label: "force [pN]".into(),
-            series: vec![Series {
-                label: "re-analysed".into(),
-                color: black,
-                dashed: false,
-                points: valid
-                    .iter()
-                    .map(|s| (s.estimate.deflection * 1e9, s.estimate.force * 1e12))
-                    .collect(),
-            }],
-        },
-    ];
-    plot::draw(path, "bfp analyze: force of the recording", &panels)
 }

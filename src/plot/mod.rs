@@ -1,5 +1,19 @@
-//! Figures: force against deflection with the linear springs overlaid (the
-//! paper's Fig. 3C and Fig. 6), contact radius beneath, as SVG or PNG.
+//! Plotting primitives (stacked panels, log-log scatter, a trace above a
+//! histogram) as SVG or PNG; each figure of `bfp` is a module of its own.
+//!
+//! - [`curve`]: force against deflection with the linear springs overlaid
+//!   (the paper's Fig. 3C and Fig. 6), contact radius beneath;
+//! - [`bench`]: the tiers' error against cost;
+//! - `analysis` (feature `ros`): a re-analysed recording's force;
+//! - `events` (feature `ros`): the force trace with the contact events
+//!   marked, above the rupture-force histogram.
+
+#[cfg(feature = "ros")]
+pub mod analysis;
+pub mod bench;
+pub mod curve;
+#[cfg(feature = "ros")]
+pub mod events;
 
 use std::path::Path;
 use std::sync::OnceLock;
