@@ -1,0 +1,61 @@
+//! The `bfp` command line: one module per subcommand, each with its clap
+//! arguments (`<X>Args`), a `run` that computes, prints and draws; here the
+//! scene options every scene-taking subcommand shares. `src/bin/bfp.rs`
+//! only parses, dispatches and reports errors.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use crate::model::{SolveOptions, Solver};
+use crate::scene::{Params, Reader};
+
+#[cfg(feature = "ros")]
+pub mod analyze;
+pub mod bench;
+pub mod curve;
+#[cfg(feature = "ros")]
+pub mod load;
+pub mod solve;
+pub mod stiffness;
+
+/// The scene of `bfp solve`, `stiffness` and `curve`: a params file, the
+/// pressure and tolerance over it, and JSON output.
+#[derive(Args, Clone)]
+pub struct SceneArgs {
+    /// ROS 2 params YAML (first entry's ros__parameters); default: the paper's example cell
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Suction pressure dp in Pa (overrides `pressure` of the params file)
+    #[arg(long, value_name = "PA", allow_hyphen_values = true)]
+    pub pressure: Option<f64>,
+    /// Integrator tolerance of the exact solve (lengths relative to R0)
+    #[arg(long, default_value_t = SolveOptions::default().tolerance)]
+    pub tolerance: f64,
+    /// Print JSON (SI units) instead of a table
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The scene (the paper's example cell without `--params`) and its solver at
+/// the scene's (or `--pressure`'s) suction.
+pub fn load(scene: &SceneArgs) -> Result<(Params, Solver)> {
+    let mut params = match &scene.params {
+        Some(path) => Params::load(path, Reader::Cli)?,
+        None => Params::default(),
+    };
+    if let Some(p) = scene.pressure {
+        params
+            .set("pressure", crate::scene::ParamValue::Double(p))
+            .context("--pressure")?;
+    }
+    let solver = Solver::new(
+        &params.model_scene(),
+        params.pressure,
+        SolveOptions {
+            tolerance: scene.tolerance,
+        },
+    )?;
+    Ok((params, solver))
+}

@@ -1,0 +1,205 @@
+//! `bfp solve`: one state, for a force (solved exactly) or for a measured
+//! deflection (through a tier, as the node answers it), with its bound.
+
+use anyhow::{bail, Result};
+use clap::Args;
+use serde_json::json;
+
+use super::{load, SceneArgs};
+use crate::model::{SolveOptions, Solver, State};
+use crate::scene::{Tier, CMH2O};
+use crate::tiers::{Estimate, Estimator};
+
+/// Arguments of `bfp solve`.
+#[derive(Args)]
+pub struct SolveArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Axial force f in N (> 0 pulls)
+    #[arg(
+        long,
+        conflicts_with = "deflection",
+        required_unless_present = "deflection",
+        allow_hyphen_values = true
+    )]
+    pub force: Option<f64>,
+    /// Measured deflection in m: dD, or dD + f/k with a series transducer
+    #[arg(long, allow_hyphen_values = true)]
+    pub deflection: Option<f64>,
+    /// Model tier for --deflection (default: the params file's `tier`);
+    /// a --force is always solved exactly
+    #[arg(long, value_name = "linear|table|exact|auto")]
+    pub tier: Option<Tier>,
+}
+
+/// `bfp solve`: a force is solved exactly; a measured deflection goes
+/// through the tier asked for (or the params file's), as the node would
+/// answer it, with the tier's bound.
+pub fn run(args: SolveArgs) -> Result<()> {
+    let SolveArgs {
+        scene,
+        force,
+        deflection,
+        tier,
+    } = args;
+    let (mut params, solver) = load(&scene)?;
+    let series = solver.scene().series_stiffness > 0.0;
+    let (state, estimate) = match (force, deflection) {
+        (Some(f), None) => {
+            if matches!(tier, Some(Tier::Linear | Tier::Table)) {
+                bail!("--tier linear and table answer a measured --deflection; a --force is solved exactly");
+            }
+            (Some(solver.solve_force(f)?), None)
+        }
+        (None, Some(x)) => {
+            if let Some(t) = tier {
+                params.tier = t;
+            }
+            let mut estimator = Estimator::with_options(
+                &params,
+                Default::default(),
+                SolveOptions {
+                    tolerance: scene.tolerance,
+                },
+            )?;
+            let e = estimator.estimate(x);
+            if !e.valid {
+                bail!("{}", e.message);
+            }
+            let state = (e.tier == Tier::Exact)
+                .then(|| estimator.last_exact_state().cloned())
+                .flatten();
+            (state, Some(e))
+        }
+        _ => bail!("give exactly one of --force and --deflection"),
+    };
+    if scene.json {
+        let mut v = match (&state, &estimate) {
+            (Some(s), _) => serde_json::to_value(s)?,
+            (None, Some(e)) => json!({
+                "force": e.force,
+                "deflection": e.deflection,
+                "displacement": e.displacement,
+                "curvature_radius": e.curvature_radius,
+                "projection_length": e.projection_length,
+                "tension": e.tension,
+                "contact_radius": e.contact_radius,
+                "stiffness": e.stiffness,
+                "past_force_maximum": e.status == crate::tiers::Status::PastForceMaximum,
+            }),
+            (None, None) => unreachable!("a solve gives a state or an estimate"),
+        };
+        let (tier, bound, force_error, status) = match &estimate {
+            Some(e) => (e.tier, e.relative_error_bound(), e.error_bound, e.status),
+            None => {
+                let s = state.as_ref().expect("a force solve gives a state");
+                let e = exact_bound(&solver, s);
+                let rel = if s.force != 0.0 {
+                    e / s.force.abs()
+                } else {
+                    f64::INFINITY
+                };
+                (Tier::Exact, rel, e, crate::tiers::Status::Ok)
+            }
+        };
+        let o = v.as_object_mut().expect("an object");
+        o.insert("pressure".into(), json!(solver.pressure()));
+        o.insert("tier".into(), json!(tier));
+        // serde_json writes a non-finite number as null: say so in words.
+        o.insert(
+            "error_bound".into(),
+            if bound.is_finite() {
+                json!(bound)
+            } else {
+                json!("inf")
+            },
+        );
+        o.insert("force_error".into(), json!(force_error));
+        o.insert("status".into(), json!(status));
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        match (&state, &estimate) {
+            (Some(s), _) => print_state(s, solver.pressure(), series),
+            (None, Some(e)) => print_estimate(e, series),
+            (None, None) => {}
+        }
+        let (tier, force_error) = match &estimate {
+            Some(e) => (e.tier, e.error_bound),
+            None => {
+                let s = state.as_ref().expect("a force solve gives a state");
+                (Tier::Exact, exact_bound(&solver, s))
+            }
+        };
+        println!(
+            "tier                {:>12} (error bound {:.3e} pN)",
+            tier.as_str(),
+            force_error * 1e12
+        );
+    }
+    Ok(())
+}
+
+/// The exact tier's bound for a force solve: the one the estimator gives.
+fn exact_bound(solver: &Solver, s: &State) -> f64 {
+    crate::tiers::exact_error_bound(solver, s.force, s.stiffness)
+}
+
+fn print_estimate(e: &Estimate, series: bool) {
+    println!(
+        "pressure            {:12.4} Pa = {:.4} cmH2O",
+        e.pressure,
+        e.pressure / CMH2O
+    );
+    println!("force               {:12.4} pN", e.force * 1e12);
+    println!("deflection dD       {:12.4} nm", e.deflection * 1e9);
+    if series {
+        println!(
+            "displacement X      {:12.4} nm (dD + f/k)",
+            e.displacement * 1e9
+        );
+    }
+    println!("stiffness df/dD     {:12.6} pN/nm", e.stiffness * 1e3);
+    println!("curvature radius R  {:12.6} um", e.curvature_radius * 1e6);
+    println!("projection Lp       {:12.6} um", e.projection_length * 1e6);
+    println!("contact radius Rc   {:12.6} um", e.contact_radius * 1e6);
+    println!("tension sigma       {:12.6} mN/m", e.tension * 1e3);
+    if !e.message.is_empty() {
+        println!("{}", e.message);
+    }
+}
+
+fn print_state(s: &State, pressure: f64, series: bool) {
+    println!(
+        "pressure            {:12.4} Pa = {:.4} cmH2O",
+        pressure,
+        pressure / CMH2O
+    );
+    println!("force               {:12.4} pN", s.force * 1e12);
+    println!("deflection dD       {:12.4} nm", s.deflection * 1e9);
+    if series {
+        println!(
+            "displacement X      {:12.4} nm (dD + f/k)",
+            s.displacement * 1e9
+        );
+    }
+    println!(
+        "extension D         {:12.6} um (D0 = {:.6} um)",
+        s.extension * 1e6,
+        s.extension_at_zero_force * 1e6
+    );
+    println!("stiffness df/dD     {:12.6} pN/nm", s.stiffness * 1e3);
+    println!("curvature radius R  {:12.6} um", s.curvature_radius * 1e6);
+    println!("contour length L    {:12.6} um", s.contour_length * 1e6);
+    println!("projection Lp       {:12.6} um", s.projection_length * 1e6);
+    println!("contact radius Rc   {:12.6} um", s.contact_radius * 1e6);
+    println!(
+        "contact angle psi_c {:12.6} deg",
+        s.contact_angle.to_degrees()
+    );
+    println!("tension sigma       {:12.6} mN/m", s.tension * 1e3);
+    println!("area A              {:12.6} um^2", s.area * 1e12);
+    println!("volume V            {:12.6} um^3", s.volume * 1e18);
+    if s.past_force_maximum {
+        println!("past the force maximum: df/dD < 0");
+    }
+}
