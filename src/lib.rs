@@ -1,12 +1,28 @@
 //! bfp_force: calibrated forces from pipette-aspirated membrane force probes.
 //!
-//! Layers, each depending only on those above it:
+//! Layers, each depending only on itself and those before it (imports go
+//! one way; `tests/layering.rs` checks it):
+//!
+//! model, events, noise <- scene <- tiers <- curve, bench <- record
+//! <- ros (the node) <- tools <- plot <- cli <- src/bin
+//!
 //! - [`model`]: the paper's physics, pure math (no I/O);
+//! - [`events`]: the contact-event detector, pure (no I/O, no ROS types);
+//!   [`noise`]: a deterministic Gaussian source;
 //! - [`scene`]: the parameter set (ROS 2 params YAML) shared by node and CLI;
+//! - [`tiers`]: the linear, table, exact and auto estimators of a force;
+//! - [`curve`], [`bench`]: force-deflection sweeps, the tiers' cost and
+//!   error on standard scenes;
 //! - `record` (feature `ros`): MCAP files as rosbag2 writes them (any
-//!   [`record::Recordable`] message; no ROS types);
-//! - `ros` (feature `ros`): the ROS 2 adapter (messages, the per-sample
-//!   pipeline, the node, `bfp analyze`), which records through `record`.
+//!   `record::Recordable` message; no ROS types);
+//! - `ros` (feature `ros`): the node only: messages, the per-sample
+//!   pipeline, parameters, recording, the worker threads, the DDS wiring;
+//! - `tools` (feature `ros`): around the node, not the node: the demo
+//!   instrument, the load generator, the recorder bench, offline
+//!   re-analysis of recordings;
+//! - [`plot`]: the plotting primitives and one module per figure;
+//! - [`cli`]: one module per `bfp` subcommand (its arguments, its run, its
+//!   printing); the binaries in `src/bin/` only parse, dispatch and report.
 
 // `!(x > limit)` is how this crate rejects NaN together with out-of-range values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -24,3 +40,5 @@ pub mod record;
 pub mod ros;
 pub mod scene;
 pub mod tiers;
+#[cfg(feature = "ros")]
+pub mod tools;

@@ -5,10 +5,10 @@ use std::io::IsTerminal;
 use std::process::ExitCode;
 
 use bfp_force::ros::args::{self, Command, Names};
-use bfp_force::ros::demo::{Demo, DemoConfig};
 use bfp_force::ros::node::{self, NodeConfig};
 use bfp_force::ros::params;
 use bfp_force::ros::pipeline::Pipeline;
+use bfp_force::tools::demo::{Demo, DemoConfig};
 
 /// Exit code of a command-line, environment or parameter error.
 const USAGE_EXIT: u8 = 2;

@@ -62,7 +62,7 @@ pub fn run(a: AnalyzeArgs) -> Result<()> {
     use std::io::IsTerminal;
 
     use crate::record::Bag;
-    use crate::ros::analyze::{self, Topics};
+    use crate::tools::analyze::{self, Topics};
 
     let bag = Bag::read(&a.input)?;
     let mut params = analyze::scene_params(&bag, a.params.as_deref())?;
@@ -135,9 +135,9 @@ fn analyze_events(
     a: &AnalyzeArgs,
     bag: &crate::record::Bag,
     params: &Params,
-    topics: &crate::ros::analyze::Topics,
+    topics: &crate::tools::analyze::Topics,
 ) -> Result<()> {
-    use crate::ros::{analyze, analyze_events as events};
+    use crate::tools::{analyze, analyze_events as events};
 
     let recorded_source = a.tier.is_none() && events::recorded_estimate_count(bag, topics) > 0;
     let mut samples = Vec::new();
@@ -270,7 +270,7 @@ fn analyze_events(
 /// (stamp s, force N) of the valid recorded estimates.
 fn recorded_trace(
     bag: &crate::record::Bag,
-    topics: &crate::ros::analyze::Topics,
+    topics: &crate::tools::analyze::Topics,
 ) -> Result<Vec<(f64, f64)>> {
     use crate::ros::msgs::{from_cdr, ForceEstimate};
     let suffix = format!("/{}", topics.estimate.trim_start_matches('/'));

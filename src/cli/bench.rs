@@ -65,7 +65,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
 fn recorder(args: &BenchArgs) -> Result<()> {
     let (samples, json) = (args.samples, args.json);
     let report =
-        crate::ros::recorder_bench::run(&std::env::temp_dir(), (samples as u64).max(100) * 50)?;
+        crate::tools::recorder_bench::run(&std::env::temp_dir(), (samples as u64).max(100) * 50)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

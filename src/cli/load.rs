@@ -1,5 +1,5 @@
 //! `bfp load` (feature `ros`): drives a running node with the load generator
-//! of [`crate::ros::load`] and prints the round-trip latency.
+//! of [`crate::tools::load`] and prints the round-trip latency.
 
 use anyhow::Result;
 use clap::Args;
@@ -33,7 +33,8 @@ pub struct LoadArgs {
 /// Publishes piezo samples and pressure at the node for `--seconds`, then
 /// prints what came back.
 pub fn run(a: LoadArgs) -> Result<()> {
-    use crate::ros::{args, load};
+    use crate::ros::args;
+    use crate::tools::load;
     let env = args::ros_env(|k| std::env::var(k).ok()).map_err(|e| anyhow::anyhow!("{e}"))?;
     let report = load::run(
         &load::LoadOptions {

@@ -9,7 +9,7 @@ use anyhow::Result;
 use super::{Panel, Series};
 
 /// The valid samples of a re-analysis, against time and deflection.
-pub fn draw(path: &Path, samples: &[crate::ros::analyze::Sample]) -> Result<()> {
+pub fn draw(path: &Path, samples: &[crate::tools::analyze::Sample]) -> Result<()> {
     let valid: Vec<_> = samples.iter().filter(|s| s.estimate.valid).collect();
     let t0 = valid.first().map(|s| s.stamp).unwrap_or(0.0);
     let black = plotters::style::RGBColor(0, 0, 0);

@@ -14,7 +14,7 @@ use super::{Marks, Series, Span};
 pub fn draw(
     path: &Path,
     trace: &[(f64, f64)],
-    report: &crate::ros::analyze_events::EventsReport,
+    report: &crate::tools::analyze_events::EventsReport,
 ) -> Result<()> {
     use plotters::style::RGBColor;
     let t0 = trace.first().map(|p| p.0).unwrap_or(0.0);

@@ -2,17 +2,17 @@
 //! ([`crate::ros::events::Events`]) run again, either over the estimates a
 //! recording holds (what the node published, so the events are the live
 //! ones exactly) or over a re-analysis with another tier (the events of
-//! [`crate::ros::analyze::analyze`]'s samples); and the live events the
+//! [`crate::tools::analyze::analyze`]'s samples); and the live events the
 //! recording holds, to compare.
 
 use std::path::Path;
 
 use crate::events::Summary;
 use crate::record::Bag;
-use crate::ros::analyze::{AnalyzeError, Sample, Topics};
 use crate::ros::events::{EventRecord, Events, EVENT_COLUMNS};
 use crate::ros::msgs::{from_cdr, ContactEvent, ForceEstimate, RosMessage};
 use crate::scene::Params;
+use crate::tools::analyze::{AnalyzeError, Sample, Topics};
 
 /// Where the estimates the events come from came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]

@@ -7,12 +7,12 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::record::{Bag, OfferedQos, RecordError, Recorder, RecorderOptions};
-use crate::ros::analyze::{self, Topics};
 use crate::ros::msgs::{
     to_cdr, FluidPressure, ForceEstimate, Header, JointState, Time, WrenchStamped,
 };
 use crate::ros::pipeline::Pipeline;
 use crate::scene::{Params, Tier};
+use crate::tools::analyze::{self, Topics};
 
 /// The figures of one run.
 #[derive(Clone, Debug, Serialize)]

@@ -1,0 +1,18 @@
+//! Around the node, not the node (feature `ros`): a simulated instrument, a
+//! load generator, the recorder bench and the offline re-analysis of
+//! recordings. They use [`crate::ros`] (its messages, pipeline and
+//! environment); the node does not use them.
+//!
+//! - [`demo`]: `bfp_force_node --demo`, a simulated instrument talking to
+//!   the node over DDS;
+//! - [`load`]: `bfp load`, a native load generator and receiver for a node;
+//! - [`recorder_bench`]: `bfp bench --recorder`;
+//! - [`analyze`]: `bfp analyze`, a recording re-run through the pipeline;
+//! - [`analyze_events`]: `bfp analyze --events`, the node's contact events
+//!   offline, from a recording.
+
+pub mod analyze;
+pub mod analyze_events;
+pub mod demo;
+pub mod load;
+pub mod recorder_bench;
