@@ -181,6 +181,11 @@ pub struct Table {
     deflection_error: f64,
     /// k_eq29 at the build pressure: the floor of that stiffness.
     k_linear: f64,
+    /// The deflection range planned ([`table_range`]).
+    planned: (f64, f64),
+    /// Why the table stops short of its planned low end and high end: a
+    /// solve the build could not make there (the exact tier serves past).
+    cut: [Option<String>; 2],
     build_time: Duration,
 }
 
@@ -204,26 +209,73 @@ impl Default for TableOptions {
     }
 }
 
-/// The deflection range a table covers: the scene's whole branch, short of
-/// the singular end of a fixed-contact pull (where dD turns) and of the
-/// limits themselves.
-pub fn table_range(solver: &Solver) -> (f64, f64) {
-    let lo = solver
-        .push_end_state()
-        .map(|s| 0.999 * s.deflection)
-        .unwrap_or(0.0);
+/// Where one side of a table ends.
+#[derive(Clone, Debug)]
+enum SideEnd {
+    /// Short of a singular end (where dD turns, or the contact radius at
+    /// the unbinding bound of Eq. 21: f(dD) has an infinite slope there,
+    /// which no polynomial follows), solved at this deflection.
+    Short(f64),
+    /// At a limit that f(dD) reaches with a finite slope (the pipette face,
+    /// the rod wrap, Lp = Rp, the equator at the mouth): the limit state
+    /// itself, as the limit walk found it. A solve aimed at the limit's
+    /// deflection lands a rounding past it (1e-13 relative), where the
+    /// limit's own check refuses it.
+    Limit(Box<State>),
+}
+
+impl SideEnd {
+    fn deflection(&self) -> f64 {
+        match self {
+            SideEnd::Short(d) => *d,
+            SideEnd::Limit(s) => s.deflection,
+        }
+    }
+}
+
+/// The ends of a table's push side and pull side: the scene's whole branch,
+/// short of the singular ends (the fixed-contact pull past its fold, where
+/// dD turns; the push where dD turns; the unbinding bound) and at the
+/// limits themselves elsewhere.
+fn side_ends(solver: &Solver) -> (SideEnd, SideEnd) {
+    use crate::model::LimitKind as K;
+    let push = match (solver.push_limit(), solver.push_end_state()) {
+        (Some(limit), Some(end))
+            if matches!(
+                limit.kind,
+                K::PushLimit | K::IndentationLimit | K::ProjectionEnd
+            ) && end.deflection == limit.state.deflection =>
+        {
+            SideEnd::Limit(Box::new(limit.state))
+        }
+        (_, Some(end)) => SideEnd::Short(0.999 * end.deflection),
+        _ => SideEnd::Short(0.0),
+    };
     if solver.scene().contact == Contact::Free && solver.scene().adhesion_energy == 0.0 {
         // A point contact at f = 0: f ~ dD / ln|dD| there, which no
         // polynomial follows; the last 1e-4 of the range is left to the
         // exact tier.
-        return (lo, 1e-4 * lo);
+        let inner = 1e-4 * push.deflection();
+        return (push, SideEnd::Short(inner));
     }
-    let hi = match (
+    let pull = match (
         solver.scene().contact,
         solver.force_limit(),
         solver.pull_end_state(),
     ) {
-        (Contact::Fixed, Some(fold), Some(end)) => {
+        // Past the fold the branch goes on smoothly to Lp = Rp or the
+        // equator at the mouth (no spring in series to snap before).
+        (Contact::Fixed, Some(fold), Some(end))
+            if fold.kind == K::ForceMaximum
+                && solver.snap_through().is_none()
+                && matches!(
+                    solver.pull_end_kind(),
+                    Some(K::ProjectionEnd | K::EquatorAtMouth)
+                ) =>
+        {
+            SideEnd::Limit(Box::new(end))
+        }
+        (Contact::Fixed, Some(fold), Some(end)) if fold.kind == K::ForceMaximum => {
             // With a transducer in series X turns at the snap: the table
             // stops short of it, where X is still monotone in dD.
             let end_d = solver
@@ -231,12 +283,26 @@ pub fn table_range(solver: &Solver) -> (f64, f64) {
                 .map(|s| s.state.deflection)
                 .unwrap_or(end.deflection);
             let fold_d = fold.state.deflection;
-            fold_d + 0.8 * (end_d - fold_d)
+            SideEnd::Short(fold_d + 0.8 * (end_d - fold_d))
         }
-        (Contact::Free, Some(unbinding), _) => 0.999 * unbinding.state.deflection,
-        _ => 0.0,
+        (_, Some(limit), _) if matches!(limit.kind, K::ProjectionEnd | K::EquatorAtMouth) => {
+            SideEnd::Limit(Box::new(limit.state))
+        }
+        // dD turns first (a soft cell).
+        (Contact::Fixed, Some(_), Some(end)) => SideEnd::Short(0.999 * end.deflection),
+        // The unbinding bound, or dD turning first.
+        (Contact::Free, Some(limit), _) => SideEnd::Short(0.999 * limit.state.deflection),
+        _ => SideEnd::Short(0.0),
     };
-    (lo, hi)
+    (push, pull)
+}
+
+/// The deflection range a table is planned to cover (see [`side_ends`]);
+/// [`Table::range`] is what it covers, shorter where a side could not be
+/// followed to its end.
+pub fn table_range(solver: &Solver) -> (f64, f64) {
+    let (push, pull) = side_ends(solver);
+    (push.deflection(), pull.deflection())
 }
 
 struct Node {
@@ -291,7 +357,8 @@ impl Table {
         options: TableOptions,
     ) -> Result<Table, ModelError> {
         let started = Instant::now();
-        let (lo, hi) = table_range(solver);
+        let (push_end, pull_end) = side_ends(solver);
+        let (lo, hi) = (push_end.deflection(), pull_end.deflection());
         if !(hi > lo) {
             return Err(ModelError::InvalidInput {
                 quantity: "table range",
@@ -299,31 +366,57 @@ impl Table {
                 limit: "the scene has no deflection range to tabulate".into(),
             });
         }
-        let zero = solver.zero_force();
-        let mut nodes: Vec<Node> = Vec::new();
         // Each side from 0 (or the end nearest to it) outwards, warm-started.
-        let inner = if lo < 0.0 && hi < 0.0 { hi } else { 0.0 };
-        for (from, to) in [(inner, lo), (inner, hi)] {
-            if to == from {
+        let inner_d = if lo < 0.0 && hi < 0.0 { hi } else { 0.0 };
+        let inner = if inner_d == 0.0 {
+            solver.zero_force()
+        } else {
+            solver.solve_deflection(inner_d, None)?
+        };
+        // Why a side stops short of its planned end (low end, high end).
+        let mut cut: [Option<String>; 2] = [None, None];
+        let mut nodes: Vec<Node> = vec![Node {
+            state: inner.clone(),
+        }];
+        for (side, end) in [&push_end, &pull_end].into_iter().enumerate() {
+            let to = end.deflection();
+            if to == inner_d {
                 continue;
             }
             let n = options.initial_nodes.max(2);
-            let mut prev = zero.clone();
+            let mut prev = inner.clone();
             for i in 1..=n {
-                let d = from + (to - from) * i as f64 / n as f64;
-                let s = solver.solve_deflection(d, Some(&prev))?;
-                prev = s.clone();
-                nodes.push(Node { state: s });
+                let d = inner_d + (to - inner_d) * i as f64 / n as f64;
+                let next = match end {
+                    SideEnd::Limit(limit) if i == n => Ok((**limit).clone()),
+                    SideEnd::Short(d) if i == n => solver.solve_deflection(*d, Some(&prev)),
+                    _ => solver.solve_deflection(d, Some(&prev)),
+                };
+                match next {
+                    Ok(s) => {
+                        prev = s.clone();
+                        nodes.push(Node { state: s });
+                    }
+                    // A turn the build cannot follow: the side keeps what
+                    // it built, the exact tier serves the rest of it.
+                    Err(e) => {
+                        cut[side] = Some(format!("dD = {d:e} m: {e}"));
+                        break;
+                    }
+                }
             }
         }
-        if inner == 0.0 {
-            nodes.push(Node { state: zero });
-        } else {
-            nodes.push(Node {
-                state: solver.solve_deflection(inner, None)?,
+        nodes.sort_by(|a, b| a.state.deflection.total_cmp(&b.state.deflection));
+        if nodes.len() < 2 {
+            return Err(ModelError::InvalidInput {
+                quantity: "table range",
+                value: 0.0,
+                limit: format!(
+                    "no state beside dD = {inner_d:e} m could be tabulated ({})",
+                    cut.iter().flatten().cloned().collect::<Vec<_>>().join("; ")
+                ),
             });
         }
-        nodes.sort_by(|a, b| a.state.deflection.total_cmp(&b.state.deflection));
 
         // Refine: solve each interval's midpoint; split where the Hermite
         // interpolant misses it by more than the target.
@@ -340,11 +433,21 @@ impl Table {
             let xs: Vec<f64> = nodes.iter().map(|n| n.state.deflection).collect();
             let rcs: Vec<f64> = nodes.iter().map(|n| n.state.contact_radius).collect();
             let rc_slopes = three_point_slopes(&xs, &rcs);
+            let mut failed = None;
             for i in 0..nodes.len() - 1 {
                 if midpoint_error[i].is_none() {
                     let (a, b) = (&nodes[i].state, &nodes[i + 1].state);
                     let mid = 0.5 * (a.deflection + b.deflection);
-                    let exact = solver.solve_deflection(mid, Some(a))?;
+                    let exact = match solver
+                        .solve_deflection(mid, Some(a))
+                        .or_else(|_| solver.solve_deflection(mid, Some(b)))
+                    {
+                        Ok(s) => s,
+                        Err(e) => {
+                            failed = Some((i, format!("dD = {mid:e} m: {e}")));
+                            break;
+                        }
+                    };
                     let (f, _) = hermite(
                         mid,
                         a.deflection,
@@ -372,6 +475,30 @@ impl Table {
                 if (*err > options.target * scale(exact) || rc_off) && width > 1e-6 * (hi - lo) {
                     split.push(i);
                 }
+            }
+            if let Some((i, why)) = failed {
+                // An interval the build cannot follow (a turn of the
+                // contact radius, say): its side ends before it.
+                if nodes[i + 1].state.deflection <= inner_d {
+                    nodes.drain(..=i);
+                    midpoint_error.drain(..=i);
+                    cut[0] = Some(why);
+                } else {
+                    nodes.truncate(i + 1);
+                    midpoint_error.truncate(i);
+                    cut[1] = Some(why);
+                }
+                if nodes.len() < 2 {
+                    return Err(ModelError::InvalidInput {
+                        quantity: "table range",
+                        value: 0.0,
+                        limit: format!(
+                            "no interval beside dD = {inner_d:e} m could be tabulated ({})",
+                            cut.iter().flatten().cloned().collect::<Vec<_>>().join("; ")
+                        ),
+                    });
+                }
+                continue;
             }
             if split.is_empty() {
                 break;
@@ -409,6 +536,8 @@ impl Table {
                 * solver.tolerance()
                 * solver.scene().cell.cell_radius,
             k_linear,
+            planned: (lo, hi),
+            cut,
             build_time: started.elapsed(),
         };
         table.slopes = [
@@ -453,6 +582,18 @@ impl Table {
 
     pub fn build_time(&self) -> Duration {
         self.build_time
+    }
+
+    /// The deflection range planned: the scene's branch, short of its
+    /// singular ends.
+    pub fn planned_range(&self) -> (f64, f64) {
+        self.planned
+    }
+
+    /// Why the table stops short of its planned low end and high end (None
+    /// where it reaches it).
+    pub fn cut(&self) -> [Option<&str>; 2] {
+        [self.cut[0].as_deref(), self.cut[1].as_deref()]
     }
 
     /// The deflection range covered.
@@ -819,6 +960,8 @@ pub struct Estimator {
     /// The f = 0 state's geometry, reported by the linear tier.
     zero: ZeroSummary,
     table_options: TableOptions,
+    /// Why there is no table at all (its build failed outright).
+    table_problem: Option<String>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -861,17 +1004,25 @@ impl Estimator {
         };
         let solver = Solver::new(&params.model_scene(), params.pressure, solve_options)?;
         let k_linear = solver.zero_force_geometry().k_eq29();
+        let mut table_problem = None;
         let tables = if params.tier == Tier::Exact {
             Tables::None
         } else {
-            let table = Table::build(&solver, k_linear, table_options)?;
-            if solver.scene().shape_scales_with_pressure() {
-                Tables::Scaled(Box::new(table))
-            } else {
-                Tables::Slices(Slices {
+            // A table that cannot be built at all (no state beside f = 0
+            // could be tabulated) leaves the exact tier to serve: a scene
+            // with states is never refused for its table.
+            match Table::build(&solver, k_linear, table_options) {
+                Ok(table) if solver.scene().shape_scales_with_pressure() => {
+                    Tables::Scaled(Box::new(table))
+                }
+                Ok(table) => Tables::Slices(Slices {
                     tables: vec![table],
                     gaps: Vec::new(),
-                })
+                }),
+                Err(e) => {
+                    table_problem = Some(e.to_string());
+                    Tables::None
+                }
             }
         };
         let mut estimator = Estimator {
@@ -884,6 +1035,7 @@ impl Estimator {
             series_nodes: Vec::new(),
             last: None,
             table_options,
+            table_problem,
         };
         estimator.update_view();
         Ok(estimator)
@@ -1036,12 +1188,15 @@ impl Estimator {
             Tier::Table => match self.table_estimate(displacement) {
                 Some(e) => e,
                 None => {
+                    let why = self.no_table_here(displacement);
                     let mut e = self.exact(displacement, Status::TierFallback);
                     if e.valid {
-                        e.message = if self.view == View::None {
-                            "no table for this pressure yet: solved exactly".into()
-                        } else {
-                            "outside the table's range: solved exactly".into()
+                        e.message = match why {
+                            Some(why) => format!("{why}: solved exactly"),
+                            None if self.view == View::None => {
+                                "no table for this pressure yet: solved exactly".into()
+                            }
+                            None => "outside the table's range: solved exactly".into(),
                         };
                     }
                     e
@@ -1061,10 +1216,53 @@ impl Estimator {
                     if meets(&table) && table.status != Status::PastForceMaximum {
                         return table;
                     }
+                } else if let Some(why) = self.no_table_here(displacement) {
+                    // Where the table was meant to serve and could not be
+                    // built: the estimate says so.
+                    let mut e = self.exact(displacement, Status::TierFallback);
+                    if e.valid {
+                        e.message = format!("{why}: solved exactly");
+                    }
+                    return e;
                 }
                 self.exact(displacement, Status::Ok)
             }
         }
+    }
+
+    /// Why no table serves X (m) where one was planned to: the build
+    /// failed outright, or stopped short of this side's end. None where the
+    /// table was never meant to serve (past its planned range, or no table
+    /// for this pressure yet).
+    fn no_table_here(&self, displacement: f64) -> Option<String> {
+        if let Some(why) = &self.table_problem {
+            return Some(format!("no table could be built ({why})"));
+        }
+        if self.view == View::None {
+            return None;
+        }
+        let table = self.table()?;
+        let k = self.params.series_stiffness;
+        let scale = self.pressure() / table.pressure;
+        let x = |i: usize| {
+            let d = table.deflection[i];
+            if k > 0.0 {
+                d + scale * table.force[i] / k
+            } else {
+                d
+            }
+        };
+        let n = table.len();
+        let why = if displacement < x(0) {
+            table.cut[0].as_deref()
+        } else if displacement > x(n - 1) {
+            table.cut[1].as_deref()
+        } else {
+            None
+        }?;
+        Some(format!(
+            "the table stops short of this side's end, where its build could not follow the branch ({why})"
+        ))
     }
 
     fn linear(&mut self, displacement: f64) -> Estimate {

@@ -582,6 +582,15 @@ fn print_report(r: &StiffnessReport, solver: &Solver) {
             );
         }
     }
+    if let (Some(f_star), Some(top)) = (r.adhesion_force_eq20, solver.force_maximum()) {
+        if top.force != f_star {
+            println!(
+                "force maximum       {:12.4} pN at dD = {:.4} nm (the branch's own; f* of Eq. 20 is the force limit)",
+                top.force * 1e12,
+                top.deflection * 1e9
+            );
+        }
+    }
     if let Some(end) = solver.pull_end() {
         println!(
             "largest deflection  {:12.4} nm (the branch ends there)",

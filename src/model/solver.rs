@@ -128,8 +128,12 @@ struct Limits {
     pull: Option<(LimitKind, Solution)>,
     push: Option<(LimitKind, Solution)>,
     /// The largest deflection with a solution on the pulling side past
-    /// the fold (fixed contact only).
+    /// the fold (fixed contact only), and what ends it there.
     pull_end: Option<Solution>,
+    pull_end_kind: Option<LimitKind>,
+    /// Adhesion: where the force turns before the unbinding bound, the
+    /// branch's own maximum (a little above f* of Eq. 20).
+    pull_maximum: Option<Solution>,
     /// Where D turns on the pushing side before the push limit (a soft or
     /// wide cell): deflection control ends there, force control goes on to
     /// the limit.
@@ -497,7 +501,11 @@ impl Solver {
                 .linear_range
                 .get_or_init(|| self.linear_range(k29, 0.01) / self.length)
                 * self.length,
-            force_maximum: self.force_limit().map(|l| l.state.force),
+            force_maximum: self.force_maximum().map(|s| s.force),
+            adhesion_force_eq20: self
+                .force_limit()
+                .filter(|l| l.kind == LimitKind::Unbinding)
+                .map(|l| l.state.force),
             force_minimum: self.push_limit().map(|l| l.state.force),
         })
     }
@@ -582,7 +590,8 @@ impl Solver {
     fn check_force_limits(&self, force: f64) -> Result<(), ModelError> {
         if force > 0.0 {
             if let Some(limit) = self.force_limit() {
-                if force > limit.state.force {
+                let most = self.force_maximum().map_or(limit.state.force, |s| s.force);
+                if force > most {
                     return Err(match limit.kind {
                         LimitKind::Unbinding => ModelError::BeyondUnbinding {
                             force,
@@ -1007,6 +1016,19 @@ impl Solver {
         })
     }
 
+    /// The largest pulling force on the branch: f_max at the fold (glued),
+    /// the force where it turns before the unbinding bound or else f* of
+    /// Eq. 20 (adhesion), or the force at the limit that ends the pull.
+    pub fn force_maximum(&self) -> Option<State> {
+        let limits = self.limits();
+        let limit = limits.pull.as_ref().map(|l| &l.1);
+        match (&limits.pull_maximum, limit) {
+            (Some(top), Some(end)) if top.shot.force > end.shot.force => Some(self.state(top)),
+            (_, Some(end)) => Some(self.state(end)),
+            (top, None) => top.as_ref().map(|s| self.state(s)),
+        }
+    }
+
     /// The most negative force with a solution: the first of the pipette
     /// face, the rod wrap (glued), the projection's end and the branch's end.
     pub fn push_limit(&self) -> Option<Limit> {
@@ -1025,6 +1047,13 @@ impl Solver {
     /// The state at [`Solver::pull_end`].
     pub fn pull_end_state(&self) -> Option<State> {
         self.limits().pull_end.as_ref().map(|s| self.state(s))
+    }
+
+    /// What ends the glued pull at [`Solver::pull_end`]: D turning
+    /// (`BranchEnd`, or psi_c past 180 deg), the projection's end or the
+    /// equator at the mouth.
+    pub fn pull_end_kind(&self) -> Option<LimitKind> {
+        self.limits().pull_end_kind
     }
 
     /// The most negative measured displacement a displacement-controlled
@@ -1152,6 +1181,8 @@ impl Solver {
             push,
             pull: None,
             pull_end: None,
+            pull_end_kind: None,
+            pull_maximum: None,
             push_end,
         };
         match self.problem.contact {
@@ -1188,6 +1219,11 @@ impl Solver {
                     (None, Some((2, s))) => Some((LimitKind::EquatorAtMouth, s.clone())),
                     _ => None,
                 };
+                limits.pull_end_kind = stopped.as_ref().map(|(k, _)| match k {
+                    1 => LimitKind::ProjectionEnd,
+                    2 => LimitKind::EquatorAtMouth,
+                    _ => LimitKind::BranchEnd,
+                });
                 limits.pull_end = stopped.map(|(_, s)| s);
             }
             ContactLaw::Free => {}
@@ -1203,13 +1239,17 @@ impl Solver {
                 let sd = self.lengthens_when_pulled();
                 let end =
                     move |s: &Solution, d: &[f64; 3]| sd * rate(&s.linearization.extension, d);
+                // The force can turn before R_c* (R and sigma of Eq. 20
+                // move along the branch): noted, the branch's maximum.
+                let fold = |s: &Solution, d: &[f64; 3]| rate(&s.linearization.force, d);
                 let m = self.march(
                     &self.zero,
                     dir,
                     &[&unbinding, &projection, &equator, &end],
-                    &[],
+                    &[&fold],
                     false,
                 );
+                limits.pull_maximum = m.notes.into_iter().next().flatten();
                 limits.pull = match m.end {
                     MarchEnd::Crossed(0, s, _) => {
                         // Polish onto Eq. 21 itself.
@@ -1392,17 +1432,6 @@ impl Solver {
                 }
             };
             let next_dir = oriented(next.tangent, dir);
-            for (k, g) in notes.iter().enumerate() {
-                if recorded[k].is_none() && g(&next, &next_dir) < 0.0 {
-                    recorded[k] = Some(self.refine_crossing(&prev, dir, &next, *g));
-                }
-            }
-            if until_noted && !notes.is_empty() && recorded.iter().all(Option::is_some) {
-                return March {
-                    end: MarchEnd::Noted,
-                    notes: recorded,
-                };
-            }
             // Of the stops crossed along the step, the one whose root comes first.
             let first = (0..stops.len())
                 .filter(|&k| stops[k](&next, &next_dir) < 0.0)
@@ -1412,6 +1441,28 @@ impl Solver {
                     let db = distance(&b.1.shot.x, &prev.shot.x);
                     da.total_cmp(&db)
                 });
+            for (k, g) in notes.iter().enumerate() {
+                if recorded[k].is_none() && g(&next, &next_dir) < 0.0 {
+                    let at = self.refine_crossing(&prev, dir, &next, *g);
+                    // A note past the stop the march ends at is off the
+                    // branch. One at the stop itself, within the crossings'
+                    // resolution, is on it: the glued fold where the
+                    // equator reaches the mouth (f = pi Rp^2 dp there).
+                    let before_stop = first.as_ref().is_none_or(|(_, end)| {
+                        distance(&at.shot.x, &prev.shot.x)
+                            <= distance(&end.shot.x, &prev.shot.x) + 1e-9
+                    });
+                    if before_stop {
+                        recorded[k] = Some(at);
+                    }
+                }
+            }
+            if until_noted && !notes.is_empty() && recorded.iter().all(Option::is_some) {
+                return March {
+                    end: MarchEnd::Noted,
+                    notes: recorded,
+                };
+            }
             if let Some((k, at)) = first {
                 return March {
                     end: MarchEnd::Crossed(k, at, Box::new((prev, dir))),

@@ -63,10 +63,17 @@ pub struct StiffnessReport {
     /// Largest |deflection| within which k_eq29 * dD stays within 1 % of the
     /// exact force (on every side the scene allows).
     pub linear_range: f64,
-    /// f_max (fixed contact) or f* (adhesion); absent for a free contact
+    /// The largest pulling force on the branch: f_max (fixed contact), or
+    /// with adhesion the branch's own maximum, which can lie a little above
+    /// f* (R and sigma move along the branch); absent for a free contact
     /// without adhesion.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub force_maximum: Option<f64>,
+    /// Adhesion: f* = pi R gamma (1 - gamma / (2 sigma)) of Eq. 20, at the
+    /// unbinding bound R_c* of Eq. 21 where the pull ends (absent where
+    /// another limit ends it first, and without adhesion).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adhesion_force_eq20: Option<f64>,
     /// The most negative force with a solution: the push limit (the pipette
     /// face, the rod wrap or the projection's end, whichever comes first).
     #[serde(skip_serializing_if = "Option::is_none")]
