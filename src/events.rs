@@ -1492,6 +1492,8 @@ mod tests {
         check(&events, &truths, 0.0).unwrap();
         for (e, t) in events.iter().zip(&truths) {
             if t.bond {
+                // The last loaded sample itself, not one either side of it.
+                assert_eq!(e.rupture_ns, Some(t.rupture_stamp), "cycle {}", e.cycle);
                 assert!(
                     (e.rupture_force - t.rupture_force).abs() < 1e-3 * PN,
                     "{e:?}"
@@ -1708,6 +1710,173 @@ mod tests {
         assert_eq!((s.cycles, s.bonds, s.ruptures), (4, 3, 3));
         assert!((s.mean_contact_area() - std::f64::consts::PI).abs() < 1e-12);
         assert!((s.bonds_per_contact() - 4f64.ln()).abs() < 1e-12);
+    }
+
+    /// The model bounds carried through the fits (`rupture_force_error`,
+    /// `loading_rate_error`, `clamp_force_error`) against the scatter of
+    /// repeated runs of the same noiseless cycles whose forces carry model
+    /// errors within the samples' bound `force_error`: constant offsets,
+    /// steps anywhere along the ramp (a systematic error that changes sign
+    /// there), random signs. Every run's deviation from the clean run stays
+    /// within the reported bound, and the worst of them reaches at least
+    /// 0.9 of it (a bound that no error pattern comes near would say little).
+    #[test]
+    fn the_reported_model_errors_bound_the_scatter_of_perturbed_runs() {
+        let e = 0.02 * PN;
+        let specs = [
+            CycleSpec {
+                bond: true,
+                rate: 300.0 * PN,
+                rupture: 30.0 * PN,
+                clamp: None,
+            },
+            CycleSpec {
+                bond: true,
+                rate: 1000.0 * PN,
+                rupture: 100.0 * PN,
+                clamp: Some((15.0 * PN, 0.2)),
+            },
+        ];
+        let (clean, truths) = stream(&specs, 0.0, 1);
+        let clean: Vec<Sample> = clean
+            .into_iter()
+            .map(|s| Sample {
+                force_error: e,
+                ..s
+            })
+            .collect();
+        let (base, _) = run(&clean, EventParams::default());
+        check(&base, &truths, 0.0).unwrap();
+        // Per cycle the ramp's window: from the force's crossing of 0 to
+        // the rupture (a ramp) or to the clamp's start.
+        let windows: Vec<(i64, i64, i64)> = truths
+            .iter()
+            .zip(&specs)
+            .map(|(t, spec)| {
+                let ramp_end = match spec.clamp {
+                    Some((fc, _)) => t.contact_end + secs_to_ns(fc / spec.rate),
+                    None => t.rupture_stamp,
+                };
+                (t.contact_end, ramp_end, t.rupture_stamp)
+            })
+            .collect();
+        // Patterns in [-1, 1] over a cycle's (time in its ramp window as a
+        // fraction, sample index).
+        let mut patterns: Vec<Box<dyn Fn(f64, usize) -> f64>> =
+            vec![Box::new(|_, _| 1.0), Box::new(|_, _| -1.0)];
+        for k in 1..40 {
+            let at = k as f64 / 40.0;
+            for sign in [1.0, -1.0] {
+                patterns.push(Box::new(move |u, _| if u < at { -sign } else { sign }));
+            }
+        }
+        for seed in 0..10u64 {
+            let mut rng = Noise::new(2 * seed + 1);
+            let signs: Vec<f64> = (0..clean.len())
+                .map(|_| if rng.uniform() < 0.5 { -1.0 } else { 1.0 })
+                .collect();
+            patterns.push(Box::new(move |_, i| signs[i]));
+        }
+        let quantities = |ev: &ContactEvent| {
+            [
+                (ev.rupture_force, ev.rupture_force_error),
+                (ev.loading_rate, ev.loading_rate_error),
+                (ev.clamp_force, ev.clamp_force_error),
+            ]
+        };
+        let mut worst = vec![[0.0f64; 3]; base.len()];
+        for pattern in &patterns {
+            let perturbed: Vec<Sample> = clean
+                .iter()
+                .enumerate()
+                .map(|(i, s)| {
+                    let hit = windows
+                        .iter()
+                        .find(|w| s.stamp_ns >= w.0 && s.stamp_ns <= w.2);
+                    let delta = hit.map_or(0.0, |&(a, b, _)| {
+                        let u = (s.stamp_ns - a) as f64 / (b - a) as f64;
+                        e * pattern(u, i)
+                    });
+                    Sample {
+                        force: s.force + delta,
+                        ..*s
+                    }
+                })
+                .collect();
+            let (events, _) = run(&perturbed, EventParams::default());
+            assert_eq!(events.len(), base.len());
+            for (c, (ev, b)) in events.iter().zip(&base).enumerate() {
+                // The same rupture sample and the same shape (ramp or clamp).
+                assert_eq!(ev.rupture_ns, b.rupture_ns);
+                assert_eq!(ev.clamp_force.is_nan(), b.clamp_force.is_nan());
+                for (q, ((v, _), (v0, bound))) in
+                    quantities(ev).into_iter().zip(quantities(b)).enumerate()
+                {
+                    if v0.is_nan() {
+                        continue;
+                    }
+                    let dev = (v - v0).abs();
+                    assert!(
+                        dev <= bound * (1.0 + 1e-6),
+                        "cycle {c}, quantity {q}: deviation {dev:e} past the reported {bound:e}"
+                    );
+                    worst[c][q] = worst[c][q].max(dev / bound);
+                }
+            }
+        }
+        for (c, b) in base.iter().enumerate() {
+            for (q, (v0, _)) in quantities(b).into_iter().enumerate() {
+                if v0.is_finite() {
+                    assert!(
+                        worst[c][q] >= 0.9,
+                        "cycle {c}, quantity {q}: the worst pattern reaches {} of the bound",
+                        worst[c][q]
+                    );
+                }
+            }
+        }
+    }
+
+    /// `Summary::mean_contact_duration` is the mean over the cycles of
+    /// contact_end - contact_start: three step contacts of 30, 50 and 70
+    /// samples at 1 kHz (the crossings fall on the first and last sample
+    /// below the level) last 29, 49 and 69 ms.
+    #[test]
+    fn the_mean_contact_duration_is_the_mean_of_the_cycles_durations() {
+        let mut f = vec![0.0; 300];
+        for len in [30, 50, 70] {
+            f.extend(std::iter::repeat_n(-10.0 * PN, len));
+            f.extend(std::iter::repeat_n(0.0, 300));
+        }
+        let samples: Vec<Sample> = f
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| Sample {
+                stamp_ns: i as i64 * MS,
+                force: x,
+                force_error: 0.0,
+                contact_radius: 0.0,
+                valid: true,
+            })
+            .collect();
+        let mut d = EventDetector::new(EventParams::default());
+        assert!(d.summary().mean_contact_duration().is_nan());
+        let events: Vec<ContactEvent> = samples.iter().filter_map(|s| d.push(*s)).collect();
+        assert_eq!(events.len(), 3);
+        let durations: Vec<f64> = events
+            .iter()
+            .map(|e| ns_to_secs(e.contact_end_ns - e.contact_start_ns))
+            .collect();
+        for (got, want) in durations.iter().zip([0.029, 0.049, 0.069]) {
+            assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        }
+        let mean = durations.iter().sum::<f64>() / 3.0;
+        assert!(
+            (d.summary().mean_contact_duration() - mean).abs() < 1e-15,
+            "{} vs {mean}",
+            d.summary().mean_contact_duration()
+        );
+        assert!((mean - 0.049).abs() < 1e-12);
     }
 
     /// A ramp from 0 to `force` pN at `rate` pN/s, 1 kHz, noise `sigma` pN,

@@ -617,6 +617,67 @@ mod tests {
         }
     }
 
+    /// `pressure_time_constant` tau: the suction a step from p0 to p1
+    /// leaves after time t is p1 + (p0 - p1) exp(-t / tau), the
+    /// first-order law, at any spacing of the stamps (here irregular, 1 to
+    /// 23 ms); a stamp that does not advance changes nothing, and the model
+    /// moves to the filtered value.
+    #[test]
+    fn the_pressure_low_pass_follows_the_first_order_step_response() {
+        let tau = 0.05;
+        let mut p = Pipeline::new(&Params {
+            pressure_time_constant: tau,
+            ..Params::default()
+        })
+        .unwrap();
+        let at = |ns: i64, dp: f64| FluidPressure {
+            header: Header::new(
+                Time {
+                    sec: (ns / 1_000_000_000) as i32,
+                    nanosec: (ns % 1_000_000_000) as u32,
+                },
+                "pipette",
+            ),
+            fluid_pressure: dp,
+            ..Default::default()
+        };
+        let (p0, p1) = (245.0, 300.0);
+        let t0: i64 = 5_000_000_000;
+        p.note_pressure(&at(t0, p0));
+        assert_eq!(
+            p.latest_pressure(),
+            p0,
+            "the first message is taken as it is"
+        );
+        let mut t = t0;
+        let mut reached_tau = false;
+        for k in 0..60 {
+            t += (1 + (k * 7) % 23) * 1_000_000;
+            p.note_pressure(&at(t, p1));
+            let elapsed = (t - t0) as f64 * 1e-9;
+            let want = p1 + (p0 - p1) * (-elapsed / tau).exp();
+            let got = p.latest_pressure();
+            assert!(
+                (got - want).abs() <= 1e-12 * p1,
+                "t = {elapsed} s: {got} vs {want}"
+            );
+            reached_tau |= elapsed >= tau;
+        }
+        assert!(reached_tau);
+        let before = p.latest_pressure();
+        p.note_pressure(&at(t, 1000.0));
+        assert_eq!(p.latest_pressure(), before, "a stamp that does not advance");
+        // The model takes the filtered value.
+        t += 10_000_000;
+        p.apply_pressure(&at(t, p1));
+        let want = p1 + (p0 - p1) * (-((t - t0) as f64 * 1e-9) / tau).exp();
+        assert!(
+            (p.pressure() - want).abs() <= 1e-12 * p1,
+            "{}",
+            p.pressure()
+        );
+    }
+
     #[test]
     fn bad_input_is_reported_never_valid_and_the_pipeline_goes_on() {
         let params = Params {
