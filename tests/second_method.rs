@@ -7,10 +7,14 @@
 //! Random scenes of every contact kind, with and without K_A, adhesion and
 //! a transducer in series, at pressures away from the reference one, and
 //! forces from 1e-3 of the limit to 0.999 of it on both sides; a fixed seed,
-//! so CI sees the same 1200 cases every run.
+//! so CI sees the same 1200 cases every run. On 40 of the same kind of
+//! scenes the table and auto tiers answer every displacement the exact
+//! tier answers, within their bound of the quadrature (issue 16).
 
 use bfp_force::model::roulette::{Roulette, RouletteState};
 use bfp_force::model::{Cell, Contact, ModelError, ModelScene, SolveOptions, Solver, State};
+use bfp_force::scene::{Params, Tier};
+use bfp_force::tiers::{displacement_domain, Estimator};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestCaseError};
 
@@ -350,6 +354,80 @@ proptest! {
     #[test]
     fn shooting_agrees_with_the_quadrature(c in case()) {
         check(c)?;
+    }
+}
+
+/// The table and auto tiers (issue 16): on the same random scenes, every
+/// measured displacement the exact tier answers, both answer too, within
+/// their bound of the quadrature's force. Samples across both sides of the
+/// displacement domain, walked out from 0 as an experiment does.
+fn check_tiers(c: Case) -> Result<(), TestCaseError> {
+    let Ok(quadrature) = Roulette::with_tolerance(&c.scene, c.pressure, TOLERANCE) else {
+        return Err(TestCaseError::reject("no f = 0 state"));
+    };
+    let m = &c.scene;
+    let params = |tier| Params {
+        contact: m.contact,
+        pipette_radius: m.cell.pipette_radius,
+        cell_radius: m.cell.cell_radius,
+        contact_radius: m.cell.contact_radius,
+        projection_length: m.cell.projection_length,
+        reference_pressure: m.reference_pressure,
+        pressure: c.pressure,
+        area_modulus: m.area_modulus,
+        adhesion_energy: m.adhesion_energy,
+        series_stiffness: m.series_stiffness,
+        tier,
+        ..Params::default()
+    };
+    let Ok(mut exact) = Estimator::new(&params(Tier::Exact)) else {
+        return Err(TestCaseError::reject("no f = 0 state for the shooting"));
+    };
+    let (lo, hi) = displacement_domain(exact.solver());
+    let mut xs: Vec<f64> = [1e-3, 0.1, 0.4, 0.7, 0.9, 0.99, c.fraction]
+        .iter()
+        .flat_map(|u| [u * lo, u * hi])
+        .filter(|x| x.is_finite() && *x != 0.0)
+        .collect();
+    xs.sort_by(|a, b| a.abs().total_cmp(&b.abs()));
+    let wanted: Vec<(f64, bool)> = xs.iter().map(|&x| (x, exact.estimate(x).valid)).collect();
+    for tier in [Tier::Table, Tier::Auto] {
+        let mut e = Estimator::new(&params(tier)).map_err(|err| {
+            TestCaseError::fail(format!("{tier} refuses a scene with states: {err} ({c:?})"))
+        })?;
+        for &(x, answered) in &wanted {
+            let est = e.estimate(x);
+            if !answered {
+                continue;
+            }
+            prop_assert!(
+                est.valid,
+                "{tier} at X = {x:e}: {} where the exact tier answers ({c:?})",
+                est.message
+            );
+            let Ok(q) = quadrature.solve_displacement(x) else {
+                continue;
+            };
+            let err = (est.force - q.force).abs();
+            prop_assert!(
+                err <= est.error_bound + 1e-10 * q.force.abs() + 1e-22,
+                "{tier} ({}) at X = {x:e}: {:e} vs the quadrature's {:e}, error {err:e} > bound {:e} ({c:?})",
+                est.tier,
+                est.force,
+                q.force,
+                est.error_bound
+            );
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config(40, seed()))]
+
+    #[test]
+    fn table_and_auto_answer_where_the_exact_tier_does(c in case()) {
+        check_tiers(c)?;
     }
 }
 

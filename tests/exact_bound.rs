@@ -1,0 +1,173 @@
+//! The exact tier's error bound against its true error (issue 16): at
+//! several integrator tolerances, the force of the shooting against the
+//! quadrature (the second method, src/model/roulette.rs, at 1e-12) on
+//! scenes of every kind. The bound must hold (true / bound <= 1), must not
+//! be absurdly loose on any scene (its worst true / bound at least
+//! MIN_WORST_PER_SCENE), and is nearly reached where it is tightest
+//! (adhesive K_A contacts, the deflection's resolution dominating: worst
+//! true / bound at least MIN_WORST), so a bound 100 times smaller than the
+//! one the tier reports is broken there by a factor of 2 or more.
+//!
+//! Measured (2026-12-19, this file's samples): worst true / bound 2.4e-3 to
+//! 6.8e-3 on the example glued cell, up to 4.9e-2 on random adhesive K_A
+//! scenes (60 random scenes of tests/second_method.rs's kinds: 23 of 180
+//! scene-tolerance pairs above 1e-2).
+
+use bfp_force::model::roulette::Roulette;
+use bfp_force::model::{Contact, SolveOptions};
+use bfp_force::scene::{Params, Tier};
+use bfp_force::tiers::{displacement_domain, Estimator, TableOptions};
+
+const TOLERANCES: [f64; 3] = [1e-6, 1e-8, 1e-10];
+
+/// Least worst true / bound of every scene: the bound within a factor 1000.
+const MIN_WORST_PER_SCENE: f64 = 1e-3;
+/// Least worst true / bound over all scenes.
+const MIN_WORST: f64 = 0.02;
+
+/// An adhesive free contact with K_A (random scenes where the bound was
+/// tightest), with a spring in series or not.
+fn adhesive(values: [f64; 9]) -> Params {
+    let [rp, r0, rc, lp, dp_ref, dp, ka, gamma, k] = values;
+    Params {
+        contact: Contact::Free,
+        pipette_radius: rp,
+        cell_radius: r0,
+        contact_radius: rc,
+        projection_length: lp,
+        reference_pressure: dp_ref,
+        pressure: dp,
+        area_modulus: ka,
+        adhesion_energy: gamma,
+        series_stiffness: k,
+        ..Params::default()
+    }
+}
+
+fn scenes() -> Vec<(&'static str, Params)> {
+    vec![
+        ("glued pull and push", Params::default()),
+        (
+            "free push",
+            Params {
+                contact: Contact::Free,
+                ..Params::default()
+            },
+        ),
+        (
+            "adhesion, K_A, another pressure",
+            Params {
+                contact: Contact::Free,
+                adhesion_energy: 2e-6,
+                area_modulus: 0.5,
+                pressure: 300.0,
+                reference_pressure: 245.0,
+                ..Params::default()
+            },
+        ),
+        (
+            "glued, K_A, a cantilever in series",
+            Params {
+                area_modulus: 0.5,
+                series_stiffness: 1e-3,
+                ..Params::default()
+            },
+        ),
+        (
+            "adhesive, soft K_A, low suction",
+            adhesive([
+                1.7628969422144563e-6,
+                3.5453760775113228e-6,
+                3.545376077511323e-7,
+                3.1860135905657364e-5,
+                17.36699382550052,
+                14.348819947936544,
+                3.980143925697075e-4,
+                3.223919506301128e-8,
+                0.0,
+            ]),
+        ),
+        (
+            "adhesive, stiff K_A, high suction",
+            adhesive([
+                3.037146544889362e-6,
+                5.5360978444281096e-6,
+                5.536097844428109e-7,
+                6.691576110403069e-5,
+                2219.5271671297355,
+                1518.0710819300234,
+                5.333372349212078,
+                5.566150948329213e-6,
+                0.0,
+            ]),
+        ),
+        (
+            "adhesive, K_A, a spring in series",
+            adhesive([
+                1.5219348367289931e-6,
+                1.9711554498565116e-6,
+                1.9711554498565118e-7,
+                1.411498934763484e-5,
+                2747.6623565545005,
+                3086.3776692508163,
+                0.6485559320281233,
+                7.994382373264421e-6,
+                2.2748722009660636e-2,
+            ]),
+        ),
+    ]
+}
+
+#[test]
+fn the_exact_bound_holds_and_is_reached_at_every_tolerance() {
+    let mut report = String::new();
+    let mut worst_of_all: f64 = 0.0;
+    for (name, p) in scenes() {
+        let truth = Roulette::with_tolerance(&p.model_scene(), p.pressure, 1e-12).unwrap();
+        let mut worst_all: f64 = 0.0;
+        for tol in TOLERANCES {
+            let mut e = Estimator::with_options(
+                &Params {
+                    tier: Tier::Exact,
+                    ..p.clone()
+                },
+                TableOptions::default(),
+                SolveOptions { tolerance: tol },
+            )
+            .unwrap();
+            let (lo, hi) = displacement_domain(e.solver());
+            let mut worst: f64 = 0.0;
+            for u in [0.01, 0.1, 0.3, 0.5, 0.7, 0.9, 0.99] {
+                for end in [lo, hi] {
+                    let x = u * if end.is_finite() { end } else { 0.0 };
+                    if x == 0.0 {
+                        continue;
+                    }
+                    let est = e.estimate(x);
+                    assert!(est.valid, "{name}, tol {tol:e}, X = {x:e}: {}", est.message);
+                    let t = truth.solve_displacement(x).unwrap();
+                    let ratio = (est.force - t.force).abs() / est.error_bound;
+                    assert!(
+                        ratio <= 1.0,
+                        "{name}, tol {tol:e}, X = {x:e}: error {:e} > bound {:e}",
+                        (est.force - t.force).abs(),
+                        est.error_bound
+                    );
+                    worst = worst.max(ratio);
+                }
+            }
+            report += &format!("{name}, tol {tol:e}: worst true/bound {worst:.3e}\n");
+            worst_all = worst_all.max(worst);
+        }
+        assert!(
+            worst_all >= MIN_WORST_PER_SCENE,
+            "{name}: the bound is never approached (worst true/bound {worst_all:e}):\n{report}"
+        );
+        worst_of_all = worst_of_all.max(worst_all);
+    }
+    assert!(
+        worst_of_all >= MIN_WORST,
+        "the bound is nowhere nearly reached (worst true/bound {worst_of_all:e}):\n{report}"
+    );
+    println!("{report}");
+}
