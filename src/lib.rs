@@ -14,6 +14,7 @@
 pub mod bench;
 pub mod curve;
 pub mod events;
+pub mod kinetics;
 pub mod model;
 pub mod noise;
 pub mod plot;

@@ -1,0 +1,642 @@
+//! Kinetic parameters from contact events, by maximum likelihood on every
+//! event (pure math: no I/O, no ROS).
+//!
+//! Three views of the same bonds, each from its own kind of event:
+//!
+//! - [`dfs`]: dynamic force spectroscopy, the rupture forces of the ramps
+//!   (bonds that ruptured without a force clamp), each at its own loading
+//!   rate: Bell-Evans and Dudko-Hummer-Szabo (nu = 1/2, 2/3) densities;
+//!   plus the classic view, the most-probable force per loading-rate bin
+//!   against ln(rate).
+//! - [`clamp`]: force-clamp lifetimes, slip and two-pathway catch-slip
+//!   bonds.
+//! - [`adhesion`]: the adhesion frequency against contact duration
+//!   (Chesla, Selvaraj and Zhu 1998), with each contact's own area.
+//!
+//! The observable window. The detector calls a plateau before a rupture a
+//! force clamp only if it lasted at least `event_clamp_min_duration`
+//! (t_min): a bond that broke sooner at the clamp force is no clamp event
+//! at all. The lifetimes seen are therefore the lifetimes >= t_min, and the
+//! clamp likelihood is the density conditional on t >= t_min (for an
+//! exponential, k exp(-k (t - t_min)), by memorylessness). Fitting the
+//! plain exponential to the observed lifetimes would bias every rate low.
+//! Each event carries its own t_min, so recordings made with different
+//! detector settings pool correctly.
+//!
+//! Parameters are fitted as logarithms (rates, lengths and the barrier
+//! stay positive) in internal units of pN, nm, s and kT, and reported in
+//! SI (x_beta in m, rates in 1/s, the barrier in J). Intervals are 95 %
+//! profile-likelihood intervals ([`optim`]); an end the likelihood does not
+//! bound within a factor e^12 of the estimate is `None` (the lower end of
+//! a positive parameter then is 0).
+
+pub mod adhesion;
+pub mod clamp;
+pub mod dfs;
+pub mod optim;
+
+use serde::ser::{SerializeMap, Serializer};
+use serde::Serialize;
+
+/// Boltzmann's constant (J/K, exact in SI since 2019).
+pub const BOLTZMANN: f64 = 1.380_649e-23;
+/// The temperature unless the user says otherwise (K).
+pub const DEFAULT_TEMPERATURE: f64 = 298.15;
+/// The detector's default `event_clamp_min_duration` (s): the lower end of
+/// the observable lifetime window for an event file.
+pub const DEFAULT_MIN_LIFETIME: f64 = 0.02;
+/// A model is fitted only with at least this many events per parameter.
+pub const MIN_EVENTS_PER_PARAMETER: usize = 3;
+
+/// The optimiser keeps every log-parameter within +-this (e^60): beyond,
+/// the objective is a penalty that leads back.
+pub(crate) const LOG_BOX: f64 = 60.0;
+/// The objective's value where the model is infeasible, scaled by how far
+/// (so that Nelder-Mead finds its way back); far below any real lnL.
+pub(crate) const PENALTY: f64 = -1e200;
+
+/// One contact cycle, as the kinetics need it (SI; NaN where a value does
+/// not apply, as the detector reports it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Event {
+    pub bond: bool,
+    /// N
+    pub rupture_force: f64,
+    /// N/s
+    pub loading_rate: f64,
+    /// N
+    pub clamp_force: f64,
+    /// s
+    pub lifetime: f64,
+    /// s
+    pub contact_duration: f64,
+    /// m
+    pub contact_radius: f64,
+    /// The observable window's lower end for this event's lifetime (s):
+    /// the detector's `event_clamp_min_duration` it was found with.
+    pub min_lifetime: f64,
+}
+
+impl Event {
+    /// From a detector event, found with clamp window `min_lifetime`.
+    pub fn from_contact_event(e: &crate::events::ContactEvent, min_lifetime: f64) -> Event {
+        Event {
+            bond: e.bond,
+            rupture_force: e.rupture_force,
+            loading_rate: e.loading_rate,
+            clamp_force: e.clamp_force,
+            lifetime: e.lifetime,
+            contact_duration: e.contact_duration,
+            contact_radius: e.contact_radius,
+            min_lifetime,
+        }
+    }
+}
+
+/// What the analysis needs besides the events.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    /// K
+    pub temperature: f64,
+    /// Intervals by percentile bootstrap with this many resamples instead
+    /// of the profile likelihood (0: profile likelihood).
+    pub bootstrap: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            temperature: DEFAULT_TEMPERATURE,
+            bootstrap: 0,
+        }
+    }
+}
+
+impl Options {
+    /// kT in pN nm, the internal energy unit.
+    pub fn kt_pn_nm(&self) -> f64 {
+        BOLTZMANN * self.temperature * 1e21
+    }
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum KineticsError {
+    #[error("no events to fit")]
+    NoEvents,
+    #[error("temperature {0} K is not a positive number")]
+    Temperature(f64),
+    #[error("bootstrap needs at least 20 resamples for a 95 % interval, got {0}")]
+    Bootstrap(usize),
+}
+
+/// How an interval was found.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntervalMethod {
+    ProfileLikelihood,
+    Bootstrap { resamples: usize },
+}
+
+/// One fitted parameter (SI) and its 95 % interval (`None`: not bounded by
+/// the data on that side).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate {
+    pub name: &'static str,
+    pub value: f64,
+    pub ci95: (Option<f64>, Option<f64>),
+}
+
+/// A fitted model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fit {
+    pub model: &'static str,
+    /// Events the likelihood is over.
+    pub n: usize,
+    pub parameters: Vec<Estimate>,
+    pub log_likelihood: f64,
+    /// 2 k - 2 lnL.
+    pub aic: f64,
+    pub interval: IntervalMethod,
+    /// The optimiser's log-parameters (internal units), for plots and
+    /// warm starts.
+    pub theta: Vec<f64>,
+}
+
+impl Fit {
+    /// The estimate named `name` (SI).
+    pub fn get(&self, name: &str) -> Option<&Estimate> {
+        self.parameters.iter().find(|e| e.name == name)
+    }
+
+    /// The value named `name` (SI; NaN if absent).
+    pub fn value(&self, name: &str) -> f64 {
+        self.get(name).map_or(f64::NAN, |e| e.value)
+    }
+}
+
+/// A model fitted, or left out with the reason.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ModelResult {
+    Fitted(Fit),
+    LeftOut { reason: String },
+}
+
+impl ModelResult {
+    pub fn fit(&self) -> Option<&Fit> {
+        match self {
+            ModelResult::Fitted(f) => Some(f),
+            ModelResult::LeftOut { .. } => None,
+        }
+    }
+}
+
+impl Serialize for ModelResult {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            ModelResult::LeftOut { reason } => {
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("left_out", reason)?;
+                m.end()
+            }
+            ModelResult::Fitted(f) => {
+                let mut m = s.serialize_map(None)?;
+                for p in &f.parameters {
+                    m.serialize_entry(p.name, &p.value)?;
+                    m.serialize_entry(&format!("{}_ci95", p.name), &[p.ci95.0, p.ci95.1])?;
+                }
+                m.serialize_entry("log_likelihood", &f.log_likelihood)?;
+                m.serialize_entry("aic", &f.aic)?;
+                m.serialize_entry("n", &f.n)?;
+                m.serialize_entry("interval", &f.interval)?;
+                m.end()
+            }
+        }
+    }
+}
+
+/// The fitted model with the lowest AIC, by name.
+pub fn best(models: &[(&'static str, &ModelResult)]) -> Option<&'static str> {
+    models
+        .iter()
+        .filter_map(|(name, r)| r.fit().map(|f| (*name, f.aic)))
+        .filter(|(_, a)| a.is_finite())
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(n, _)| n)
+}
+
+/// An event left out of one part of the analysis, and why.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Exclusion {
+    /// Index into the events given.
+    pub event: usize,
+    /// "dfs", "clamp" or "adhesion".
+    pub part: &'static str,
+    pub reason: String,
+}
+
+/// A model's description for the generic fit: parameter names, the factor
+/// from exp(theta) to SI, and the objective.
+pub(crate) struct Model<'a> {
+    pub name: &'static str,
+    pub names: &'static [&'static str],
+    /// SI value = exp(theta_j) * scale_j.
+    pub scales: Vec<f64>,
+    /// lnL (with [`PENALTY`] where infeasible), log-parameters.
+    pub objective: Box<dyn Fn(&[f64]) -> f64 + Sync + 'a>,
+    pub starts: Vec<Vec<f64>>,
+    pub n: usize,
+}
+
+/// The objective's guard: the search box and NaN.
+pub(crate) fn boxed(theta: &[f64], lnl: impl FnOnce() -> f64) -> f64 {
+    let excess: f64 = theta.iter().map(|t| (t.abs() - LOG_BOX).max(0.0)).sum();
+    if excess > 0.0 || theta.iter().any(|t| !t.is_finite()) {
+        return PENALTY * (1.0 + excess.min(1e6));
+    }
+    let v = lnl();
+    if v.is_nan() {
+        PENALTY
+    } else {
+        v
+    }
+}
+
+/// Too few events for `k` parameters?
+pub(crate) fn too_few(n: usize, k: usize, what: &str) -> Option<ModelResult> {
+    let need = MIN_EVENTS_PER_PARAMETER * k;
+    (n < need).then(|| ModelResult::LeftOut {
+        reason: format!(
+            "needs at least {need} {what} ({MIN_EVENTS_PER_PARAMETER} per parameter), has {n}"
+        ),
+    })
+}
+
+impl Model<'_> {
+    /// The maximum: (theta, lnL), or None if no start is feasible.
+    pub fn maximum(&self) -> Option<(Vec<f64>, f64)> {
+        let f = |t: &[f64]| (self.objective)(t);
+        optim::maximize(&f, &self.starts).filter(|(_, v)| *v > PENALTY * 0.5)
+    }
+
+    fn si(&self, j: usize, t: f64) -> f64 {
+        t.exp() * self.scales[j]
+    }
+
+    /// Fit with profile-likelihood intervals.
+    pub fn fit(&self) -> ModelResult {
+        let Some((theta, lmax)) = self.maximum() else {
+            return ModelResult::LeftOut {
+                reason: "no parameters give the data a finite likelihood".into(),
+            };
+        };
+        let f = |t: &[f64]| (self.objective)(t);
+        let ends = optim::profile_intervals(&f, &theta, lmax);
+        let parameters = self
+            .names
+            .iter()
+            .enumerate()
+            .map(|(j, name)| Estimate {
+                name,
+                value: self.si(j, theta[j]),
+                ci95: (
+                    Some(ends[j].0.map_or(0.0, |t| self.si(j, t))),
+                    ends[j].1.map(|t| self.si(j, t)),
+                ),
+            })
+            .collect();
+        ModelResult::Fitted(Fit {
+            model: self.name,
+            n: self.n,
+            parameters,
+            log_likelihood: lmax,
+            aic: 2.0 * theta.len() as f64 - 2.0 * lmax,
+            interval: IntervalMethod::ProfileLikelihood,
+            theta,
+        })
+    }
+}
+
+/// Percentile-bootstrap intervals: `refit(i)` fits resample i (the
+/// caller draws it from its own seed, so the answer does not depend on
+/// the thread count) and gives its log-parameters.
+pub(crate) fn bootstrap_fit(
+    model: &Model<'_>,
+    resamples: usize,
+    refit: impl Fn(usize) -> Option<Vec<f64>> + Sync,
+) -> ModelResult {
+    use rayon::prelude::*;
+    let Some((theta, lmax)) = model.maximum() else {
+        return ModelResult::LeftOut {
+            reason: "no parameters give the data a finite likelihood".into(),
+        };
+    };
+    let draws: Vec<Vec<f64>> = (0..resamples).into_par_iter().filter_map(&refit).collect();
+    let parameters = model
+        .names
+        .iter()
+        .enumerate()
+        .map(|(j, name)| {
+            let mut v: Vec<f64> = draws.iter().map(|d| d[j]).collect();
+            v.sort_by(f64::total_cmp);
+            let q = |p: f64| -> Option<f64> {
+                if v.is_empty() {
+                    return None;
+                }
+                let i = ((v.len() - 1) as f64 * p).round() as usize;
+                Some(model.si(j, v[i]))
+            };
+            Estimate {
+                name,
+                value: model.si(j, theta[j]),
+                ci95: (q(0.025), q(0.975)),
+            }
+        })
+        .collect();
+    ModelResult::Fitted(Fit {
+        model: model.name,
+        n: model.n,
+        parameters,
+        log_likelihood: lmax,
+        aic: 2.0 * theta.len() as f64 - 2.0 * lmax,
+        interval: IntervalMethod::Bootstrap {
+            resamples: draws.len(),
+        },
+        theta,
+    })
+}
+
+/// A small deterministic generator for bootstrap resamples (splitmix64):
+/// resample i of a run is always the same.
+pub(crate) fn resample_indices(n: usize, seed: u64) -> Vec<usize> {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xD1B5_4A32_D192_ED03;
+    (0..n)
+        .map(|_| {
+            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = s;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^= z >> 31;
+            (z % n as u64) as usize
+        })
+        .collect()
+}
+
+/// Groups of `values` (sorted indices into them) for a binned view: the
+/// clusters the values form when the experiment set a few levels (gaps
+/// wider than a twentieth of the range and ten mean spacings), else
+/// `max_bins` or fewer bins of equal count, at least `min_per_bin` each.
+pub(crate) fn groups(values: &[f64], max_bins: usize, min_per_bin: usize) -> Vec<Vec<usize>> {
+    let mut idx: Vec<usize> = (0..values.len()).collect();
+    idx.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+    let n = idx.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let range = values[idx[n - 1]] - values[idx[0]];
+    if n > 1 && range > 0.0 {
+        let mut gaps: Vec<f64> = idx
+            .windows(2)
+            .map(|w| values[w[1]] - values[w[0]])
+            .collect();
+        gaps.sort_by(f64::total_cmp);
+        let typical_gap = gaps[gaps.len() / 2];
+        let mut clusters = vec![vec![idx[0]]];
+        for w in idx.windows(2) {
+            let gap = values[w[1]] - values[w[0]];
+            if gap > 0.05 * range && gap > 10.0 * typical_gap {
+                clusters.push(Vec::new());
+            }
+            clusters.last_mut().expect("one cluster").push(w[1]);
+        }
+        if clusters.len() >= 2
+            && clusters.len() <= max_bins
+            && clusters.iter().all(|c| c.len() >= min_per_bin.min(3))
+        {
+            return clusters;
+        }
+    }
+    let nb = (n / min_per_bin.max(1)).clamp(1, max_bins.max(1));
+    (0..nb)
+        .map(|b| idx[b * n / nb..(b + 1) * n / nb].to_vec())
+        .collect()
+}
+
+/// The whole analysis of a pooled set of events.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Report {
+    /// K
+    pub temperature: f64,
+    /// Events given.
+    pub events: usize,
+    pub interval: IntervalMethod,
+    pub dfs: dfs::DfsReport,
+    pub clamp: clamp::ClampReport,
+    pub adhesion: adhesion::AdhesionReport,
+    /// Events left out of a part, with the reason.
+    pub excluded: Vec<Exclusion>,
+}
+
+/// The events each part fits, and those left out. A ramp rupture (a bond
+/// with a rupture force and no clamp) goes to the spectrum, a clamp event
+/// to the lifetimes, every cycle with a duration and a contact radius to
+/// the adhesion frequency.
+pub fn partition(
+    events: &[Event],
+) -> (
+    Vec<(f64, f64)>,
+    Vec<clamp::Lifetime>,
+    Vec<adhesion::Trial>,
+    Vec<Exclusion>,
+) {
+    let (mut ruptures, mut lifetimes, mut trials, mut excluded) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut out = |event: usize, part: &'static str, reason: String| {
+        excluded.push(Exclusion {
+            event,
+            part,
+            reason,
+        })
+    };
+    for (i, e) in events.iter().enumerate() {
+        if e.contact_duration.is_finite() && e.contact_duration > 0.0 {
+            if e.contact_radius.is_finite() && e.contact_radius > 0.0 {
+                trials.push(adhesion::Trial {
+                    bond: e.bond,
+                    contact_duration: e.contact_duration,
+                    contact_area: std::f64::consts::PI * e.contact_radius * e.contact_radius,
+                });
+            } else {
+                out(
+                    i,
+                    "adhesion",
+                    format!(
+                        "contact radius {} is not a positive number",
+                        e.contact_radius
+                    ),
+                );
+            }
+        } else {
+            out(
+                i,
+                "adhesion",
+                format!(
+                    "contact duration {} is not a positive number",
+                    e.contact_duration
+                ),
+            );
+        }
+        let clamped = e.clamp_force.is_finite();
+        if e.lifetime.is_finite() || clamped {
+            if !clamped {
+                out(
+                    i,
+                    "clamp",
+                    format!("a lifetime ({} s) without a clamp force", e.lifetime),
+                );
+            } else if !e.bond {
+                out(i, "clamp", "a clamp force on a cycle without a bond".into());
+            } else if !(e.lifetime > 0.0) {
+                out(
+                    i,
+                    "clamp",
+                    format!("clamp force without a lifetime (lifetime {})", e.lifetime),
+                );
+            } else if !(e.min_lifetime >= 0.0) {
+                out(
+                    i,
+                    "clamp",
+                    format!(
+                        "observable window's lower end {} is not a number >= 0",
+                        e.min_lifetime
+                    ),
+                );
+            } else if e.lifetime < e.min_lifetime {
+                out(
+                    i,
+                    "clamp",
+                    format!(
+                        "lifetime {} s below the observable window's lower end {} s",
+                        e.lifetime, e.min_lifetime
+                    ),
+                );
+            } else {
+                lifetimes.push(clamp::Lifetime {
+                    force: e.clamp_force,
+                    lifetime: e.lifetime,
+                    min_lifetime: e.min_lifetime,
+                });
+            }
+        } else if e.bond && e.rupture_force.is_finite() {
+            if !(e.loading_rate.is_finite() && e.loading_rate > 0.0) {
+                out(
+                    i,
+                    "dfs",
+                    format!(
+                        "loading rate {} N/s is not a positive number",
+                        e.loading_rate
+                    ),
+                );
+            } else if !(e.rupture_force > 0.0) {
+                out(
+                    i,
+                    "dfs",
+                    format!("rupture force {} N is not positive", e.rupture_force),
+                );
+            } else {
+                ruptures.push((e.rupture_force, e.loading_rate));
+            }
+        }
+    }
+    (ruptures, lifetimes, trials, excluded)
+}
+
+/// Every part over `events`: errors only when there is nothing to fit or
+/// the options are wrong; a part or model that cannot be fitted says why.
+pub fn analyze(events: &[Event], opts: &Options) -> Result<Report, KineticsError> {
+    if !(opts.temperature > 0.0 && opts.temperature.is_finite()) {
+        return Err(KineticsError::Temperature(opts.temperature));
+    }
+    if opts.bootstrap != 0 && opts.bootstrap < 20 {
+        return Err(KineticsError::Bootstrap(opts.bootstrap));
+    }
+    if events.is_empty() {
+        return Err(KineticsError::NoEvents);
+    }
+    let (ruptures, lifetimes, trials, excluded) = partition(events);
+    let (dfs, (clamp, adhesion)) = rayon::join(
+        || dfs::fit(&ruptures, opts),
+        || {
+            rayon::join(
+                || clamp::fit(&lifetimes, opts),
+                || adhesion::fit(&trials, opts),
+            )
+        },
+    );
+    Ok(Report {
+        temperature: opts.temperature,
+        events: events.len(),
+        interval: if opts.bootstrap == 0 {
+            IntervalMethod::ProfileLikelihood
+        } else {
+            IntervalMethod::Bootstrap {
+                resamples: opts.bootstrap,
+            }
+        },
+        dfs,
+        clamp,
+        adhesion,
+        excluded,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn groups_find_set_levels_and_else_split_evenly() {
+        let levels: Vec<f64> = (0..30)
+            .map(|i| [10.0, 20.0, 40.0][i % 3] + 0.01 * i as f64)
+            .collect();
+        let g = groups(&levels, 8, 5);
+        assert_eq!(g.len(), 3);
+        assert!(g.iter().all(|c| c.len() == 10));
+        let spread: Vec<f64> = (0..100).map(|i| (i as f64 * 0.37).sin()).collect();
+        let g = groups(&spread, 8, 20);
+        assert_eq!(g.len(), 5);
+        assert_eq!(g.iter().map(Vec::len).sum::<usize>(), 100);
+        // Sorted across bins.
+        let hi0 = g[0].iter().map(|&i| spread[i]).fold(f64::MIN, f64::max);
+        let lo1 = g[1].iter().map(|&i| spread[i]).fold(f64::MAX, f64::min);
+        assert!(hi0 <= lo1);
+    }
+
+    #[test]
+    fn best_is_the_lowest_aic_of_the_fitted() {
+        let fit = |aic: f64| {
+            ModelResult::Fitted(Fit {
+                model: "m",
+                n: 10,
+                parameters: vec![],
+                log_likelihood: -aic / 2.0,
+                aic,
+                interval: IntervalMethod::ProfileLikelihood,
+                theta: vec![],
+            })
+        };
+        let (a, b) = (fit(10.0), fit(8.0));
+        let c = ModelResult::LeftOut {
+            reason: "few".into(),
+        };
+        assert_eq!(best(&[("a", &a), ("b", &b), ("c", &c)]), Some("b"));
+        assert_eq!(best(&[("c", &c)]), None);
+    }
+
+    #[test]
+    fn resamples_are_reproducible_and_in_range() {
+        let a = resample_indices(50, 7);
+        assert_eq!(a, resample_indices(50, 7));
+        assert_ne!(a, resample_indices(50, 8));
+        assert!(a.iter().all(|&i| i < 50));
+    }
+}
