@@ -31,6 +31,7 @@ pub mod bench;
 pub mod cli;
 pub mod curve;
 pub mod events;
+pub mod kinetics;
 pub mod model;
 pub mod noise;
 pub mod plot;
