@@ -23,3 +23,4 @@ pub mod record;
 pub mod ros;
 pub mod scene;
 pub mod tiers;
+pub mod uncertainty;

@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use crate::events::EventParams;
 use crate::model::{Cell, Contact, ModelScene};
+use crate::uncertainty::{Input, Sigmas};
 
 /// Suction pressure of the paper's example: 2.5 cmH2O in Pa.
 pub const EXAMPLE_PRESSURE: f64 = 2.5 * CMH2O;
@@ -164,6 +165,17 @@ pub const PARAMS: &[ParamSpec] = &[
     spec_d("event_separation", "contact events: time at the baseline that ends a cycle (s)"),
     spec_d("event_rupture_time", "contact events: longest fall from half the bond's load to the baseline that is a rupture (s)"),
     spec_d("event_clamp_min_duration", "contact events: shortest plateau before a rupture that is a force clamp (s)"),
+    // Calibration uncertainty (src/uncertainty.rs): 1-sigma errors of the measured inputs, 0 = not given.
+    spec_d("pipette_radius_sigma", "1-sigma uncertainty of pipette_radius (m); 0 = not given"),
+    spec_d("cell_radius_sigma", "1-sigma uncertainty of cell_radius (m); 0 = not given"),
+    spec_d("contact_radius_sigma", "1-sigma uncertainty of contact_radius (m); 0 = not given; needs contact_radius > 0"),
+    spec_d("projection_length_sigma", "1-sigma uncertainty of projection_length (m); 0 = not given"),
+    spec_d("pressure_sigma", "1-sigma offset common to every suction reading and to reference_pressure (Pa); 0 = not given"),
+    spec_d("area_modulus_sigma", "1-sigma uncertainty of area_modulus (N/m); 0 = not given; needs area_modulus > 0"),
+    spec_d("adhesion_energy_sigma", "1-sigma uncertainty of adhesion_energy (N/m); 0 = not given; needs adhesion_energy > 0"),
+    spec_d("series_stiffness_sigma", "1-sigma uncertainty of series_stiffness (N/m); 0 = not given; needs series_stiffness > 0"),
+    spec_d("piezo_zero_sigma", "1-sigma uncertainty of piezo_zero, the zero of the displacement (m); 0 = not given"),
+    spec_d("length_scale_sigma", "relative 1-sigma error of the video's length calibration, common to pipette, cell and contact radius and projection length; 0 = not given"),
 ];
 
 const fn spec_d(name: &'static str, description: &'static str) -> ParamSpec {
@@ -233,6 +245,8 @@ pub struct Params {
     pub record: String,
     /// The contact-event detector's parameters (`event_*`).
     pub events: EventParams,
+    /// The measured inputs' uncertainties (`*_sigma`).
+    pub sigmas: Sigmas,
 }
 
 impl Default for Params {
@@ -261,6 +275,7 @@ impl Default for Params {
             input_qos: InputQos::Reliable,
             record: String::new(),
             events: EventParams::default(),
+            sigmas: Sigmas::default(),
         }
     }
 }
@@ -431,7 +446,10 @@ impl Params {
             "event_separation" => D(self.events.separation),
             "event_rupture_time" => D(self.events.rupture_time),
             "event_clamp_min_duration" => D(self.events.clamp_min_duration),
-            _ => return Err(ParamError::Unknown(name.to_string())),
+            _ => match Input::from_key(name) {
+                Some(input) => D(self.sigmas.get(input)),
+                None => return Err(ParamError::Unknown(name.to_string())),
+            },
         })
     }
 
@@ -496,7 +514,10 @@ impl Params {
                     "event_rupture_time" => &mut self.events.rupture_time,
                     "event_clamp_min_duration" => &mut self.events.clamp_min_duration,
                     "pressure_time_constant" => &mut self.pressure_time_constant,
-                    _ => unreachable!("every double parameter has a slot"),
+                    _ => match Input::from_key(name) {
+                        Some(input) => self.sigmas.slot_mut(input),
+                        None => unreachable!("every double parameter has a slot"),
+                    },
                 };
                 *slot = x;
             }
@@ -613,12 +634,49 @@ impl Params {
             ));
         }
         self.validate_events()?;
+        self.validate_sigmas()?;
         if self.adhesion_energy > 0.0 && self.contact == Contact::Fixed {
             return Err(ParamError::invalid(
                 "adhesion_energy",
                 self.adhesion_energy,
                 "needs contact: free (a fixed contact is glued, its radius does not follow adhesion)",
             ));
+        }
+        Ok(())
+    }
+
+    /// The uncertainties: finite and >= 0; a sigma of an option only with the
+    /// option on (the derivative in K_A, gamma or k at 0 is that of another
+    /// model), of the contact radius only with a contact of a size (at a
+    /// point contact the reference geometry is even in Rc: no linear term).
+    fn validate_sigmas(&self) -> Result<(), ParamError> {
+        for input in Input::ALL {
+            let x = self.sigmas.get(input);
+            let key = format!("{}_sigma", input.name());
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(ParamError::invalid(
+                    &key,
+                    x,
+                    "must be finite and >= 0 (0 = not given)",
+                ));
+            }
+            if x == 0.0 {
+                continue;
+            }
+            let (value, what) = match input {
+                Input::AreaModulus => (self.area_modulus, "area_modulus"),
+                Input::AdhesionEnergy => (self.adhesion_energy, "adhesion_energy"),
+                Input::SeriesStiffness => (self.series_stiffness, "series_stiffness"),
+                Input::ContactRadius => (self.contact_radius, "contact_radius"),
+                _ => continue,
+            };
+            if !(value > 0.0) {
+                return Err(ParamError::invalid(
+                    &key,
+                    x,
+                    format!("needs {what} > 0 (the uncertainty of an input that is off)"),
+                ));
+            }
         }
         Ok(())
     }
