@@ -32,6 +32,7 @@
 
 use serde::Serialize;
 
+use crate::model::{Contact, ModelError, ModelScene, Perturbation, Solver, State};
 
 
 
@@ -155,4 +156,296 @@ impl Sigmas {
     pub fn any(&self) -> bool {
         self.given().next().is_some()
     }
+}
+
+/// Relative step of the central differences of the closure's residuals:
+/// their truncation (step^2) and rounding (1e-13 / step, the f = 0 solves'
+/// residual floor) both stay below 1e-7 relative (tests/uncertainty.rs
+/// checks by halving it).
+const STEP: f64 = 1e-4;
+
+/// How an input's derivative at fixed dD is found.
+#[derive(Clone, Debug)]
+enum Route {
+    /// The closure's implicit function theorem between the scenes at
+    /// +step and -step ([`crate::model::LinearResponse::force_derivative`]).
+    Closure {
+        step: f64,
+        plus: Box<Perturbation>,
+        minus: Box<Perturbation>,
+    },
+    /// f = dp R0^2 phi(dD/R0) (fixed area, no adhesion): df/d(dp) = f/dp.
+    PressureScaling,
+    /// The same law, lengths times lambda: df/d(ln lambda) = 2 f - dD df/dD.
+    LengthScaling,
+    /// Not at fixed dD: composed per sample (series stiffness, piezo zero).
+    Measured,
+}
+
+/// The signed contributions df/dtheta sigma_theta (N) of every input with a
+/// sigma, and their root sum of squares.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Budget {
+    /// Per [`Input::ALL`] position; 0 for inputs without a sigma.
+    contributions: [f64; 10],
+    given: [bool; 10],
+    /// sqrt(sum of squares), N (1 sigma).
+    pub force_uncertainty: f64,
+}
+
+impl Budget {
+    /// (input, df/dtheta sigma_theta in N) for every input with a sigma.
+    pub fn entries(&self) -> impl Iterator<Item = (Input, f64)> + '_ {
+        Input::ALL
+            .into_iter()
+            .enumerate()
+            .filter(|&(i, _)| self.given[i])
+            .map(|(i, input)| (input, self.contributions[i]))
+    }
+
+    /// The contribution of one input (0 without a sigma).
+    pub fn contribution(&self, input: Input) -> f64 {
+        self.contributions[input as usize]
+    }
+}
+
+/// Derivatives df/dtheta at fixed cell deflection dD of the inputs that
+/// need a solve's closure, per [`Input::ALL`] position (0 elsewhere): what a
+/// table carries per node.
+pub type CellDerivatives = [f64; 10];
+
+/// The linear propagation for one solver (a scene at one pressure): the
+/// perturbed scenes of each input, built once.
+#[derive(Clone, Debug)]
+pub struct Propagation {
+    sigmas: Sigmas,
+    routes: Vec<(Input, f64, Route)>,
+    series_stiffness: f64,
+    piezo_sign: f64,
+    pressure: f64,
+    /// f_max (or f*) and the push limit's force: where a sigma that reaches
+    /// them is no longer a linear one.
+    force_maximum: Option<f64>,
+    force_minimum: Option<f64>,
+}
+
+/// `scene` at `pressure` with input `input` moved by `h` (relative for the
+/// length scale). The pressure offset moves the reference pressure with the
+/// suction: the reference geometry was measured at a reading with the same
+/// offset.
+pub fn moved(scene: &ModelScene, pressure: f64, input: Input, h: f64) -> (ModelScene, f64) {
+    let mut s = *scene;
+    let mut p = pressure;
+    match input {
+        Input::PipetteRadius => s.cell.pipette_radius += h,
+        Input::CellRadius => s.cell.cell_radius += h,
+        Input::ContactRadius => s.cell.contact_radius += h,
+        Input::ProjectionLength => s.cell.projection_length += h,
+        Input::Pressure => {
+            p += h;
+            s.reference_pressure += h;
+        }
+        Input::AreaModulus => s.area_modulus += h,
+        Input::AdhesionEnergy => s.adhesion_energy += h,
+        Input::SeriesStiffness => s.series_stiffness += h,
+        Input::PiezoZero => {}
+        Input::LengthScale => {
+            let lambda = 1.0 + h;
+            s.cell.pipette_radius *= lambda;
+            s.cell.cell_radius *= lambda;
+            s.cell.contact_radius *= lambda;
+            s.cell.projection_length *= lambda;
+        }
+    }
+    (s, p)
+}
+
+/// The natural size of an input, for its difference step.
+fn scale(scene: &ModelScene, pressure: f64, input: Input) -> f64 {
+    match input {
+        Input::PipetteRadius => scene.cell.pipette_radius,
+        Input::CellRadius => scene.cell.cell_radius,
+        Input::ContactRadius => scene.cell.contact_radius,
+        Input::ProjectionLength => scene.cell.projection_length,
+        Input::Pressure => pressure,
+        Input::AreaModulus => scene.area_modulus,
+        Input::AdhesionEnergy => scene.adhesion_energy,
+        Input::SeriesStiffness => scene.series_stiffness,
+        Input::PiezoZero => scene.cell.cell_radius,
+        Input::LengthScale => 1.0,
+    }
+}
+
+impl Propagation {
+    /// The propagation of `sigmas` for `solver`'s scene and pressure; None
+    /// when no sigma is set. `piezo_sign` maps the piezo to the
+    /// displacement (X = sign (z - z0)).
+    pub fn new(
+        solver: &Solver,
+        sigmas: &Sigmas,
+        piezo_sign: f64,
+    ) -> Result<Option<Propagation>, ModelError> {
+        if !sigmas.any() {
+            return Ok(None);
+        }
+        let scene = solver.scene();
+        let pressure = solver.pressure();
+        let scales = scene.shape_scales_with_pressure();
+        let mut routes = Vec::new();
+        for (input, sigma) in sigmas.given() {
+            let route = match input {
+                Input::SeriesStiffness | Input::PiezoZero => Route::Measured,
+                Input::Pressure if scales => Route::PressureScaling,
+                Input::LengthScale if scales => Route::LengthScaling,
+                _ => {
+                    let step = STEP * scale(scene, pressure, input);
+                    let side = |h: f64| {
+                        let (s, p) = moved(scene, pressure, input, h);
+                        solver.perturbation(&s, p).map(Box::new)
+                    };
+                    Route::Closure {
+                        step,
+                        plus: side(step)?,
+                        minus: side(-step)?,
+                    }
+                }
+            };
+            routes.push((input, sigma, route));
+        }
+        Ok(Some(Propagation {
+            sigmas: *sigmas,
+            routes,
+            series_stiffness: scene.series_stiffness,
+            piezo_sign,
+            pressure,
+            force_maximum: match scene.contact {
+                Contact::Free if scene.adhesion_energy == 0.0 => None,
+                _ => solver.force_limit().map(|l| l.state.force),
+            },
+            force_minimum: solver.push_limit().map(|l| l.state.force),
+        }))
+    }
+
+    /// The same propagation for `solver` at another pressure: a rescaling
+    /// where the shape scales with dp (nothing is solved), else built anew.
+    pub fn at_pressure(&self, solver: &Solver) -> Result<Option<Propagation>, ModelError> {
+        if !solver.scene().shape_scales_with_pressure() {
+            return Propagation::new(solver, &self.sigmas, self.piezo_sign);
+        }
+        let ratio = solver.pressure() / self.pressure;
+        let routes = self
+            .routes
+            .iter()
+            .map(|(input, sigma, route)| {
+                let route = match route {
+                    Route::Closure { step, plus, minus } => Route::Closure {
+                        step: *step,
+                        plus: Box::new(plus.at_pressure(plus_pressure(plus, ratio))),
+                        minus: Box::new(minus.at_pressure(plus_pressure(minus, ratio))),
+                    },
+                    other => other.clone(),
+                };
+                (*input, *sigma, route)
+            })
+            .collect();
+        Ok(Some(Propagation {
+            routes,
+            pressure: solver.pressure(),
+            force_maximum: self.force_maximum.map(|f| f * ratio),
+            force_minimum: self.force_minimum.map(|f| f * ratio),
+            ..self.clone()
+        }))
+    }
+
+    pub fn sigmas(&self) -> &Sigmas {
+        &self.sigmas
+    }
+
+    /// df/dtheta at fixed dD at `state` (of `solver`, the solver this
+    /// propagation was made for) for the inputs that need the closure; None
+    /// where the closure gives none (where D turns).
+    pub fn cell_derivatives(&self, solver: &Solver, state: &State) -> Option<CellDerivatives> {
+        let mut out = [0.0; 10];
+        let mut response = None;
+        for (input, _, route) in &self.routes {
+            if let Route::Closure { step, plus, minus } = route {
+                let r = response.get_or_insert_with(|| solver.linear_response(state));
+                out[*input as usize] = r.force_derivative(plus, minus, *step)?;
+            }
+        }
+        Some(out)
+    }
+
+    /// The budget at a state of force `force` (N), cell stiffness df/dD
+    /// `stiffness` (N/m) and deflection dD `deflection` (m), with the closure
+    /// derivatives `cell` (at fixed dD): the chain rule to fixed measured X.
+    pub fn compose(
+        &self,
+        force: f64,
+        stiffness: f64,
+        deflection: f64,
+        cell: &CellDerivatives,
+    ) -> Budget {
+        let k = self.series_stiffness;
+        // At fixed X = dD + f/k a change df|_dD of the cell's force is
+        // shared with the spring: df|_X = df|_dD / (1 + k_c/k).
+        let share = if k > 0.0 {
+            1.0 / (1.0 + stiffness / k)
+        } else {
+            1.0
+        };
+        let mut contributions = [0.0; 10];
+        let mut given = [false; 10];
+        let mut sum = 0.0;
+        for (input, sigma, route) in &self.routes {
+            let at_deflection = match route {
+                Route::Closure { .. } => cell[*input as usize],
+                Route::PressureScaling => force / self.pressure,
+                Route::LengthScaling => 2.0 * force - deflection * stiffness,
+                Route::Measured => match input {
+                    Input::SeriesStiffness => stiffness * force / (k * k),
+                    _ => -self.piezo_sign * stiffness,
+                },
+            };
+            let c = share * at_deflection * sigma;
+            contributions[*input as usize] = c;
+            given[*input as usize] = true;
+            sum += c * c;
+        }
+        Budget {
+            contributions,
+            given,
+            force_uncertainty: sum.sqrt(),
+        }
+    }
+
+    /// The budget at an exact state of `solver`; None where the closure
+    /// gives no derivative.
+    pub fn budget(&self, solver: &Solver, state: &State) -> Option<Budget> {
+        let cell = self.cell_derivatives(solver, state)?;
+        Some(self.compose(state.force, state.stiffness, state.deflection, &cell))
+    }
+
+    /// Whether a force `force` with uncertainty `sigma` reaches, within two
+    /// sigma, the force maximum (or f*) or the push limit: there the force
+    /// is no linear function of the inputs over their spread (past f_max a
+    /// cell has no state; `bfp solve --monte-carlo` shows how far off).
+    pub fn near_limit(&self, force: f64, sigma: f64) -> Option<&'static str> {
+        if let Some(max) = self.force_maximum {
+            if force > 0.0 && force + 2.0 * sigma >= max {
+                return Some("the calibration uncertainty reaches the force maximum (within 2 sigma): its linear propagation is not trustworthy here");
+            }
+        }
+        if let Some(min) = self.force_minimum {
+            if force < 0.0 && force - 2.0 * sigma <= min {
+                return Some("the calibration uncertainty reaches the push limit (within 2 sigma): its linear propagation is not trustworthy here");
+            }
+        }
+        None
+    }
+}
+
+/// The pressure of a perturbation rescaled by `ratio`.
+fn plus_pressure(p: &Perturbation, ratio: f64) -> f64 {
+    p.pressure() * ratio
 }

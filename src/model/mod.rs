@@ -26,7 +26,9 @@ pub mod tableau;
 
 pub use error::ModelError;
 pub use geometry::Cell;
-pub use solver::{Limit, LimitKind, ModelScene, SolveOptions, Solver, State};
+pub use solver::{
+    Limit, LimitKind, LinearResponse, ModelScene, Perturbation, SolveOptions, Solver, State,
+};
 pub use stiffness::StiffnessReport;
 
 use serde::Serialize;

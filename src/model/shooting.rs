@@ -297,12 +297,20 @@ impl ShapeProblem {
         let y0 = start(rc, psi_c);
         let (end, n) = integrate(|y| eq.rhs(y), y0, ell, tol, mesh).ok()?;
         *evaluations += n;
+        Some(self.assemble(x, (rc, psi_c, c), end))
+    }
+
+    /// The shot for x whose meridian ends at `end`, the contact edge
+    /// `(Rc, psi_c, c)`: Eq. 2 for Lp and the area, Eq. 11 for the force.
+    pub(crate) fn assemble(&self, x: [f64; 3], edge: (f64, f64, f64), end: Meridian) -> Shot {
+        let (rc, psi_c, c) = edge;
+        let r = x[0];
         let rp = self.pipette_radius;
         let sigma = tension(r, rp);
         // Eq. 2 solved for Lp with V = V0.
         let lp = (self.volume - end[4] + PI * rp.powi(3) / 3.0) / (PI * rp * rp);
         let area = PI * rc * rc + end[3] + 2.0 * PI * rp * lp;
-        Some(Shot {
+        Shot {
             x,
             contact_radius: rc,
             contact_angle: psi_c,
@@ -314,7 +322,7 @@ impl ShapeProblem {
             projection_length: lp,
             area,
             volume: self.volume,
-        })
+        }
     }
 
     /// d(area_required)/d(sigma).
@@ -340,7 +348,7 @@ impl ShapeProblem {
     }
 
     /// The two conditions every solution meets: rho(L) = Rp, and the area law.
-    fn closure(&self, s: &Shot) -> [f64; 2] {
+    pub(crate) fn closure(&self, s: &Shot) -> [f64; 2] {
         [
             s.end[0] - self.pipette_radius,
             (s.area - self.area_required(s.tension)) / self.area,
@@ -418,6 +426,7 @@ impl ShapeProblem {
     fn sensitivities(
         &self,
         shot: &Shot,
+        d_inv_r: [f64; 2],
         db: &[[f64; 3]; 2],
         tol: Tolerance,
         mesh: &[f64],
@@ -429,7 +438,6 @@ impl ShapeProblem {
             inv_curvature_radius: 1.0 / r,
             c,
         };
-        let d_inv_r = [-1.0 / (r * r), 0.0];
         let dc = [db[0][2], db[1][2]];
         let rhs = |yy: &SVector<f64, 21>| -> Option<SVector<f64, 21>> {
             let y: Meridian = yy.fixed_rows::<7>(0).into_owned();
@@ -480,6 +488,29 @@ impl ShapeProblem {
         ])
     }
 
+    /// d(meridian end)/dRc at fixed psi_c and d(meridian end)/dpsi_c at
+    /// fixed Rc, both at fixed R and l (c following Eq. 11), on `mesh`: how
+    /// the meridian moves when a scene input moves its contact edge (a glued
+    /// contact's radius; an adhesive contact's Young-Dupre angle). None for
+    /// a point contact.
+    pub(crate) fn edge_columns(
+        &self,
+        shot: &Shot,
+        tol: Tolerance,
+        mesh: &[f64],
+    ) -> Option<[Meridian; 2]> {
+        let (rc, psi_c) = (shot.contact_radius, shot.contact_angle);
+        if !(rc > 0.0) {
+            return None;
+        }
+        let (sin, cos) = psi_c.sin_cos();
+        let db = [
+            [1.0, 0.0, sin - 2.0 * rc / shot.x[0]],
+            [0.0, 1.0, rc * cos],
+        ];
+        self.sensitivities(shot, [0.0, 0.0], &db, tol, mesh, &mut 0)
+    }
+
     /// Gradients at `shot`: R and p from the variational equations (see
     /// [`ShapeProblem::sensitivities`]), or where those do not apply (f = 0,
     /// a point contact) by forward differences on the given mesh (so there
@@ -497,7 +528,8 @@ impl ShapeProblem {
             .then(|| self.boundary_derivatives(r, p, shot.contact_radius, shot.contact_angle))
             .flatten()
             .and_then(|db| {
-                let d = self.sensitivities(shot, &db, tol, mesh, evaluations)?;
+                let d_inv_r = [-1.0 / (r * r), 0.0];
+                let d = self.sensitivities(shot, d_inv_r, &db, tol, mesh, evaluations)?;
                 Some((db, d))
             });
         let Some((db, d)) = exact else {
@@ -585,7 +617,7 @@ impl ShapeProblem {
         lin.extension[1] = sin_psi;
     }
 
-    fn jacobian(&self, lin: &Linearization, shot: &Shot, target: Target) -> Matrix3<f64> {
+    pub(crate) fn jacobian(&self, lin: &Linearization, shot: &Shot, target: Target) -> Matrix3<f64> {
         let third = match target {
             Target::Force(_) => lin.force,
             Target::Extension(_) => lin.extension,

@@ -10,10 +10,12 @@ use super::dopri5::Tolerance;
 use super::error::ModelError;
 use super::geometry::Cell;
 use super::shape::tension;
-use super::shooting::{AreaLaw, ContactLaw, ShapeProblem, ShootError, Solution, Target};
+use super::shape::Meridian;
+use super::shooting::{AreaLaw, ContactLaw, ShapeProblem, Shot, ShootError, Solution, Target};
 use super::stiffness::{StiffnessReport, ZeroForceGeometry};
 use super::Contact;
 use nalgebra::Vector3;
+use std::cell::OnceCell;
 
 /// The physics of an experiment, independent of the current pressure (SI).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -1930,6 +1932,156 @@ fn sphere_guess(problem: &ShapeProblem) -> Option<[f64; 3]> {
         }
     }
     best.map(|b| at(b.0))
+}
+
+/// Another scene (or pressure) seen from a solver: its shape problem and
+/// its f = 0 extension, solved warm from the solver's own f = 0 state. A
+/// derivative in a scene input is the difference of two of these
+/// ([`LinearResponse::force_derivative`]).
+#[derive(Clone, Debug)]
+pub struct Perturbation {
+    problem: ShapeProblem,
+    /// R0 of the perturbed scene (its unit of length).
+    length: f64,
+    pressure: f64,
+    /// D0 in units of `length`.
+    zero_extension: f64,
+}
+
+impl Perturbation {
+    /// The suction pressure (Pa) of the perturbed scene.
+    pub fn pressure(&self) -> f64 {
+        self.pressure
+    }
+
+    /// The same perturbation at another suction pressure, for a scene whose
+    /// shape scales with dp ([`ModelScene::shape_scales_with_pressure`]):
+    /// in model units nothing moves, only the unit of force.
+    pub fn at_pressure(&self, pressure: f64) -> Perturbation {
+        Perturbation {
+            pressure,
+            ..self.clone()
+        }
+    }
+}
+
+/// The force at one solved state, linearized in the scene's inputs at fixed
+/// cell deflection dD: the implicit function theorem on the shooting's
+/// closure, rho(L) = Rp and the area law, and the target D - D0 = dD.
+pub struct LinearResponse<'a> {
+    solver: &'a Solver,
+    state: &'a State,
+    /// w with J^T w = grad_x f (N per model unit): df = df|_x - w . dR|_x.
+    weights: Option<Vector3<f64>>,
+    /// The meridian's columns in the contact edge (Rc, psi_c), made on
+    /// first need.
+    columns: OnceCell<Option<[Meridian; 2]>>,
+}
+
+impl Solver {
+    /// `scene` at `pressure` as a [`Perturbation`] of this solver (a scene
+    /// near this one: its f = 0 state is solved from this solver's).
+    pub fn perturbation(
+        &self,
+        scene: &ModelScene,
+        pressure: f64,
+    ) -> Result<Perturbation, ModelError> {
+        let options = SolveOptions {
+            tolerance: self.tol.rtol,
+        };
+        let (problem, tol) = Solver::problem_at(scene, pressure, options)?;
+        let zero = problem
+            .solve(
+                Solver::zero_target(&problem),
+                self.zero.shot.x,
+                tol,
+                Some(&self.zero),
+            )
+            .ok()
+            .filter(|z| distance(&z.shot.x, &self.zero.shot.x) < 0.05)
+            .ok_or_else(|| ModelError::NoConvergence {
+                what: "the f = 0 state of a perturbed scene (for a derivative)".into(),
+                iterations: 0,
+                residual: f64::NAN,
+            })?;
+        Ok(Perturbation {
+            problem,
+            length: scene.cell.cell_radius,
+            pressure,
+            zero_extension: zero.shot.extension,
+        })
+    }
+
+    /// The linearization of the force at `state` (a state of this solver)
+    /// in the scene's inputs, at fixed cell deflection.
+    pub fn linear_response<'a>(&'a self, state: &'a State) -> LinearResponse<'a> {
+        let sol = &state.solution;
+        let jac = self
+            .problem
+            .jacobian(&sol.linearization, &sol.shot, Target::Extension(0.0));
+        let grad = sol.linearization.force * self.force_unit();
+        LinearResponse {
+            solver: self,
+            state,
+            weights: jac.transpose().try_inverse().map(|m| m * grad),
+            columns: OnceCell::new(),
+        }
+    }
+}
+
+impl LinearResponse<'_> {
+    /// df/dh (N per unit of h) at fixed dD, h the parameter of a change of
+    /// the scene whose values at h = +step and -step are `plus` and `minus`
+    /// (a central difference of the residuals at the solved unknowns: the
+    /// closure's partials, no solve). None where the closure's Jacobian is
+    /// singular (where D turns) or the meridian's edge columns do not exist.
+    pub fn force_derivative(
+        &self,
+        plus: &Perturbation,
+        minus: &Perturbation,
+        step: f64,
+    ) -> Option<f64> {
+        // D - D0 = 0 is the f = 0 state of every scene: the force there is
+        // 0 whatever the inputs.
+        if self.state.deflection == 0.0 {
+            return Some(0.0);
+        }
+        let w = self.weights?;
+        let (fp, rp) = self.residual(plus)?;
+        let (fm, rm) = self.residual(minus)?;
+        Some(((fp - fm) - w.dot(&(rp - rm))) / (2.0 * step))
+    }
+
+    /// The force (N) and the residuals of `p`'s problem at this state's
+    /// unknowns.
+    fn residual(&self, p: &Perturbation) -> Option<(f64, Vector3<f64>)> {
+        let shot: &Shot = &self.state.solution.shot;
+        let [r, _, q] = shot.x;
+        let edge = p.problem.boundary(r, q)?;
+        let moved = (
+            edge.0 - shot.contact_radius,
+            edge.1 - shot.contact_angle,
+        );
+        let mut end = shot.end;
+        if moved != (0.0, 0.0) {
+            let columns = self
+                .columns
+                .get_or_init(|| {
+                    let s = self.solver;
+                    s.problem
+                        .edge_columns(shot, s.tol, &self.state.solution.mesh)
+                })
+                .as_ref()?;
+            end += columns[0] * moved.0 + columns[1] * moved.1;
+        }
+        let s = p.problem.assemble(shot.x, edge, end);
+        let [a, b] = p.problem.closure(&s);
+        let target = s.extension - p.zero_extension - self.state.deflection / p.length;
+        Some((
+            s.force * p.pressure * p.length * p.length,
+            Vector3::new(a, b, target),
+        ))
+    }
 }
 
 fn no_convergence(what: impl Into<String>, e: ShootError) -> ModelError {

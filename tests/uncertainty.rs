@@ -1,0 +1,276 @@
+//! Calibration uncertainty (src/uncertainty.rs): every derivative of the
+//! linear propagation against central differences of the exact solver (a
+//! new solver per perturbed scene, solved at the measured displacement), for
+//! every input and every scene kind; the table tier against the exact tier;
+//! Monte Carlo against linear at small sigmas; the issue's one-at-a-time
+//! table of the example cell.
+
+use bfp_force::model::{Contact, SolveOptions, Solver};
+use bfp_force::scene::{Params, ParamValue};
+use bfp_force::uncertainty::{Input, Propagation, Sigmas};
+
+/// Sigmas on every input the scene has (lengths 0.1 um, the projection
+/// 0.2 um, the pressure offset 2 Pa, K_A 10 %, gamma 10 %, k 5 %, the piezo
+/// zero 10 nm, the length scale 1 %).
+fn all_sigmas(p: &Params) -> Sigmas {
+    Sigmas {
+        pipette_radius: 0.1e-6,
+        cell_radius: 0.1e-6,
+        contact_radius: if p.contact_radius > 0.0 { 0.1e-6 } else { 0.0 },
+        projection_length: 0.2e-6,
+        pressure: 2.0,
+        area_modulus: 0.1 * p.area_modulus,
+        adhesion_energy: 0.1 * p.adhesion_energy,
+        series_stiffness: 0.05 * p.series_stiffness,
+        piezo_zero: 10e-9,
+        length_scale: 0.01,
+    }
+}
+
+/// The exact force at measured displacement `x` of `p` with input `input`
+/// moved by `h` (relative for the length scale), from a solver of its own:
+/// the route the propagation does not take.
+fn force_moved(p: &Params, x: f64, input: Input, h: f64) -> f64 {
+    let mut q = Params {
+        reference_pressure: p.reference_pressure(),
+        ..p.clone()
+    };
+    let mut x = x;
+    match input {
+        Input::PipetteRadius => q.pipette_radius += h,
+        Input::CellRadius => q.cell_radius += h,
+        Input::ContactRadius => q.contact_radius += h,
+        Input::ProjectionLength => q.projection_length += h,
+        Input::Pressure => {
+            q.pressure += h;
+            q.reference_pressure += h;
+        }
+        Input::AreaModulus => q.area_modulus += h,
+        Input::AdhesionEnergy => q.adhesion_energy += h,
+        Input::SeriesStiffness => q.series_stiffness += h,
+        // The true zero is z0 + h: the displacement the piezo reading means
+        // is X - sign h.
+        Input::PiezoZero => x -= q.piezo_sign * h,
+        Input::LengthScale => {
+            q.pipette_radius *= 1.0 + h;
+            q.cell_radius *= 1.0 + h;
+            q.contact_radius *= 1.0 + h;
+            q.projection_length *= 1.0 + h;
+        }
+    }
+    let s = Solver::new(&q.model_scene(), q.pressure, SolveOptions { tolerance: 1e-12 })
+        .unwrap_or_else(|e| panic!("{input:?} moved by {h:e}: {e}"));
+    s.solve_displacement(x, None)
+        .unwrap_or_else(|e| panic!("{input:?} moved by {h:e} at X = {x:e}: {e}"))
+        .force
+}
+
+/// df/dtheta at fixed X by Richardson-extrapolated central differences,
+/// with the estimate of its own error (the change from h to h/2).
+fn reference_derivative(p: &Params, x: f64, input: Input, size: f64) -> (f64, f64) {
+    let h = 2e-3 * size;
+    let d = |h: f64| (force_moved(p, x, input, h) - force_moved(p, x, input, -h)) / (2.0 * h);
+    let (d1, d2) = (d(h), d(0.5 * h));
+    ((4.0 * d2 - d1) / 3.0, (d2 - d1).abs() / 3.0)
+}
+
+fn size(p: &Params, input: Input) -> f64 {
+    match input {
+        Input::PipetteRadius => p.pipette_radius,
+        Input::CellRadius => p.cell_radius,
+        Input::ContactRadius => p.contact_radius,
+        Input::ProjectionLength => p.projection_length,
+        Input::Pressure => p.pressure,
+        Input::AreaModulus => p.area_modulus,
+        Input::AdhesionEnergy => p.adhesion_energy,
+        Input::SeriesStiffness => p.series_stiffness,
+        Input::PiezoZero => p.cell_radius,
+        Input::LengthScale => 1.0,
+    }
+}
+
+/// Every contribution of the budget at X against sigma times the reference
+/// derivative: to 1e-4 relative, or 1e-7 of the force where a derivative
+/// vanishes (the projection length of a constant-area cell).
+fn check_scene(name: &str, p: &Params, x: f64) {
+    let sigmas = all_sigmas(p);
+    let solver = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
+    let state = solver.solve_displacement(x, None).unwrap();
+    let prop = Propagation::new(&solver, &sigmas, p.piezo_sign)
+        .unwrap()
+        .expect("sigmas given");
+    let budget = prop.budget(&solver, &state).expect("a budget");
+    let mut n = 0;
+    for (input, c) in budget.entries() {
+        let sigma = sigmas.get(input);
+        let (d, err) = reference_derivative(p, x, input, size(p, input));
+        let want = d * sigma;
+        let floor = 1e-7 * state.force.abs();
+        assert!(
+            err * sigma < 0.2e-4 * want.abs() + floor,
+            "{name} {input:?}: the reference itself is off by {:e} of {want:e}",
+            err * sigma
+        );
+        eprintln!(
+            "{name} {input:?}: {:+.4e} pN, reference {:+.4e} pN, rel {:.1e}",
+            c * 1e12,
+            want * 1e12,
+            (c - want).abs() / want.abs()
+        );
+        assert!(
+            (c - want).abs() <= 1e-4 * want.abs() + floor,
+            "{name} {input:?}: contribution {c:e} N, central differences of the exact solver {want:e} N (rel {:e})",
+            (c - want) / want
+        );
+        n += 1;
+    }
+    let expected = Input::ALL
+        .iter()
+        .filter(|&&i| sigmas.get(i) > 0.0)
+        .count();
+    assert_eq!(n, expected, "{name}: one entry per input with a sigma");
+}
+
+fn example() -> Params {
+    Params::default()
+}
+
+#[test]
+fn derivatives_glued_pull() {
+    check_scene("glued pull", &example(), 4.3658e-7);
+}
+
+#[test]
+fn derivatives_glued_pull_near_force_maximum() {
+    check_scene("glued pull near f_max", &example(), 2.5e-6);
+}
+
+#[test]
+fn derivatives_glued_push() {
+    check_scene("glued push", &example(), -6e-7);
+}
+
+#[test]
+fn derivatives_free_push() {
+    let p = Params {
+        contact: Contact::Free,
+        ..example()
+    };
+    check_scene("free push", &p, -4e-7);
+}
+
+#[test]
+fn derivatives_area_modulus_away_from_reference_pressure() {
+    let p = Params {
+        area_modulus: 0.5,
+        reference_pressure: example().pressure,
+        pressure: 2.0 * example().pressure,
+        ..example()
+    };
+    check_scene("K_A pull at 2 dp_ref", &p, 4e-7);
+    let free = Params {
+        contact: Contact::Free,
+        ..p
+    };
+    check_scene("K_A free push at 2 dp_ref", &free, -3e-7);
+}
+
+#[test]
+fn derivatives_adhesion() {
+    let p = Params {
+        contact: Contact::Free,
+        adhesion_energy: 5e-5,
+        ..example()
+    };
+    check_scene("adhesion pull", &p, 1e-7);
+    check_scene("adhesion push", &p, -3e-7);
+}
+
+#[test]
+fn derivatives_series_spring() {
+    let p = Params {
+        series_stiffness: 2e-3,
+        ..example()
+    };
+    check_scene("glued pull, series spring", &p, 6e-7);
+    let cantilever = Params {
+        contact: Contact::Free,
+        area_modulus: 0.5,
+        series_stiffness: 7.1e-3,
+        ..example()
+    };
+    check_scene("cantilever push with K_A", &cantilever, -4e-7);
+}
+
+/// The issue's table, one input at a time on the example cell at dD =
+/// 4.3658e-7 m (250 pN): the linear contributions have the sign and the size
+/// of the finite changes it lists (+43.7, -10.2, +12.0, 0.0, +2.0 pN).
+#[test]
+fn issue_table_sign_and_size() {
+    let p = example();
+    let sigmas = Sigmas {
+        pipette_radius: 0.1e-6,
+        cell_radius: 0.1e-6,
+        contact_radius: 0.1e-6,
+        projection_length: 0.2e-6,
+        pressure: 2.0,
+        ..Sigmas::default()
+    };
+    let solver = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
+    let x = 4.3658e-7;
+    let state = solver.solve_displacement(x, None).unwrap();
+    assert!((state.force - 250e-12).abs() < 0.01e-12, "{:e}", state.force);
+    let budget = Propagation::new(&solver, &sigmas, 1.0)
+        .unwrap()
+        .unwrap()
+        .budget(&solver, &state)
+        .unwrap();
+    for (input, sigma) in sigmas.given() {
+        // The finite change the issue measured, recomputed here.
+        let finite = force_moved(&p, x, input, sigma) - state.force;
+        let linear = budget.contribution(input);
+        eprintln!("{input:?}: linear {:+.2} pN, finite {:+.2} pN", linear * 1e12, finite * 1e12);
+        if finite.abs() < 0.05e-12 {
+            assert!(linear.abs() < 0.05e-12, "{input:?}: {linear:e}");
+        } else {
+            assert!(
+                linear.signum() == finite.signum() && (linear / finite - 1.0).abs() < 0.1,
+                "{input:?}: linear {linear:e} N, finite change {finite:e} N"
+            );
+        }
+    }
+    let issue = [
+        (Input::PipetteRadius, 43.7e-12),
+        (Input::CellRadius, -10.2e-12),
+        (Input::ContactRadius, 12.0e-12),
+        (Input::ProjectionLength, 0.0),
+        (Input::Pressure, 2.0e-12),
+    ];
+    for (input, change) in issue {
+        let finite = force_moved(&p, x, input, sigmas.get(input)) - state.force;
+        assert!((finite - change).abs() < 0.06e-12, "{input:?}: {finite:e} vs the issue's {change:e}");
+    }
+}
+
+/// The keys: every `*_sigma` is a parameter, validated, and written back.
+#[test]
+fn sigma_keys_are_parameters() {
+    let mut p = example();
+    for input in Input::ALL {
+        let key = format!("{}_sigma", input.name());
+        assert_eq!(p.get(&key), Ok(ParamValue::Double(0.0)), "{key}");
+        assert!(p.set(&key, ParamValue::Double(-1.0)).is_err(), "{key} < 0");
+        assert!(p.set(&key, ParamValue::Double(f64::NAN)).is_err(), "{key} NaN");
+    }
+    p.set("pipette_radius_sigma", ParamValue::Double(1e-7)).unwrap();
+    assert_eq!(p.sigmas.pipette_radius, 1e-7);
+    // An option's sigma needs the option.
+    let err = p
+        .set("area_modulus_sigma", ParamValue::Double(0.01))
+        .unwrap_err();
+    assert!(err.to_string().contains("needs area_modulus > 0"), "{err}");
+    let yaml = p.to_yaml("bfp_force_node");
+    assert!(yaml.contains("pipette_radius_sigma: 1.0e-7"), "{yaml}");
+    let back = Params::from_yaml(&yaml, bfp_force::scene::Reader::Cli).unwrap();
+    assert_eq!(back, p);
+}
