@@ -17,6 +17,7 @@ use serde::Serialize;
 
 use crate::model::{Contact, ModelError, SolveOptions, Solver, State, StiffnessReport};
 use crate::scene::{Params, Tier};
+use crate::uncertainty::{Budget, CellDerivatives, Propagation, Sigmas};
 
 /// Why an estimate is what it is; the numbers match ForceEstimate.msg.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -55,6 +56,13 @@ pub struct Estimate {
     pub tier: Tier,
     /// Bound on |force - exact force| in N.
     pub error_bound: f64,
+    /// Calibration uncertainty of the force (N, 1 sigma): how far the exact
+    /// model's force moves within the `*_sigma` of the measured inputs
+    /// (src/uncertainty.rs). NaN when no sigma is set.
+    pub force_uncertainty: f64,
+    /// Where the linear propagation of the uncertainty is not to be trusted
+    /// (a limit within two sigma), why; None elsewhere.
+    pub uncertainty_note: Option<&'static str>,
     /// False when the numbers must not be used (they are NaN then).
     pub valid: bool,
     pub status: Status,
@@ -101,6 +109,8 @@ impl Estimate {
             pressure,
             tier,
             error_bound: f64::NAN,
+            force_uncertainty: f64::NAN,
+            uncertainty_note: None,
             valid: false,
             status,
             message,
@@ -181,6 +191,10 @@ pub struct Table {
     deflection_error: f64,
     /// k_eq29 at the build pressure: the floor of that stiffness.
     k_linear: f64,
+    /// Per node, df/dtheta at fixed dD of the inputs with a sigma that need
+    /// the closure (src/uncertainty.rs), at the build pressure; empty
+    /// without sigmas. Interpolated linearly with the force.
+    uncertainty: Vec<CellDerivatives>,
     build_time: Duration,
 }
 
@@ -290,6 +304,17 @@ impl Table {
         k_linear: f64,
         options: TableOptions,
     ) -> Result<Table, ModelError> {
+        Table::build_with(solver, k_linear, options, None)
+    }
+
+    /// [`Table::build`], carrying at each node the derivatives of
+    /// `propagation` (made for `solver`).
+    pub fn build_with(
+        solver: &Solver,
+        k_linear: f64,
+        options: TableOptions,
+        propagation: Option<&Propagation>,
+    ) -> Result<Table, ModelError> {
         let started = Instant::now();
         let (lo, hi) = table_range(solver);
         if !(hi > lo) {
@@ -390,6 +415,19 @@ impl Table {
             .map(|e| e.expect("filled"))
             .collect();
         let col = |f: fn(&State) -> f64| nodes.iter().map(|n| f(&n.state)).collect::<Vec<f64>>();
+        let uncertainty = match propagation {
+            Some(p) => nodes
+                .iter()
+                .map(|n| p.cell_derivatives(solver, &n.state))
+                .collect::<Option<Vec<_>>>()
+                .ok_or_else(|| ModelError::InvalidInput {
+                    quantity: "table range",
+                    value: hi - lo,
+                    limit: "a node of the table has no derivative in the inputs (D turns there)"
+                        .into(),
+                })?,
+            None => Vec::new(),
+        };
         let mut table = Table {
             scene: *solver.scene(),
             pressure: solver.pressure(),
@@ -409,6 +447,7 @@ impl Table {
                 * solver.tolerance()
                 * solver.scene().cell.cell_radius,
             k_linear,
+            uncertainty,
             build_time: started.elapsed(),
         };
         table.slopes = [
@@ -570,6 +609,27 @@ impl Table {
         })
     }
 
+    /// The carried derivatives at dD in interval `index`, rescaled to
+    /// `pressure` (at fixed dD the closure's derivatives scale with dp where
+    /// the table does); None without them.
+    #[inline]
+    fn cell_derivatives(
+        &self,
+        index: usize,
+        deflection: f64,
+        pressure: f64,
+    ) -> Option<CellDerivatives> {
+        let (a, b) = (self.uncertainty.get(index)?, self.uncertainty.get(index + 1)?);
+        let (x0, x1) = (self.deflection[index], self.deflection[index + 1]);
+        let t = (deflection - x0) / (x1 - x0);
+        let scale = pressure / self.pressure;
+        let mut out = [0.0; 10];
+        for i in 0..out.len() {
+            out[i] = ((1.0 - t) * a[i] + t * b[i]) * scale;
+        }
+        Some(out)
+    }
+
     /// Bound on the linear spring's error relative to its own force, in the
     /// interval of dD.
     #[inline]
@@ -598,6 +658,10 @@ pub struct TableValue {
 pub struct TableJob {
     scene: crate::model::ModelScene,
     pressure: f64,
+    /// The uncertainties whose derivatives the table carries, and the
+    /// piezo's sign.
+    sigmas: Sigmas,
+    piezo_sign: f64,
     table_options: TableOptions,
     solve_options: SolveOptions,
 }
@@ -611,10 +675,12 @@ impl TableJob {
     /// Builds the table (tens of ms).
     pub fn run(&self) -> Result<Table, ModelError> {
         let solver = Solver::new(&self.scene, self.pressure, self.solve_options)?;
-        Table::build(
+        let propagation = Propagation::new(&solver, &self.sigmas, self.piezo_sign)?;
+        Table::build_with(
             &solver,
             solver.zero_force_geometry().k_eq29(),
             self.table_options,
+            propagation.as_ref(),
         )
     }
 }
@@ -819,6 +885,9 @@ pub struct Estimator {
     /// The f = 0 state's geometry, reported by the linear tier.
     zero: ZeroSummary,
     table_options: TableOptions,
+    /// The calibration uncertainty's propagation at the current pressure
+    /// (None without sigmas).
+    propagation: Option<Propagation>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -861,10 +930,11 @@ impl Estimator {
         };
         let solver = Solver::new(&params.model_scene(), params.pressure, solve_options)?;
         let k_linear = solver.zero_force_geometry().k_eq29();
+        let propagation = Propagation::new(&solver, &params.sigmas, params.piezo_sign)?;
         let tables = if params.tier == Tier::Exact {
             Tables::None
         } else {
-            let table = Table::build(&solver, k_linear, table_options)?;
+            let table = Table::build_with(&solver, k_linear, table_options, propagation.as_ref())?;
             if solver.scene().shape_scales_with_pressure() {
                 Tables::Scaled(Box::new(table))
             } else {
@@ -884,6 +954,7 @@ impl Estimator {
             series_nodes: Vec::new(),
             last: None,
             table_options,
+            propagation,
         };
         estimator.update_view();
         Ok(estimator)
@@ -940,6 +1011,11 @@ impl Estimator {
             return Ok(());
         }
         let solver = self.solver.at_pressure(pressure)?;
+        let propagation = match &self.propagation {
+            Some(p) => p.at_pressure(&solver)?,
+            None => None,
+        };
+        self.propagation = propagation;
         self.k_linear = solver.zero_force_geometry().k_eq29();
         self.zero = ZeroSummary::of(&solver);
         self.solver = solver;
@@ -959,6 +1035,8 @@ impl Estimator {
         Some(TableJob {
             scene: self.params.model_scene(),
             pressure,
+            sigmas: self.params.sigmas,
+            piezo_sign: self.params.piezo_sign,
             table_options: self.table_options,
             solve_options: SolveOptions {
                 tolerance: self.solver.tolerance(),
@@ -1010,7 +1088,11 @@ impl Estimator {
 
     /// The linear springs and limits at the current pressure.
     pub fn stiffness(&self) -> Result<StiffnessReport, ModelError> {
-        self.solver.stiffness_report()
+        let mut report = self.solver.stiffness_report()?;
+        if let Some(p) = &self.propagation {
+            p.fill_stiffness(&mut report);
+        }
+        Ok(report)
     }
 
     /// The force for one measured displacement X (m).
@@ -1081,9 +1163,13 @@ impl Estimator {
                 ..exact
             };
         }
-        self.spring(displacement, |force| {
-            1.01 * ((force - exact.force).abs() + exact.error_bound)
-        })
+        Estimate {
+            force_uncertainty: exact.force_uncertainty,
+            uncertainty_note: exact.uncertainty_note,
+            ..self.spring(displacement, |force| {
+                1.01 * ((force - exact.force).abs() + exact.error_bound)
+            })
+        }
     }
 
     /// The linear spring's estimate with its bound from the table's answer
@@ -1098,13 +1184,20 @@ impl Estimator {
                 .and_then(|t| t.locate(displacement).map(|i| t.linear_relative_error(i))),
             _ => None,
         };
-        Some(match tabulated {
+        let spring = match tabulated {
             Some(rel) => self.spring(displacement, |force| rel * force.abs()),
             // Elsewhere, and with a series spring (equal X, not dD):
             // against the table's force at this X.
             None => self.spring(displacement, |force| {
                 1.01 * ((force - table.force).abs() + table.error_bound)
             }),
+        };
+        // The calibration uncertainty is the model's, whichever tier
+        // approximates the model: the table's here.
+        Some(Estimate {
+            force_uncertainty: table.force_uncertainty,
+            uncertainty_note: table.uncertainty_note,
+            ..spring
         })
     }
 
@@ -1131,6 +1224,8 @@ impl Estimator {
             pressure: self.solver.pressure(),
             tier: Tier::Linear,
             error_bound: bound(force),
+            force_uncertainty: f64::NAN,
+            uncertainty_note: None,
             valid: true,
             status: Status::Ok,
             message: String::new(),
@@ -1138,23 +1233,29 @@ impl Estimator {
     }
 
     fn table_estimate(&self, displacement: f64) -> Option<Estimate> {
+        self.table_lookup(displacement).map(|(e, _)| e)
+    }
+
+    /// The table tier's estimate at X and, with sigmas, its uncertainty
+    /// budget from the derivatives the table carries.
+    fn table_lookup(&self, displacement: f64) -> Option<(Estimate, Option<Budget>)> {
         let pressure = self.solver.pressure();
         let k_series = self.params.series_stiffness;
-        let (deflection, v) = match (self.view, &self.tables) {
+        let carried = self.propagation.is_some();
+        let (deflection, v, cell) = match (self.view, &self.tables) {
             (View::None, _) | (_, Tables::None) => return None,
             (View::One(_), _) => {
                 let table = self.table()?;
-                if k_series > 0.0 {
-                    let d = table.deflection_for(
-                        &self.series_nodes,
-                        displacement,
-                        k_series,
-                        pressure,
-                    )?;
-                    (d, table.interpolate(d, pressure)?)
+                let d = if k_series > 0.0 {
+                    table.deflection_for(&self.series_nodes, displacement, k_series, pressure)?
                 } else {
-                    (displacement, table.interpolate(displacement, pressure)?)
-                }
+                    displacement
+                };
+                let v = table.interpolate(d, pressure)?;
+                let cell = carried
+                    .then(|| table.cell_derivatives(v.index, d, pressure))
+                    .flatten();
+                (d, v, cell)
             }
             (View::Between { lo, t, bound }, Tables::Slices(s)) => {
                 let (a, b) = (&s.tables[lo], &s.tables[lo + 1]);
@@ -1166,12 +1267,29 @@ impl Estimator {
                 } else {
                     displacement
                 };
-                (d, at(d)?)
+                let cell = carried
+                    .then(|| {
+                        let of = |t: &Table| t.cell_derivatives(t.locate(d)?, d, pressure);
+                        let (ca, cb) = (of(a)?, of(b)?);
+                        let mut out = ca;
+                        for i in 0..out.len() {
+                            out[i] = (1.0 - t) * ca[i] + t * cb[i];
+                        }
+                        Some(out)
+                    })
+                    .flatten();
+                (d, at(d)?, cell)
             }
             (View::Between { .. }, Tables::Scaled(_)) => return None,
         };
+        let budget = self
+            .propagation
+            .as_ref()
+            .zip(cell)
+            .map(|(p, c)| p.compose(v.force, v.stiffness, deflection, &c));
+        let (force_uncertainty, uncertainty_note) = self.uncertainty_of(v.force, budget.as_ref());
         let past = v.force > 0.0 && v.stiffness < 0.0;
-        Some(Estimate {
+        let e = Estimate {
             displacement,
             deflection,
             force: v.force,
@@ -1183,6 +1301,8 @@ impl Estimator {
             pressure,
             tier: Tier::Table,
             error_bound: v.error_bound,
+            force_uncertainty,
+            uncertainty_note,
             valid: true,
             status: if past {
                 Status::PastForceMaximum
@@ -1194,7 +1314,50 @@ impl Estimator {
             } else {
                 String::new()
             },
-        })
+        };
+        Some((e, budget))
+    }
+
+    /// sigma_f and the note on its trust, NaN and None without a budget
+    /// (no sigmas, or no derivative here).
+    fn uncertainty_of(&self, force: f64, budget: Option<&Budget>) -> (f64, Option<&'static str>) {
+        match (budget, &self.propagation) {
+            (Some(b), Some(p)) => (b.force_uncertainty, p.near_limit(force, b.force_uncertainty)),
+            _ => (f64::NAN, None),
+        }
+    }
+
+    /// The calibration uncertainty budget of an estimate this estimator
+    /// just made (the per-input contributions behind `force_uncertainty`),
+    /// from the same tier: the exact tier's from its last state, the table's
+    /// and the linear tier's from the derivatives the table carries. None
+    /// without sigmas or for an invalid estimate.
+    pub fn budget(&self, e: &Estimate) -> Option<Budget> {
+        if !e.valid {
+            return None;
+        }
+        let p = self.propagation.as_ref()?;
+        match e.tier {
+            Tier::Exact => {
+                let s = self.last.as_ref().filter(|s| s.deflection == e.deflection)?;
+                p.budget(&self.solver, s)
+            }
+            _ => match self.table_lookup(e.displacement) {
+                Some((_, b)) => b,
+                None => {
+                    let s = self
+                        .solver
+                        .solve_displacement(e.displacement, self.last.as_ref())
+                        .ok()?;
+                    p.budget(&self.solver, &s)
+                }
+            },
+        }
+    }
+
+    /// The calibration uncertainty's propagation in use (None without sigmas).
+    pub fn propagation(&self) -> Option<&Propagation> {
+        self.propagation.as_ref()
     }
 
     fn exact(&mut self, displacement: f64, status: Status) -> Estimate {
@@ -1205,6 +1368,12 @@ impl Estimator {
         {
             Ok(s) => {
                 let past = s.past_force_maximum;
+                let budget = self
+                    .propagation
+                    .as_ref()
+                    .and_then(|p| p.budget(&self.solver, &s));
+                let (force_uncertainty, uncertainty_note) =
+                    self.uncertainty_of(s.force, budget.as_ref());
                 let e = Estimate {
                     displacement,
                     deflection: s.deflection,
@@ -1217,6 +1386,8 @@ impl Estimator {
                     pressure,
                     tier: Tier::Exact,
                     error_bound: exact_error_bound(&self.solver, s.force, s.stiffness),
+                    force_uncertainty,
+                    uncertainty_note,
                     valid: true,
                     status: if past {
                         Status::PastForceMaximum

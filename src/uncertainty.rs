@@ -32,7 +32,9 @@
 
 use serde::Serialize;
 
-use crate::model::{Contact, ModelError, ModelScene, Perturbation, Solver, State};
+use crate::model::{Contact, ModelError, ModelScene, Perturbation, SolveOptions, Solver, State};
+use crate::noise::Noise;
+use crate::scene::Params;
 
 
 
@@ -426,6 +428,46 @@ impl Propagation {
         Some(self.compose(state.force, state.stiffness, state.deflection, &cell))
     }
 
+    /// The budget of k_eq29 (N/m; contributions dk/dtheta sigma_theta):
+    /// Eq. 29 at the perturbed scenes' f = 0 states, differenced; k dp/dp
+    /// and k (times the relative length error) where the shape scales; 0
+    /// for the series stiffness and the piezo zero, which the cell's own
+    /// spring does not see.
+    pub fn stiffness_budget(&self, k_eq29: f64) -> Budget {
+        let mut contributions = [0.0; 10];
+        let mut given = [false; 10];
+        let mut sum = 0.0f64;
+        for (input, sigma, route) in &self.routes {
+            let dk = match route {
+                Route::Closure { step, plus, minus } => {
+                    (plus.k_eq29() - minus.k_eq29()) / (2.0 * step)
+                }
+                // k = dp R0 kappa(geometry / R0).
+                Route::PressureScaling => k_eq29 / self.pressure,
+                Route::LengthScaling => k_eq29,
+                Route::Measured => 0.0,
+            };
+            contributions[*input as usize] = dk * sigma;
+            given[*input as usize] = true;
+            sum += (dk * sigma).powi(2);
+        }
+        Budget {
+            contributions,
+            given,
+            force_uncertainty: sum.sqrt(),
+        }
+    }
+
+    /// `report` with its k_eq29 uncertainty and budget filled in.
+    pub fn fill_stiffness(&self, report: &mut crate::model::StiffnessReport) {
+        let b = self.stiffness_budget(report.k_eq29);
+        report.k_eq29_uncertainty = Some(b.force_uncertainty);
+        report.k_eq29_uncertainty_budget = b
+            .entries()
+            .map(|(i, c)| (i.name().to_string(), c))
+            .collect();
+    }
+
     /// Whether a force `force` with uncertainty `sigma` reaches, within two
     /// sigma, the force maximum (or f*) or the push limit: there the force
     /// is no linear function of the inputs over their spread (past f_max a
@@ -448,4 +490,165 @@ impl Propagation {
 /// The pressure of a perturbation rescaled by `ratio`.
 fn plus_pressure(p: &Perturbation, ratio: f64) -> f64 {
     p.pressure() * ratio
+}
+
+impl Serialize for Budget {
+    /// As `uncertainty_budget` in `bfp solve --json`: an object, input name
+    /// -> signed contribution (N), one entry per input with a sigma.
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(None)?;
+        for (input, c) in self.entries() {
+            map.serialize_entry(input.name(), &c)?;
+        }
+        map.end()
+    }
+}
+
+/// The nonlinear check of the linear propagation: forces of the exact model
+/// at one measured displacement over draws of the inputs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MonteCarlo {
+    /// Draws asked for.
+    pub mc_draws: usize,
+    /// Over the draws with a state: mean, standard deviation, 2.5 and 97.5
+    /// percentiles of the force (N); NaN (null) when none has one.
+    pub mc_mean: f64,
+    pub mc_std: f64,
+    pub mc_p2_5: f64,
+    pub mc_p97_5: f64,
+    /// Draws refused as unphysical (a scene the parameters refuse, or one
+    /// with no f = 0 state).
+    pub mc_refused: usize,
+    /// Draws whose scene has no state at that displacement (past a limit).
+    pub mc_no_state: usize,
+}
+
+/// `params` with every input with a sigma drawn from its normal (from
+/// `noise`, ten draws per call whatever the sigmas, so a seed's stream does
+/// not depend on which are set), and the displacement the measured
+/// `displacement` means then (the piezo zero moved). The length scale is
+/// one factor on all four lengths, applied after their own errors.
+pub fn draw(params: &Params, displacement: f64, noise: &mut Noise) -> (Params, f64) {
+    let s = &params.sigmas;
+    let g: [f64; 10] = std::array::from_fn(|_| noise.gaussian());
+    let mut q = Params {
+        reference_pressure: params.reference_pressure(),
+        sigmas: Sigmas::default(),
+        ..params.clone()
+    };
+    let at = |i: Input| s.get(i) * g[i as usize];
+    q.pipette_radius += at(Input::PipetteRadius);
+    q.cell_radius += at(Input::CellRadius);
+    q.contact_radius += at(Input::ContactRadius);
+    q.projection_length += at(Input::ProjectionLength);
+    q.pressure += at(Input::Pressure);
+    q.reference_pressure += at(Input::Pressure);
+    q.area_modulus += at(Input::AreaModulus);
+    q.adhesion_energy += at(Input::AdhesionEnergy);
+    q.series_stiffness += at(Input::SeriesStiffness);
+    let lambda = 1.0 + at(Input::LengthScale);
+    q.pipette_radius *= lambda;
+    q.cell_radius *= lambda;
+    q.contact_radius *= lambda;
+    q.projection_length *= lambda;
+    // X = sign (z - z0): a true zero z0 + e means X - sign e.
+    let x = displacement - params.piezo_sign * at(Input::PiezoZero);
+    (q, x)
+}
+
+/// `draws` exact solves at measured displacement `displacement` with the
+/// inputs drawn from independent normals of `params.sigmas` (seeded);
+/// `tick` is called after each draw (a progress bar).
+pub fn monte_carlo(
+    params: &Params,
+    displacement: f64,
+    draws: usize,
+    seed: u64,
+    options: SolveOptions,
+    mut tick: impl FnMut(),
+) -> MonteCarlo {
+    let mut noise = Noise::new(seed);
+    let mut forces = Vec::with_capacity(draws);
+    let (mut refused, mut no_state) = (0, 0);
+    for _ in 0..draws {
+        let (q, x) = draw(params, displacement, &mut noise);
+        // A sphere past its own pipette, a negative K_A, an adhesion past
+        // Young-Dupre: no such cell.
+        let solver = match q
+            .validate()
+            .ok()
+            .and_then(|_| Solver::new(&q.model_scene(), q.pressure, options).ok())
+        {
+            Some(s) => s,
+            None => {
+                refused += 1;
+                tick();
+                continue;
+            }
+        };
+        match solver.solve_displacement(x, None) {
+            Ok(s) if s.force.is_finite() => forces.push(s.force),
+            _ => no_state += 1,
+        }
+        tick();
+    }
+    forces.sort_by(f64::total_cmp);
+    let n = forces.len();
+    let mean = forces.iter().sum::<f64>() / n as f64;
+    let std = if n > 1 {
+        (forces.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    MonteCarlo {
+        mc_draws: draws,
+        mc_mean: mean,
+        mc_std: std,
+        mc_p2_5: percentile(&forces, 0.025),
+        mc_p97_5: percentile(&forces, 0.975),
+        mc_refused: refused,
+        mc_no_state: no_state,
+    }
+}
+
+/// The q-quantile of sorted `x`, linear between order statistics; NaN for
+/// no data.
+fn percentile(x: &[f64], q: f64) -> f64 {
+    if x.is_empty() {
+        return f64::NAN;
+    }
+    let pos = q * (x.len() - 1) as f64;
+    let (i, t) = (pos.floor() as usize, pos.fract());
+    if i + 1 < x.len() {
+        x[i] * (1.0 - t) + x[i + 1] * t
+    } else {
+        x[i]
+    }
+}
+
+/// Where the Monte Carlo and the linear propagation disagree by more than
+/// their statistics allow (the std by more than 10 % plus three of its
+/// standard errors, or the mean off the force by more than a fifth of
+/// sigma plus three standard errors), a note saying so; also when draws had
+/// no state (a limit inside the spread).
+pub fn disagreement(mc: &MonteCarlo, force: f64, sigma: f64) -> Option<String> {
+    let n = (mc.mc_draws - mc.mc_refused - mc.mc_no_state) as f64;
+    if mc.mc_no_state > 0 {
+        return Some(format!(
+            "{} of {} draws have no state at this displacement (a limit inside the spread): the linear uncertainty is not trustworthy here",
+            mc.mc_no_state, mc.mc_draws
+        ));
+    }
+    if !(n > 1.0) {
+        return None;
+    }
+    let std_off = (mc.mc_std / sigma - 1.0).abs() > 0.1 + 3.0 / (2.0 * n).sqrt();
+    let mean_off = (mc.mc_mean - force).abs() > sigma * (0.2 + 3.0 / n.sqrt());
+    (std_off || mean_off).then(|| {
+        format!(
+            "Monte Carlo and linear propagation disagree (std {:.4e} N against {:.4e} N, mean {:.4e} N against {:.4e} N): the force is not linear in the inputs over their spread",
+            mc.mc_std, sigma, mc.mc_mean, force
+        )
+    })
 }

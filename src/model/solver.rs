@@ -501,6 +501,8 @@ impl Solver {
                 * self.length,
             force_maximum: self.force_limit().map(|l| l.state.force),
             force_minimum: self.push_limit().map(|l| l.state.force),
+            k_eq29_uncertainty: None,
+            k_eq29_uncertainty_budget: Default::default(),
         })
     }
 
@@ -509,19 +511,7 @@ impl Solver {
     /// point at f = 0, where every formula gives k = 0; the reference
     /// contact radius is the one the experimenter measured).
     pub fn zero_force_geometry(&self) -> ZeroForceGeometry {
-        ZeroForceGeometry {
-            cell_radius: self.zero.shot.x[0] * self.length,
-            pipette_radius: self.scene.cell.pipette_radius,
-            contact_radius: match self.scene.contact {
-                Contact::Fixed => self.scene.cell.contact_radius,
-                Contact::Free => self
-                    .scene
-                    .cell
-                    .contact_radius
-                    .max(self.zero.shot.contact_radius * self.length),
-            },
-            pressure: self.pressure,
-        }
+        zero_geometry(&self.scene, &self.zero, self.pressure)
     }
 
     /// Force for a given force: the state on the branch that starts at f = 0.
@@ -1934,6 +1924,21 @@ fn sphere_guess(problem: &ShapeProblem) -> Option<[f64; 3]> {
     best.map(|b| at(b.0))
 }
 
+/// The f = 0 geometry of [`Solver::zero_force_geometry`] for `scene`, its
+/// f = 0 state `zero` (in units of its R0) and `pressure`.
+fn zero_geometry(scene: &ModelScene, zero: &Solution, pressure: f64) -> ZeroForceGeometry {
+    let a = scene.cell.cell_radius;
+    ZeroForceGeometry {
+        cell_radius: zero.shot.x[0] * a,
+        pipette_radius: scene.cell.pipette_radius,
+        contact_radius: match scene.contact {
+            Contact::Fixed => scene.cell.contact_radius,
+            Contact::Free => scene.cell.contact_radius.max(zero.shot.contact_radius * a),
+        },
+        pressure,
+    }
+}
+
 /// Another scene (or pressure) seen from a solver: its shape problem and
 /// its f = 0 extension, solved warm from the solver's own f = 0 state. A
 /// derivative in a scene input is the difference of two of these
@@ -1946,6 +1951,8 @@ pub struct Perturbation {
     pressure: f64,
     /// D0 in units of `length`.
     zero_extension: f64,
+    /// Eq. 29 at its f = 0 state (N/m).
+    k_eq29: f64,
 }
 
 impl Perturbation {
@@ -1954,12 +1961,18 @@ impl Perturbation {
         self.pressure
     }
 
+    /// k_eq29 of the perturbed scene (N/m).
+    pub fn k_eq29(&self) -> f64 {
+        self.k_eq29
+    }
+
     /// The same perturbation at another suction pressure, for a scene whose
     /// shape scales with dp ([`ModelScene::shape_scales_with_pressure`]):
     /// in model units nothing moves, only the unit of force.
     pub fn at_pressure(&self, pressure: f64) -> Perturbation {
         Perturbation {
             pressure,
+            k_eq29: self.k_eq29 * pressure / self.pressure,
             ..self.clone()
         }
     }
@@ -2009,6 +2022,7 @@ impl Solver {
             length: scene.cell.cell_radius,
             pressure,
             zero_extension: zero.shot.extension,
+            k_eq29: zero_geometry(scene, &zero, pressure).k_eq29(),
         })
     }
 

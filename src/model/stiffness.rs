@@ -71,4 +71,10 @@ pub struct StiffnessReport {
     /// face, the rod wrap or the projection's end, whichever comes first).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub force_minimum: Option<f64>,
+    /// Calibration uncertainty of k_eq29 (N/m, 1 sigma) from the scene's
+    /// `*_sigma` (src/uncertainty.rs); None (null) without sigmas.
+    pub k_eq29_uncertainty: Option<f64>,
+    /// Its budget: input name -> signed contribution dk/dtheta sigma_theta
+    /// (N/m), one entry per input with a sigma; empty without sigmas.
+    pub k_eq29_uncertainty_budget: std::collections::BTreeMap<String, f64>,
 }

@@ -814,6 +814,8 @@ mod tests {
             pressure: 1.0,
             tier: crate::scene::Tier::Table,
             error_bound: 0.0,
+            force_uncertainty: f64::NAN,
+            uncertainty_note: None,
             valid: true,
             status: Status::Ok,
             message: String::new(),
