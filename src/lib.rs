@@ -12,6 +12,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bench;
+pub mod cli;
 pub mod curve;
 pub mod events;
 pub mod model;

@@ -13,6 +13,7 @@ use bfp_force::model::{SolveOptions, Solver, State, StiffnessReport};
 use bfp_force::plot::{self, Panel, Series};
 use bfp_force::scene::{Params, Reader, Tier, CMH2O};
 use bfp_force::tiers::{Estimate, Estimator};
+use bfp_force::uncertainty::Propagation;
 
 #[derive(Parser)]
 #[command(
@@ -62,6 +63,13 @@ enum Command {
         /// a --force is always solved exactly
         #[arg(long, value_name = "linear|table|exact|auto")]
         tier: Option<Tier>,
+        /// Check the calibration uncertainty: N exact solves at --deflection
+        /// with the inputs drawn from their *_sigma (independent normals)
+        #[arg(long, value_name = "N", requires = "deflection")]
+        monte_carlo: Option<usize>,
+        /// Seed of the --monte-carlo draws
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
     /// The linear spring constants (Eq. 29, Eq. 30, Evans) and the scene's limits
     Stiffness {
@@ -189,10 +197,15 @@ fn run(cli: Cli) -> Result<()> {
             force,
             deflection,
             tier,
-        } => solve(&scene, force, deflection, tier)?,
+            monte_carlo,
+            seed,
+        } => solve(&scene, force, deflection, tier, monte_carlo.map(|n| (n, seed)))?,
         Command::Stiffness { scene } => {
-            let (_, solver) = load(&scene)?;
-            let report = solver.stiffness_report()?;
+            let (params, solver) = load(&scene)?;
+            let mut report = solver.stiffness_report()?;
+            if let Some(p) = Propagation::new(&solver, &params.sigmas, params.piezo_sign)? {
+                p.fill_stiffness(&mut report);
+            }
             if scene.json {
                 println!("{}", serde_json::to_string_pretty(&report)?);
             } else {
@@ -382,15 +395,23 @@ fn solve(
     force: Option<f64>,
     deflection: Option<f64>,
     tier: Option<Tier>,
+    monte_carlo: Option<(usize, u64)>,
 ) -> Result<()> {
     let (mut params, solver) = load(scene)?;
+    if monte_carlo.is_some() && !params.sigmas.any() {
+        bail!("--monte-carlo draws the inputs from their *_sigma: the scene sets none");
+    }
     let series = solver.scene().series_stiffness > 0.0;
-    let (state, estimate) = match (force, deflection) {
+    let (state, estimate, budget) = match (force, deflection) {
         (Some(f), None) => {
             if matches!(tier, Some(Tier::Linear | Tier::Table)) {
                 bail!("--tier linear and table answer a measured --deflection; a --force is solved exactly");
             }
-            (Some(solver.solve_force(f)?), None)
+            let s = solver.solve_force(f)?;
+            // The uncertainty of the force at this state's displacement.
+            let budget = Propagation::new(&solver, &params.sigmas, params.piezo_sign)?
+                .and_then(|p| p.budget(&solver, &s));
+            (Some(s), None, budget)
         }
         (None, Some(x)) => {
             if let Some(t) = tier {
@@ -410,9 +431,42 @@ fn solve(
             let state = (e.tier == Tier::Exact)
                 .then(|| estimator.last_exact_state().cloned())
                 .flatten();
-            (state, Some(e))
+            let budget = estimator.budget(&e);
+            (state, Some(e), budget)
         }
         _ => bail!("give exactly one of --force and --deflection"),
+    };
+    let force_now = state
+        .as_ref()
+        .map(|s| s.force)
+        .or(estimate.as_ref().map(|e| e.force))
+        .unwrap_or(f64::NAN);
+    let mut note: Option<String> = estimate
+        .as_ref()
+        .and_then(|e| e.uncertainty_note)
+        .or_else(|| {
+            let s = state.as_ref()?;
+            let p = Propagation::new(&solver, &params.sigmas, params.piezo_sign).ok()??;
+            p.near_limit(s.force, budget.as_ref()?.force_uncertainty)
+        })
+        .map(str::to_string);
+    let mc = match (monte_carlo, deflection) {
+        (Some((n, seed)), Some(x)) => {
+            let mc = bfp_force::cli::uncertainty::run_monte_carlo(
+                &params,
+                x,
+                n,
+                seed,
+                SolveOptions {
+                    tolerance: scene.tolerance,
+                },
+            );
+            if let (Some(b), None) = (&budget, &note) {
+                note = bfp_force::uncertainty::disagreement(&mc, force_now, b.force_uncertainty);
+            }
+            Some(mc)
+        }
+        _ => None,
     };
     if scene.json {
         let mut v = match (&state, &estimate) {
@@ -457,6 +511,15 @@ fn solve(
         );
         o.insert("force_error".into(), json!(force_error));
         o.insert("status".into(), json!(status));
+        o.extend(bfp_force::cli::uncertainty::json_fields(
+            budget.as_ref(),
+            note.as_deref(),
+        ));
+        if let Some(mc) = &mc {
+            if let serde_json::Value::Object(m) = serde_json::to_value(mc)? {
+                o.extend(m);
+            }
+        }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         match (&state, &estimate) {
@@ -476,6 +539,27 @@ fn solve(
             tier.as_str(),
             force_error * 1e12
         );
+        if let Some(b) = &budget {
+            println!(
+                "calibration sigma_f {}",
+                bfp_force::cli::uncertainty::line(force_now, b, 1e12, "pN")
+            );
+        }
+        if let Some(mc) = &mc {
+            println!(
+                "Monte Carlo ({} draws) mean {:.4} pN, std {:.4} pN, 95 % in [{:.4}, {:.4}] pN; refused {}, no state {}",
+                mc.mc_draws,
+                mc.mc_mean * 1e12,
+                mc.mc_std * 1e12,
+                mc.mc_p2_5 * 1e12,
+                mc.mc_p97_5 * 1e12,
+                mc.mc_refused,
+                mc.mc_no_state
+            );
+        }
+        if let Some(note) = &note {
+            println!("{note}");
+        }
     }
     Ok(())
 }
@@ -569,6 +653,13 @@ fn print_report(r: &StiffnessReport, solver: &Solver) {
     println!("area A0             {:12.6} um^2", r.area * 1e12);
     println!("volume V0           {:12.6} um^3", r.volume * 1e18);
     println!("linear range (1 %)  {:12.4} nm", r.linear_range * 1e9);
+    if let Some(u) = r.k_eq29_uncertainty {
+        println!(
+            "k Eq. 29 sigma      {:12.6} pN/nm (1 sigma, {:.2} %, calibration)",
+            u * 1e3,
+            100.0 * u / r.k_eq29
+        );
+    }
     for (label, limit) in [
         ("force limit", solver.force_limit()),
         ("push limit", solver.push_limit()),
