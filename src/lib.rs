@@ -43,3 +43,4 @@ pub mod scene;
 pub mod tiers;
 #[cfg(feature = "ros")]
 pub mod tools;
+pub mod uncertainty;

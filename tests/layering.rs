@@ -70,8 +70,9 @@ fn the_model_imports_no_outer_layer() {
 const LAYERS: &[&[&str]] = &[
     &["model", "noise", "events"],
     &["scene"],
+    &["uncertainty"],
     &["tiers"],
-    &["curve", "bench"],
+    &["curve", "bench", "fit", "kinetics"],
     &["record"],
     &["ros"],
     &["tools"],

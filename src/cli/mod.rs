@@ -19,6 +19,7 @@ pub mod curve;
 pub mod load;
 pub mod solve;
 pub mod stiffness;
+pub mod uncertainty;
 
 /// The scene of `bfp solve`, `stiffness` and `curve`: a params file, the
 /// pressure and tolerance over it, and JSON output.

@@ -9,6 +9,7 @@ use super::{load, SceneArgs};
 use crate::model::{SolveOptions, Solver, State};
 use crate::scene::{Tier, CMH2O};
 use crate::tiers::{Estimate, Estimator};
+use crate::uncertainty::Propagation;
 
 /// Arguments of `bfp solve`.
 #[derive(Args)]
@@ -30,6 +31,13 @@ pub struct SolveArgs {
     /// a --force is always solved exactly
     #[arg(long, value_name = "linear|table|exact|auto")]
     pub tier: Option<Tier>,
+    /// Check the calibration uncertainty: N exact solves at --deflection
+    /// with the inputs drawn from their *_sigma (independent normals)
+    #[arg(long, value_name = "N", requires = "deflection")]
+    pub monte_carlo: Option<usize>,
+    /// Seed of the --monte-carlo draws
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
 }
 
 /// `bfp solve`: a force is solved exactly; a measured deflection goes
@@ -41,15 +49,25 @@ pub fn run(args: SolveArgs) -> Result<()> {
         force,
         deflection,
         tier,
+        monte_carlo,
+        seed,
     } = args;
+    let monte_carlo = monte_carlo.map(|n| (n, seed));
     let (mut params, solver) = load(&scene)?;
+    if monte_carlo.is_some() && !params.sigmas.any() {
+        bail!("--monte-carlo draws the inputs from their *_sigma: the scene sets none");
+    }
     let series = solver.scene().series_stiffness > 0.0;
-    let (state, estimate) = match (force, deflection) {
+    let (state, estimate, budget) = match (force, deflection) {
         (Some(f), None) => {
             if matches!(tier, Some(Tier::Linear | Tier::Table)) {
                 bail!("--tier linear and table answer a measured --deflection; a --force is solved exactly");
             }
-            (Some(solver.solve_force(f)?), None)
+            let s = solver.solve_force(f)?;
+            // The uncertainty of the force at this state's displacement.
+            let budget = Propagation::new(&solver, &params.sigmas, params.piezo_sign)?
+                .and_then(|p| p.budget(&solver, &s));
+            (Some(s), None, budget)
         }
         (None, Some(x)) => {
             if let Some(t) = tier {
@@ -69,9 +87,42 @@ pub fn run(args: SolveArgs) -> Result<()> {
             let state = (e.tier == Tier::Exact)
                 .then(|| estimator.last_exact_state().cloned())
                 .flatten();
-            (state, Some(e))
+            let budget = estimator.budget(&e);
+            (state, Some(e), budget)
         }
         _ => bail!("give exactly one of --force and --deflection"),
+    };
+    let force_now = state
+        .as_ref()
+        .map(|s| s.force)
+        .or(estimate.as_ref().map(|e| e.force))
+        .unwrap_or(f64::NAN);
+    let mut note: Option<String> = estimate
+        .as_ref()
+        .and_then(|e| e.uncertainty_note)
+        .or_else(|| {
+            let s = state.as_ref()?;
+            let p = Propagation::new(&solver, &params.sigmas, params.piezo_sign).ok()??;
+            p.near_limit(s.force, budget.as_ref()?.force_uncertainty)
+        })
+        .map(str::to_string);
+    let mc = match (monte_carlo, deflection) {
+        (Some((n, seed)), Some(x)) => {
+            let mc = super::uncertainty::run_monte_carlo(
+                &params,
+                x,
+                n,
+                seed,
+                SolveOptions {
+                    tolerance: scene.tolerance,
+                },
+            );
+            if let (Some(b), None) = (&budget, &note) {
+                note = crate::uncertainty::disagreement(&mc, force_now, b.force_uncertainty);
+            }
+            Some(mc)
+        }
+        _ => None,
     };
     if scene.json {
         let mut v = match (&state, &estimate) {
@@ -116,6 +167,15 @@ pub fn run(args: SolveArgs) -> Result<()> {
         );
         o.insert("force_error".into(), json!(force_error));
         o.insert("status".into(), json!(status));
+        o.extend(super::uncertainty::json_fields(
+            budget.as_ref(),
+            note.as_deref(),
+        ));
+        if let Some(mc) = &mc {
+            if let serde_json::Value::Object(m) = serde_json::to_value(mc)? {
+                o.extend(m);
+            }
+        }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         match (&state, &estimate) {
@@ -135,6 +195,27 @@ pub fn run(args: SolveArgs) -> Result<()> {
             tier.as_str(),
             force_error * 1e12
         );
+        if let Some(b) = &budget {
+            println!(
+                "calibration sigma_f {}",
+                super::uncertainty::line(force_now, b, 1e12, "pN")
+            );
+        }
+        if let Some(mc) = &mc {
+            println!(
+                "Monte Carlo ({} draws) mean {:.4} pN, std {:.4} pN, 95 % in [{:.4}, {:.4}] pN; refused {}, no state {}",
+                mc.mc_draws,
+                mc.mc_mean * 1e12,
+                mc.mc_std * 1e12,
+                mc.mc_p2_5 * 1e12,
+                mc.mc_p97_5 * 1e12,
+                mc.mc_refused,
+                mc.mc_no_state
+            );
+        }
+        if let Some(note) = &note {
+            println!("{note}");
+        }
     }
     Ok(())
 }

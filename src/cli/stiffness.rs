@@ -7,6 +7,7 @@ use clap::Args;
 use super::{load, SceneArgs};
 use crate::model::{Solver, StiffnessReport};
 use crate::scene::CMH2O;
+use crate::uncertainty::Propagation;
 
 /// Arguments of `bfp stiffness`.
 #[derive(Args)]
@@ -18,8 +19,11 @@ pub struct StiffnessArgs {
 /// Prints the scene's stiffness report, as a table or JSON.
 pub fn run(args: StiffnessArgs) -> Result<()> {
     let scene = args.scene;
-    let (_, solver) = load(&scene)?;
-    let report = solver.stiffness_report()?;
+    let (params, solver) = load(&scene)?;
+    let mut report = solver.stiffness_report()?;
+    if let Some(p) = Propagation::new(&solver, &params.sigmas, params.piezo_sign)? {
+        p.fill_stiffness(&mut report);
+    }
     if scene.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -52,6 +56,13 @@ fn print_report(r: &StiffnessReport, solver: &Solver) {
     println!("area A0             {:12.6} um^2", r.area * 1e12);
     println!("volume V0           {:12.6} um^3", r.volume * 1e18);
     println!("linear range (1 %)  {:12.4} nm", r.linear_range * 1e9);
+    if let Some(u) = r.k_eq29_uncertainty {
+        println!(
+            "k Eq. 29 sigma      {:12.6} pN/nm (1 sigma, {:.2} %, calibration)",
+            u * 1e3,
+            100.0 * u / r.k_eq29
+        );
+    }
     for (label, limit) in [
         ("force limit", solver.force_limit()),
         ("push limit", solver.push_limit()),
