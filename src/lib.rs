@@ -3,6 +3,8 @@
 //! Layers, each depending only on those above it:
 //! - [`model`]: the paper's physics, pure math (no I/O);
 //! - [`scene`]: the parameter set (ROS 2 params YAML) shared by node and CLI;
+//! - [`fit`]: the cantilever stiffness fit of `bfp fit-stiffness` (pure);
+//! - [`cli`]: `bfp` subcommands that live in the library;
 //! - `record` (feature `ros`): MCAP files as rosbag2 writes them (any
 //!   [`record::Recordable`] message; no ROS types);
 //! - `ros` (feature `ros`): the ROS 2 adapter (messages, the per-sample
@@ -12,8 +14,10 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bench;
+pub mod cli;
 pub mod curve;
 pub mod events;
+pub mod fit;
 pub mod model;
 pub mod noise;
 pub mod plot;

@@ -4,6 +4,8 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
+pub mod fit;
+
 use anyhow::{anyhow, bail, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;

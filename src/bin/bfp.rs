@@ -98,6 +98,9 @@ enum Command {
     /// pressure in, estimates back, round-trip latency out
     #[cfg(feature = "ros")]
     Load(LoadArgs),
+    /// The cantilever's stiffness k (and every curve's contact point) from
+    /// push curves at several suctions: Fig. 4B as a fit
+    FitStiffness(bfp_force::cli::fit_stiffness::FitStiffnessArgs),
     /// Cost and error of every tier on standard scenes (pull, cantilever push with K_A, stretch)
     Bench {
         /// Samples per sweep
@@ -144,6 +147,7 @@ fn main() -> ExitCode {
         | Command::Stiffness { scene }
         | Command::Curve { scene, .. } => scene.json,
         Command::Bench { json, .. } => *json,
+        Command::FitStiffness(a) => a.json,
         #[cfg(feature = "ros")]
         Command::Analyze(a) => a.json,
         #[cfg(feature = "ros")]
@@ -228,6 +232,7 @@ fn run(cli: Cli) -> Result<()> {
                 print_curve(&rows);
             }
         }
+        Command::FitStiffness(a) => bfp_force::cli::fit_stiffness::run(a)?,
         #[cfg(feature = "ros")]
         Command::Analyze(a) => analyze(a)?,
         #[cfg(feature = "ros")]
