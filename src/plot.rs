@@ -140,28 +140,33 @@ where
                 .copied()
                 .filter(|(x, y)| x.is_finite() && y.is_finite())
                 .collect();
-            if s.dashed {
+            // A series without a label stays out of the legend (several
+            // curves of one kind share the first one's entry).
+            let drawn = if s.dashed {
                 chart
                     .draw_series(DashedLineSeries::new(pts, 8, 5, style))
                     .map_err(err)?
-                    .label(s.label.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
             } else {
                 chart
                     .draw_series(LineSeries::new(pts, style))
                     .map_err(err)?
+            };
+            if !s.label.is_empty() {
+                drawn
                     .label(s.label.as_str())
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
             }
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(err)?;
+        if panel.series.iter().any(|s| !s.label.is_empty()) {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()
+                .map_err(err)?;
+        }
     }
     Ok(())
 }

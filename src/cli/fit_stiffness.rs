@@ -283,7 +283,9 @@ pub fn parse_csv(text: &str) -> Result<Vec<Curve>> {
     }
     // Curves in order of first appearance.
     let mut order: Vec<String> = Vec::new();
-    let mut rows: BTreeMap<String, (Vec<f64>, Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    // Per curve: suction, piezo and deflection columns.
+    type Columns = (Vec<f64>, Vec<f64>, Vec<f64>);
+    let mut rows: BTreeMap<String, Columns> = BTreeMap::new();
     for (i, line) in lines {
         let cells: Vec<&str> = line.split(',').map(|s| s.trim()).collect();
         if cells.len() != names.len() {
@@ -341,7 +343,7 @@ pub fn parse_csv(text: &str) -> Result<Vec<Curve>> {
 /// One suction for a curve: the mean of its samples', which must agree
 /// within [`PRESSURE_SPREAD`].
 fn curve_pressure(name: &str, p: &[f64]) -> Result<f64> {
-    let mean = p.iter().sum::<f64>() / p.len() as f64;
+    let mean = mean_of(p);
     let (lo, hi) = p
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
@@ -357,6 +359,16 @@ fn curve_pressure(name: &str, p: &[f64]) -> Result<f64> {
         );
     }
     Ok(mean)
+}
+
+/// The mean, exactly the value itself when all are equal (a sum's rounding
+/// would give each curve of one suction a cell curve of its own).
+fn mean_of(p: &[f64]) -> f64 {
+    if p.iter().all(|&x| x == p[0]) {
+        p[0]
+    } else {
+        p.iter().sum::<f64>() / p.len() as f64
+    }
 }
 
 /// How far (m) the piezo must come back from its furthest point before a
@@ -385,7 +397,7 @@ pub fn split_approaches(samples: &[RecordedSample]) -> Vec<Curve> {
     let mut extreme = samples.first().map(|s| s.piezo).unwrap_or(0.0);
     let close = |current: &mut Option<(Curve, Vec<f64>)>, curves: &mut Vec<Curve>| {
         if let Some((mut c, p)) = current.take() {
-            c.pressure = p.iter().sum::<f64>() / p.len() as f64;
+            c.pressure = mean_of(&p);
             curves.push(c);
         }
     };
@@ -456,35 +468,44 @@ fn read_mcap(
     let deflection_joint = deflection_joint.unwrap_or(&scene.deflection_joint);
     let matches =
         |topic: &str, suffix: &str| topic == suffix || topic.ends_with(&format!("/{suffix}"));
-    let mut pressure: Option<f64> = None;
-    let mut samples = Vec::new();
-    let mut before_pressure = 0usize;
+    // Ordered by the header stamps (the time of measurement): a reliable
+    // reader can receive a writer's first samples late, and a curve is an
+    // order in time. Ties put the pressure first (the fake instrument stamps a
+    // suction step with the next sample's stamp).
+    enum Event {
+        Pressure(f64),
+        Sample(f64, f64),
+    }
+    let mut events: Vec<(i64, u8, Event)> = Vec::new();
     let mut saw_joint = false;
-    let mut messages: Vec<&crate::record::BagMessage> = bag
-        .messages
-        .iter()
-        .filter(|m| matches(&m.topic, "piezo/position") || matches(&m.topic, "pipette/pressure"))
-        .collect();
-    messages.sort_by_key(|m| m.log_time);
-    for m in messages {
-        if m.type_name == FluidPressure::TYPE_NAME {
+    let stamp = |t: crate::ros::msgs::Time| i64::from(t.sec) * 1_000_000_000 + i64::from(t.nanosec);
+    for m in &bag.messages {
+        let piezo_topic = matches(&m.topic, "piezo/position");
+        if !piezo_topic && !matches(&m.topic, "pipette/pressure") {
+            continue;
+        }
+        if !piezo_topic && m.type_name == FluidPressure::TYPE_NAME {
             let p: FluidPressure = from_cdr(&m.data).with_context(|| {
                 format!("{}: a pressure message does not decode", path.display())
             })?;
-            let dp = p.fluid_pressure - scene.pressure_offset;
-            // Rejected as the node rejects it: no suction to fit at.
-            if dp.is_finite() && dp > 0.0 {
-                pressure = Some(dp);
-            }
+            events.push((
+                stamp(p.header.stamp),
+                0,
+                Event::Pressure(p.fluid_pressure - scene.pressure_offset),
+            ));
             continue;
         }
-        if m.type_name != JointState::TYPE_NAME {
+        if m.type_name != JointState::TYPE_NAME || !piezo_topic {
             bail!(
                 "{}: topic {} has type {:?}, expected {}",
                 path.display(),
                 m.topic,
                 m.type_name,
-                JointState::TYPE_NAME
+                if piezo_topic {
+                    JointState::TYPE_NAME
+                } else {
+                    FluidPressure::TYPE_NAME
+                }
             );
         }
         let j: JointState = from_cdr(&m.data)
@@ -502,22 +523,37 @@ fn read_mcap(
             continue;
         };
         saw_joint = true;
-        // As the node skips it: a NaN sample is no sample.
-        if !(x.is_finite() && d.is_finite()) {
-            continue;
+        events.push((stamp(j.header.stamp), 1, Event::Sample(x, d)));
+    }
+    events.sort_by_key(|e| (e.0, e.1));
+    let mut pressure: Option<f64> = None;
+    let mut samples = Vec::new();
+    let mut before_pressure = 0usize;
+    for (_, _, e) in events {
+        match e {
+            // Rejected as the node rejects it: no suction to fit at.
+            Event::Pressure(dp) => {
+                if dp.is_finite() && dp > 0.0 {
+                    pressure = Some(dp);
+                }
+            }
+            // As the node skips it: a NaN sample is no sample.
+            Event::Sample(x, d) if x.is_finite() && d.is_finite() => {
+                let Some(p) = pressure else {
+                    before_pressure += 1;
+                    continue;
+                };
+                samples.push(RecordedSample {
+                    // The node's displacement is piezo_sign (x - piezo_zero),
+                    // < 0 pushing: the piezo towards the cantilever is its
+                    // negative (any origin will do, the contact point absorbs it).
+                    piezo: -scene.piezo_sign * x,
+                    deflection: d,
+                    pressure: p,
+                });
+            }
+            Event::Sample(..) => {}
         }
-        let Some(p) = pressure else {
-            before_pressure += 1;
-            continue;
-        };
-        samples.push(RecordedSample {
-            // The node's displacement is piezo_sign (x - piezo_zero), < 0
-            // pushing: the piezo towards the cantilever is its negative
-            // (any origin will do, the contact point absorbs it).
-            piezo: -scene.piezo_sign * x,
-            deflection: d,
-            pressure: p,
-        });
     }
     if !saw_joint {
         bail!(

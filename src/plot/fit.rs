@@ -57,15 +57,28 @@ pub fn draw(path: &Path, fit: &Fit, curves: &[Curve], cells: &[&CellCurve]) -> R
             .position(|&q| q == curve.pressure)
             .unwrap_or(0);
         reach[slot] = pts.iter().map(|p| p.0).fold(reach[slot], f64::max);
-        let label = format!("{} ({:.1} Pa)", curve.name, curve.pressure);
+        // One legend entry per suction: its first curve's.
+        let first = curves
+            .iter()
+            .position(|c| c.pressure == curve.pressure)
+            .is_some_and(|j| std::ptr::eq(&curves[j], curve));
+        let label = if first {
+            let n = curves
+                .iter()
+                .filter(|c| c.pressure == curve.pressure)
+                .count();
+            format!("{:.1} Pa, {n} curve(s)", curve.pressure)
+        } else {
+            String::new()
+        };
         data.push(Series {
-            label: label.clone(),
+            label,
             color: color_of(curve.pressure),
             dashed: false,
             points: pts,
         });
         residuals.push(Series {
-            label,
+            label: String::new(),
             color: color_of(curve.pressure),
             dashed: false,
             points: res,
@@ -87,7 +100,7 @@ pub fn draw(path: &Path, fit: &Fit, curves: &[Curve], cells: &[&CellCurve]) -> R
             })
             .collect();
         data.push(Series {
-            label: format!("model, {p:.1} Pa, k = {:.3} pN/nm", k * 1e3),
+            label: format!("model at {p:.1} Pa"),
             color: RGBColor(0, 0, 0),
             dashed: true,
             points,

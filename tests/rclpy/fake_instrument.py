@@ -33,6 +33,26 @@ below --min-rupture-force and lifetimes outside --lifetime-range are drawn
 again (a bond the tests must see). --truth FILE writes the truth of every
 cycle as JSON (see bfp_truth_record()).
 
+Cantilever mode (--wave cantilever): a red cell pushed against the flat of
+an AFM cantilever (the paper's Fig. 4), with known truth: the cantilever's
+stiffness --stiffness k, its deflection published as a second joint of
+piezo/position (--deflection-joint, default "deflection", m, away from the
+cell), the suction in steps on pipette/pressure (--pressure-steps, each held
+for --cycles-per-pressure approach/retract cycles). Each cycle rests at the
+start (--rest-time), approaches at --approach-speed until the push force
+reaches --max-force, and retracts to the start; the cell touches at
+--contacts (m from the start, cycled). The deflection is the exact model's:
+`bfp curve --params SCENE --pressure P --from -F --to 0 --json` with the
+scene's series_stiffness set to k (rows of force f and measured
+displacement X = dD + f/k, X = -u with u the piezo travel past the contact),
+interpolated at X = -u; delta = -f/k, plus Gaussian noise
+(--deflection-noise). The piezo position is piezo_zero - piezo_sign x travel
+(the scene's values; the default scene launch_config/push_cantilever.yaml
+has piezo_sign -1: the position grows towards the cantilever). --csv FILE
+writes the approach samples as `bfp fit-stiffness` reads them
+(curve,pressure,piezo,deflection); --truth FILE the truth (JSON); with
+--no-publish nothing goes to ROS (a data set for the docs).
+
 As a demo, next to a running node:
 
   cargo run --release --bin bfp_force_node &
@@ -82,7 +102,7 @@ PRESSURE_GARBAGE = (
     "inf-pressure",       # fluid_pressure = +inf
 )
 GARBAGE = PIEZO_GARBAGE + PRESSURE_GARBAGE
-WAVES = ("ramp", "triangle", "sine", "steps", "constant", "bfp")
+WAVES = ("ramp", "triangle", "sine", "steps", "constant", "bfp", "cantilever")
 
 
 def reliable_qos(depth: int = 1000):
@@ -375,6 +395,124 @@ def bfp_positions(cfg: BfpSettings, bfp: str, params: str, tracking_noise: float
     return positions, truths, forces, stamps
 
 
+# ------------------------------------------------------------------ cantilever pushes
+@dataclass
+class CantileverSettings:
+    """A Fig. 4 run's design (SI units)."""
+
+    stiffness: float = 7.1e-3               # k of the cantilever at the contact (N/m)
+    pressures: Sequence[float] = (150.0, 245.16625, 400.0)
+    cycles_per_pressure: int = 3
+    contacts: Sequence[float] = (0.3e-6, 0.32e-6, 0.29e-6)  # piezo travel from the start to the touch (m), cycled
+    max_force: float = 250e-12              # push force where the approach turns (N)
+    approach_speed: float = 2e-6            # m/s, approach and retraction
+    rest_time: float = 0.3                  # s at the start before each approach (and after the last)
+    rate: float = 1000.0
+    noise: float = 0.3e-9                   # Gaussian deflection noise (m)
+    seed: int = 1
+
+
+class SeriesCurve:
+    """delta(u) of the cell and a cantilever of stiffness k in series at one
+    suction, from `bfp curve --json` on the scene with series_stiffness = k
+    (a force sweep from -1.05 max_force to 0, points 0.2 pN apart or closer):
+    rows of force f and X = dD + f/k, interpolated linearly in X at X = -u."""
+
+    def __init__(self, bfp: str, params: str, k: float, pressure: float, max_force: float):
+        import subprocess
+        import tempfile
+
+        import yaml
+
+        doc = yaml.safe_load(open(params))
+        key = list(doc)[0]
+        doc[key]["ros__parameters"]["series_stiffness"] = float(k)
+        with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
+            yaml.safe_dump(doc, f)
+            scene = f.name
+        n = max(200, int(math.ceil(1.05 * max_force / 0.2e-12)) + 1)
+        cmd = [bfp, "curve", "--params", scene, f"--pressure={pressure!r}", f"--from={-1.05 * max_force!r}",
+               "--to=0", "--points", str(n), "--json"]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        import os
+
+        os.unlink(scene)
+        if r.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)}: {r.stderr.strip() or r.stdout.strip()} "
+                               "(cantilever mode needs a scene that pushes: free contact)")
+        rows = sorted(json.loads(r.stdout), key=lambda row: row["displacement"])
+        self.k = k
+        self.xs = [row["displacement"] for row in rows]
+        self.fs = [row["force"] for row in rows]
+
+    def travel_at(self, force: float) -> float:
+        """u where the push force reaches -force."""
+        import bisect
+
+        fs = self.fs  # ascending with X
+        i = min(max(bisect.bisect_left(fs, -force), 1), len(fs) - 1)
+        t = (-force - fs[i - 1]) / (fs[i] - fs[i - 1])
+        return -(self.xs[i - 1] + t * (self.xs[i] - self.xs[i - 1]))
+
+    def deflection(self, u: float) -> float:
+        import bisect
+
+        if u <= 0.0:
+            return 0.0
+        x = -u
+        xs, fs = self.xs, self.fs
+        if x < xs[0]:
+            raise ValueError(f"travel {u} m is past the swept range")
+        i = min(max(bisect.bisect_left(xs, x), 1), len(xs) - 1)
+        t = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+        return -(fs[i - 1] + t * (fs[i] - fs[i - 1])) / self.k
+
+
+def cantilever_run(cfg: CantileverSettings, bfp: str, params: str):
+    """(travel, deflection, pressure, curve) per sample and the truth of a
+    Fig. 4 run: travel z (m from the start, towards the cantilever),
+    deflection with noise, suction, and the cycle number of an approach
+    sample (0 while resting or retracting)."""
+    import random
+
+    curves = {p: SeriesCurve(bfp, params, cfg.stiffness, p, cfg.max_force) for p in dict.fromkeys(cfg.pressures)}
+    rng = random.Random(cfg.seed)
+    dz = cfg.approach_speed / cfg.rate
+    rest = max(1, int(round(cfg.rest_time * cfg.rate)))
+    z, d, pr, cyc = [], [], [], []
+    truth = {"stiffness": cfg.stiffness, "noise": cfg.noise, "cycles": []}
+    n_cycles = len(cfg.pressures) * cfg.cycles_per_pressure
+    for i in range(n_cycles):
+        p = cfg.pressures[i // cfg.cycles_per_pressure]
+        contact = cfg.contacts[i % len(cfg.contacts)]
+        curve = curves[p]
+        top = contact + curve.travel_at(cfg.max_force)
+        steps = int(math.floor(top / dz))
+        path = [0.0] * rest + [j * dz for j in range(1, steps + 1)] + [j * dz for j in range(steps - 1, 0, -1)]
+        marks = [0] * rest + [i + 1] * steps + [0] * (steps - 1)
+        for zz, m in zip(path, marks):
+            z.append(zz)
+            d.append(curve.deflection(zz - contact) + rng.gauss(0.0, cfg.noise))
+            pr.append(p)
+            cyc.append(m)
+        truth["cycles"].append({"cycle": i + 1, "pressure": p, "contact_travel": contact, "turn_travel": top})
+    for _ in range(rest):
+        z.append(0.0)
+        d.append(rng.gauss(0.0, cfg.noise))
+        pr.append(cfg.pressures[-1])
+        cyc.append(0)
+    return z, d, pr, cyc, truth
+
+
+def write_cantilever_csv(path: str, z, d, pr, cyc):
+    """The approach samples as `bfp fit-stiffness` reads them."""
+    with open(path, "w") as f:
+        f.write("curve,pressure,piezo,deflection\n")
+        for zz, dd, p, c in zip(z, d, pr, cyc):
+            if c:
+                f.write(f"{c},{p!r},{zz!r},{dd!r}\n")
+
+
 # ------------------------------------------------------------------ the rig
 @dataclass
 class Published:
@@ -454,7 +592,7 @@ class FakeInstrument:
         return False
 
     # -- messages
-    def position_msg(self, x: float, stamp_ns: int):
+    def position_msg(self, x: float, stamp_ns: int, extra: Sequence[Tuple[str, float]] = ()):
         m = self._JointState()
         m.header.stamp = to_stamp(stamp_ns)
         m.header.frame_id = self.frame_id
@@ -467,6 +605,9 @@ class FakeInstrument:
                 names, positions = extra_n + names, extra_x + positions
             else:
                 names, positions = names + extra_n, positions + extra_x
+        for name, value in extra:
+            names.append(name)
+            positions.append(float(value))
         m.name = names
         m.position = positions
         m.velocity = []
@@ -504,9 +645,10 @@ class FakeInstrument:
         return m
 
     # -- publishing
-    def publish_position(self, x: float, stamp_ns: Optional[int] = None) -> int:
+    def publish_position(self, x: float, stamp_ns: Optional[int] = None,
+                         extra: Sequence[Tuple[str, float]] = ()) -> int:
         ns = self.clock() if stamp_ns is None else stamp_ns
-        self.piezo_pub.publish(self.position_msg(x, ns))
+        self.piezo_pub.publish(self.position_msg(x, ns, extra))
         self.published.piezo.append((ns, float(x)))
         return ns
 
@@ -538,13 +680,15 @@ class FakeInstrument:
                garbage: Sequence[str] = (), garbage_every: int = 0,
                pressure_at: Optional[Callable[[int], Optional[float]]] = None,
                stop: Optional[Callable[[], bool]] = None,
-               max_burst: int = 50) -> List[int]:
+               max_burst: int = 50,
+               extra_at: Optional[Callable[[int], Sequence[Tuple[str, float]]]] = None) -> List[int]:
         """Publish the positions paced at `rate` Hz on an absolute schedule
         (a late sample goes at once; a schedule more than max(max_burst
         samples, 0.1 s) behind is re-anchored, and the rate falls short:
         see last_stream_seconds). Every garbage_every-th sample is replaced
         by the next garbage kind.
-        pressure_at(i) may return a pressure to publish before sample i.
+        pressure_at(i) may return a pressure to publish before sample i;
+        extra_at(i) further (name, position) joints of sample i.
         Returns the stamps of the piezo messages, in order."""
         stamps = []
         period = 1.0 / rate
@@ -574,11 +718,11 @@ class FakeInstrument:
                 g += 1
                 if kind in PRESSURE_GARBAGE:
                     self.publish_garbage(kind)
-                    stamps.append(self.publish_position(x))
+                    stamps.append(self.publish_position(x, extra=extra_at(i) if extra_at else ()))
                 else:
                     stamps.append(self.publish_garbage(kind))
             else:
-                stamps.append(self.publish_position(x))
+                stamps.append(self.publish_position(x, extra=extra_at(i) if extra_at else ()))
         self.last_stream_seconds = time.perf_counter() - t_start
         return stamps
 
@@ -646,6 +790,19 @@ def parse_args(argv=None):
     b.add_argument("--speed", type=float, default=1.0,
                    help="publish this many times faster than --rate (the stamps stay 1 / rate apart)")
     b.add_argument("--truth", default=None, help="write the truth of every cycle (JSON) to this file")
+    c = p.add_argument_group("cantilever mode (--wave cantilever; SI units; --pressure-steps are the suctions, "
+                             "--rate the sample rate, --speed and --params as for bfp)")
+    c.add_argument("--stiffness", type=float, default=7.1e-3, help="the cantilever's k at the contact (N/m)")
+    c.add_argument("--cycles-per-pressure", type=int, default=3, help="approach/retract cycles at each suction")
+    c.add_argument("--contacts", default="0.3e-6,0.32e-6,0.29e-6",
+                   help="piezo travel from the start to the touch (m), cycled")
+    c.add_argument("--max-force", type=float, default=250e-12, help="push force where an approach turns (N)")
+    c.add_argument("--approach-speed", type=float, default=2e-6, help="piezo speed (m/s)")
+    c.add_argument("--rest-time", type=float, default=0.3, help="s at the start before each approach")
+    c.add_argument("--deflection-noise", type=float, default=0.3e-9, help="Gaussian deflection noise (m)")
+    c.add_argument("--deflection-joint", default="deflection", help="JointState entry of the deflection")
+    c.add_argument("--csv", default=None, help="write the approach samples as CSV for bfp fit-stiffness")
+    c.add_argument("--no-publish", action="store_true", help="write --csv/--truth only, no ROS")
     p.add_argument("--quiet", action="store_true", help="print only the JSON summary")
     args = p.parse_args(argv)
     args.garbage = [g for g in args.garbage.split(",") if g]
@@ -670,6 +827,17 @@ def parse_args(argv=None):
         args.rupture_force = tuple(floats(args.rupture_force)) if args.rupture_force else None
     except ValueError as e:
         p.error(str(e))
+    try:
+        args.contacts = [float(v) for v in args.contacts.split(",") if v.strip()]
+    except ValueError as e:
+        p.error(str(e))
+    if args.wave == "cantilever":
+        if not (args.stiffness > 0 and args.max_force > 0 and args.approach_speed > 0 and args.cycles_per_pressure > 0):
+            p.error("--stiffness, --max-force, --approach-speed and --cycles-per-pressure must be > 0")
+        if not args.pressure_steps or min(args.pressure_steps) <= 0:
+            p.error("--pressure-steps must list suctions > 0")
+        if not args.contacts or min(args.contacts) <= 0:
+            p.error("--contacts must list travels > 0")
     if args.wave == "bfp":
         if not args.loading_rates or any(r <= 0 for r in args.loading_rates):
             p.error("--loading-rates must be > 0")
@@ -704,8 +872,52 @@ def bfp_run(args):
     return positions, truths
 
 
+def cantilever_main(args) -> dict:
+    """The cantilever mode's samples: positions as the scene's piezo reports
+    them, deflections, suctions; --csv and --truth written."""
+    import os
+
+    import yaml
+
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    params = args.params or os.path.join(root, "launch_config", "push_cantilever.yaml")
+    bfp = args.bfp or os.path.join(root, "target", "release", "bfp")
+    cfg = CantileverSettings(
+        stiffness=args.stiffness, pressures=args.pressure_steps, cycles_per_pressure=args.cycles_per_pressure,
+        contacts=args.contacts, max_force=args.max_force, approach_speed=args.approach_speed,
+        rest_time=args.rest_time, rate=args.rate, noise=args.deflection_noise, seed=args.seed)
+    z, d, pr, cyc, truth = cantilever_run(cfg, bfp, params)
+    rp = list(yaml.safe_load(open(params)).values())[0]["ros__parameters"]
+    zero, sign = float(rp.get("piezo_zero", 0.0)), float(rp.get("piezo_sign", 1.0))
+    # The node's displacement sign x (position - zero) is -travel (a push).
+    positions = [zero - sign * zz for zz in z]
+    # Where bfp fit-stiffness puts each contact: its piezo axis is
+    # -piezo_sign x position, growing towards the cantilever.
+    for c in truth["cycles"]:
+        c["piezo_contact"] = -sign * (zero - sign * c["contact_travel"])
+    truth["deflection_joint"] = args.deflection_joint
+    if args.csv:
+        write_cantilever_csv(args.csv, z, d, pr, cyc)
+    if args.truth:
+        with open(args.truth, "w") as f:
+            json.dump(truth, f, indent=1)
+    return {"positions": positions, "deflection": d, "pressure": pr, "truth": truth}
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
+    cantilever = None
+    if args.wave == "cantilever":
+        try:
+            cantilever = cantilever_main(args)
+        except (RuntimeError, OSError, ValueError) as e:
+            print(f"fake_instrument: {e}", file=sys.stderr)
+            return 2
+        if args.no_publish:
+            print(json.dumps({"samples": len(cantilever["positions"]),
+                              "cycles": len(cantilever["truth"]["cycles"])}), flush=True)
+            return 0
+        args.stamp = "synthetic"
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -750,6 +962,9 @@ def main(argv=None) -> int:
     if truths is not None:
         positions = bfp_positions_list
         n = len(positions)
+    elif cantilever is not None:
+        positions = cantilever["positions"]
+        n = len(positions)
     else:
         n = args.count if args.count is not None else int(round(args.rate * args.duration))
         positions = waveform(args.wave, args.rate, n / args.rate, args.amplitude, args.offset,
@@ -761,6 +976,12 @@ def main(argv=None) -> int:
     p_count = {"n": 0}
 
     def pressure_at(i):
+        if cantilever is not None:
+            # Every `every` samples, and at once where the suction steps.
+            pr = cantilever["pressure"]
+            if i % every == 0 or (i > 0 and pr[i] != pr[i - 1]):
+                return pr[i] + args.pressure_offset
+            return None
         if not every or i % every:
             return None
         k = p_count["n"]
@@ -773,8 +994,12 @@ def main(argv=None) -> int:
     if rc == 0:
         say(f"fake_instrument: {n} samples of {args.wave} at {args.rate:g} Hz on "
             f"{node.get_namespace().rstrip('/')}/{PIEZO_TOPIC}")
+        extra_at = None
+        if cantilever is not None:
+            defl = cantilever["deflection"]
+            extra_at = lambda i: ((args.deflection_joint, defl[i]),)  # noqa: E731
         inst.stream(positions, args.rate * args.speed, garbage=j_garbage, garbage_every=args.garbage_every,
-                    pressure_at=pressure_at, stop=lambda: stop["now"])
+                    pressure_at=pressure_at, stop=lambda: stop["now"], extra_at=extra_at)
         deadline = time.monotonic() + args.linger
         while time.monotonic() < deadline and not stop["now"]:
             executor.spin_once(timeout_sec=0.05)
