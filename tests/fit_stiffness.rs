@@ -509,3 +509,115 @@ fn bad_input_is_a_one_line_error_or_a_named_curve_left_out() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--params"), "{}", stderr(&o));
 }
+
+/// A recording as the node makes it of a Fig. 4 run: nine approach/retract
+/// cycles, the deflection a second joint of piezo/position, a suction
+/// message before each cycle, the scene in the metadata; the first 40
+/// piezo messages logged late (a reliable reader's repair), so only the
+/// header stamps give the order.
+#[cfg(feature = "ros")]
+#[test]
+fn a_recording_splits_into_its_approaches_and_fits_as_the_csv_does() {
+    use bfp_force::record::{
+        OfferedQos, Recorder, RecorderOptions, SCENE_METADATA, SCENE_PARAMS_KEY,
+    };
+    use bfp_force::ros::msgs::{FluidPressure, Header, JointState, Time};
+
+    let k = 7.1e-3;
+    let (clean, contacts) = truth(k);
+    let curves = noisy(&clean, 77);
+    let path = temp("fig4.mcap");
+    let mut rec = Recorder::create(&path, RecorderOptions::default()).unwrap();
+    let q = OfferedQos::Reliable { depth: 1000 };
+    let pc = rec
+        .add_topic::<FluidPressure>("/fig4/pipette/pressure", q)
+        .unwrap();
+    let jc = rec
+        .add_topic::<JointState>("/fig4/piezo/position", q)
+        .unwrap();
+    // The scene of push_cantilever.yaml: piezo_sign -1, so the position is
+    // the piezo's travel towards the cantilever itself.
+    let params = Params {
+        piezo_sign: -1.0,
+        series_stiffness: 7.1e-3,
+        ..scene()
+    };
+    rec.metadata(
+        SCENE_METADATA,
+        [(
+            SCENE_PARAMS_KEY.to_string(),
+            params.to_yaml("bfp_force_node"),
+        )]
+        .into(),
+    )
+    .unwrap();
+    let stamp = |i: u64| Time {
+        sec: 100 + (i / 1000) as i32,
+        nanosec: (i % 1000) as u32 * 1_000_000,
+    };
+    let mut i = 0u64;
+    for c in &curves {
+        let p = FluidPressure {
+            header: Header::new(stamp(i), "pipette"),
+            fluid_pressure: c.pressure,
+            variance: 0.0,
+        };
+        rec.record(pc, 1000 + i, 0, &p).unwrap();
+        let there = c.piezo.iter().zip(&c.deflection);
+        let back = c.piezo.iter().zip(&c.deflection).rev().skip(1);
+        for (&x, &d) in there.chain(back) {
+            let j = JointState {
+                header: Header::new(stamp(i), "piezo"),
+                name: vec!["piezo".into(), "deflection".into()],
+                position: vec![x, d],
+                velocity: vec![],
+                effort: vec![],
+            };
+            let log = if (1..=40).contains(&i) {
+                1_000_000 + i
+            } else {
+                1000 + i
+            };
+            rec.record(jc, log, 0, &j).unwrap();
+            i += 1;
+        }
+    }
+    rec.finish().unwrap();
+
+    // The scene from the recording itself (no --params).
+    let v = fit_json(&["fit-stiffness", path.to_str().unwrap(), "--json"]);
+    let got = v["series_stiffness"].as_f64().unwrap();
+    assert!((got / k - 1.0).abs() < 0.01, "k {got}");
+    let fitted = v["curves"].as_array().unwrap();
+    assert_eq!(fitted.len(), 9, "{v}");
+    for ((f, want), c) in fitted.iter().zip(&contacts).zip(&curves) {
+        assert!(
+            (f["piezo_contact"].as_f64().unwrap() - want).abs() < 3e-9,
+            "{f}"
+        );
+        assert_eq!(f["pressure"].as_f64().unwrap(), c.pressure);
+        // The approach, not the retraction (less the first sample where the
+        // piezo jumped down to this curve's start: a retraction until it
+        // advances by more than 2 nm).
+        let n = f["points"].as_u64().unwrap() as usize;
+        assert!(
+            n + 1 >= c.piezo.len() && n <= c.piezo.len(),
+            "{f}: {}",
+            c.piezo.len()
+        );
+    }
+
+    // A deflection joint that is not there: one line, naming it.
+    let o = run(&[
+        "fit-stiffness",
+        path.to_str().unwrap(),
+        "--deflection-joint",
+        "tip",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("\"tip\"") && e.trim_end().lines().count() == 1,
+        "{e}"
+    );
+}
