@@ -407,6 +407,10 @@ fn the_calibration_interval_widens_the_statistical_one() {
         "--json",
         "--sigma",
         "pipette_radius=0.05e-6",
+        "--sigma",
+        "pressure=2",
+        "--sigma",
+        "length_scale=0.01",
     ]);
     let ci: Vec<f64> = v["series_stiffness_ci95"]
         .as_array()
@@ -420,15 +424,32 @@ fn the_calibration_interval_widens_the_statistical_one() {
         .iter()
         .map(|x| x.as_f64().unwrap())
         .collect();
-    let s = &v["calibration"][0];
-    let sigma_k = s["series_stiffness_sigma"].as_f64().unwrap();
-    assert!(sigma_k > 0.0, "{s}");
+    let inputs: Vec<&str> = v["calibration"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["input"].as_str().unwrap())
+        .collect();
+    assert_eq!(inputs, ["pipette_radius", "pressure", "length_scale"]);
+    let mut sum = 0.0;
+    for s in v["calibration"].as_array().unwrap() {
+        let sigma_k = s["series_stiffness_sigma"].as_f64().unwrap();
+        assert!(sigma_k > 0.0, "{s}");
+        sum += sigma_k * sigma_k;
+    }
     assert!(cal[0] < ci[0] && cal[1] > ci[1], "{cal:?} vs {ci:?}");
     // The widening is the quadrature sum it says it is.
     let k = v["series_stiffness"].as_f64().unwrap();
     let hw = ci[1] - k;
-    let want = (hw * hw + (1.959964 * sigma_k).powi(2)).sqrt();
+    let want = (hw * hw + 1.959964f64.powi(2) * sum).sqrt();
     assert!(((cal[1] - k) / want - 1.0).abs() < 1e-6);
+    // A larger suction at the same deflections means a stiffer cell and a
+    // stiffer cantilever: k grows with the pressure offset.
+    let p = &v["calibration"][1];
+    assert!(
+        p["series_stiffness_plus"].as_f64() > p["series_stiffness_minus"].as_f64(),
+        "{p}"
+    );
 }
 
 #[test]

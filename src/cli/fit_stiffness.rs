@@ -40,8 +40,11 @@ pub struct FitStiffnessArgs {
     #[arg(long, value_name = "NAME")]
     pub deflection_joint: Option<String>,
     /// An input's standard uncertainty, NAME=SIGMA (SI; repeatable, e.g.
-    /// --sigma pipette_radius=0.05e-6): k refitted at +- sigma, the interval
-    /// widened by it reported as series_stiffness_calibration_ci95
+    /// --sigma pipette_radius=0.05e-6; `pressure` an offset common to every
+    /// suction, `length_scale` relative, common to the video's lengths): k
+    /// refitted at +- sigma, the interval widened by it reported as
+    /// series_stiffness_calibration_ci95. Also taken from the scene's
+    /// `<NAME>_sigma` keys where it has them
     #[arg(long = "sigma", value_name = "NAME=SIGMA")]
     pub sigmas: Vec<String>,
     /// Relative force error of the cell's curve (a table of the exact model per suction)
@@ -59,7 +62,7 @@ pub fn run(args: FitStiffnessArgs) -> Result<()> {
     if !(args.table_target.is_finite() && args.table_target > 0.0 && args.table_target < 1e-3) {
         bail!("--table-target {} must be in (0, 1e-3)", args.table_target);
     }
-    let perturbations = parse_sigmas(&args.sigmas)?;
+    let given = parse_sigmas(&args.sigmas)?;
     let mut params = match &args.params {
         Some(p) => Some(Params::load(p, Reader::Cli)?),
         None => None,
@@ -119,6 +122,12 @@ pub fn run(args: FitStiffnessArgs) -> Result<()> {
         );
     }
     let curves = touching;
+    // The scene's `*_sigma` keys, each replaced by a --sigma of the same input.
+    let mut perturbations: Vec<Perturbation> = fit::scene_perturbations(&params)
+        .into_iter()
+        .filter(|p| !given.iter().any(|g| g.input == p.input))
+        .collect();
+    perturbations.extend(given);
     let pressures: Vec<f64> = curves.iter().map(|c| c.pressure).collect();
     let cells = fit::cell_curves(&params.model_scene(), &pressures, args.table_target)?;
     let problem = fit::Problem::new(&curves, fit::cells_for(&curves, &cells))?;

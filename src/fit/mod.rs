@@ -676,8 +676,107 @@ pub fn fit_scene(params: &Params, curves: &[Curve], target: f64) -> Result<Fit, 
     })
 }
 
+/// The inputs whose `<input>_sigma` scene keys (the calibration-uncertainty
+/// keys) move k: the geometry, the suction's common offset, K_A, gamma and
+/// the video's length scale. Not `series_stiffness` (the fit's unknown) nor
+/// `piezo_zero` (every curve's contact point absorbs it).
+pub const SIGMA_INPUTS: [&str; 8] = [
+    "pipette_radius",
+    "cell_radius",
+    "contact_radius",
+    "projection_length",
+    "pressure",
+    "area_modulus",
+    "adhesion_energy",
+    "length_scale",
+];
+
+/// The perturbations a scene's `*_sigma` keys give (those > 0 of
+/// [`SIGMA_INPUTS`]); none where the scene has no such keys.
+pub fn scene_perturbations(params: &Params) -> Vec<Perturbation> {
+    SIGMA_INPUTS
+        .iter()
+        .filter_map(|input| match params.get(&format!("{input}_sigma")) {
+            Ok(ParamValue::Double(sigma)) if sigma > 0.0 => Some(Perturbation {
+                input: input.to_string(),
+                sigma,
+            }),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The scene and curves with one input moved by `delta`: a numeric scene
+/// key; `pressure`, an offset common to every curve's suction and to the
+/// reference pressure (a pressure transducer's zero); `length_scale`, a
+/// relative error of the video's length calibration, common to Rp, R0, Rc
+/// and Lp0 (the piezo and the cantilever are measured otherwise).
+fn perturbed(
+    params: &Params,
+    curves: &[Curve],
+    input: &str,
+    delta: f64,
+) -> Result<(Params, Vec<Curve>), FitError> {
+    let bad = |e: crate::scene::ParamError| FitError::Input(format!("{input} {delta:+e}: {e}"));
+    let mut moved = params.clone();
+    let mut curves = curves.to_vec();
+    match input {
+        "pressure" => {
+            moved
+                .set_many([
+                    (
+                        "reference_pressure",
+                        ParamValue::Double(params.reference_pressure() + delta),
+                    ),
+                    ("pressure", ParamValue::Double(params.pressure + delta)),
+                ])
+                .map_err(bad)?;
+            for c in &mut curves {
+                c.pressure += delta;
+            }
+        }
+        "length_scale" => {
+            let f = 1.0 + delta;
+            moved
+                .set_many([
+                    (
+                        "pipette_radius",
+                        ParamValue::Double(params.pipette_radius * f),
+                    ),
+                    ("cell_radius", ParamValue::Double(params.cell_radius * f)),
+                    (
+                        "contact_radius",
+                        ParamValue::Double(params.contact_radius * f),
+                    ),
+                    (
+                        "projection_length",
+                        ParamValue::Double(params.projection_length * f),
+                    ),
+                ])
+                .map_err(bad)?;
+        }
+        _ => {
+            let value = match params.get(input) {
+                Ok(ParamValue::Double(x)) => x,
+                Ok(_) => {
+                    return Err(FitError::Input(format!(
+                        "{input} is not a numeric scene key"
+                    )))
+                }
+                Err(e) => return Err(FitError::Input(e.to_string())),
+            };
+            moved
+                .set(input, ParamValue::Double(value + delta))
+                .map_err(bad)?;
+        }
+    }
+    Ok((moved, curves))
+}
+
 /// k refitted with each input moved by -sigma and +sigma (the cell's curves
-/// rebuilt each time), from the fit in hand.
+/// rebuilt each time), from the fit in hand. Inputs: see [`SIGMA_INPUTS`]
+/// (`pressure` and `length_scale` as the scene's `*_sigma` keys mean them),
+/// or any numeric scene key.
 pub fn calibration(
     params: &Params,
     curves: &[Curve],
@@ -693,25 +792,12 @@ pub fn calibration(
                 pert.input, pert.sigma
             )));
         }
-        let value = match params.get(&pert.input) {
-            Ok(ParamValue::Double(x)) => x,
-            Ok(_) => {
-                return Err(FitError::Input(format!(
-                    "{} is not a numeric scene key",
-                    pert.input
-                )))
-            }
-            Err(e) => return Err(FitError::Input(e.to_string())),
-        };
         let mut ks = [0.0; 2];
         for (i, sign) in [-1.0, 1.0].into_iter().enumerate() {
-            let mut moved = params.clone();
-            moved
-                .set(&pert.input, ParamValue::Double(value + sign * pert.sigma))
-                .map_err(|e| FitError::Input(format!("{} {sign:+} sigma: {e}", pert.input)))?;
+            let (moved, curves) = perturbed(params, curves, &pert.input, sign * pert.sigma)?;
             let pressures: Vec<f64> = curves.iter().map(|c| c.pressure).collect();
             let cells = cell_curves(&moved.model_scene(), &pressures, target)?;
-            let problem = Problem::new(curves, cells_for(curves, &cells))?;
+            let problem = Problem::new(&curves, cells_for(&curves, &cells))?;
             ks[i] = problem
                 .fit(FitOptions {
                     start: Some(fit.series_stiffness),
