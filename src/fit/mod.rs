@@ -573,11 +573,25 @@ fn levenberg_marquardt(
         match eval(&trial) {
             Some(next) if next.ss <= normal.ss => {
                 let gain = normal.ss - next.ss;
+                let damped = lambda > 1.0;
                 theta = trial;
                 normal = next;
                 lambda = (lambda / 10.0).max(1e-12);
-                // Converged when a full step gains nothing measurable.
-                if gain <= 1e-13 * normal.ss.max(1e-300) || y.norm() < 1e-12 {
+                // Converged where the residuals are orthogonal to every
+                // column of J (MINPACK's gtol), or where a nearly undamped
+                // step gains nothing measurable (a heavily damped one may
+                // be short for want of trust, not of a minimum).
+                let cosine = (0..n)
+                    .map(|i| {
+                        let d = normal.jtj[(i, i)] * normal.ss;
+                        if d > 0.0 {
+                            normal.jtr[i].abs() / d.sqrt()
+                        } else {
+                            0.0
+                        }
+                    })
+                    .fold(0.0, f64::max);
+                if cosine < 1e-10 || (!damped && (gain <= 1e-13 * normal.ss || y.norm() < 1e-12)) {
                     break;
                 }
             }
