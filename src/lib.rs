@@ -3,16 +3,21 @@
 //! Layers, each depending only on itself and those before it (imports go
 //! one way; `tests/layering.rs` checks it):
 //!
-//! model, events, noise <- scene <- tiers <- curve, bench <- record
-//! <- ros (the node) <- tools <- plot <- cli <- src/bin
+//! model, events, noise <- scene <- uncertainty <- tiers
+//! <- curve, bench, fit, kinetics <- record <- ros (the node) <- tools
+//! <- plot <- cli <- src/bin
 //!
 //! - [`model`]: the paper's physics, pure math (no I/O);
 //! - [`events`]: the contact-event detector, pure (no I/O, no ROS types);
 //!   [`noise`]: a deterministic Gaussian source;
 //! - [`scene`]: the parameter set (ROS 2 params YAML) shared by node and CLI;
+//! - [`uncertainty`]: the calibration uncertainty: the measured inputs'
+//!   errors propagated through the exact model (linear, and Monte Carlo);
 //! - [`tiers`]: the linear, table, exact and auto estimators of a force;
 //! - [`curve`], [`bench`]: force-deflection sweeps, the tiers' cost and
 //!   error on standard scenes;
+//! - [`fit`]: the cantilever stiffness of push curves (Fig. 4B as a fit);
+//! - [`kinetics`]: bond kinetics fitted to contact events by likelihood;
 //! - `record` (feature `ros`): MCAP files as rosbag2 writes them (any
 //!   `record::Recordable` message; no ROS types);
 //! - `ros` (feature `ros`): the node only: messages, the per-sample
@@ -31,6 +36,7 @@ pub mod bench;
 pub mod cli;
 pub mod curve;
 pub mod events;
+pub mod fit;
 pub mod kinetics;
 pub mod model;
 pub mod noise;

@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 use serde_json::json;
 
 use bfp_force::cli::{
-    self, bench::BenchArgs, curve::CurveArgs, solve::SolveArgs, stiffness::StiffnessArgs,
+    self, bench::BenchArgs, curve::CurveArgs, fit_stiffness::FitStiffnessArgs, solve::SolveArgs, stiffness::StiffnessArgs,
 };
 #[cfg(feature = "ros")]
 use bfp_force::cli::{analyze::AnalyzeArgs, load::LoadArgs};
@@ -38,6 +38,9 @@ enum Command {
     /// pressure in, estimates back, round-trip latency out
     #[cfg(feature = "ros")]
     Load(LoadArgs),
+    /// The cantilever's stiffness k (and every curve's contact point) from
+    /// push curves at several suctions: Fig. 4B as a fit
+    FitStiffness(FitStiffnessArgs),
     /// Cost and error of every tier on standard scenes (pull, cantilever push with K_A, stretch)
     Bench(BenchArgs),
 }
@@ -51,6 +54,7 @@ impl Command {
             Command::Stiffness(a) => a.scene.json,
             Command::Curve(a) => a.scene.json,
             Command::Bench(a) => a.json,
+            Command::FitStiffness(a) => a.json,
             #[cfg(feature = "ros")]
             Command::Analyze(a) => a.json,
             #[cfg(feature = "ros")]
@@ -64,6 +68,7 @@ impl Command {
             Command::Stiffness(a) => cli::stiffness::run(a),
             Command::Curve(a) => cli::curve::run(a),
             Command::Bench(a) => cli::bench::run(a),
+            Command::FitStiffness(a) => cli::fit_stiffness::run(a),
             #[cfg(feature = "ros")]
             Command::Analyze(a) => cli::analyze::run(a),
             #[cfg(feature = "ros")]

@@ -15,6 +15,7 @@ use crate::scene::{Params, Reader};
 pub mod analyze;
 pub mod bench;
 pub mod curve;
+pub mod fit_stiffness;
 #[cfg(feature = "ros")]
 pub mod load;
 pub mod solve;
