@@ -471,7 +471,7 @@ fn read_mcap(
 
     let bag = Bag::read(path)?;
     if params.is_none() {
-        *params = Some(crate::ros::analyze::scene_params(&bag, None)?);
+        *params = Some(crate::tools::analyze::scene_params(&bag, None)?);
     }
     let scene = params.as_ref().expect("set above");
     let deflection_joint = deflection_joint.unwrap_or(&scene.deflection_joint);
