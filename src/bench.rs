@@ -16,6 +16,7 @@ use crate::model::roulette::Roulette;
 use crate::model::{ModelError, SolveOptions, Solver};
 use crate::scene::{Params, Tier};
 use crate::tiers::{Estimator, TableOptions};
+use crate::uncertainty::Sigmas;
 
 /// One row of the benchmark table (and of `bfp bench --json`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -116,6 +117,27 @@ struct Setting {
     table: TableOptions,
     solve: SolveOptions,
     budget: f64,
+    /// With the calibration uncertainty on (every estimate carries it).
+    uncertainty: bool,
+}
+
+/// The sigmas of the uncertainty rows: every input the scene has, at a
+/// lab's typical errors (0.1 um on the radii, 0.2 um on the projection, a
+/// 2 Pa pressure offset, 10 % of K_A and gamma, 5 % of k, 10 nm of piezo
+/// zero, 1 % of length scale).
+pub fn typical_sigmas(p: &Params) -> Sigmas {
+    Sigmas {
+        pipette_radius: 0.1e-6,
+        cell_radius: 0.1e-6,
+        contact_radius: if p.contact_radius > 0.0 { 0.1e-6 } else { 0.0 },
+        projection_length: 0.2e-6,
+        pressure: 2.0,
+        area_modulus: 0.1 * p.area_modulus,
+        adhesion_energy: 0.1 * p.adhesion_energy,
+        series_stiffness: 0.05 * p.series_stiffness,
+        piezo_zero: 10e-9,
+        length_scale: 0.01,
+    }
 }
 
 fn settings() -> Vec<Setting> {
@@ -125,6 +147,7 @@ fn settings() -> Vec<Setting> {
         table: TableOptions::default(),
         solve: SolveOptions::default(),
         budget: 1e-3,
+        uncertainty: false,
     };
     let mut out = vec![base(Tier::Linear, "k_eq29")];
     for target in [1e-5, 2e-7, 1e-9] {
@@ -145,6 +168,14 @@ fn settings() -> Vec<Setting> {
         s.label = format!("budget {budget:.0e}");
         out.push(s);
     }
+    // The default table and exact settings again with every estimate's
+    // calibration uncertainty: its cost beside theirs.
+    let mut table = base(Tier::Table, "target 2e-7 + sigma_f");
+    table.uncertainty = true;
+    out.push(table);
+    let mut exact = base(Tier::Exact, "tolerance 1e-10 + sigma_f");
+    exact.uncertainty = true;
+    out.push(exact);
     out
 }
 
@@ -193,6 +224,9 @@ pub fn run(
             let mut params = scene.params.clone();
             params.tier = setting.tier;
             params.error_budget = setting.budget;
+            if setting.uncertainty {
+                params.sigmas = typical_sigmas(&params);
+            }
             let started = Instant::now();
             let mut est = Estimator::with_options(&params, setting.table, setting.solve)?;
             let build_us = started.elapsed().as_secs_f64() * 1e6;
@@ -201,7 +235,10 @@ pub fn run(
             for (&x, &f_ref) in scene.displacements.iter().zip(&reference) {
                 let e = est.estimate(x);
                 let err = (e.force - f_ref).abs();
-                errors.push(if e.valid {
+                // A row with the uncertainty on that does not deliver one
+                // has not measured its cost.
+                let uncertain = !setting.uncertainty || e.force_uncertainty.is_finite();
+                errors.push(if e.valid && uncertain {
                     err / f_ref.abs()
                 } else {
                     f64::INFINITY
@@ -218,6 +255,7 @@ pub fn run(
                 times.push(t.elapsed().as_secs_f64() * 1e9 / scene.displacements.len() as f64);
             }
             let label = match (setting.tier, est.table()) {
+                (Tier::Table, Some(_)) if setting.uncertainty => setting.label.clone(),
                 (Tier::Table, Some(t)) => format!("{} ({} nodes)", setting.label, t.len()),
                 _ => setting.label.clone(),
             };

@@ -6,8 +6,9 @@
 //! table of the example cell.
 
 use bfp_force::model::{Contact, SolveOptions, Solver};
-use bfp_force::scene::{Params, ParamValue};
-use bfp_force::uncertainty::{Input, Propagation, Sigmas};
+use bfp_force::scene::{ParamValue, Params, Tier};
+use bfp_force::tiers::Estimator;
+use bfp_force::uncertainty::{disagreement, monte_carlo, Input, Propagation, Sigmas};
 
 /// Sigmas on every input the scene has (lengths 0.1 um, the projection
 /// 0.2 um, the pressure offset 2 Pa, K_A 10 %, gamma 10 %, k 5 %, the piezo
@@ -273,4 +274,171 @@ fn sigma_keys_are_parameters() {
     assert!(yaml.contains("pipette_radius_sigma: 1.0e-7"), "{yaml}");
     let back = Params::from_yaml(&yaml, bfp_force::scene::Reader::Cli).unwrap();
     assert_eq!(back, p);
+}
+
+/// The table tier's force_uncertainty (and every budget entry) equals the
+/// exact tier's within 1 % of sigma_f along each scene's range: pull to
+/// 0.9 f_max, push to 0.9 of the push limit, a K_A cell away from its
+/// reference pressure (tables over pressure), a cantilever push with a
+/// series spring.
+#[test]
+fn table_uncertainty_matches_exact() {
+    let cases = [
+        ("example", example(), 0.9),
+        (
+            "K_A at 2 dp_ref",
+            Params {
+                area_modulus: 0.5,
+                reference_pressure: example().pressure,
+                pressure: 2.0 * example().pressure,
+                ..example()
+            },
+            0.9,
+        ),
+        (
+            "cantilever push",
+            Params {
+                contact: Contact::Free,
+                area_modulus: 0.5,
+                series_stiffness: 7.1e-3,
+                ..example()
+            },
+            0.9,
+        ),
+        (
+            "glued pull, series spring",
+            Params {
+                series_stiffness: 2e-3,
+                ..example()
+            },
+            0.9,
+        ),
+    ];
+    for (name, p, reach) in cases {
+        let p = Params {
+            sigmas: all_sigmas(&p),
+            ..p
+        };
+        let solver = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
+        let mut xs = Vec::new();
+        if let Some(l) = solver.push_limit() {
+            let lo = solver
+                .displacement_end_state()
+                .map(|s| s.displacement)
+                .unwrap_or(l.state.displacement);
+            xs.extend((1..=10).map(|i| reach * lo * i as f64 / 10.0));
+        }
+        if p.contact == Contact::Fixed {
+            let fmax = solver.force_limit().unwrap().state.force;
+            let to = solver.solve_force(reach * fmax).unwrap().displacement;
+            xs.extend((1..=10).map(|i| to * i as f64 / 10.0));
+        }
+        let mut table = Estimator::new(&Params {
+            tier: Tier::Table,
+            ..p.clone()
+        })
+        .unwrap();
+        let mut exact = Estimator::new(&Params {
+            tier: Tier::Exact,
+            ..p.clone()
+        })
+        .unwrap();
+        for &x in &xs {
+            let (t, e) = (table.estimate(x), exact.estimate(x));
+            assert_eq!(t.tier, Tier::Table, "{name} at {x:e}: {}", t.message);
+            let (bt, be) = (table.budget(&t).unwrap(), exact.budget(&e).unwrap());
+            let sigma = e.force_uncertainty;
+            assert!(sigma > 0.0 && sigma == be.force_uncertainty);
+            assert!(
+                (t.force_uncertainty - sigma).abs() <= 1e-2 * sigma,
+                "{name} at {x:e}: table {:e}, exact {sigma:e}",
+                t.force_uncertainty
+            );
+            for (input, c) in be.entries() {
+                assert!(
+                    (bt.contribution(input) - c).abs() <= 1e-2 * sigma,
+                    "{name} at {x:e} {input:?}: table {:e}, exact {c:e}",
+                    bt.contribution(input)
+                );
+            }
+        }
+    }
+}
+
+/// Monte Carlo against the linear propagation at small sigmas (a tenth of
+/// a lab's): the std within 5 % plus three standard errors, the mean
+/// within three standard errors of the force; and at a lab's sigmas near
+/// f_max the estimate says the linear sigma is not to be trusted.
+#[test]
+fn monte_carlo_agrees_with_linear_at_small_sigmas() {
+    let small = |p: &Params| {
+        let s = all_sigmas(p);
+        Sigmas {
+            pipette_radius: 0.1 * s.pipette_radius,
+            cell_radius: 0.1 * s.cell_radius,
+            contact_radius: 0.1 * s.contact_radius,
+            projection_length: 0.1 * s.projection_length,
+            pressure: 0.1 * s.pressure,
+            area_modulus: 0.1 * s.area_modulus,
+            adhesion_energy: 0.1 * s.adhesion_energy,
+            series_stiffness: 0.1 * s.series_stiffness,
+            piezo_zero: 0.1 * s.piezo_zero,
+            length_scale: 0.1 * s.length_scale,
+        }
+    };
+    for (name, p, x) in [
+        ("example pull", example(), 4.3658e-7),
+        (
+            "cantilever push",
+            Params {
+                contact: Contact::Free,
+                area_modulus: 0.5,
+                series_stiffness: 7.1e-3,
+                ..example()
+            },
+            -4e-7,
+        ),
+    ] {
+        let p = Params {
+            sigmas: small(&p),
+            tier: Tier::Exact,
+            ..p
+        };
+        let mut e = Estimator::new(&p).unwrap();
+        let est = e.estimate(x);
+        let sigma = est.force_uncertainty;
+        let n = 500;
+        let mc = monte_carlo(&p, x, n, 7, SolveOptions::default(), || {});
+        assert_eq!((mc.mc_refused, mc.mc_no_state), (0, 0), "{name}");
+        let se_std = sigma / (2.0 * n as f64).sqrt();
+        assert!(
+            (mc.mc_std - sigma).abs() < 0.05 * sigma + 3.0 * se_std,
+            "{name}: MC std {:e}, linear {sigma:e}",
+            mc.mc_std
+        );
+        assert!(
+            (mc.mc_mean - est.force).abs() < 3.0 * sigma / (n as f64).sqrt(),
+            "{name}: MC mean {:e}, force {:e}",
+            mc.mc_mean,
+            est.force
+        );
+        assert!(mc.mc_p2_5 < est.force && est.force < mc.mc_p97_5);
+        assert!(disagreement(&mc, est.force, sigma).is_none(), "{name}");
+        // A broken sigma is caught by the same comparison.
+        assert!(disagreement(&mc, est.force, 1.3 * sigma).is_some(), "{name}");
+    }
+    // Near f_max at a lab's sigmas: the note, and draws past f_max.
+    let p = Params {
+        sigmas: all_sigmas(&example()),
+        tier: Tier::Exact,
+        ..example()
+    };
+    let solver = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
+    let fmax = solver.force_limit().unwrap().state.force;
+    let x = solver.solve_force(0.9 * fmax).unwrap().displacement;
+    let est = Estimator::new(&p).unwrap().estimate(x);
+    assert!(
+        est.uncertainty_note.is_some_and(|n| n.contains("force maximum")),
+        "{est:?}"
+    );
 }
