@@ -80,7 +80,17 @@
 //! baseline-subtracted). Each reported force (and the loading rate) comes
 //! with the model's error bound for it: the estimates' `force_error`
 //! carried linearly through the mean or the fit (sum of |weight| x bound),
-//! which bounds the model's contribution; the noise is separate.
+//! which bounds the model's contribution; the noise is separate. And with
+//! its calibration uncertainty (`*_uncertainty`, 1 sigma): the estimates'
+//! `force_uncertainty` carried through the same mean or fit. The calibration
+//! error is one error of the measured inputs (a pipette radius a pixel off),
+//! so it moves every sample of a session the same way: fully correlated,
+//! sample i off by u_i z with one common z. A mean (or a fit, any linear
+//! combination sum w_i f_i) is then off by (sum w_i u_i) z: its uncertainty is
+//! the mean (the fitted value) of the per-sample uncertainties, not that over
+//! sqrt(n) as for independent noise. (Exact where the samples' budgets are
+//! proportional, as over a plateau or a ramp of one session; in general, for
+//! a mean, a bound by the triangle inequality.)
 
 use std::collections::VecDeque;
 
@@ -151,6 +161,9 @@ pub struct Sample {
     pub force: f64,
     /// The model's bound on |force - exact| (N).
     pub force_error: f64,
+    /// The calibration uncertainty of the force (N, 1 sigma; NaN when no
+    /// `*_sigma` is set).
+    pub force_uncertainty: f64,
     /// The model's contact radius (m).
     pub contact_radius: f64,
     pub valid: bool,
@@ -167,9 +180,11 @@ pub struct ContactEvent {
     pub contact_end_ns: i64,
     /// contact_end - contact_start (s).
     pub contact_duration: f64,
-    /// Mean force over the impingement plateau (N, < 0), and its model bound.
+    /// Mean force over the impingement plateau (N, < 0), its model bound and
+    /// its calibration uncertainty (1 sigma, NaN without sigmas).
     pub compressive_force: f64,
     pub compressive_force_error: f64,
+    pub compressive_force_uncertainty: f64,
     /// The model's contact radius over the plateau (m).
     pub contact_radius: f64,
     pub bond: bool,
@@ -177,11 +192,13 @@ pub struct ContactEvent {
     pub rupture_ns: Option<i64>,
     pub rupture_force: f64,
     pub rupture_force_error: f64,
+    pub rupture_force_uncertainty: f64,
     /// N/s.
     pub loading_rate: f64,
     pub loading_rate_error: f64,
     pub clamp_force: f64,
     pub clamp_force_error: f64,
+    pub clamp_force_uncertainty: f64,
     /// Time at the clamp force until the rupture (s).
     pub lifetime: f64,
     /// The baseline noise (N, a standard deviation) the thresholds came from.
@@ -311,6 +328,8 @@ struct Pt {
     t: i64,
     f: f64,
     e: f64,
+    /// Calibration uncertainty (N, 1 sigma; NaN without sigmas).
+    u: f64,
     rc: f64,
 }
 
@@ -591,6 +610,7 @@ impl EventDetector {
             } else {
                 f64::NAN
             },
+            u: s.force_uncertainty.abs(),
             rc: s.contact_radius,
         };
         if self.in_cycle() && self.cycle.len() >= MAX_CYCLE_SAMPLES {
@@ -815,7 +835,12 @@ impl EventDetector {
             .filter(|p| (p.f - top).abs() <= PLATEAU_BAND * noise)
             .copied()
             .collect();
-        let (compressive_force, compressive_force_error, contact_radius) = if on_top.is_empty() {
+        let (
+            compressive_force,
+            compressive_force_error,
+            compressive_force_uncertainty,
+            contact_radius,
+        ) = if on_top.is_empty() {
             mean_stats(
                 contact
                     .iter()
@@ -832,15 +857,18 @@ impl EventDetector {
             contact_duration: ns_to_secs(end - start),
             compressive_force,
             compressive_force_error,
+            compressive_force_uncertainty,
             contact_radius,
             bond: bonded,
             rupture_ns: None,
             rupture_force: f64::NAN,
             rupture_force_error: f64::NAN,
+            rupture_force_uncertainty: f64::NAN,
             loading_rate: f64::NAN,
             loading_rate_error: f64::NAN,
             clamp_force: f64::NAN,
             clamp_force_error: f64::NAN,
+            clamp_force_uncertainty: f64::NAN,
             lifetime: f64::NAN,
             noise,
             baseline: level,
@@ -876,13 +904,15 @@ impl EventDetector {
         match fit_ramp_or_clamp(ramp, level, noise, &self.params) {
             Shape::Clamp {
                 ramp: r,
-                plateau: (force, error),
+                plateau: (force, error, uncertainty),
                 lifetime,
             } => {
                 ev.rupture_force = force;
                 ev.rupture_force_error = error;
+                ev.rupture_force_uncertainty = uncertainty;
                 ev.clamp_force = force;
                 ev.clamp_force_error = error;
+                ev.clamp_force_uncertainty = uncertainty;
                 ev.lifetime = lifetime;
                 if let Some(r) = r {
                     ev.loading_rate = r.slope;
@@ -894,11 +924,13 @@ impl EventDetector {
                 ev.loading_rate_error = r.slope_error;
                 ev.rupture_force = r.end_value;
                 ev.rupture_force_error = r.end_error;
+                ev.rupture_force_uncertainty = r.end_uncertainty;
             }
             Shape::Ramp(None) => {
                 let p = pts[kr];
                 ev.rupture_force = p.f;
                 ev.rupture_force_error = p.e;
+                ev.rupture_force_uncertainty = p.u;
             }
         }
         ev
@@ -930,15 +962,18 @@ fn plateau_level(contact: &[Pt], noise: f64) -> f64 {
     center
 }
 
-/// Mean force, mean model bound and mean (finite) contact radius of samples.
-fn mean_stats<'a>(pts: impl Iterator<Item = &'a Pt>) -> (f64, f64, f64) {
+/// Mean force, mean model bound, mean calibration uncertainty (fully
+/// correlated between samples: the mean of theirs, not over sqrt(n)) and
+/// mean (finite) contact radius of samples.
+fn mean_stats<'a>(pts: impl Iterator<Item = &'a Pt>) -> (f64, f64, f64, f64) {
     let chosen: Vec<&Pt> = pts.collect();
     if chosen.is_empty() {
-        return (f64::NAN, f64::NAN, f64::NAN);
+        return (f64::NAN, f64::NAN, f64::NAN, f64::NAN);
     }
     let n = chosen.len() as f64;
     let force = chosen.iter().map(|p| p.f).sum::<f64>() / n;
     let error = chosen.iter().map(|p| p.e).sum::<f64>() / n;
+    let uncertainty = chosen.iter().map(|p| p.u).sum::<f64>() / n;
     let rcs: Vec<f64> = chosen
         .iter()
         .map(|p| p.rc)
@@ -949,7 +984,7 @@ fn mean_stats<'a>(pts: impl Iterator<Item = &'a Pt>) -> (f64, f64, f64) {
     } else {
         rcs.iter().sum::<f64>() / rcs.len() as f64
     };
-    (force, error, rc)
+    (force, error, uncertainty, rc)
 }
 
 /// Where a line through `seg` (least squares) crosses `level`, for the
@@ -1012,9 +1047,11 @@ struct Line {
     /// N/s and its model bound.
     slope: f64,
     slope_error: f64,
-    /// The line at the last sample (N) and its model bound.
+    /// The line at the last sample (N), its model bound and its calibration
+    /// uncertainty.
     end_value: f64,
     end_error: f64,
+    end_uncertainty: f64,
     /// The line's mean time (s from the first sample) and mean force (N).
     t_mean: f64,
     f_mean: f64,
@@ -1024,7 +1061,8 @@ enum Shape {
     Ramp(Option<Line>),
     Clamp {
         ramp: Option<Line>,
-        plateau: (f64, f64),
+        /// Mean force, model bound, calibration uncertainty.
+        plateau: (f64, f64, f64),
         lifetime: f64,
     },
 }
@@ -1053,16 +1091,23 @@ fn fit_line(pts: &[Pt], t0: i64) -> Option<Line> {
     let xe = x[n - 1];
     let mut slope_error = 0.0;
     let mut end_error = 0.0;
+    // The calibration errors u_i z share one z: the line's end value is off
+    // by sum w_i u_i z, signed weights, so its sigma is the fitted line of
+    // the u_i at the end (no sqrt(n), no |w_i|).
+    let mut end_uncertainty = 0.0;
     for (xi, p) in x.iter().zip(pts) {
         let v = (xi - xm) / sxx;
+        let w = 1.0 / nf + (xe - xm) * v;
         slope_error += v.abs() * p.e;
-        end_error += (1.0 / nf + (xe - xm) * v).abs() * p.e;
+        end_error += w.abs() * p.e;
+        end_uncertainty += w * p.u;
     }
     Some(Line {
         slope,
         slope_error,
         end_value: fm + slope * (xe - xm),
         end_error,
+        end_uncertainty: end_uncertainty.abs(),
         t_mean: xm,
         f_mean: fm,
     })
@@ -1187,6 +1232,8 @@ fn fit_ramp_or_clamp(pts: &[Pt], level: f64, noise: f64, params: &EventParams) -
     let m = plateau_pts.len() as f64;
     let force = plateau_pts.iter().map(|p| p.f).sum::<f64>() / m;
     let error = plateau_pts.iter().map(|p| p.e).sum::<f64>() / m;
+    // Fully correlated between the samples: the mean, not over sqrt(m).
+    let uncertainty = plateau_pts.iter().map(|p| p.u).sum::<f64>() / m;
     let ramp = fit_line(&pts[..b], t0);
     // Where the ramp's line meets the plateau: the start of the clamp.
     let start = match ramp {
@@ -1195,7 +1242,7 @@ fn fit_ramp_or_clamp(pts: &[Pt], level: f64, noise: f64, params: &EventParams) -
     };
     Shape::Clamp {
         ramp,
-        plateau: (force, error),
+        plateau: (force, error, uncertainty),
         lifetime: t_end - start,
     }
 }
@@ -1334,6 +1381,7 @@ mod tests {
                 stamp_ns: idx_t(i),
                 force: f + sigma * rng.gaussian(),
                 force_error: 1e-16,
+                force_uncertainty: f64::NAN,
                 contact_radius: 0.75e-6,
                 valid: true,
             })
@@ -1553,6 +1601,7 @@ mod tests {
                 stamp_ns: i * MS,
                 force: 0.0,
                 force_error: 0.0,
+                force_uncertainty: f64::NAN,
                 contact_radius: 0.0,
                 valid: true,
             })
@@ -1588,6 +1637,7 @@ mod tests {
                 stamp_ns: i as i64 * MS,
                 force: f,
                 force_error: 0.0,
+                force_uncertainty: f64::NAN,
                 contact_radius: f64::NAN,
                 valid: true,
             })
@@ -1624,6 +1674,7 @@ mod tests {
             stamp_ns: i * MS,
             force: f * PN,
             force_error: 0.0,
+            force_uncertainty: f64::NAN,
             contact_radius: 0.0,
             valid: true,
         };
@@ -1684,15 +1735,18 @@ mod tests {
             contact_duration: 0.1,
             compressive_force: -1.0,
             compressive_force_error: 0.0,
+            compressive_force_uncertainty: f64::NAN,
             contact_radius: 1.0,
             bond,
             rupture_ns: None,
             rupture_force: f,
             rupture_force_error: 0.0,
+            rupture_force_uncertainty: f64::NAN,
             loading_rate: f64::NAN,
             loading_rate_error: f64::NAN,
             clamp_force: f64::NAN,
             clamp_force_error: f64::NAN,
+            clamp_force_uncertainty: f64::NAN,
             lifetime: f64::NAN,
             noise: 1.0,
             baseline: 0.0,

@@ -571,6 +571,7 @@ fn cdr_layout_and_round_trip_of_every_type() {
         tier: "exact".into(),
         error_bound: 9.0e-4,
         force_error: 1.8e-15,
+        force_uncertainty: 3.1e-14,
         valid: true,
         status: ForceEstimate::TIER_FALLBACK,
         message: "ok".into(),
@@ -586,6 +587,7 @@ fn cdr_layout_and_round_trip_of_every_type() {
         header: header(""),
         pressure: 1.0,
         k_eq29: 2.0,
+        k_eq29_uncertainty: 0.25,
         k_eq30: 3.0,
         k_evans: 4.0,
         tension: 5.0,
@@ -604,15 +606,18 @@ fn cdr_layout_and_round_trip_of_every_type() {
         contact_duration: 0.25,
         compressive_force: -2.0e-11,
         compressive_force_error: 1.0e-15,
+        compressive_force_uncertainty: 2.5e-12,
         contact_radius: 7.5e-7,
         bond: true,
         rupture_stamp: t(1_700_000_001, 3),
         rupture_force: 3.0e-11,
         rupture_force_error: 2.0e-15,
+        rupture_force_uncertainty: 4.5e-12,
         loading_rate: 3.0e-10,
         loading_rate_error: 4.0e-14,
         clamp_force: 1.0e-11,
         clamp_force_error: 5.0e-16,
+        clamp_force_uncertainty: 1.5e-12,
         lifetime: 0.5,
         noise: 6.4e-13,
         baseline: 1.0e-14,
@@ -667,6 +672,7 @@ fn cdr_layout_and_round_trip_of_every_type() {
         message: "at 245 Pa".into(),
         pressure: 1.0,
         k_eq29: 2.0,
+        k_eq29_uncertainty: 0.25,
         k_eq30: 3.0,
         k_evans: 4.0,
         tension: 5.0,
@@ -693,6 +699,7 @@ fn force_estimate_offsets_by_hand() {
         valid: true,
         status: ForceEstimate::BAD_INPUT,
         message: String::new(),
+        force_uncertainty: f64::NAN,
         ..Default::default()
     };
     let b = to_cdr_body(&fe).unwrap();
@@ -705,14 +712,15 @@ fn force_estimate_offsets_by_hand() {
     // 7 more float64 up to pressure: 24 + 56 = 80; tier at 80: len 6 "exact\0" -> 90
     assert_eq!(&b[80..84], &6u32.to_le_bytes());
     assert_eq!(&b[84..90], b"exact\0");
-    // error_bound aligned to 96, force_error at 104, valid at 112, status at
-    // 113, message len at 116
+    // error_bound aligned to 96, force_error at 104, force_uncertainty at
+    // 112, valid at 120, status at 121, message len at 124
     assert_eq!(&b[90..96], &[0; 6]);
-    assert_eq!(b[112], 1);
-    assert_eq!(b[113], ForceEstimate::BAD_INPUT);
-    assert_eq!(&b[116..120], &1u32.to_le_bytes());
-    assert_eq!(b[120], 0);
-    assert_eq!(b.len(), 121);
+    assert_eq!(&b[112..120], &f64::NAN.to_le_bytes());
+    assert_eq!(b[120], 1);
+    assert_eq!(b[121], ForceEstimate::BAD_INPUT);
+    assert_eq!(&b[124..128], &1u32.to_le_bytes());
+    assert_eq!(b[128], 0);
+    assert_eq!(b.len(), 129);
 }
 
 #[test]

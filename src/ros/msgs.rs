@@ -733,6 +733,9 @@ pub struct ForceEstimate {
     pub tier: String,
     pub error_bound: f64,
     pub force_error: f64,
+    /// Calibration uncertainty (N, 1 sigma; NaN without `*_sigma` keys):
+    /// systematic, never mixed with `force_error`.
+    pub force_uncertainty: f64,
     pub valid: bool,
     /// One of [`ForceEstimate::OK`] .. [`ForceEstimate::BAD_INPUT`].
     pub status: u8,
@@ -742,8 +745,8 @@ ros_message!(ForceEstimate, "bfp_interfaces/msg/ForceEstimate", FORCE_ESTIMATE_M
     [header: "std_msgs/Header", deflection: "float64", force: "float64",
      contact_radius: "float64", stiffness: "float64", tension: "float64",
      curvature_radius: "float64", projection_length: "float64", pressure: "float64",
-     tier: "string", error_bound: "float64", force_error: "float64", valid: "bool", status: "uint8",
-     message: "string"],
+     tier: "string", error_bound: "float64", force_error: "float64",
+     force_uncertainty: "float64", valid: "bool", status: "uint8", message: "string"],
     ["uint8", "OK", "0"; "uint8", "PAST_FORCE_MAXIMUM", "1"; "uint8", "TIER_FALLBACK", "2";
      "uint8", "NO_PRESSURE_YET", "3"; "uint8", "NO_SOLUTION", "4"; "uint8", "BAD_INPUT", "5"]);
 
@@ -762,6 +765,8 @@ pub struct Stiffness {
     pub header: Header,
     pub pressure: f64,
     pub k_eq29: f64,
+    /// N/m, 1 sigma; NaN without `*_sigma` keys.
+    pub k_eq29_uncertainty: f64,
     pub k_eq30: f64,
     pub k_evans: f64,
     pub tension: f64,
@@ -772,8 +777,8 @@ pub struct Stiffness {
     pub force_minimum: f64,
 }
 ros_message!(Stiffness, "bfp_interfaces/msg/Stiffness", STIFFNESS_MSG,
-    [header: "std_msgs/Header", pressure: "float64", k_eq29: "float64", k_eq30: "float64",
-     k_evans: "float64", tension: "float64", cell_radius: "float64",
+    [header: "std_msgs/Header", pressure: "float64", k_eq29: "float64",
+     k_eq29_uncertainty: "float64", k_eq30: "float64", k_evans: "float64", tension: "float64", cell_radius: "float64",
      projection_length: "float64", linear_range: "float64", force_maximum: "float64",
      force_minimum: "float64"], []);
 
@@ -788,15 +793,18 @@ pub struct ContactEvent {
     pub contact_duration: f64,
     pub compressive_force: f64,
     pub compressive_force_error: f64,
+    pub compressive_force_uncertainty: f64,
     pub contact_radius: f64,
     pub bond: bool,
     pub rupture_stamp: Time,
     pub rupture_force: f64,
     pub rupture_force_error: f64,
+    pub rupture_force_uncertainty: f64,
     pub loading_rate: f64,
     pub loading_rate_error: f64,
     pub clamp_force: f64,
     pub clamp_force_error: f64,
+    pub clamp_force_uncertainty: f64,
     pub lifetime: f64,
     pub noise: f64,
     pub baseline: f64,
@@ -807,10 +815,11 @@ ros_message!(ContactEvent, "bfp_interfaces/msg/ContactEvent", CONTACT_EVENT_MSG,
     [header: "std_msgs/Header", cycle: "uint32", contact_start: "builtin_interfaces/Time",
      contact_end: "builtin_interfaces/Time", contact_duration: "float64",
      compressive_force: "float64", compressive_force_error: "float64",
-     contact_radius: "float64", bond: "bool", rupture_stamp: "builtin_interfaces/Time",
-     rupture_force: "float64", rupture_force_error: "float64", loading_rate: "float64",
-     loading_rate_error: "float64", clamp_force: "float64", clamp_force_error: "float64",
-     lifetime: "float64", noise: "float64", baseline: "float64", samples: "uint32",
+     compressive_force_uncertainty: "float64", contact_radius: "float64", bond: "bool",
+     rupture_stamp: "builtin_interfaces/Time", rupture_force: "float64",
+     rupture_force_error: "float64", rupture_force_uncertainty: "float64",
+     loading_rate: "float64", loading_rate_error: "float64", clamp_force: "float64",
+     clamp_force_error: "float64", clamp_force_uncertainty: "float64", lifetime: "float64", noise: "float64", baseline: "float64", samples: "uint32",
      invalid_samples: "uint32"], []);
 
 /// Request of `bfp_interfaces/srv/RecomputeStiffness`.
@@ -830,6 +839,7 @@ pub struct RecomputeStiffnessResponse {
     pub message: String,
     pub pressure: f64,
     pub k_eq29: f64,
+    pub k_eq29_uncertainty: f64,
     pub k_eq30: f64,
     pub k_evans: f64,
     pub tension: f64,
@@ -842,7 +852,7 @@ pub struct RecomputeStiffnessResponse {
 ros_message!(RecomputeStiffnessResponse, "bfp_interfaces/srv/RecomputeStiffness_Response",
     RECOMPUTE_STIFFNESS_RESPONSE_MSG,
     [success: "bool", message: "string", pressure: "float64", k_eq29: "float64",
-     k_eq30: "float64", k_evans: "float64", tension: "float64", cell_radius: "float64",
+     k_eq29_uncertainty: "float64", k_eq30: "float64", k_evans: "float64", tension: "float64", cell_radius: "float64",
      projection_length: "float64", linear_range: "float64", force_maximum: "float64",
      force_minimum: "float64"], []);
 
@@ -854,6 +864,7 @@ impl RecomputeStiffnessResponse {
             message: message.into(),
             pressure: s.pressure,
             k_eq29: s.k_eq29,
+            k_eq29_uncertainty: s.k_eq29_uncertainty,
             k_eq30: s.k_eq30,
             k_evans: s.k_evans,
             tension: s.tension,
@@ -872,6 +883,7 @@ impl RecomputeStiffnessResponse {
             message: message.into(),
             pressure: f64::NAN,
             k_eq29: f64::NAN,
+            k_eq29_uncertainty: f64::NAN,
             k_eq30: f64::NAN,
             k_evans: f64::NAN,
             tension: f64::NAN,

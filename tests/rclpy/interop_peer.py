@@ -36,7 +36,7 @@ def main():
             "contact_radius": m.contact_radius, "stiffness": m.stiffness, "tension": m.tension,
             "curvature_radius": m.curvature_radius, "projection_length": m.projection_length,
             "pressure": m.pressure, "tier": m.tier, "error_bound": m.error_bound,
-            "force_error": m.force_error,
+            "force_error": m.force_error, "force_uncertainty": m.force_uncertainty,
             "valid": m.valid, "status": m.status, "message": m.message,
         }), flush=True)
 

@@ -114,6 +114,7 @@ fn print_cdr_samples() -> anyhow::Result<()> {
         tier: "exact".into(),
         error_bound: 9.0e-4,
         force_error: 1.8e-15,
+        force_uncertainty: 3.1e-14,
         valid: true,
         status: ForceEstimate::TIER_FALLBACK,
         message: "ok".into(),
@@ -130,6 +131,7 @@ fn print_cdr_samples() -> anyhow::Result<()> {
         header: header(""),
         pressure: 1.0,
         k_eq29: 2.0,
+        k_eq29_uncertainty: 0.25,
         k_eq30: 3.0,
         k_evans: 4.0,
         tension: 5.0,
@@ -140,6 +142,34 @@ fn print_cdr_samples() -> anyhow::Result<()> {
         force_minimum: -10.0,
     };
     cdr_line(&st)?;
+    let t = |sec, nanosec| Time { sec, nanosec };
+    let ev = ContactEvent {
+        header: header("piezo"),
+        cycle: 7,
+        contact_start: t(1_700_000_000, 1),
+        contact_end: t(1_700_000_000, 250_000_001),
+        contact_duration: 0.25,
+        compressive_force: -2.0e-11,
+        compressive_force_error: 1.0e-15,
+        compressive_force_uncertainty: 2.5e-12,
+        contact_radius: 7.5e-7,
+        bond: true,
+        rupture_stamp: t(1_700_000_001, 3),
+        rupture_force: 3.0e-11,
+        rupture_force_error: 2.0e-15,
+        rupture_force_uncertainty: 4.5e-12,
+        loading_rate: 3.0e-10,
+        loading_rate_error: 4.0e-14,
+        clamp_force: 1.0e-11,
+        clamp_force_error: 5.0e-16,
+        clamp_force_uncertainty: 1.5e-12,
+        lifetime: 0.5,
+        noise: 6.4e-13,
+        baseline: 1.0e-14,
+        samples: 1234,
+        invalid_samples: 5,
+    };
+    cdr_line(&ev)?;
     cdr_line(&RecomputeStiffnessRequest { pressure: 245.0 })?;
     cdr_line(&RecomputeStiffnessResponse::from_stiffness(&st, "at 1 Pa"))?;
     cdr_line(&RecomputeStiffnessResponse {
@@ -212,6 +242,12 @@ async fn main() -> anyhow::Result<()> {
                 tier: "exact".into(),
                 error_bound: 1.0e-6,
                 force_error: 2.0e-18 * i as f64,
+                // NaN (no sigma set) must cross the wire as NaN, too.
+                force_uncertainty: if i.is_multiple_of(3) {
+                    f64::NAN
+                } else {
+                    3.0e-14 * i as f64
+                },
                 valid: i.is_multiple_of(2),
                 status: (i % 6) as u8,
                 message: format!("sample {i}"),

@@ -8,6 +8,7 @@ the Rust side is `tests/rclpy/ros_interop.rs` (cargo example `ros_interop`), bui
 BFP_INTEROP_BIN names a built binary.
 """
 import json
+import math
 import os
 import subprocess
 import sys
@@ -76,6 +77,10 @@ def test_force_estimate_and_fluid_pressure_cross_between_rust_and_rclpy(interop_
         assert (m["curvature_radius"], m["projection_length"]) == (3.0e-6, 4.0e-6)
         assert (m["pressure"], m["tier"], m["error_bound"]) == (245.16625, "exact", 1.0e-6)
         assert m["force_error"] == 2.0e-18 * i
+        if i % 3 == 0:
+            assert math.isnan(m["force_uncertainty"]), m
+        else:
+            assert m["force_uncertainty"] == 3.0e-14 * i
         assert m["valid"] == (i % 2 == 0)
         assert m["status"] == i % 6
         assert m["message"] == f"sample {i}"
@@ -113,7 +118,7 @@ def test_rust_cdr_bytes_decode_and_reencode_identically_in_rclpy(interop_bin):
 
     out = subprocess.run([str(interop_bin), "cdr"], capture_output=True, text=True, check=True, timeout=60)
     samples = [json.loads(l) for l in out.stdout.splitlines()]
-    assert len({s["type"] for s in samples}) == 14
+    assert len({s["type"] for s in samples}) == 15
     for s in samples:
         cls = message_class(s["type"])
         rust = bytes.fromhex(s["hex"])

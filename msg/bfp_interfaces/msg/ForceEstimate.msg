@@ -24,6 +24,10 @@ float64 pressure           # suction pressure dp used (Pa), positive when suckin
 string tier                # model tier used: linear, table or exact
 float64 error_bound        # bound on the relative force error of the tier used (1): force_error / |force|
 float64 force_error        # bound on the absolute force error of the tier used (N); near f = 0 the relative bound says nothing
+float64 force_uncertainty  # calibration uncertainty of force (N, 1 sigma): how far the exact model's force moves within the
+                           # *_sigma errors of the measured inputs (geometry, pressure offset, ...); systematic (the same
+                           # error for every sample of a session, it does not average away); never mixed with force_error,
+                           # the tier's numerical bound; NaN when no *_sigma is set
 bool valid                 # true when force is finite and trustworthy
 uint8 status               # one of the constants above
 string message             # human-readable detail when status is not OK

@@ -9,6 +9,7 @@ std_msgs/Header header
 
 float64 pressure           # suction pressure dp this calibration is for (Pa)
 float64 k_eq29             # stiffness df/dD at f = 0, exact slope (Eq. 29) (N/m)
+float64 k_eq29_uncertainty # calibration uncertainty of k_eq29 (N/m, 1 sigma) from the *_sigma scene keys; NaN when none is set
 float64 k_eq30             # stiffness, second-order approximation Eq. 30 (N/m)
 float64 k_evans            # stiffness of Evans et al. 1995 (N/m)
 float64 tension            # membrane tension sigma at f = 0 (N/m)
