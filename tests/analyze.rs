@@ -174,6 +174,86 @@ fn exact_reanalysis_reproduces_solve() {
     std::fs::remove_dir_all(&d).ok();
 }
 
+/// With a sigma in the recorded scene, the CSV's `force_uncertainty` is the
+/// calibration uncertainty at each displacement, here found without the
+/// library's propagation: the pipette radius alone, |df/dRp| sigma by
+/// central differences of fresh solvers at fixed X; the JSON summary gives
+/// the largest. Without sigmas the column is empty and the summary null.
+#[test]
+fn the_csv_and_json_carry_the_calibration_uncertainty() {
+    let d = dir("uncertainty");
+    let mut params = Params::default();
+    params.sigmas.pipette_radius = 1.0e-7;
+    let positions: Vec<f64> = (0..40).map(|i| -3e-7 + 5e-8 * i as f64).collect();
+    let bag = d.join("session.mcap");
+    write_session(&bag, &params, &positions, true);
+    let csv = d.join("out.csv");
+    let summary = bfp_json(&[
+        "analyze",
+        bag.to_str().unwrap(),
+        "--tier",
+        "exact",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (uc, ec) = (col("force_uncertainty"), col("force_error"));
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let u: Vec<f64> = rows.iter().map(|r| r[uc].parse().unwrap()).collect();
+    let force_of = |rp: f64, x: f64| {
+        let p = Params {
+            pipette_radius: rp,
+            ..params.clone()
+        };
+        Solver::new(&p.model_scene(), p.pressure, SolveOptions::default())
+            .and_then(|s| s.solve_displacement(x, None))
+            .unwrap()
+            .force
+    };
+    let h = 1e-4 * params.pipette_radius;
+    for i in [0, 5, 13, 27, 39] {
+        let x = positions[i];
+        let dfdrp = (force_of(params.pipette_radius + h, x)
+            - force_of(params.pipette_radius - h, x))
+            / (2.0 * h);
+        let want = (dfdrp * params.sigmas.pipette_radius).abs();
+        assert!(
+            (u[i] - want).abs() <= 1e-4 * want,
+            "X {x:e}: {:e} vs central differences {want:e}",
+            u[i]
+        );
+        // The tier's bound beside it, and far below it.
+        let e: f64 = rows[i][ec].parse().unwrap();
+        assert!(e < 1e-3 * u[i]);
+    }
+    let max = u.iter().copied().fold(0.0, f64::max);
+    // (serde_json's default parser may miss the last bit.)
+    let got = summary["max_force_uncertainty"].as_f64().unwrap();
+    assert!((got - max).abs() <= 1e-15 * max, "{got:e} vs {max:e}");
+
+    let plain = d.join("plain.mcap");
+    write_session(&plain, &Params::default(), &positions[..5], true);
+    let summary = bfp_json(&[
+        "analyze",
+        plain.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(summary["max_force_uncertainty"].is_null(), "{summary}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    for line in text.lines().skip(1) {
+        assert_eq!(line.split(',').nth(uc), Some(""), "{line}");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
+
 #[test]
 fn bad_files_fail_cleanly() {
     let d = dir("bad");

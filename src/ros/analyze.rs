@@ -82,6 +82,10 @@ pub struct Summary {
     /// Over samples valid both live and now (N).
     pub max_force_difference: f64,
     pub rms_force_difference: f64,
+    /// The largest calibration uncertainty of a valid sample (N, 1 sigma;
+    /// null without `*_sigma` keys): systematic, the same error for every
+    /// sample of the session, so it bounds no average away.
+    pub max_force_uncertainty: f64,
     pub seconds: f64,
     pub seconds_per_million_samples: f64,
     /// The contact events of the re-analysed stream, summed up.
@@ -169,7 +173,10 @@ pub fn analyze(
     let mut pipeline = Pipeline::new(params)?;
     let mut params = params.clone();
     let mut samples = Vec::with_capacity(piezo_count as usize);
-    let mut summary = Summary::default();
+    let mut summary = Summary {
+        max_force_uncertainty: f64::NAN,
+        ..Summary::default()
+    };
     let mut sum_sq = 0.0;
     for m in inputs {
         if m.type_name == ParameterEvent::TYPE_NAME {
@@ -218,6 +225,8 @@ pub fn analyze(
         summary.samples += 1;
         if e.valid {
             summary.valid += 1;
+            // f64::max keeps the number over a NaN (no sigma: stays NaN).
+            summary.max_force_uncertainty = summary.max_force_uncertainty.max(e.force_uncertainty);
         }
         if e.status == ForceEstimate::PAST_FORCE_MAXIMUM {
             summary.past_force_maximum += 1;
@@ -272,14 +281,14 @@ pub fn write_csv(path: &Path, samples: &[Sample]) -> Result<(), AnalyzeError> {
     let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
     writeln!(
         w,
-        "log_time,stamp,deflection,force,contact_radius,stiffness,tension,pressure,tier,error_bound,valid,status,live_force"
+        "log_time,stamp,deflection,force,contact_radius,stiffness,tension,pressure,tier,error_bound,force_error,force_uncertainty,valid,status,live_force"
     )
     .map_err(io)?;
     for s in samples {
         let e = &s.estimate;
         writeln!(
             w,
-            "{},{:.9},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{},{},{}",
+            "{},{:.9},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{},{},{},{}",
             s.log_time,
             s.stamp,
             e.deflection,
@@ -290,6 +299,13 @@ pub fn write_csv(path: &Path, samples: &[Sample]) -> Result<(), AnalyzeError> {
             e.pressure,
             e.tier,
             e.error_bound,
+            e.force_error,
+            // Empty without sigmas (NaN), as the events' CSV has it.
+            if e.force_uncertainty.is_finite() {
+                format!("{:e}", e.force_uncertainty)
+            } else {
+                String::new()
+            },
             e.valid,
             e.status,
             s.live_force.map(|f| format!("{f:e}")).unwrap_or_default()

@@ -11,6 +11,7 @@ use crate::ros::msgs::{
 };
 use crate::scene::Params;
 use crate::tiers::{Estimate, Estimator, Status};
+use crate::uncertainty::Propagation;
 
 /// What a pressure message did.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,6 +48,9 @@ pub enum PressureChange {
 pub struct CalibrationJob {
     /// The model in hand when the job was made.
     solver: Solver,
+    /// The calibration uncertainty's propagation in hand (None without
+    /// sigmas), for k_eq29_uncertainty.
+    propagation: Option<Propagation>,
     /// Suction dp (Pa).
     pub pressure: f64,
 }
@@ -57,10 +61,18 @@ impl CalibrationJob {
     /// ([`Solver::at_pressure`]): for a scene whose shape scales with the
     /// pressure a rescaling with the limits already walked (microseconds, not
     /// the 16 ms of a fresh scene); otherwise a warm f = 0 solve and a walk
-    /// of that pressure's own limits.
+    /// of that pressure's own limits. With sigmas, k_eq29's uncertainty at
+    /// that pressure (the propagation rescaled, or made anew with K_A or
+    /// adhesion).
     pub fn run(&self) -> Result<Stiffness, ModelError> {
         let solver = self.solver.at_pressure(self.pressure)?;
-        stiffness_message(&solver.stiffness_report()?)
+        let mut report = solver.stiffness_report()?;
+        if let Some(p) = &self.propagation {
+            if let Some(p) = p.at_pressure(&solver)? {
+                p.fill_stiffness(&mut report);
+            }
+        }
+        stiffness_message(&report)
     }
 }
 
@@ -74,6 +86,59 @@ pub struct Counters {
     pub fallback: u64,
     pub past_force_maximum: u64,
     pub rejected_pressures: u64,
+    /// Valid estimates whose tier bound exceeded a tenth of their
+    /// calibration uncertainty (see [`weak_tier`]).
+    pub weak_tier: u64,
+    /// Valid estimates whose calibration uncertainty is not to be trusted
+    /// (a limit within reach of the linear propagation).
+    pub uncertainty_untrusted: u64,
+}
+
+/// The tier's bound weighs against the calibration uncertainty from here:
+/// a numerical error above a tenth of sigma_f adds more than 0.5 % to the
+/// combined error (sqrt(1 + 0.1^2) = 1.005), so the tier, not the
+/// calibration, is then the weak link.
+pub const WEAK_TIER_RATIO: f64 = 0.1;
+
+/// Forces (N) below which neither the bound nor the uncertainty means
+/// anything (a femtonewton, far below what any probe resolves): at X = 0
+/// the force and most sensitivities are exactly 0, and a tier's absolute
+/// floor there is no weak link.
+pub const NEGLIGIBLE_FORCE: f64 = 1e-15;
+
+/// Whether an estimate's tier is the weak link: its bound on the force
+/// (`force_error`, N) exceeds [`WEAK_TIER_RATIO`] of the calibration
+/// uncertainty `force_uncertainty` (N, 1 sigma). False without an
+/// uncertainty (NaN: no sigma set) and for bounds below [`NEGLIGIBLE_FORCE`].
+pub fn weak_tier(force_error: f64, force_uncertainty: f64) -> bool {
+    force_uncertainty.is_finite()
+        && force_error > NEGLIGIBLE_FORCE
+        && force_error > WEAK_TIER_RATIO * force_uncertainty
+}
+
+/// What the last valid estimate said about its calibration uncertainty, for
+/// /diagnostics.
+#[derive(Clone, Debug, PartialEq)]
+struct UncertaintyHealth {
+    /// N, 1 sigma (NaN without sigmas) and the tier's bound beside it (N).
+    force_uncertainty: f64,
+    force_error: f64,
+    tier: Option<crate::scene::Tier>,
+    weak_tier: bool,
+    /// Why the linear propagation is not to be trusted there.
+    untrusted: Option<&'static str>,
+}
+
+impl Default for UncertaintyHealth {
+    fn default() -> Self {
+        UncertaintyHealth {
+            force_uncertainty: f64::NAN,
+            force_error: f64::NAN,
+            tier: None,
+            weak_tier: false,
+            untrusted: None,
+        }
+    }
 }
 
 /// One piezo sample's outputs.
@@ -109,6 +174,8 @@ pub struct Pipeline {
     filtered: Option<(f64, i64)>,
     /// The latest piezo sample's position (m), or why it had none.
     latest_position: Option<Result<f64, String>>,
+    /// The calibration uncertainty of the last valid estimate.
+    uncertainty: UncertaintyHealth,
 }
 
 impl Pipeline {
@@ -126,6 +193,7 @@ impl Pipeline {
             reported_pressure: params.pressure,
             filtered: None,
             latest_position: None,
+            uncertainty: UncertaintyHealth::default(),
         })
     }
 
@@ -166,8 +234,10 @@ impl Pipeline {
 
     /// New parameters (validated by [`Params::set`]). The model is rebuilt,
     /// at the pressure in use, only when something it depends on changed
-    /// (the scene, the tier, the error budget, or `pressure` before the
-    /// first pressure message); the piezo and pressure conversions take
+    /// (the scene, the tier, the error budget, the `*_sigma` uncertainties,
+    /// the piezo's sign while they are set (the sign of df/d piezo_zero), or
+    /// `pressure` before the first pressure message); the piezo and pressure
+    /// conversions take
     /// effect with the next message. On a model error nothing changes.
     /// Returns whether the model was rebuilt.
     pub fn set_params(&mut self, params: &Params) -> Result<bool, ModelError> {
@@ -175,6 +245,8 @@ impl Pipeline {
         let rebuild = params.model_scene() != old.model_scene()
             || params.tier != old.tier
             || params.error_budget != old.error_budget
+            || params.sigmas != old.sigmas
+            || (params.sigmas.any() && params.piezo_sign != old.piezo_sign)
             || (!self.pressure_seen && params.pressure != old.pressure);
         if rebuild {
             let dp = if self.pressure_seen {
@@ -203,6 +275,7 @@ impl Pipeline {
     pub fn calibration_at(&self, pressure: f64) -> CalibrationJob {
         CalibrationJob {
             solver: self.estimator.solver().clone(),
+            propagation: self.estimator.propagation().cloned(),
             pressure,
         }
     }
@@ -453,6 +526,42 @@ impl Pipeline {
         }
         self.last_status = e.status;
         self.last_message.clone_from(&e.message);
+        if e.valid {
+            let weak = weak_tier(e.error_bound, e.force_uncertainty);
+            c.weak_tier += weak as u64;
+            c.uncertainty_untrusted += e.uncertainty_note.is_some() as u64;
+            self.uncertainty = UncertaintyHealth {
+                force_uncertainty: e.force_uncertainty,
+                force_error: e.error_bound,
+                tier: Some(e.tier),
+                weak_tier: weak,
+                untrusted: e.uncertainty_note,
+            };
+        }
+    }
+
+    /// Why the last valid estimate's calibration uncertainty calls for a
+    /// WARN: the tier is the weak link, or the linear propagation is not to
+    /// be trusted there.
+    fn uncertainty_problem(&self) -> Option<String> {
+        let u = &self.uncertainty;
+        let weak = u.weak_tier.then(|| {
+            format!(
+                "the {} tier's bound on the force ({:.3e} N) exceeds a tenth of its calibration \
+                 uncertainty ({:.3e} N, 1 sigma): the tier, not the calibration, limits the force \
+                 (lower error_budget, or tier exact)",
+                u.tier.map(|t| t.as_str()).unwrap_or("?"),
+                u.force_error,
+                u.force_uncertainty
+            )
+        });
+        let untrusted = u
+            .untrusted
+            .map(|why| format!("uncertainty untrusted: {why}"));
+        match (weak, untrusted) {
+            (Some(a), Some(b)) => Some(format!("{a}; {b}")),
+            (a, b) => a.or(b),
+        }
     }
 
     /// The level [`Pipeline::health`] would report, without building the
@@ -465,13 +574,18 @@ impl Pipeline {
             Status::BadInput | Status::NoSolution => DiagnosticStatus::ERROR,
             Status::PastForceMaximum | Status::TierFallback => DiagnosticStatus::WARN,
             _ if !self.pressure_seen => DiagnosticStatus::WARN,
+            _ if self.uncertainty.weak_tier || self.uncertainty.untrusted.is_some() => {
+                DiagnosticStatus::WARN
+            }
             _ => DiagnosticStatus::OK,
         }
     }
 
     /// The node's health for /diagnostics: ERROR for no solution or bad
     /// input in the last sample or a rejected pressure, WARN for no pressure
-    /// yet, past the force maximum or a tier fallback, OK otherwise.
+    /// yet, past the force maximum, a tier fallback, or (for the last valid
+    /// estimate) a tier bound above a tenth of the calibration uncertainty or
+    /// an uncertainty the linear propagation cannot vouch for, OK otherwise.
     pub fn health(&self, name: &str) -> DiagnosticStatus {
         let (level, message) = if let Some(p) = &self.last_pressure_problem {
             (DiagnosticStatus::ERROR, p.clone())
@@ -502,6 +616,11 @@ impl Pipeline {
                 _ => (DiagnosticStatus::OK, "estimating".to_string()),
             }
         };
+        let (level, message) = match self.uncertainty_problem() {
+            Some(why) if level == DiagnosticStatus::OK => (DiagnosticStatus::WARN, why),
+            Some(why) if level == DiagnosticStatus::WARN => (level, format!("{message}; {why}")),
+            _ => (level, message),
+        };
         let c = &self.counters;
         let p = self.params();
         DiagnosticStatus {
@@ -521,6 +640,10 @@ impl Pipeline {
                 KeyValue::new("tier_fallback", c.fallback),
                 KeyValue::new("past_force_maximum", c.past_force_maximum),
                 KeyValue::new("rejected_pressures", c.rejected_pressures),
+                KeyValue::new("force_uncertainty", self.uncertainty.force_uncertainty),
+                KeyValue::new("force_error", self.uncertainty.force_error),
+                KeyValue::new("weak_tier_samples", c.weak_tier),
+                KeyValue::new("uncertainty_untrusted_samples", c.uncertainty_untrusted),
             ]
             .into_iter()
             .chain(self.events.diagnostic_values())
@@ -572,8 +695,7 @@ pub fn estimate_message(header: Header, e: &Estimate) -> ForceEstimate {
         tier: e.tier.as_str().to_string(),
         error_bound: e.relative_error_bound(),
         force_error: e.error_bound,
-        // Until the estimator carries it (issue 17, branch `uncertainty`).
-        force_uncertainty: f64::NAN,
+        force_uncertainty: e.force_uncertainty,
         valid: e.valid,
         status: e.status as u8,
         message: e.message.clone(),
@@ -587,7 +709,7 @@ pub fn stiffness_message(r: &crate::model::StiffnessReport) -> Result<Stiffness,
         header: Header::default(),
         pressure: r.pressure,
         k_eq29: r.k_eq29,
-        k_eq29_uncertainty: f64::NAN,
+        k_eq29_uncertainty: r.k_eq29_uncertainty.unwrap_or(f64::NAN),
         k_eq30: r.k_eq30,
         k_evans: r.k_evans,
         tension: r.tension,
@@ -602,7 +724,7 @@ pub fn stiffness_message(r: &crate::model::StiffnessReport) -> Result<Stiffness,
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros::msgs::Time;
+    use crate::ros::msgs::{RecomputeStiffnessResponse, Time};
 
     fn joint(names: &[&str], positions: &[f64]) -> JointState {
         JointState {
@@ -829,11 +951,13 @@ mod tests {
 
     #[test]
     fn calibration_jobs_match_the_pipeline() {
+        // Field for field, NaN (no sigma: no k_eq29_uncertainty) equal to NaN.
+        let bytes = |s: &Stiffness| crate::ros::msgs::to_cdr(s).unwrap();
         let p = Pipeline::new(&Params::default()).unwrap();
         let now = p.stiffness_now().unwrap();
-        assert_eq!(p.calibration_now().run().unwrap(), now);
+        assert_eq!(bytes(&p.calibration_now().run().unwrap()), bytes(&now));
         assert!(p.calibration_at(-1.0).run().is_err());
-        assert_eq!(p.stiffness_at(0.0).unwrap(), now);
+        assert_eq!(bytes(&p.stiffness_at(0.0).unwrap()), bytes(&now));
         assert_eq!(p.stiffness_at(300.0).unwrap().pressure, 300.0);
     }
 
@@ -874,5 +998,263 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The example cell with uncertainties of the pipette radius and the
+    /// piezo zero only: sigma_f^2 = (df/dRp sRp)^2 + (df/dz0 sz)^2, each
+    /// found here without src/uncertainty.rs (central differences of fresh
+    /// solvers at fixed X; df/dz0 = -sign df/dX, the estimate's stiffness).
+    fn two_sigma_params(tier: &str) -> Params {
+        let mut p = Params {
+            piezo_sign: -1.0,
+            piezo_zero: 1.0e-6,
+            ..Params::default()
+        };
+        p.tier = tier.parse().unwrap();
+        p.sigmas.pipette_radius = 1.0e-7;
+        p.sigmas.piezo_zero = 5.0e-9;
+        p
+    }
+
+    fn central_force_derivative_in_rp(params: &Params, x: f64) -> f64 {
+        use crate::model::SolveOptions;
+        let h = 1e-4 * params.pipette_radius;
+        let f = |rp: f64| {
+            let p = Params {
+                pipette_radius: rp,
+                ..params.clone()
+            };
+            Solver::new(&p.model_scene(), p.pressure, SolveOptions::default())
+                .and_then(|s| s.solve_displacement(x, None))
+                .unwrap()
+                .force
+        };
+        (f(params.pipette_radius + h) - f(params.pipette_radius - h)) / (2.0 * h)
+    }
+
+    #[test]
+    fn force_uncertainty_is_the_propagation_at_the_displacement_and_nan_without_sigmas() {
+        use crate::model::SolveOptions;
+        let params = two_sigma_params("exact");
+        let mut p = Pipeline::new(&params).unwrap();
+        let mut table = Pipeline::new(&two_sigma_params("table")).unwrap();
+        let mut plain = Pipeline::new(&Params {
+            sigmas: Default::default(),
+            ..params.clone()
+        })
+        .unwrap();
+        let solver = Solver::new(
+            &params.model_scene(),
+            params.pressure,
+            SolveOptions::default(),
+        )
+        .unwrap();
+        let propagation = Propagation::new(&solver, &params.sigmas, params.piezo_sign)
+            .unwrap()
+            .unwrap();
+        for x in [-2.0e-7, 1.0e-7, 8.0e-7, 2.0e-6] {
+            // X = sign (position - zero).
+            let position = params.piezo_zero + x / params.piezo_sign;
+            let e = p.on_piezo(&joint(&[], &[position])).estimate;
+            assert!(e.valid && e.tier == "exact", "{e:?}");
+            let state = solver.solve_displacement(x, None).unwrap();
+            let want = propagation
+                .budget(&solver, &state)
+                .unwrap()
+                .force_uncertainty;
+            let u = e.force_uncertainty;
+            assert!(
+                (u - want).abs() <= 1e-9 * want,
+                "X {x:e}: {u:e} vs {want:e}"
+            );
+            // Independently of src/uncertainty.rs, to the derivatives' 1e-4.
+            let dfdrp = central_force_derivative_in_rp(&params, x);
+            let dfdz0 = -params.piezo_sign * e.stiffness;
+            let independent =
+                (dfdrp * params.sigmas.pipette_radius).hypot(dfdz0 * params.sigmas.piezo_zero);
+            assert!(
+                (u - independent).abs() <= 1e-4 * independent,
+                "X {x:e}: {u:e} vs central differences {independent:e}"
+            );
+            // A force with its uncertainty, not a bound: far above the
+            // exact tier's numerical one.
+            assert!(e.force_error < 1e-3 * u);
+            // The table tier's within 1 % of the exact tier's.
+            let t = table.on_piezo(&joint(&[], &[position])).estimate;
+            assert_eq!(t.tier, "table");
+            assert!(
+                (t.force_uncertainty - u).abs() <= 1e-2 * u,
+                "{t:?} vs {u:e}"
+            );
+            // Without sigmas: NaN, in the estimate and the message alike.
+            let n = plain.on_piezo(&joint(&[], &[position])).estimate;
+            assert!(n.valid && n.force_uncertainty.is_nan(), "{n:?}");
+        }
+        // Invalid estimates carry no uncertainty.
+        let bad = p.on_piezo(&joint(&[], &[f64::NAN])).estimate;
+        assert!(!bad.valid && bad.force_uncertainty.is_nan());
+    }
+
+    #[test]
+    fn k_eq29_uncertainty_on_the_topic_and_the_service_at_any_pressure() {
+        use crate::model::SolveOptions;
+        let mut params = Params::default();
+        params.sigmas.pipette_radius = 1.0e-7;
+        let p = Pipeline::new(&params).unwrap();
+        let k = |rp: f64, dp: f64| {
+            let q = Params {
+                pipette_radius: rp,
+                ..params.clone()
+            };
+            Solver::new(&q.model_scene(), dp, SolveOptions::default())
+                .unwrap()
+                .zero_force_geometry()
+                .k_eq29()
+        };
+        let h = 1e-4 * params.pipette_radius;
+        for dp in [params.pressure, 400.0] {
+            let want = ((k(params.pipette_radius + h, dp) - k(params.pipette_radius - h, dp))
+                / (2.0 * h)
+                * params.sigmas.pipette_radius)
+                .abs();
+            // The service's path (stiffness_at) and the topic's (a job off
+            // the sample path) agree, and with the central difference.
+            let service = p.stiffness_at(dp).unwrap();
+            let job = p.calibration_at(dp).run().unwrap();
+            for (what, s) in [("service", &service), ("job", &job)] {
+                assert!(
+                    (s.k_eq29_uncertainty - want).abs() <= 1e-4 * want,
+                    "{what} at {dp} Pa: {:e} vs {want:e}",
+                    s.k_eq29_uncertainty
+                );
+            }
+            let r = RecomputeStiffnessResponse::from_stiffness(&service, "");
+            assert_eq!(r.k_eq29_uncertainty, service.k_eq29_uncertainty);
+        }
+        let plain = Pipeline::new(&Params::default()).unwrap();
+        assert!(plain.stiffness_now().unwrap().k_eq29_uncertainty.is_nan());
+        assert!(plain
+            .calibration_now()
+            .run()
+            .unwrap()
+            .k_eq29_uncertainty
+            .is_nan());
+    }
+
+    #[test]
+    fn new_sigmas_rebuild_the_model() {
+        let params = Params::default();
+        let mut p = Pipeline::new(&params).unwrap();
+        let x = joint(&[], &[5e-7]);
+        assert!(p.on_piezo(&x).estimate.force_uncertainty.is_nan());
+        let mut with = params.clone();
+        with.set(
+            "pipette_radius_sigma",
+            crate::scene::ParamValue::Double(1e-7),
+        )
+        .unwrap();
+        assert!(
+            p.set_params(&with).unwrap(),
+            "a new sigma rebuilds the model"
+        );
+        let u1 = p.on_piezo(&x).estimate.force_uncertainty;
+        assert!(u1 > 0.0);
+        with.set(
+            "pipette_radius_sigma",
+            crate::scene::ParamValue::Double(2e-7),
+        )
+        .unwrap();
+        p.set_params(&with).unwrap();
+        let u2 = p.on_piezo(&x).estimate.force_uncertainty;
+        assert!((u2 / u1 - 2.0).abs() < 1e-9, "{u1:e} {u2:e}");
+        // The piezo sign flips df/d piezo_zero: a rebuild while it has a sigma.
+        with.set("piezo_zero_sigma", crate::scene::ParamValue::Double(5e-9))
+            .unwrap();
+        p.set_params(&with).unwrap();
+        with.set("piezo_sign", crate::scene::ParamValue::Double(-1.0))
+            .unwrap();
+        assert!(p.set_params(&with).unwrap());
+    }
+
+    #[test]
+    fn the_weak_tier_rule() {
+        // Above a tenth of sigma_f, not at it; never without a sigma, never
+        // for a femtonewton.
+        assert!(weak_tier(1.1e-13, 1e-12));
+        assert!(!weak_tier(1.0e-13, 1e-12));
+        assert!(!weak_tier(0.9e-13, 1e-12));
+        assert!(!weak_tier(1e-10, f64::NAN));
+        assert!(!weak_tier(0.5e-15, 0.0));
+        assert!(weak_tier(2e-15, 0.0));
+    }
+
+    #[test]
+    fn diagnostics_warn_when_the_tier_is_the_weak_link_and_when_the_uncertainty_is_untrusted() {
+        let mut params = two_sigma_params("linear");
+        params.piezo_sign = 1.0;
+        params.piezo_zero = 0.0;
+        let mut p = Pipeline::new(&params).unwrap();
+        p.apply_pressure(&pressure(params.pressure));
+        // Near f = 0 the spring is good to far below a tenth of sigma_f.
+        let e = p.on_piezo(&joint(&[], &[2e-8])).estimate;
+        assert!(e.valid && e.tier == "linear" && e.force_error < 0.1 * e.force_uncertainty);
+        assert_eq!(p.health_level(), DiagnosticStatus::OK);
+        let h = p.health("n");
+        assert_eq!(h.level, DiagnosticStatus::OK, "{}", h.message);
+        let value = |h: &DiagnosticStatus, k: &str| {
+            h.values
+                .iter()
+                .find(|v| v.key == k)
+                .map(|v| v.value.clone())
+                .unwrap()
+        };
+        assert_eq!(
+            value(&h, "force_uncertainty").parse::<f64>().unwrap(),
+            e.force_uncertainty
+        );
+        // Far out the linear spring is tens of percent off: WARN, says which
+        // tier and what to do.
+        let e = p.on_piezo(&joint(&[], &[2e-6])).estimate;
+        assert!(
+            e.valid && e.force_error > 0.1 * e.force_uncertainty,
+            "{e:?}"
+        );
+        assert_eq!(p.health_level(), DiagnosticStatus::WARN);
+        let h = p.health("n");
+        assert_eq!(h.level, DiagnosticStatus::WARN);
+        assert!(
+            h.message.contains("linear tier") && h.message.contains("limits the force"),
+            "{}",
+            h.message
+        );
+        assert_eq!(value(&h, "weak_tier_samples"), "1");
+        // Another bad sample (ERROR) keeps ERROR; a good one clears it.
+        p.on_piezo(&joint(&[], &[f64::NAN]));
+        assert_eq!(p.health("n").level, DiagnosticStatus::ERROR);
+        p.on_piezo(&joint(&[], &[2e-8]));
+        assert_eq!(p.health("n").level, DiagnosticStatus::OK);
+
+        // The exact tier near the force maximum: the linear propagation
+        // cannot vouch for sigma_f there.
+        params.tier = "exact".parse().unwrap();
+        let mut p = Pipeline::new(&params).unwrap();
+        p.apply_pressure(&pressure(params.pressure));
+        let fmax = p.stiffness_now().unwrap().force_maximum;
+        let mut x = 2.5e-6;
+        let e = loop {
+            let e = p.on_piezo(&joint(&[], &[x])).estimate;
+            assert!(e.valid, "{e:?}");
+            if e.force + 2.0 * e.force_uncertainty >= fmax {
+                break e;
+            }
+            x += 5e-8;
+        };
+        assert!(!weak_tier(e.force_error, e.force_uncertainty));
+        let h = p.health("n");
+        assert_eq!(h.level, DiagnosticStatus::WARN, "{e:?}");
+        assert!(h.message.contains("uncertainty untrusted"), "{}", h.message);
+        assert_eq!(value(&h, "uncertainty_untrusted_samples"), "1");
+        p.on_piezo(&joint(&[], &[1e-7]));
+        assert_eq!(p.health("n").level, DiagnosticStatus::OK);
     }
 }
