@@ -427,7 +427,8 @@ def close_rel(a: float, b: float, rel: float, abs_floor: float = 0.0) -> bool:
 # ForceEstimate.status constants (bfp_interfaces/msg/ForceEstimate.msg).
 OK, PAST_FORCE_MAXIMUM, TIER_FALLBACK, NO_PRESSURE_YET, NO_SOLUTION, BAD_INPUT = range(6)
 ESTIMATE_FIELDS = ("deflection", "force", "contact_radius", "stiffness", "tension", "curvature_radius",
-                   "projection_length", "pressure", "tier", "error_bound", "valid", "status", "message")
+                   "projection_length", "pressure", "tier", "error_bound", "force_error", "force_uncertainty",
+                   "valid", "status", "message")
 
 
 def cdr_header_stamp_ns(data: bytes) -> int:
@@ -455,8 +456,8 @@ def wrench_record(m) -> dict:
 
 
 def stiffness_record(m) -> dict:
-    return {k: getattr(m, k) for k in ("pressure", "k_eq29", "k_eq30", "k_evans", "tension", "cell_radius",
-                                       "projection_length", "linear_range", "force_maximum")}
+    return {k: getattr(m, k) for k in ("pressure", "k_eq29", "k_eq29_uncertainty", "k_eq30", "k_evans", "tension",
+                                       "cell_radius", "projection_length", "linear_range", "force_maximum")}
 
 
 class Rig:

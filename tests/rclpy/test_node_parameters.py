@@ -13,7 +13,11 @@ DOMAIN = 174
 KEYS = ("contact", "pipette_radius", "cell_radius", "contact_radius", "projection_length",
         "reference_pressure", "pressure", "area_modulus", "adhesion_energy", "series_stiffness", "tier",
         "error_budget", "piezo_joint", "piezo_zero", "piezo_sign", "pressure_offset", "pressure_tolerance",
-        "pressure_time_constant", "input_qos", "record")
+        "pressure_time_constant", "input_qos", "record",
+        # The calibration uncertainty (issue 17): 0 = not given, none in the scene files.
+        "pipette_radius_sigma", "cell_radius_sigma", "contact_radius_sigma", "projection_length_sigma",
+        "pressure_sigma", "area_modulus_sigma", "adhesion_energy_sigma", "series_stiffness_sigma",
+        "piezo_zero_sigma", "length_scale_sigma")
 STRINGS = {"contact", "tier", "piezo_joint", "input_qos", "record"}
 
 
@@ -91,7 +95,7 @@ def test_every_params_file_key_is_declared_with_its_value_and_type(pull_node):
     scene = nh.scene_params("bfp_pull")
     got = params.get(*KEYS)
     for k in KEYS:
-        want = scene.get(k, "")
+        want = scene.get(k, 0.0 if k.endswith("_sigma") else "")
         if k in STRINGS:
             assert got[k] == (want if want is not None else ""), k
         else:
@@ -109,6 +113,8 @@ def test_every_params_file_key_is_declared_with_its_value_and_type(pull_node):
     ("contact", "glued", "contact"),                  # fixed | free
     ("cell_radius", math.nan, "cell_radius"),
     ("pipette_radius", "big", ""),                    # wrong type
+    ("pipette_radius_sigma", -1.0e-7, "pipette_radius_sigma"),  # a sigma is >= 0
+    ("area_modulus_sigma", 0.05, "area_modulus"),     # no K_A in the scene: no sigma of it
 ])
 def test_a_bad_value_is_refused_with_a_reason_and_changes_nothing(pull_node, name, value, why):
     node, params, rig = pull_node
@@ -149,13 +155,20 @@ def test_a_good_value_takes_effect_on_the_estimates(pull_node, reference, tmp_pa
         ref = reference.solve(other, -1.0e-7)
         assert e["contact_radius"] == pytest.approx(0.5e-6, rel=1e-12)
         assert e["force"] == pytest.approx(ref["force"], rel=max(1e-6, e["error_bound"]))
+        # A sigma: the estimates carry a calibration uncertainty from now on.
+        assert math.isnan(e["force_uncertainty"])
+        ((ok, reason),) = params.set(pipette_radius_sigma=1.0e-7)
+        assert ok, reason
+        e = rig.send_one(1.0e-7)
+        assert math.isfinite(e["force_uncertainty"]) and e["force_uncertainty"] > 0, e
         # Several at once (the tier): reported per parameter.
         res = params.set(tier="exact", error_budget=1e-4)
         assert all(ok for ok, _ in res), res
         e = rig.send_one(1.0e-7)
         assert e["tier"] == "exact"
     finally:
-        params.set(piezo_sign=1.0, contact_radius=0.75e-6, tier="auto", error_budget=1e-3)
+        params.set(piezo_sign=1.0, contact_radius=0.75e-6, tier="auto", error_budget=1e-3,
+                   pipette_radius_sigma=0.0)
     assert params.get("piezo_sign", "contact_radius", "tier") == {
         "piezo_sign": 1.0, "contact_radius": 0.75e-6, "tier": "auto"}
     assert node.alive()
