@@ -309,6 +309,20 @@ struct Node {
     state: State,
 }
 
+/// The state at deflection `d` warm-started from `from`, by way of the
+/// halfway deflections (at most `depth` halvings) where the direct
+/// continuation fails: a step near a sharp turn of the branch (a glued pull
+/// with a spring in series near its snap) that a shorter one follows.
+fn solve_on_from(solver: &Solver, from: &State, d: f64, depth: u32) -> Result<State, ModelError> {
+    match solver.solve_deflection(d, Some(from)) {
+        Err(_) if depth > 0 => {
+            let half = solve_on_from(solver, from, 0.5 * (from.deflection + d), depth - 1)?;
+            solve_on_from(solver, &half, d, depth - 1)
+        }
+        result => result,
+    }
+}
+
 /// Slopes at the nodes of (x, y) from the parabola through each node and its
 /// neighbours (one-sided at the ends).
 fn three_point_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
@@ -389,8 +403,8 @@ impl Table {
                 let d = inner_d + (to - inner_d) * i as f64 / n as f64;
                 let next = match end {
                     SideEnd::Limit(limit) if i == n => Ok((**limit).clone()),
-                    SideEnd::Short(d) if i == n => solver.solve_deflection(*d, Some(&prev)),
-                    _ => solver.solve_deflection(d, Some(&prev)),
+                    SideEnd::Short(d) if i == n => solve_on_from(solver, &prev, *d, 3),
+                    _ => solve_on_from(solver, &prev, d, 3),
                 };
                 match next {
                     Ok(s) => {

@@ -1121,8 +1121,14 @@ impl Solver {
             )
         };
         let grows = |s: &Solution, d: &[f64; 3]| rate(&s.linearization.extension, d);
-        match self.march(fold, dir, &[&snap, &grows], &[], false).end {
-            MarchEnd::Crossed(_, s, _) => Some(s),
+        // The branch's own ends come first where it reaches Lp = Rp or the
+        // mouth before X turns (a fold at the mouth itself, say): no snap.
+        let rp = self.problem.pipette_radius;
+        let projection = |s: &Solution, _: &[f64; 3]| s.shot.projection_length - rp;
+        let equator = |s: &Solution, _: &[f64; 3]| s.shot.pipette_angle() - 0.5 * PI;
+        let stops: [Gauge; 4] = [&snap, &grows, &projection, &equator];
+        match self.march(fold, dir, &stops, &[], false).end {
+            MarchEnd::Crossed(0 | 1, s, _) => Some(s),
             _ => None,
         }
     }
