@@ -1909,6 +1909,7 @@ mod tests {
                 stamp_ns: i as i64 * MS,
                 force: x,
                 force_error: 0.0,
+                force_uncertainty: f64::NAN,
                 contact_radius: 0.0,
                 valid: true,
             })

@@ -562,7 +562,10 @@ impl Table {
         let uncertainty = match propagation {
             Some(p) => nodes
                 .iter()
-                .map(|n| p.cell_derivatives(solver, &n.state).unwrap_or([f64::NAN; 10]))
+                .map(|n| {
+                    p.cell_derivatives(solver, &n.state)
+                        .unwrap_or([f64::NAN; 10])
+                })
                 .collect(),
             None => Vec::new(),
         };
@@ -771,7 +774,10 @@ impl Table {
         deflection: f64,
         pressure: f64,
     ) -> Option<CellDerivatives> {
-        let (a, b) = (self.uncertainty.get(index)?, self.uncertainty.get(index + 1)?);
+        let (a, b) = (
+            self.uncertainty.get(index)?,
+            self.uncertainty.get(index + 1)?,
+        );
         let (x0, x1) = (self.deflection[index], self.deflection[index + 1]);
         let t = (deflection - x0) / (x1 - x0);
         let scale = pressure / self.pressure;
@@ -1531,7 +1537,10 @@ impl Estimator {
     /// (no sigmas, or no derivative here).
     fn uncertainty_of(&self, force: f64, budget: Option<&Budget>) -> (f64, Option<&'static str>) {
         match (budget, &self.propagation) {
-            (Some(b), Some(p)) => (b.force_uncertainty, p.near_limit(force, b.force_uncertainty)),
+            (Some(b), Some(p)) => (
+                b.force_uncertainty,
+                p.near_limit(force, b.force_uncertainty),
+            ),
             _ => (f64::NAN, None),
         }
     }
@@ -1548,7 +1557,10 @@ impl Estimator {
         let p = self.propagation.as_ref()?;
         match e.tier {
             Tier::Exact => {
-                let s = self.last.as_ref().filter(|s| s.deflection == e.deflection)?;
+                let s = self
+                    .last
+                    .as_ref()
+                    .filter(|s| s.deflection == e.deflection)?;
                 p.budget(&self.solver, s)
             }
             _ => match self.table_lookup(e.displacement) {

@@ -36,8 +36,6 @@ use crate::model::{Contact, ModelError, ModelScene, Perturbation, SolveOptions, 
 use crate::noise::Noise;
 use crate::scene::Params;
 
-
-
 /// One measured input with an uncertainty: its scene key is `<name>_sigma`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]

@@ -59,8 +59,12 @@ fn force_moved(p: &Params, x: f64, input: Input, h: f64) -> f64 {
             q.projection_length *= 1.0 + h;
         }
     }
-    let s = Solver::new(&q.model_scene(), q.pressure, SolveOptions { tolerance: 1e-12 })
-        .unwrap_or_else(|e| panic!("{input:?} moved by {h:e}: {e}"));
+    let s = Solver::new(
+        &q.model_scene(),
+        q.pressure,
+        SolveOptions { tolerance: 1e-12 },
+    )
+    .unwrap_or_else(|e| panic!("{input:?} moved by {h:e}: {e}"));
     s.solve_displacement(x, None)
         .unwrap_or_else(|e| panic!("{input:?} moved by {h:e} at X = {x:e}: {e}"))
         .force
@@ -125,10 +129,7 @@ fn check_scene(name: &str, p: &Params, x: f64) {
         );
         n += 1;
     }
-    let expected = Input::ALL
-        .iter()
-        .filter(|&&i| sigmas.get(i) > 0.0)
-        .count();
+    let expected = Input::ALL.iter().filter(|&&i| sigmas.get(i) > 0.0).count();
     assert_eq!(n, expected, "{name}: one entry per input with a sigma");
 }
 
@@ -220,7 +221,11 @@ fn issue_table_sign_and_size() {
     let solver = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
     let x = 4.3658e-7;
     let state = solver.solve_displacement(x, None).unwrap();
-    assert!((state.force - 250e-12).abs() < 0.01e-12, "{:e}", state.force);
+    assert!(
+        (state.force - 250e-12).abs() < 0.01e-12,
+        "{:e}",
+        state.force
+    );
     let budget = Propagation::new(&solver, &sigmas, 1.0)
         .unwrap()
         .unwrap()
@@ -230,7 +235,11 @@ fn issue_table_sign_and_size() {
         // The finite change the issue measured, recomputed here.
         let finite = force_moved(&p, x, input, sigma) - state.force;
         let linear = budget.contribution(input);
-        eprintln!("{input:?}: linear {:+.2} pN, finite {:+.2} pN", linear * 1e12, finite * 1e12);
+        eprintln!(
+            "{input:?}: linear {:+.2} pN, finite {:+.2} pN",
+            linear * 1e12,
+            finite * 1e12
+        );
         if finite.abs() < 0.05e-12 {
             assert!(linear.abs() < 0.05e-12, "{input:?}: {linear:e}");
         } else {
@@ -249,7 +258,10 @@ fn issue_table_sign_and_size() {
     ];
     for (input, change) in issue {
         let finite = force_moved(&p, x, input, sigmas.get(input)) - state.force;
-        assert!((finite - change).abs() < 0.06e-12, "{input:?}: {finite:e} vs the issue's {change:e}");
+        assert!(
+            (finite - change).abs() < 0.06e-12,
+            "{input:?}: {finite:e} vs the issue's {change:e}"
+        );
     }
 }
 
@@ -261,9 +273,13 @@ fn sigma_keys_are_parameters() {
         let key = format!("{}_sigma", input.name());
         assert_eq!(p.get(&key), Ok(ParamValue::Double(0.0)), "{key}");
         assert!(p.set(&key, ParamValue::Double(-1.0)).is_err(), "{key} < 0");
-        assert!(p.set(&key, ParamValue::Double(f64::NAN)).is_err(), "{key} NaN");
+        assert!(
+            p.set(&key, ParamValue::Double(f64::NAN)).is_err(),
+            "{key} NaN"
+        );
     }
-    p.set("pipette_radius_sigma", ParamValue::Double(1e-7)).unwrap();
+    p.set("pipette_radius_sigma", ParamValue::Double(1e-7))
+        .unwrap();
     assert_eq!(p.sigmas.pipette_radius, 1e-7);
     // An option's sigma needs the option.
     let err = p
@@ -425,7 +441,10 @@ fn monte_carlo_agrees_with_linear_at_small_sigmas() {
         assert!(mc.mc_p2_5 < est.force && est.force < mc.mc_p97_5);
         assert!(disagreement(&mc, est.force, sigma).is_none(), "{name}");
         // A broken sigma is caught by the same comparison.
-        assert!(disagreement(&mc, est.force, 1.3 * sigma).is_some(), "{name}");
+        assert!(
+            disagreement(&mc, est.force, 1.3 * sigma).is_some(),
+            "{name}"
+        );
     }
     // Near f_max at a lab's sigmas: the note, and draws past f_max.
     let p = Params {
@@ -438,7 +457,8 @@ fn monte_carlo_agrees_with_linear_at_small_sigmas() {
     let x = solver.solve_force(0.9 * fmax).unwrap().displacement;
     let est = Estimator::new(&p).unwrap().estimate(x);
     assert!(
-        est.uncertainty_note.is_some_and(|n| n.contains("force maximum")),
+        est.uncertainty_note
+            .is_some_and(|n| n.contains("force maximum")),
         "{est:?}"
     );
 }

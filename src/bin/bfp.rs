@@ -7,7 +7,8 @@ use clap::{Parser, Subcommand};
 use serde_json::json;
 
 use bfp_force::cli::{
-    self, bench::BenchArgs, curve::CurveArgs, fit_stiffness::FitStiffnessArgs, solve::SolveArgs, stiffness::StiffnessArgs,
+    self, bench::BenchArgs, curve::CurveArgs, fit_stiffness::FitStiffnessArgs,
+    kinetics::KineticsArgs, solve::SolveArgs, stiffness::StiffnessArgs,
 };
 #[cfg(feature = "ros")]
 use bfp_force::cli::{analyze::AnalyzeArgs, load::LoadArgs};
@@ -41,6 +42,9 @@ enum Command {
     /// The cantilever's stiffness k (and every curve's contact point) from
     /// push curves at several suctions: Fig. 4B as a fit
     FitStiffness(FitStiffnessArgs),
+    /// Kinetic parameters from contact events (event files or recordings):
+    /// rupture-force spectra, clamp lifetimes, adhesion frequency
+    Kinetics(KineticsArgs),
     /// Cost and error of every tier on standard scenes (pull, cantilever push with K_A, stretch)
     Bench(BenchArgs),
 }
@@ -55,6 +59,7 @@ impl Command {
             Command::Curve(a) => a.scene.json,
             Command::Bench(a) => a.json,
             Command::FitStiffness(a) => a.json,
+            Command::Kinetics(a) => a.json,
             #[cfg(feature = "ros")]
             Command::Analyze(a) => a.json,
             #[cfg(feature = "ros")]
@@ -69,6 +74,7 @@ impl Command {
             Command::Curve(a) => cli::curve::run(a),
             Command::Bench(a) => cli::bench::run(a),
             Command::FitStiffness(a) => cli::fit_stiffness::run(a),
+            Command::Kinetics(a) => cli::kinetics::run(a),
             #[cfg(feature = "ros")]
             Command::Analyze(a) => cli::analyze::run(a),
             #[cfg(feature = "ros")]

@@ -16,6 +16,7 @@ pub mod analyze;
 pub mod bench;
 pub mod curve;
 pub mod fit_stiffness;
+pub mod kinetics;
 #[cfg(feature = "ros")]
 pub mod load;
 pub mod solve;

@@ -504,10 +504,7 @@ impl ShapeProblem {
             return None;
         }
         let (sin, cos) = psi_c.sin_cos();
-        let db = [
-            [1.0, 0.0, sin - 2.0 * rc / shot.x[0]],
-            [0.0, 1.0, rc * cos],
-        ];
+        let db = [[1.0, 0.0, sin - 2.0 * rc / shot.x[0]], [0.0, 1.0, rc * cos]];
         self.sensitivities(shot, [0.0, 0.0], &db, tol, mesh, &mut 0)
     }
 
@@ -617,7 +614,12 @@ impl ShapeProblem {
         lin.extension[1] = sin_psi;
     }
 
-    pub(crate) fn jacobian(&self, lin: &Linearization, shot: &Shot, target: Target) -> Matrix3<f64> {
+    pub(crate) fn jacobian(
+        &self,
+        lin: &Linearization,
+        shot: &Shot,
+        target: Target,
+    ) -> Matrix3<f64> {
         let third = match target {
             Target::Force(_) => lin.force,
             Target::Extension(_) => lin.extension,

@@ -11,7 +11,7 @@ use super::error::ModelError;
 use super::geometry::Cell;
 use super::shape::tension;
 use super::shape::Meridian;
-use super::shooting::{AreaLaw, ContactLaw, ShapeProblem, Shot, ShootError, Solution, Target};
+use super::shooting::{AreaLaw, ContactLaw, ShapeProblem, ShootError, Shot, Solution, Target};
 use super::stiffness::{StiffnessReport, ZeroForceGeometry};
 use super::Contact;
 use nalgebra::Vector3;
@@ -2129,10 +2129,7 @@ impl LinearResponse<'_> {
         let shot: &Shot = &self.state.solution.shot;
         let [r, _, q] = shot.x;
         let edge = p.problem.boundary(r, q)?;
-        let moved = (
-            edge.0 - shot.contact_radius,
-            edge.1 - shot.contact_angle,
-        );
+        let moved = (edge.0 - shot.contact_radius, edge.1 - shot.contact_angle);
         let mut end = shot.end;
         if moved != (0.0, 0.0) {
             let columns = self

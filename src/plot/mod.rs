@@ -6,7 +6,10 @@
 //! - [`bench`]: the tiers' error against cost;
 //! - `analysis` (feature `ros`): a re-analysed recording's force;
 //! - `events` (feature `ros`): the force trace with the contact events
-//!   marked, above the rupture-force histogram.
+//!   marked, above the rupture-force histogram;
+//! - [`fit`]: the cantilever fit's curves and profile;
+//! - [`kinetics`]: rupture-force spectra, most-probable force against
+//!   ln(rate), lifetimes against clamp force, adhesion frequency.
 
 #[cfg(feature = "ros")]
 pub mod analysis;
@@ -14,11 +17,11 @@ pub mod bench;
 pub mod curve;
 #[cfg(feature = "ros")]
 pub mod events;
+pub mod fit;
+pub mod kinetics;
 
 use std::path::Path;
 use std::sync::OnceLock;
-
-pub mod fit;
 
 use anyhow::{anyhow, bail, Context, Result};
 use plotters::coord::Shift;
