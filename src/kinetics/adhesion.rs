@@ -137,6 +137,9 @@ fn model(trials: &[Trial]) -> Model<'_> {
 /// and area).
 pub fn fit(trials: &[Trial], opts: &Options) -> AdhesionReport {
     let bonds = trials.iter().filter(|c| c.bond).count();
+    let (shortest, longest) = trials.iter().fold((f64::MAX, f64::MIN), |(a, b), c| {
+        (a.min(c.contact_duration), b.max(c.contact_duration))
+    });
     let fit = if let Some(r) = too_few(trials.len(), 2, "contact cycles") {
         r
     } else if bonds == 0 || bonds == trials.len() {
@@ -147,12 +150,7 @@ pub fn fit(trials: &[Trial], opts: &Options) -> AdhesionReport {
                 trials.len()
             ),
         }
-    } else if {
-        let (lo, hi) = trials.iter().fold((f64::MAX, f64::MIN), |(a, b), c| {
-            (a.min(c.contact_duration), b.max(c.contact_duration))
-        });
-        hi < 1.5 * lo
-    } {
+    } else if longest < 1.5 * shortest {
         ModelResult::LeftOut {
             reason: "needs contact durations that differ by at least 1.5 times (at one duration m_k and k_off are confounded)".into(),
         }

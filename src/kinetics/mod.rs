@@ -235,6 +235,9 @@ pub struct Exclusion {
 }
 
 /// A model's description for the generic fit: parameter names, the factor
+/// lnL of the log-parameters.
+pub(crate) type Objective<'a> = Box<dyn Fn(&[f64]) -> f64 + Sync + 'a>;
+
 /// from exp(theta) to SI, and the objective.
 pub(crate) struct Model<'a> {
     pub name: &'static str,
@@ -242,7 +245,7 @@ pub(crate) struct Model<'a> {
     /// SI value = exp(theta_j) * scale_j.
     pub scales: Vec<f64>,
     /// lnL (with [`PENALTY`] where infeasible), log-parameters.
-    pub objective: Box<dyn Fn(&[f64]) -> f64 + Sync + 'a>,
+    pub objective: Objective<'a>,
     pub starts: Vec<Vec<f64>>,
     pub n: usize,
 }
@@ -436,18 +439,20 @@ pub struct Report {
     pub excluded: Vec<Exclusion>,
 }
 
-/// The events each part fits, and those left out. A ramp rupture (a bond
-/// with a rupture force and no clamp) goes to the spectrum, a clamp event
-/// to the lifetimes, every cycle with a duration and a contact radius to
-/// the adhesion frequency.
-pub fn partition(
-    events: &[Event],
-) -> (
+/// (rupture force, loading rate) of the ramps, the clamp lifetimes, the
+/// adhesion trials, and the events left out.
+pub type Partition = (
     Vec<(f64, f64)>,
     Vec<clamp::Lifetime>,
     Vec<adhesion::Trial>,
     Vec<Exclusion>,
-) {
+);
+
+/// The events each part fits, and those left out. A ramp rupture (a bond
+/// with a rupture force and no clamp) goes to the spectrum, a clamp event
+/// to the lifetimes, every cycle with a duration and a contact radius to
+/// the adhesion frequency.
+pub fn partition(events: &[Event]) -> Partition {
     let (mut ruptures, mut lifetimes, mut trials, mut excluded) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut out = |event: usize, part: &'static str, reason: String| {
