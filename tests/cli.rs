@@ -146,7 +146,17 @@ const SOLVE_KEYS: &[&str] = &[
 ];
 
 /// What every `solve --json` adds: the tier that answered and its bound.
-const TIER_KEYS: &[&str] = &["pressure", "tier", "error_bound", "force_error", "status"];
+/// Every answer for a deflection or a force: the tier's, and the
+/// calibration uncertainty's (null and {} without `*_sigma` keys).
+const TIER_KEYS: &[&str] = &[
+    "pressure",
+    "tier",
+    "error_bound",
+    "force_error",
+    "status",
+    "force_uncertainty",
+    "uncertainty_budget",
+];
 
 /// What a table or linear answer has (no meridian behind it).
 const ESTIMATE_KEYS: &[&str] = &[
@@ -185,6 +195,8 @@ fn solve_force_json_has_exactly_the_documented_keys() {
     let v = json(&["solve", "--force", "1e-11", "--json"]);
     assert_eq!(keys(&v), with_tier_keys(SOLVE_KEYS));
     assert_eq!(v["tier"], "exact", "a force is solved exactly");
+    assert!(v["force_uncertainty"].is_null(), "no sigma given: {v}");
+    assert_eq!(v["uncertainty_budget"], serde_json::json!({}));
     assert!(v["past_force_maximum"].is_boolean());
     for k in SOLVE_KEYS.iter().filter(|k| **k != "past_force_maximum") {
         assert!(num(&v, k).is_finite(), "{k}");
