@@ -245,7 +245,7 @@ pub fn kde_mode(v: &[f64]) -> f64 {
 /// with their most-probable forces, and the weighted line F* = a + b ln r.
 pub fn classic(ruptures: &[(f64, f64)], kt: f64) -> Result<Classic, String> {
     let ln_r: Vec<f64> = ruptures.iter().map(|p| p.1.ln()).collect();
-    let groups = super::groups(&ln_r, 8, 15);
+    let groups = super::groups(&ln_r, 6, (ruptures.len() / 2).min(40));
     let bins: Vec<RateBin> = groups
         .into_iter()
         .filter(|g| g.len() >= 5)
@@ -313,19 +313,79 @@ fn si(shape: Shape, theta: &[f64], kt: f64) -> (f64, f64, f64) {
     (x, k0, barrier)
 }
 
-fn objective(shape: Shape, ruptures: &[(f64, f64)], theta: &[f64], kt: f64) -> f64 {
+/// e^g - 1: expm1 where it keeps digits (|g| small), exp otherwise (glibc's
+/// expm1 is many times slower than exp for large arguments, and the
+/// optimiser visits them).
+#[inline]
+fn exp_m1(g: f64) -> f64 {
+    if g.abs() < 0.5 {
+        g.exp_m1()
+    } else {
+        g.exp() - 1.0
+    }
+}
+
+/// The ruptures as the objective reads them: [`log_likelihood`] with the
+/// sums that do not depend on the parameters taken once.
+struct Spectrum {
+    force: Vec<f64>,
+    inv_rate: Vec<f64>,
+    sum_ln_rate: f64,
+    fmax: f64,
+}
+
+impl Spectrum {
+    fn new(ruptures: &[(f64, f64)]) -> Spectrum {
+        Spectrum {
+            force: ruptures.iter().map(|p| p.0).collect(),
+            inv_rate: ruptures.iter().map(|p| 1.0 / p.1).collect(),
+            sum_ln_rate: ruptures.iter().map(|p| p.1.ln()).sum(),
+            fmax: ruptures.iter().map(|p| p.0).fold(f64::MIN, f64::max),
+        }
+    }
+
+    /// sum ln k(F_i) - ln r_i - k0 kT/(x r_i) (e^{G_i} - 1), as
+    /// [`log_likelihood`]; -inf past the critical force.
+    fn log_likelihood(&self, shape: Shape, x: f64, k0: f64, barrier: f64, kt: f64) -> f64 {
+        let n = self.force.len() as f64;
+        let c = k0 * kt / x;
+        let nu = shape.nu();
+        let (mut sum_exponent, mut sum_hazard) = (0.0, 0.0);
+        if shape == Shape::Bell {
+            let b = x / kt;
+            for (f, ir) in self.force.iter().zip(&self.inv_rate) {
+                let g = f * b;
+                sum_exponent += g;
+                sum_hazard += exp_m1(g) * ir;
+            }
+        } else {
+            if !(nu * self.fmax * x / barrier < 1.0) {
+                return f64::NEG_INFINITY;
+            }
+            let (a, bdg) = (nu * x / barrier, barrier / kt);
+            for (f, ir) in self.force.iter().zip(&self.inv_rate) {
+                let ln_u = (-a * f).ln_1p();
+                let g = -bdg * exp_m1(ln_u / nu);
+                sum_exponent += (1.0 / nu - 1.0) * ln_u + g;
+                sum_hazard += exp_m1(g) * ir;
+            }
+        }
+        n * k0.ln() + sum_exponent - self.sum_ln_rate - c * sum_hazard
+    }
+}
+
+fn objective(shape: Shape, data: &Spectrum, theta: &[f64], kt: f64) -> f64 {
     boxed(theta, || {
         let (x, k0, barrier) = si(shape, theta, kt);
         if shape != Shape::Bell {
             // Past the critical force: no density. The penalty grows with
             // the overshoot so that the search finds its way back.
-            let fmax = ruptures.iter().map(|p| p.0).fold(f64::MIN, f64::max);
-            let s = shape.nu() * fmax * x / barrier;
+            let s = shape.nu() * data.fmax * x / barrier;
             if !(s < 1.0) {
                 return PENALTY * (1.0 + s.min(1e6));
             }
         }
-        log_likelihood(shape, ruptures, x, k0, barrier, kt)
+        data.log_likelihood(shape, x, k0, barrier, kt)
     })
 }
 
@@ -393,13 +453,17 @@ fn model<'a>(shape: Shape, ruptures: &'a [(f64, f64)], kt: f64, bell: Option<&[f
             Shape::Bell => vec![1e-9, 1.0],
             _ => vec![1e-9, 1.0, kt_j],
         },
-        objective: Box::new(move |t: &[f64]| objective(shape, ruptures, t, kt_j)),
+        objective: {
+            let data = Spectrum::new(ruptures);
+            Box::new(move |t: &[f64]| objective(shape, &data, t, kt_j))
+        },
         starts: starts(shape, ruptures, kt_j, bell),
         n: ruptures.len(),
     }
 }
 
-fn fit_one(
+/// One model of the spectrum; DHS starts from `bell` (Bell's log-parameters) when given.
+pub fn fit_model(
     shape: Shape,
     ruptures: &[(f64, f64)],
     opts: &Options,
@@ -431,11 +495,11 @@ fn fit_one(
 /// ruptures already checked (rates and forces positive and finite).
 pub fn fit(ruptures: &[(f64, f64)], opts: &Options) -> DfsReport {
     let kt = opts.kt_pn_nm() * 1e-21;
-    let bell = fit_one(Shape::Bell, ruptures, opts, None);
+    let bell = fit_model(Shape::Bell, ruptures, opts, None);
     let bell_theta = bell.fit().map(|f| f.theta.clone());
     let (dhs_cusp, dhs_linear_cubic) = rayon::join(
-        || fit_one(Shape::Cusp, ruptures, opts, bell_theta.as_deref()),
-        || fit_one(Shape::LinearCubic, ruptures, opts, bell_theta.as_deref()),
+        || fit_model(Shape::Cusp, ruptures, opts, bell_theta.as_deref()),
+        || fit_model(Shape::LinearCubic, ruptures, opts, bell_theta.as_deref()),
     );
     let best = super::best(&[
         ("bell", &bell),
@@ -553,6 +617,23 @@ mod tests {
             let k = best_k0(shape, &data, x, dg, KT);
             let l = |k0: f64| log_likelihood(shape, &data, x, k0, dg, KT);
             assert!(l(k) > l(k * 1.01) && l(k) > l(k * 0.99));
+        }
+    }
+
+    #[test]
+    fn the_objective_sums_the_densities() {
+        let data = [
+            (10e-12, 1e-10),
+            (14e-12, 3e-10),
+            (8e-12, 5e-11),
+            (20e-12, 1e-9),
+        ];
+        let sp = Spectrum::new(&data);
+        for shape in Shape::ALL {
+            let (x, k0, dg) = (0.7e-9, 0.2, 12.0 * KT);
+            let a = sp.log_likelihood(shape, x, k0, dg, KT);
+            let b = log_likelihood(shape, &data, x, k0, dg, KT);
+            assert!((a - b).abs() < 1e-9 * b.abs(), "{shape:?}: {a} vs {b}");
         }
     }
 

@@ -27,7 +27,7 @@
 //! stay positive) in internal units of pN, nm, s and kT, and reported in
 //! SI (x_beta in m, rates in 1/s, the barrier in J). Intervals are 95 %
 //! profile-likelihood intervals ([`optim`]); an end the likelihood does not
-//! bound within a factor e^12 of the estimate is `None` (the lower end of
+//! bound within a factor e^40 of the estimate is `None` (the lower end of
 //! a positive parameter then is 0).
 
 pub mod adhesion;
@@ -475,7 +475,7 @@ pub fn partition(events: &[Event]) -> Partition {
                     i,
                     "adhesion",
                     format!(
-                        "contact radius {} is not a positive number",
+                        "contact radius {:e} m is not a positive number",
                         e.contact_radius
                     ),
                 );
@@ -485,7 +485,7 @@ pub fn partition(events: &[Event]) -> Partition {
                 i,
                 "adhesion",
                 format!(
-                    "contact duration {} is not a positive number",
+                    "contact duration {} s is not a positive number",
                     e.contact_duration
                 ),
             );
@@ -537,7 +537,7 @@ pub fn partition(events: &[Event]) -> Partition {
                     i,
                     "dfs",
                     format!(
-                        "loading rate {} N/s is not a positive number",
+                        "loading rate {:e} N/s is not a positive number",
                         e.loading_rate
                     ),
                 );
@@ -545,7 +545,7 @@ pub fn partition(events: &[Event]) -> Partition {
                 out(
                     i,
                     "dfs",
-                    format!("rupture force {} N is not positive", e.rupture_force),
+                    format!("rupture force {:e} N is not positive", e.rupture_force),
                 );
             } else {
                 ruptures.push((e.rupture_force, e.loading_rate));

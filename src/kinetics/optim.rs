@@ -16,7 +16,7 @@ pub const CHI2_1_95: f64 = 3.841_458_820_694_124;
 
 /// Largest step (in log-parameter) the interval search takes from the
 /// maximum before calling that side unbounded: e^12 ~ 1.6e5 fold.
-const MAX_LOG_SPAN: f64 = 12.0;
+const MAX_LOG_SPAN: f64 = 40.0;
 
 struct Negated<'a, F: Fn(&[f64]) -> f64> {
     lnl: &'a F,
@@ -42,7 +42,10 @@ pub fn nelder_mead(lnl: &impl Fn(&[f64]) -> f64, start: &[f64], step: f64) -> (V
     if n == 0 {
         return (best, best_val);
     }
+    // Nelder-Mead stops when the simplex's values agree to this: relative,
+    // since a log-likelihood of thousands has no absolute digits at 1e-12.
     for round in 0..6 {
+        let tol = 1e-11 * (1.0 + best_val.abs().min(1e12));
         let s = if round == 0 { step } else { step * 0.3 };
         let mut simplex = vec![best.clone()];
         for i in 0..n {
@@ -50,12 +53,12 @@ pub fn nelder_mead(lnl: &impl Fn(&[f64]) -> f64, start: &[f64], step: f64) -> (V
             p[i] += s;
             simplex.push(p);
         }
-        let solver = match NelderMead::new(simplex).with_sd_tolerance(1e-12) {
+        let solver = match NelderMead::new(simplex).with_sd_tolerance(tol) {
             Ok(s) => s,
             Err(_) => break,
         };
         let run = Executor::new(Negated { lnl }, solver)
-            .configure(|state| state.max_iters(400 * n as u64 + 400))
+            .configure(|state| state.max_iters(200 * n as u64 + 200))
             .run();
         let Ok(res) = run else { break };
         let state = res.state();
@@ -127,44 +130,50 @@ pub fn profile_end(
     dir: f64,
 ) -> Option<f64> {
     let target = lmax - 0.5 * CHI2_1_95;
-    // g(d) = profile(theta_j + dir d) - target: positive at d = 0.
-    let mut guess = theta.to_vec();
-    let g_at = |d: f64, guess: &mut Vec<f64>| {
-        let (p, val) = profile(lnl, j, theta[j] + dir * d, guess);
-        if val.is_finite() {
-            *guess = p;
+    // g(d) = profile(theta_j + dir d) - target: positive at d = 0. Each
+    // profile starts from the optimum at the inner end of the bracket
+    // (inside the interval, where the others are well placed) and from
+    // the maximum itself, the better kept: a start from an outer point,
+    // far from the valley, can stall Nelder-Mead.
+    let g_at = |d: f64, inner: &[f64]| -> (f64, Vec<f64>) {
+        let v = theta[j] + dir * d;
+        let (p1, v1) = profile(lnl, j, v, inner);
+        let (p2, v2) = profile(lnl, j, v, theta);
+        if v2 > v1 {
+            (v2 - target, p2)
+        } else {
+            (v1 - target, p1)
         }
-        val - target
     };
-    let (mut a, mut ga) = (0.0, lmax - target);
+    let (mut a, mut ga, mut pa) = (0.0, lmax - target, theta.to_vec());
     let mut d = 0.02;
-    let (b, gb) = loop {
-        let g = g_at(d, &mut guess);
+    let (mut b, mut gb) = loop {
+        let (g, p) = g_at(d, &pa);
         if g < 0.0 {
             break (d, g);
         }
         if d >= MAX_LOG_SPAN {
             return None;
         }
-        a = d;
-        ga = g;
+        (a, ga, pa) = (d, g, p);
         d = (d * 2.0).min(MAX_LOG_SPAN);
     };
-    // Illinois (regula falsi that keeps both ends moving) on [a, b].
-    let (mut b, mut gb) = (b, gb);
+    // Illinois (regula falsi that keeps both ends moving) on [a, b];
+    // bisection where an end is a penalty value with no slope to follow.
     let mut side = 0;
-    for _ in 0..60 {
+    for _ in 0..80 {
+        let sane = ga.abs() < 1e6 && gb.abs() < 1e6;
         let c = b - gb * (b - a) / (gb - ga);
-        let c = if c.is_finite() && c > a.min(b) && c < a.max(b) {
+        let c = if sane && c.is_finite() && c > a.min(b) && c < a.max(b) {
             c
         } else {
             0.5 * (a + b)
         };
-        let gc = g_at(c, &mut guess);
-        if gc.abs() < 1e-6 || (b - a).abs() < 1e-7 {
+        let (gc, pc) = g_at(c, &pa);
+        if gc.abs() < 1e-6 || (b - a).abs() < 1e-8 {
             return Some(theta[j] + dir * c);
         }
-        if (gc < 0.0) == (gb < 0.0) {
+        if gc < 0.0 {
             b = c;
             gb = gc;
             if side == -1 {
@@ -172,8 +181,7 @@ pub fn profile_end(
             }
             side = -1;
         } else {
-            a = c;
-            ga = gc;
+            (a, ga, pa) = (c, gc, pc);
             if side == 1 {
                 gb *= 0.5;
             }
