@@ -11,7 +11,6 @@ use serde::Serialize;
 
 use crate::events::EventParams;
 use crate::model::{Cell, Contact, ModelScene};
-use crate::uncertainty::{Input, Sigmas};
 
 /// Suction pressure of the paper's example: 2.5 cmH2O in Pa.
 pub const EXAMPLE_PRESSURE: f64 = 2.5 * CMH2O;
@@ -764,4 +763,126 @@ fn yaml_float(x: f64) -> String {
         format!("+{exponent}")
     };
     format!("{mantissa}e{exponent}")
+}
+
+/// One measured input with an uncertainty: its scene key is `<name>_sigma`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Input {
+    PipetteRadius,
+    CellRadius,
+    ContactRadius,
+    ProjectionLength,
+    Pressure,
+    AreaModulus,
+    AdhesionEnergy,
+    SeriesStiffness,
+    PiezoZero,
+    LengthScale,
+}
+
+impl Input {
+    pub const ALL: [Input; 10] = [
+        Input::PipetteRadius,
+        Input::CellRadius,
+        Input::ContactRadius,
+        Input::ProjectionLength,
+        Input::Pressure,
+        Input::AreaModulus,
+        Input::AdhesionEnergy,
+        Input::SeriesStiffness,
+        Input::PiezoZero,
+        Input::LengthScale,
+    ];
+
+    /// The input's name (its scene key without `_sigma`, the key of the
+    /// budget in `bfp solve --json`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Input::PipetteRadius => "pipette_radius",
+            Input::CellRadius => "cell_radius",
+            Input::ContactRadius => "contact_radius",
+            Input::ProjectionLength => "projection_length",
+            Input::Pressure => "pressure",
+            Input::AreaModulus => "area_modulus",
+            Input::AdhesionEnergy => "adhesion_energy",
+            Input::SeriesStiffness => "series_stiffness",
+            Input::PiezoZero => "piezo_zero",
+            Input::LengthScale => "length_scale",
+        }
+    }
+
+    /// The input of scene key `<name>_sigma`.
+    pub fn from_key(key: &str) -> Option<Input> {
+        let name = key.strip_suffix("_sigma")?;
+        Input::ALL.into_iter().find(|i| i.name() == name)
+    }
+}
+
+/// The 1-sigma uncertainties of the measured inputs (scene keys `*_sigma`),
+/// SI; 0 = not given. `pressure` is an offset common to every reading (it
+/// moves `reference_pressure` and the measured suction together);
+/// `length_scale` is relative (the video's micrometres per pixel: one error
+/// moving Rp, R0, Rc and Lp0 together, the one correlated input).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Sigmas {
+    pub pipette_radius: f64,
+    pub cell_radius: f64,
+    pub contact_radius: f64,
+    pub projection_length: f64,
+    pub pressure: f64,
+    pub area_modulus: f64,
+    pub adhesion_energy: f64,
+    pub series_stiffness: f64,
+    pub piezo_zero: f64,
+    pub length_scale: f64,
+}
+
+impl Sigmas {
+    pub fn get(&self, input: Input) -> f64 {
+        *self.slot(input)
+    }
+
+    fn slot(&self, input: Input) -> &f64 {
+        match input {
+            Input::PipetteRadius => &self.pipette_radius,
+            Input::CellRadius => &self.cell_radius,
+            Input::ContactRadius => &self.contact_radius,
+            Input::ProjectionLength => &self.projection_length,
+            Input::Pressure => &self.pressure,
+            Input::AreaModulus => &self.area_modulus,
+            Input::AdhesionEnergy => &self.adhesion_energy,
+            Input::SeriesStiffness => &self.series_stiffness,
+            Input::PiezoZero => &self.piezo_zero,
+            Input::LengthScale => &self.length_scale,
+        }
+    }
+
+    pub fn slot_mut(&mut self, input: Input) -> &mut f64 {
+        match input {
+            Input::PipetteRadius => &mut self.pipette_radius,
+            Input::CellRadius => &mut self.cell_radius,
+            Input::ContactRadius => &mut self.contact_radius,
+            Input::ProjectionLength => &mut self.projection_length,
+            Input::Pressure => &mut self.pressure,
+            Input::AreaModulus => &mut self.area_modulus,
+            Input::AdhesionEnergy => &mut self.adhesion_energy,
+            Input::SeriesStiffness => &mut self.series_stiffness,
+            Input::PiezoZero => &mut self.piezo_zero,
+            Input::LengthScale => &mut self.length_scale,
+        }
+    }
+
+    /// The inputs with a sigma, in [`Input::ALL`] order.
+    pub fn given(&self) -> impl Iterator<Item = (Input, f64)> + '_ {
+        Input::ALL
+            .into_iter()
+            .map(|i| (i, self.get(i)))
+            .filter(|&(_, s)| s > 0.0)
+    }
+
+    /// Whether any sigma is set.
+    pub fn any(&self) -> bool {
+        self.given().next().is_some()
+    }
 }
