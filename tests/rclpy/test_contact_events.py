@@ -54,9 +54,10 @@ def event_record(m) -> dict:
     """A ContactEvent as a `bfp analyze --events --json` row."""
     d = {"stamp": secs(m.header.stamp)}
     for k in ("cycle", "contact_start", "contact_end", "contact_duration", "compressive_force",
-              "compressive_force_error", "contact_radius", "bond", "rupture_stamp", "rupture_force",
-              "rupture_force_error", "loading_rate", "loading_rate_error", "clamp_force",
-              "clamp_force_error", "lifetime", "noise", "baseline", "samples", "invalid_samples"):
+              "compressive_force_error", "compressive_force_uncertainty", "contact_radius", "bond",
+              "rupture_stamp", "rupture_force", "rupture_force_error", "rupture_force_uncertainty",
+              "loading_rate", "loading_rate_error", "clamp_force", "clamp_force_error",
+              "clamp_force_uncertainty", "lifetime", "noise", "baseline", "samples", "invalid_samples"):
         v = getattr(m, k)
         d[k] = secs(v) if hasattr(v, "nanosec") else num(v)
     return d
