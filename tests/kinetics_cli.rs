@@ -127,7 +127,17 @@ fn json_and_csv_event_files_give_the_same_fits_whatever_the_thread_count() {
     assert_eq!(a["clamp"]["n"], 105);
     assert_eq!(a["clamp"]["min_lifetime"], 0.02);
     assert_eq!(a["temperature"], 298.15);
-    assert_eq!(a["dfs"]["best"], "bell");
+    // `best` is the lowest AIC (on Bell data the DHS models, which hold
+    // Bell as their barrier -> infinity limit, may fit as well or slightly
+    // better: here dhs_linear_cubic by 0.4).
+    let aic = |m: &str| a["dfs"][m]["aic"].as_f64().unwrap();
+    let lowest = ["bell", "dhs_cusp", "dhs_linear_cubic"]
+        .into_iter()
+        .min_by(|p, q| aic(p).total_cmp(&aic(q)))
+        .unwrap();
+    assert_eq!(a["dfs"]["best"], lowest);
+    assert!(aic("bell") - aic(lowest) < 2.0, "{}", a["dfs"]);
+    assert!(a["dfs"]["dhs_linear_cubic"]["barrier_ci95"][1].is_null());
     assert_eq!(a["clamp"]["best"], "slip");
     let x = a["dfs"]["bell"]["x_beta"].as_f64().unwrap();
     let ci = a["dfs"]["bell"]["x_beta_ci95"].as_array().unwrap();
