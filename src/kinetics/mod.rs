@@ -27,7 +27,7 @@
 //! stay positive) in internal units of pN, nm, s and kT, and reported in
 //! SI (x_beta in m, rates in 1/s, the barrier in J). Intervals are 95 %
 //! profile-likelihood intervals ([`optim`]); an end the likelihood does not
-//! bound within a factor e^12 of the estimate is `None` (the lower end of
+//! bound within a factor e^40 of the estimate is `None` (the lower end of
 //! a positive parameter then is 0).
 
 pub mod adhesion;
@@ -235,6 +235,9 @@ pub struct Exclusion {
 }
 
 /// A model's description for the generic fit: parameter names, the factor
+/// lnL of the log-parameters.
+pub(crate) type Objective<'a> = Box<dyn Fn(&[f64]) -> f64 + Sync + 'a>;
+
 /// from exp(theta) to SI, and the objective.
 pub(crate) struct Model<'a> {
     pub name: &'static str,
@@ -242,7 +245,7 @@ pub(crate) struct Model<'a> {
     /// SI value = exp(theta_j) * scale_j.
     pub scales: Vec<f64>,
     /// lnL (with [`PENALTY`] where infeasible), log-parameters.
-    pub objective: Box<dyn Fn(&[f64]) -> f64 + Sync + 'a>,
+    pub objective: Objective<'a>,
     pub starts: Vec<Vec<f64>>,
     pub n: usize,
 }
@@ -436,18 +439,20 @@ pub struct Report {
     pub excluded: Vec<Exclusion>,
 }
 
-/// The events each part fits, and those left out. A ramp rupture (a bond
-/// with a rupture force and no clamp) goes to the spectrum, a clamp event
-/// to the lifetimes, every cycle with a duration and a contact radius to
-/// the adhesion frequency.
-pub fn partition(
-    events: &[Event],
-) -> (
+/// (rupture force, loading rate) of the ramps, the clamp lifetimes, the
+/// adhesion trials, and the events left out.
+pub type Partition = (
     Vec<(f64, f64)>,
     Vec<clamp::Lifetime>,
     Vec<adhesion::Trial>,
     Vec<Exclusion>,
-) {
+);
+
+/// The events each part fits, and those left out. A ramp rupture (a bond
+/// with a rupture force and no clamp) goes to the spectrum, a clamp event
+/// to the lifetimes, every cycle with a duration and a contact radius to
+/// the adhesion frequency.
+pub fn partition(events: &[Event]) -> Partition {
     let (mut ruptures, mut lifetimes, mut trials, mut excluded) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut out = |event: usize, part: &'static str, reason: String| {
@@ -470,7 +475,7 @@ pub fn partition(
                     i,
                     "adhesion",
                     format!(
-                        "contact radius {} is not a positive number",
+                        "contact radius {:e} m is not a positive number",
                         e.contact_radius
                     ),
                 );
@@ -480,7 +485,7 @@ pub fn partition(
                 i,
                 "adhesion",
                 format!(
-                    "contact duration {} is not a positive number",
+                    "contact duration {} s is not a positive number",
                     e.contact_duration
                 ),
             );
@@ -532,7 +537,7 @@ pub fn partition(
                     i,
                     "dfs",
                     format!(
-                        "loading rate {} N/s is not a positive number",
+                        "loading rate {:e} N/s is not a positive number",
                         e.loading_rate
                     ),
                 );
@@ -540,7 +545,7 @@ pub fn partition(
                 out(
                     i,
                     "dfs",
-                    format!("rupture force {} N is not positive", e.rupture_force),
+                    format!("rupture force {:e} N is not positive", e.rupture_force),
                 );
             } else {
                 ruptures.push((e.rupture_force, e.loading_rate));
