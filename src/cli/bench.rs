@@ -1,6 +1,7 @@
 //! `bfp bench`: the cost and error of every tier on the standard scenes, as
 //! a table, JSON or a figure; `--recorder` (feature `ros`) measures the
-//! MCAP recorder instead.
+//! MCAP recorder instead; `--batch N` (feature `ros`) times `bfp analyze`
+//! over N recordings on 1 and on 2 threads.
 
 use std::path::PathBuf;
 
@@ -26,6 +27,16 @@ pub struct BenchArgs {
     #[cfg(feature = "ros")]
     #[arg(long)]
     pub recorder: bool,
+    /// Time `bfp analyze --events --tier exact` over N synthetic recordings
+    /// (written to the temp folder, removed after) with --jobs 1 and
+    /// --jobs 2, and check that both give the same results
+    #[cfg(feature = "ros")]
+    #[arg(long, value_name = "N")]
+    pub batch: Option<usize>,
+    /// Contact cycles per recording of --batch (about 1 s, 1000 samples each)
+    #[cfg(feature = "ros")]
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    pub cycles: usize,
 }
 
 /// Runs the tier bench (or, with `--recorder`, the recorder bench) and
@@ -34,6 +45,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
     #[cfg(feature = "ros")]
     if args.recorder {
         return recorder(&args);
+    }
+    #[cfg(feature = "ros")]
+    if let Some(n) = args.batch {
+        return batch(n, args.cycles, args.json);
     }
     let BenchArgs {
         samples,
@@ -95,6 +110,40 @@ fn recorder(args: &BenchArgs) -> Result<()> {
             "analyze table, s / 1e6      {:>12.2}",
             report.analyze_table_seconds_per_million
         );
+    }
+    Ok(())
+}
+
+/// `bfp bench --batch N`: the batch re-analysis on 1 and on 2 threads.
+#[cfg(feature = "ros")]
+fn batch(recordings: usize, cycles: usize, json: bool) -> Result<()> {
+    if recordings < 2 || cycles == 0 {
+        anyhow::bail!("--batch needs at least 2 recordings and --cycles at least 1");
+    }
+    if !json {
+        eprintln!(
+            "bfp bench: {recordings} recordings of {cycles} cycles, bfp analyze --events --tier exact on 1 and on 2 threads"
+        );
+    }
+    let r = crate::tools::analyze_batch::bench(&std::env::temp_dir(), recordings, cycles)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!("recordings                  {:>12}", r.recordings);
+        println!("samples (exact tier)        {:>12}", r.samples);
+        println!("events                      {:>12}", r.events);
+        println!("cores                       {:>12}", r.cores);
+        println!("--jobs 1                    {:>12.3} s", r.seconds_jobs_1);
+        println!("--jobs 2                    {:>12.3} s", r.seconds_jobs_2);
+        println!("speed-up                    {:>12.2}", r.speedup);
+        println!(
+            "cores used (CPU / wall)     {:>7.2}, {:.2}",
+            r.cores_used_jobs_1, r.cores_used_jobs_2
+        );
+        println!("identical results           {:>12}", r.identical);
+    }
+    if !r.identical {
+        anyhow::bail!("--jobs 1 and --jobs 2 gave different results");
     }
     Ok(())
 }

@@ -57,38 +57,25 @@ pub struct Input {
 /// Files and folders -> files, folders expanded (sorted) to their
 /// .mcap/.json/.csv.
 pub fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for p in inputs {
-        if p.is_dir() {
-            let mut files: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("{}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| {
-                    f.is_file()
-                        && matches!(
-                            f.extension()
-                                .and_then(|e| e.to_str())
-                                .map(str::to_ascii_lowercase)
-                                .as_deref(),
-                            Some("mcap" | "json" | "csv")
-                        )
-                })
-                .collect();
-            files.sort();
-            if files.is_empty() {
+    #[cfg(feature = "ros")]
+    {
+        crate::cli::analyze::expand(inputs, &["mcap", "json", "csv"])
+    }
+    #[cfg(not(feature = "ros"))]
+    {
+        let mut out = Vec::new();
+        for p in inputs {
+            if p.is_file() {
+                out.push(p.clone());
+            } else {
                 bail!(
-                    "{}: no .mcap, .json or .csv files in the folder",
+                    "{}: no such file (folders need bfp built with the `ros` feature)",
                     p.display()
                 );
             }
-            out.extend(files);
-        } else if p.is_file() {
-            out.push(p.clone());
-        } else {
-            bail!("{}: no such file or folder", p.display());
         }
+        Ok(out)
     }
-    Ok(out)
 }
 
 fn number(v: Option<&Value>, key: &str, path: &Path, row: usize) -> Result<f64> {
@@ -247,27 +234,20 @@ pub fn read_csv(path: &Path, text: &str, min_lifetime: f64) -> Result<Input> {
     Ok(input)
 }
 
-/// A recording's events as `bfp analyze --events` finds them: from the
-/// recorded estimates when it has them, else from a re-analysis at the
-/// exact tier; the window from its recorded `event_clamp_min_duration`.
+/// A recording's events as `bfp analyze --events` finds them (the same
+/// [`crate::tools::analyze_batch::analyze_one`]): from the recorded
+/// estimates when it has them, else from a re-analysis at the exact tier;
+/// the window from its recorded `event_clamp_min_duration`.
 #[cfg(feature = "ros")]
 pub fn read_mcap(path: &Path, min_lifetime: Option<f64>) -> Result<Input> {
-    use crate::record::Bag;
-    use crate::tools::{analyze, analyze_events};
-    let bag = Bag::read(path).with_context(|| format!("{}", path.display()))?;
-    let mut params =
-        analyze::scene_params(&bag, None).with_context(|| format!("{}", path.display()))?;
-    let topics = analyze::Topics::default();
-    let report = if analyze_events::recorded_estimate_count(&bag, &topics) > 0 {
-        analyze_events::from_recorded_estimates(&bag, &params, &topics)?
-    } else {
-        params
-            .set("tier", crate::scene::ParamValue::String("exact".into()))
-            .context("tier")?;
-        let (samples, summary) = analyze::analyze(&bag, &params, &topics, |_, _| {})?;
-        analyze_events::from_reanalysis(&bag, &samples, summary.events, &topics)?
+    use crate::tools::analyze_batch::{analyze_one, Request};
+    let request = Request {
+        events: true,
+        ..Request::default()
     };
-    let recorded = params.events.clamp_min_duration;
+    let outcome = analyze_one(path, &request).with_context(|| format!("{}", path.display()))?;
+    let report = outcome.events.expect("events asked for");
+    let recorded = outcome.params.events.clamp_min_duration;
     let window = min_lifetime.map_or(recorded, |m| m.max(recorded));
     Ok(Input {
         path: path.to_path_buf(),
@@ -384,29 +364,31 @@ pub fn to_json(report: &Report, inputs: &[Input]) -> Value {
 }
 
 pub fn run(args: KineticsArgs) -> Result<()> {
-    use std::io::IsTerminal;
     if let Some(m) = args.min_lifetime {
         if !(m >= 0.0 && m.is_finite()) {
             bail!("--min-lifetime {m} is not a number >= 0");
         }
     }
-    let jobs = args.jobs.unwrap_or(0);
     if args.jobs == Some(0) {
         bail!("--jobs 0: give at least 1 thread");
     }
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
+        .num_threads(args.jobs.unwrap_or(0))
         .build()
         .context("the thread pool")?;
     let files = expand(&args.inputs)?;
-    let bar = indicatif::ProgressBar::new(files.len() as u64);
-    if args.json || !std::io::stderr().is_terminal() || files.len() < 2 {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} inputs (eta {eta})")
-            .expect("a valid template"),
-    );
+    let bar = {
+        use std::io::IsTerminal;
+        let bar = indicatif::ProgressBar::new(files.len() as u64);
+        if args.json || !std::io::stderr().is_terminal() || files.len() < 2 {
+            bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+        }
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} inputs (eta {eta})")
+                .expect("a valid template"),
+        );
+        bar
+    };
     let opts = Options {
         temperature: args.temperature,
         bootstrap: args.bootstrap.unwrap_or(0),

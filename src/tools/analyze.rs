@@ -276,41 +276,63 @@ fn decode<M: serde::de::DeserializeOwned + RosMessage>(m: &BagMessage) -> Result
 
 /// CSV of the re-analysed samples.
 pub fn write_csv(path: &Path, samples: &[Sample]) -> Result<(), AnalyzeError> {
+    write_rows(path, None, &[("", samples)])
+}
+
+/// CSV of several recordings' samples, a first column `recording` naming
+/// each row's (the name as given: no commas in it).
+pub fn write_csv_named(path: &Path, blocks: &[(&str, &[Sample])]) -> Result<(), AnalyzeError> {
+    write_rows(path, Some("recording,"), blocks)
+}
+
+fn write_rows(
+    path: &Path,
+    prefix: Option<&str>,
+    blocks: &[(&str, &[Sample])],
+) -> Result<(), AnalyzeError> {
     use std::io::Write;
     let io = |e: std::io::Error| AnalyzeError::Input(format!("{}: {e}", path.display()));
     let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
     writeln!(
         w,
-        "log_time,stamp,deflection,force,contact_radius,stiffness,tension,pressure,tier,error_bound,force_error,force_uncertainty,valid,status,live_force"
+        "{}log_time,stamp,deflection,force,contact_radius,stiffness,tension,pressure,tier,error_bound,force_error,force_uncertainty,valid,status,live_force",
+        prefix.unwrap_or("")
     )
     .map_err(io)?;
-    for s in samples {
-        let e = &s.estimate;
-        writeln!(
-            w,
-            "{},{:.9},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{},{},{},{}",
-            s.log_time,
-            s.stamp,
-            e.deflection,
-            e.force,
-            e.contact_radius,
-            e.stiffness,
-            e.tension,
-            e.pressure,
-            e.tier,
-            e.error_bound,
-            e.force_error,
-            // Empty without sigmas (NaN), as the events' CSV has it.
-            if e.force_uncertainty.is_finite() {
-                format!("{:e}", e.force_uncertainty)
-            } else {
-                String::new()
-            },
-            e.valid,
-            e.status,
-            s.live_force.map(|f| format!("{f:e}")).unwrap_or_default()
-        )
-        .map_err(io)?;
+    for (name, samples) in blocks {
+        let lead = if prefix.is_some() {
+            format!("{name},")
+        } else {
+            String::new()
+        };
+        for s in *samples {
+            let e = &s.estimate;
+            writeln!(
+                w,
+                "{lead}{},{:.9},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{},{},{},{}",
+                s.log_time,
+                s.stamp,
+                e.deflection,
+                e.force,
+                e.contact_radius,
+                e.stiffness,
+                e.tension,
+                e.pressure,
+                e.tier,
+                e.error_bound,
+                e.force_error,
+                // Empty without sigmas (NaN), as the events' CSV has it.
+                if e.force_uncertainty.is_finite() {
+                    format!("{:e}", e.force_uncertainty)
+                } else {
+                    String::new()
+                },
+                e.valid,
+                e.status,
+                s.live_force.map(|f| format!("{f:e}")).unwrap_or_default()
+            )
+            .map_err(io)?;
+        }
     }
     w.flush().map_err(io)
 }

@@ -131,6 +131,39 @@ pub fn from_recorded_estimates(
     })
 }
 
+/// A recording's events as `bfp analyze --events` finds them, the one way
+/// (`bfp kinetics` on a recording too): from the recorded estimates when the
+/// bag has them and no tier was asked for (`reanalyse` false), else from a
+/// re-analysis with `params`' tier. With `need_samples` the recording is
+/// re-analysed in any case (for a new bag or a figure), the events still
+/// from the recorded estimates when they would be; the re-analysis's
+/// samples and summary come back when there was one.
+pub fn find_events(
+    bag: &Bag,
+    params: &Params,
+    topics: &Topics,
+    reanalyse: bool,
+    need_samples: bool,
+) -> Result<
+    (
+        EventsReport,
+        Option<(Vec<Sample>, crate::tools::analyze::Summary)>,
+    ),
+    AnalyzeError,
+> {
+    let recorded_source = !reanalyse && recorded_estimate_count(bag, topics) > 0;
+    if recorded_source && !need_samples {
+        return Ok((from_recorded_estimates(bag, params, topics)?, None));
+    }
+    let (samples, summary) = crate::tools::analyze::analyze(bag, params, topics, |_, _| {})?;
+    let report = if recorded_source {
+        from_recorded_estimates(bag, params, topics)?
+    } else {
+        from_reanalysis(bag, &samples, summary.events.clone(), topics)?
+    };
+    Ok((report, Some((samples, summary))))
+}
+
 /// The events of a re-analysis (each sample's, in order).
 pub fn from_reanalysis(
     bag: &Bag,

@@ -9,9 +9,13 @@
 //! - [`recorder_bench`]: `bfp bench --recorder`;
 //! - [`analyze`]: `bfp analyze`, a recording re-run through the pipeline;
 //! - [`analyze_events`]: `bfp analyze --events`, the node's contact events
-//!   offline, from a recording.
+//!   offline, from a recording;
+//! - [`analyze_batch`]: many recordings over the cores (`bfp analyze IN...`,
+//!   `bfp kinetics` on recordings), a synthetic session of contact cycles,
+//!   `bfp bench --batch`.
 
 pub mod analyze;
+pub mod analyze_batch;
 pub mod analyze_events;
 pub mod demo;
 pub mod load;
