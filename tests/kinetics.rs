@@ -439,9 +439,63 @@ fn bell_intervals_cover_the_truth_at_their_rate() {
         cx += covers(fit, "x_beta", x) as usize;
         ck += covers(fit, "k_off", k0) as usize;
     }
+    eprintln!("bell coverage over {repeats}: x_beta {cx}, k_off {ck}");
     // 95 % nominal; with 100 repeats, fewer than 88 is < 0.1 % likely.
     assert!(cx >= 88 && ck >= 88, "coverage x {cx}/100, k_off {ck}/100");
     assert!(cx < 100 || ck < 100, "intervals too wide to ever miss?");
+}
+
+#[test]
+fn slip_and_adhesion_intervals_cover_the_truth_at_their_rate() {
+    // 60 repeats each: nominal 57 of 60; fewer than 52 is < 0.5 % likely.
+    let repeats = 60;
+    let opts = Options::default();
+    let (k0, xs) = (1.0, 0.3 * NM);
+    let (mut ck, mut cx) = (0, 0);
+    for seed in 0..repeats {
+        let data: Vec<kinetics::clamp::Lifetime> =
+            clamp_events(2000 + seed, 100, 0.02, |f| slip_rate(f, k0, xs))
+                .iter()
+                .map(|e| kinetics::clamp::Lifetime {
+                    force: e.clamp_force,
+                    lifetime: e.lifetime,
+                    min_lifetime: e.min_lifetime,
+                })
+                .collect();
+        let r = kinetics::clamp::fit(&data, &opts);
+        let fit = fitted(&r.slip);
+        ck += covers(fit, "k_off", k0) as usize;
+        cx += covers(fit, "x_beta", xs) as usize;
+    }
+    let (m_k, k_off) = (0.5e12, 1.0);
+    let (mut cm, mut ca) = (0, 0);
+    for seed in 0..repeats {
+        let events = adhesion_events(3000 + seed, 300, m_k, k_off);
+        let trials: Vec<kinetics::adhesion::Trial> = events
+            .iter()
+            .map(|e| kinetics::adhesion::Trial {
+                bond: e.bond,
+                contact_duration: e.contact_duration,
+                contact_area: std::f64::consts::PI * e.contact_radius * e.contact_radius,
+            })
+            .collect();
+        let r = kinetics::adhesion::fit(&trials, &opts);
+        let fit = fitted(&r.fit);
+        cm += covers(fit, "m_k", m_k) as usize;
+        ca += covers(fit, "k_off", k_off) as usize;
+    }
+    eprintln!(
+        "coverage over {repeats}: slip k_off {ck}, x_beta {cx}; adhesion m_k {cm}, k_off {ca}"
+    );
+    for (what, c) in [
+        ("slip k_off", ck),
+        ("slip x_beta", cx),
+        ("adhesion m_k", cm),
+        ("adhesion k_off", ca),
+    ] {
+        assert!(c >= 52, "{what}: {c}/{repeats}");
+    }
+    assert!([ck, cx, cm, ca].iter().any(|&c| c < repeats as usize));
 }
 
 #[test]
