@@ -15,7 +15,7 @@ use argmin::solver::neldermead::NelderMead;
 pub const CHI2_1_95: f64 = 3.841_458_820_694_124;
 
 /// Largest step (in log-parameter) the interval search takes from the
-/// maximum before calling that side unbounded: e^12 ~ 1.6e5 fold.
+/// maximum before calling that side unbounded: e^40 ~ 2e17 fold.
 const MAX_LOG_SPAN: f64 = 40.0;
 
 struct Negated<'a, F: Fn(&[f64]) -> f64> {

@@ -131,11 +131,14 @@ pub fn from_recorded_estimates(
     })
 }
 
+/// A re-analysis's samples and summary.
+pub type Reanalysis = (Vec<Sample>, crate::tools::analyze::Summary);
+
 /// A recording's events as `bfp analyze --events` finds them, the one way
 /// (`bfp kinetics` on a recording too): from the recorded estimates when the
 /// bag has them and no tier was asked for (`reanalyse` false), else from a
 /// re-analysis with `params`' tier. With `need_samples` the recording is
-/// re-analysed in any case (for a new bag or a figure), the events still
+/// re-analysed in any case (for a new bag, `-o`), the events still
 /// from the recorded estimates when they would be; the re-analysis's
 /// samples and summary come back when there was one.
 pub fn find_events(
@@ -144,13 +147,7 @@ pub fn find_events(
     topics: &Topics,
     reanalyse: bool,
     need_samples: bool,
-) -> Result<
-    (
-        EventsReport,
-        Option<(Vec<Sample>, crate::tools::analyze::Summary)>,
-    ),
-    AnalyzeError,
-> {
+) -> Result<(EventsReport, Option<Reanalysis>), AnalyzeError> {
     let recorded_source = !reanalyse && recorded_estimate_count(bag, topics) > 0;
     if recorded_source && !need_samples {
         return Ok((from_recorded_estimates(bag, params, topics)?, None));
