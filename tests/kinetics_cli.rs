@@ -1,5 +1,6 @@
 //! `bfp kinetics` end to end: event files (JSON and CSV as `bfp analyze
-//! --events` writes them), folders, a recording, `--jobs` and bad input.
+//! --events` writes them), folders, `--jobs` and bad input (recordings:
+//! tests/analyze_batch.rs).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

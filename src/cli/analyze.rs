@@ -138,8 +138,9 @@ struct Named<'a, T: Serialize> {
     row: T,
 }
 
-/// Re-analyses the recording `a.inputs` (one; several: [`run_batch`]) (or, with `--events`, finds its
-/// contact events) and prints the summary.
+/// Re-analyses the recording of `a.inputs` (or, with `--events`, finds its
+/// contact events) and prints the summary; several recordings go to
+/// `run_batch`.
 pub fn run(a: AnalyzeArgs) -> Result<()> {
     use std::io::IsTerminal;
 
