@@ -32,6 +32,15 @@ fn all_sigmas(p: &Params) -> Sigmas {
 /// moved by `h` (relative for the length scale), from a solver of its own:
 /// the route the propagation does not take.
 fn force_moved(p: &Params, x: f64, input: Input, h: f64) -> f64 {
+    let (s, x) = solver_moved(p, x, input, h);
+    s.solve_displacement(x, None)
+        .unwrap_or_else(|e| panic!("{input:?} moved by {h:e} at X = {x:e}: {e}"))
+        .force
+}
+
+/// A fresh solver (tolerance 1e-12) of `p` with input `input` moved by `h`,
+/// and the displacement the measured `x` means then.
+fn solver_moved(p: &Params, x: f64, input: Input, h: f64) -> (Solver, f64) {
     let mut q = Params {
         reference_pressure: p.reference_pressure(),
         ..p.clone()
@@ -65,9 +74,7 @@ fn force_moved(p: &Params, x: f64, input: Input, h: f64) -> f64 {
         SolveOptions { tolerance: 1e-12 },
     )
     .unwrap_or_else(|e| panic!("{input:?} moved by {h:e}: {e}"));
-    s.solve_displacement(x, None)
-        .unwrap_or_else(|e| panic!("{input:?} moved by {h:e} at X = {x:e}: {e}"))
-        .force
+    (s, x)
 }
 
 /// df/dtheta at fixed X by Richardson-extrapolated central differences,
@@ -202,6 +209,86 @@ fn derivatives_series_spring() {
         ..example()
     };
     check_scene("cantilever push with K_A", &cantilever, -4e-7);
+}
+
+/// k_eq29's budget (`Propagation::stiffness_budget`, the `bfp stiffness`
+/// and recompute_stiffness uncertainty) against Richardson-extrapolated
+/// central differences of Eq. 29 at the f = 0 state of a fresh solver per
+/// moved input, for every input and every route: the pressure offset and
+/// the length scale by their scaling laws where the shape scales, by the
+/// closure with K_A or adhesion; the series spring and the piezo zero give
+/// 0 (the cell's own spring does not see them).
+#[test]
+fn k_eq29_budget_against_central_differences() {
+    let cases = [
+        ("example", example()),
+        (
+            "K_A at 2 dp_ref",
+            Params {
+                area_modulus: 0.5,
+                reference_pressure: example().pressure,
+                pressure: 2.0 * example().pressure,
+                ..example()
+            },
+        ),
+        (
+            "adhesion",
+            Params {
+                contact: Contact::Free,
+                adhesion_energy: 5e-5,
+                ..example()
+            },
+        ),
+        (
+            "series spring",
+            Params {
+                series_stiffness: 2e-3,
+                ..example()
+            },
+        ),
+    ];
+    for (name, p) in cases {
+        let sigmas = all_sigmas(&p);
+        let solver = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
+        let k0 = solver.zero_force_geometry().k_eq29();
+        let prop = Propagation::new(&solver, &sigmas, p.piezo_sign)
+            .unwrap()
+            .expect("sigmas given");
+        let budget = prop.stiffness_budget(k0);
+        let k_moved = |input, h| {
+            solver_moved(&p, 0.0, input, h)
+                .0
+                .zero_force_geometry()
+                .k_eq29()
+        };
+        let mut sum = 0.0;
+        let mut n = 0;
+        for (input, c) in budget.entries() {
+            let sigma = sigmas.get(input);
+            let h = 2e-3 * size(&p, input);
+            let d = |h: f64| (k_moved(input, h) - k_moved(input, -h)) / (2.0 * h);
+            let (d1, d2) = (d(h), d(0.5 * h));
+            let want = (4.0 * d2 - d1) / 3.0 * sigma;
+            let floor = 1e-7 * k0;
+            eprintln!(
+                "{name} k_eq29 {input:?}: {c:+.4e} N/m, reference {want:+.4e} N/m, rel {:.1e}",
+                (c - want).abs() / want.abs()
+            );
+            assert!(
+                (c - want).abs() <= 1e-4 * want.abs() + floor,
+                "{name} {input:?}: k_eq29 contribution {c:e} N/m, central differences {want:e} N/m"
+            );
+            sum += c * c;
+            n += 1;
+        }
+        assert_eq!(
+            n,
+            Input::ALL.iter().filter(|&&i| sigmas.get(i) > 0.0).count(),
+            "{name}: one entry per input with a sigma"
+        );
+        assert!(budget.force_uncertainty > 0.0);
+        assert!((budget.force_uncertainty - sum.sqrt()).abs() <= 1e-12 * sum.sqrt());
+    }
 }
 
 /// The table, one input at a time on the example cell at dD =
