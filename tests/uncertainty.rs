@@ -6,9 +6,10 @@
 //! table of the example cell.
 
 use bfp_force::model::{Contact, SolveOptions, Solver};
+use bfp_force::noise::Noise;
 use bfp_force::scene::{ParamValue, Params, Tier};
 use bfp_force::tiers::Estimator;
-use bfp_force::uncertainty::{disagreement, monte_carlo, Input, Propagation, Sigmas};
+use bfp_force::uncertainty::{disagreement, draw, monte_carlo, Input, Propagation, Sigmas};
 
 /// Sigmas on every input the scene has (lengths 0.1 um, the projection
 /// 0.2 um, the pressure offset 2 Pa, K_A 10 %, gamma 10 %, k 5 %, the piezo
@@ -547,5 +548,126 @@ fn monte_carlo_agrees_with_linear_at_small_sigmas() {
         est.uncertainty_note
             .is_some_and(|n| n.contains("force maximum")),
         "{est:?}"
+    );
+}
+
+/// The Monte Carlo's draws (`uncertainty::draw`) against their definition,
+/// by their sample statistics over 4000 draws (no solve): every input's
+/// offset has mean 0 and standard deviation its sigma (within 5 %, 4.5
+/// standard errors), the pressure offset moves the suction and the
+/// reference pressure alike, the piezo zero moves the displacement by
+/// -sign e, and the length scale is one factor on all four lengths. The
+/// Monte Carlo test above compares with the linear sigma at a tolerance
+/// (14 % at n = 500) that a minor input's sigma doubled passes.
+#[test]
+fn monte_carlo_draws_have_the_sigmas_of_the_scene() {
+    let p = Params {
+        area_modulus: 0.5,
+        adhesion_energy: 5e-5,
+        series_stiffness: 2e-3,
+        piezo_sign: -1.0,
+        contact: Contact::Free,
+        ..example()
+    };
+    let all = all_sigmas(&p);
+    let n = 4000;
+    let stats = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
+        (m, var.sqrt())
+    };
+    // Without the length scale: each input's offset on its own.
+    let p1 = Params {
+        sigmas: Sigmas {
+            length_scale: 0.0,
+            ..all
+        },
+        ..p.clone()
+    };
+    let x0 = 3e-7;
+    let mut noise = Noise::new(11);
+    let mut offsets: Vec<Vec<f64>> = vec![Vec::new(); 10];
+    for _ in 0..n {
+        let (q, x) = draw(&p1, x0, &mut noise);
+        assert!(!q.sigmas.any(), "the drawn scene carries no sigmas");
+        let dp = q.pressure - p1.pressure;
+        assert!(
+            (q.reference_pressure - p1.reference_pressure() - dp).abs() <= 1e-9 * p1.pressure,
+            "the pressure offset moves both readings"
+        );
+        for (input, d) in [
+            (Input::PipetteRadius, q.pipette_radius - p1.pipette_radius),
+            (Input::CellRadius, q.cell_radius - p1.cell_radius),
+            (Input::ContactRadius, q.contact_radius - p1.contact_radius),
+            (
+                Input::ProjectionLength,
+                q.projection_length - p1.projection_length,
+            ),
+            (Input::Pressure, dp),
+            (Input::AreaModulus, q.area_modulus - p1.area_modulus),
+            (
+                Input::AdhesionEnergy,
+                q.adhesion_energy - p1.adhesion_energy,
+            ),
+            (
+                Input::SeriesStiffness,
+                q.series_stiffness - p1.series_stiffness,
+            ),
+            // X = sign (z - z0), the true zero z0 + e: X - sign e.
+            (Input::PiezoZero, -(x - x0) / p1.piezo_sign),
+        ] {
+            offsets[input as usize].push(d);
+        }
+    }
+    for input in Input::ALL {
+        let sigma = p1.sigmas.get(input);
+        let v = &offsets[input as usize];
+        if sigma == 0.0 {
+            assert!(
+                v.iter().all(|&d| d == 0.0),
+                "{input:?} without a sigma moved"
+            );
+            continue;
+        }
+        let (m, sd) = stats(v);
+        assert!(
+            (sd / sigma - 1.0).abs() <= 0.05,
+            "{input:?}: drawn std {sd:e}, sigma {sigma:e}"
+        );
+        assert!(
+            m.abs() <= 4.5 * sigma / (n as f64).sqrt(),
+            "{input:?}: drawn mean offset {m:e}, sigma {sigma:e}"
+        );
+    }
+    // The length scale alone: one factor on the four lengths.
+    let p2 = Params {
+        sigmas: Sigmas {
+            length_scale: all.length_scale,
+            ..Sigmas::default()
+        },
+        ..p.clone()
+    };
+    let mut noise = Noise::new(12);
+    let mut factors = Vec::new();
+    for _ in 0..n {
+        let (q, x) = draw(&p2, x0, &mut noise);
+        assert_eq!(x, x0);
+        let f = q.pipette_radius / p2.pipette_radius;
+        for (a, b) in [
+            (q.cell_radius, p2.cell_radius),
+            (q.contact_radius, p2.contact_radius),
+            (q.projection_length, p2.projection_length),
+        ] {
+            assert!((a / b - f).abs() <= 1e-12, "one factor on every length");
+        }
+        assert_eq!(q.pressure, p2.pressure);
+        factors.push(f - 1.0);
+    }
+    let (m, sd) = stats(&factors);
+    let sigma = all.length_scale;
+    assert!((sd / sigma - 1.0).abs() <= 0.05, "length scale: std {sd:e}");
+    assert!(
+        m.abs() <= 4.5 * sigma / (n as f64).sqrt(),
+        "length scale: mean {m:e}"
     );
 }
