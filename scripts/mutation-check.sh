@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Small bugs put in by hand, one at a time, each against the tests meant to
+# notice it: prints "caught" (the tests fail) or "SURVIVED" per mutation and
+# restores every file. Usage: scripts/mutation-check.sh [NAME...] (default:
+# all). Release build; each mutation rebuilds the library (a few minutes on
+# two cores). docs/testing.md#mutation-checks has the last run's table.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# name | file | perl regex | replacement | cargo test arguments
+mutations=(
+  "exact-bound-100x-smaller|src/tiers.rs|let tol = solver\.tolerance\(\);|let tol = 0.01 * solver.tolerance();|--test exact_bound"
+  "rupture-error-abs|src/events.rs|end_error \+= w\.abs\(\) \* p\.e;|end_error += w * p.e;|--lib events::"
+  "loading-rate-error-abs|src/events.rs|slope_error \+= v\.abs\(\) \* p\.e;|slope_error += v * p.e;|--lib events::"
+  "rupture-stamp-late|src/events.rs|ev\.rupture_ns = Some\(pts\[kr\]\.t\);|ev.rupture_ns = Some(pts[(kr + 1).min(pts.len() - 1)].t);|--lib events::"
+  "pressure-low-pass-linear|src/ros/pipeline.rs|let w = 1\.0 - \(-\(\(stamp_ns - t\) as f64 \* 1e-9\) / tau\)\.exp\(\);|let w = ((stamp_ns - t) as f64 * 1e-9 / tau).min(1.0);|--lib pipeline::"
+  "mean-contact-duration|src/events.rs|self\.duration_sum / self\.cycles as f64|self.duration_sum / (self.cycles + 1) as f64|--lib events::"
+  "closure-no-ift|src/model/solver.rs|\(\(fp - fm\) - w\.dot\(&\(rp - rm\)\)\)|(fp - fm)|--test uncertainty derivatives_"
+  "closure-step|src/model/solver.rs|\(\(fp - fm\) - w\.dot\(&\(rp - rm\)\)\) / \(2\.0 \* step\)|((fp - fm) - w.dot(&(rp - rm))) / (2.02 * step)|--test uncertainty derivatives_"
+  "projection-length-moved|src/uncertainty.rs|projection_length \+= h,|projection_length += 1.01 * h,|--test uncertainty derivatives_"
+  "pressure-moved-reference|src/uncertainty.rs|p \+= h;\n            s\.reference_pressure \+= h;|p += h;|--test uncertainty derivatives_"
+  "pressure-scaling|src/uncertainty.rs|Route::PressureScaling => force / self\.pressure,|Route::PressureScaling => 1.01 * force / self.pressure,|--test uncertainty derivatives_"
+  "length-scaling|src/uncertainty.rs|Route::LengthScaling => 2\.0 \* force - deflection \* stiffness,|Route::LengthScaling => 2.0 * force,|--test uncertainty derivatives_"
+  "series-stiffness-sign|src/uncertainty.rs|Input::SeriesStiffness => stiffness \* force / \(k \* k\),|Input::SeriesStiffness => -stiffness * force / (k * k),|--test uncertainty derivatives_"
+  "series-share|src/uncertainty.rs|1\.0 / \(1\.0 \+ stiffness / k\)|1.0 / (1.0 + 0.5 * stiffness / k)|--test uncertainty derivatives_"
+  "piezo-zero-sign|src/uncertainty.rs|_ => -self\.piezo_sign \* stiffness,|_ => self.piezo_sign * stiffness,|--test uncertainty derivatives_"
+  "table-derivative-nearest|src/tiers.rs|out\[i\] = \(\(1\.0 - t\) \* a\[i\] \+ t \* b\[i\]\) \* scale;|out[i] = a[i] * scale;|--test uncertainty table_uncertainty_matches_exact"
+  "table-derivative-pressure|src/tiers.rs|out\[i\] = \(\(1\.0 - t\) \* a\[i\] \+ t \* b\[i\]\) \* scale;|out[i] = (1.0 - t) * a[i] + t * b[i];|--test uncertainty table_uncertainty_matches_exact"
+  "k-eq29-pressure-scaling|src/uncertainty.rs|Route::PressureScaling => k_eq29 / self\.pressure,|Route::PressureScaling => 2.0 * k_eq29 / self.pressure,|--test uncertainty k_eq29_budget"
+  "k-eq29-length-scaling|src/uncertainty.rs|Route::LengthScaling => k_eq29,|Route::LengthScaling => 2.0 * k_eq29,|--test uncertainty k_eq29_budget"
+  "mc-projection-length-draw|src/uncertainty.rs|q\.projection_length \+= at\(Input::ProjectionLength\);|q.projection_length += 2.0 * at(Input::ProjectionLength);|--test uncertainty monte_carlo"
+)
+
+want=("$@")
+restore() { git checkout --quiet -- src; }
+trap restore EXIT
+
+if ! git diff --quiet -- src; then
+  echo "src/ has uncommitted changes; commit or stash them first" >&2
+  exit 2
+fi
+
+printf '%-28s %-10s %s\n' mutation result "tests run: failed"
+for m in "${mutations[@]}"; do
+  IFS='|' read -r name file from to args <<<"$m"
+  if ((${#want[@]})) && [[ ! " ${want[*]} " =~ " $name " ]]; then
+    continue
+  fi
+  FROM="$from" TO="$to" perl -0pi -e '$n = s/$ENV{FROM}/$ENV{TO}/g; END { exit($n == 1 ? 0 : 3) }' "$file" ||
+    { echo "$name: the pattern does not match exactly once in $file" >&2; exit 2; }
+  # shellcheck disable=SC2086
+  if out=$(cargo test --release --quiet $args 2>&1); then
+    result=SURVIVED
+  else
+    result=caught
+  fi
+  summary=$(grep -E '^test result' <<<"$out" | tail -1 | sed -E 's/.*\. ([0-9]+) passed; ([0-9]+) failed.*/\1 passed, \2 failed/')
+  if grep -qE '^error(\[|:)' <<<"$out"; then summary="does not compile"; fi
+  printf '%-28s %-10s %s\n' "$name" "$result" "$summary"
+  restore
+done
