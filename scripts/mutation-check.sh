@@ -24,8 +24,8 @@ mutations=(
   "series-stiffness-sign|src/uncertainty.rs|Input::SeriesStiffness => stiffness \* force / \(k \* k\),|Input::SeriesStiffness => -stiffness * force / (k * k),|--test uncertainty derivatives_"
   "series-share|src/uncertainty.rs|1\.0 / \(1\.0 \+ stiffness / k\)|1.0 / (1.0 + 0.5 * stiffness / k)|--test uncertainty derivatives_"
   "piezo-zero-sign|src/uncertainty.rs|_ => -self\.piezo_sign \* stiffness,|_ => self.piezo_sign * stiffness,|--test uncertainty derivatives_"
-  "table-derivative-nearest|src/tiers.rs|out\[i\] = \(\(1\.0 - t\) \* a\[i\] \+ t \* b\[i\]\) \* scale;|out[i] = a[i] * scale;|--test uncertainty table_uncertainty_matches_exact"
-  "table-derivative-pressure|src/tiers.rs|out\[i\] = \(\(1\.0 - t\) \* a\[i\] \+ t \* b\[i\]\) \* scale;|out[i] = (1.0 - t) * a[i] + t * b[i];|--test uncertainty table_uncertainty_matches_exact"
+  "table-derivative-nearest|src/tiers.rs|out\[i\] = \(\(1\.0 - t\) \* a\[i\] \+ t \* b\[i\]\) \* scale;|out[i] = a[i] * scale;|--test uncertainty table_uncertainty"
+  "table-derivative-pressure|src/tiers.rs|out\[i\] = \(\(1\.0 - t\) \* a\[i\] \+ t \* b\[i\]\) \* scale;|out[i] = (1.0 - t) * a[i] + t * b[i];|--test uncertainty table_uncertainty"
   "k-eq29-pressure-scaling|src/uncertainty.rs|Route::PressureScaling => k_eq29 / self\.pressure,|Route::PressureScaling => 2.0 * k_eq29 / self.pressure,|--test uncertainty k_eq29_budget"
   "k-eq29-length-scaling|src/uncertainty.rs|Route::LengthScaling => k_eq29,|Route::LengthScaling => 2.0 * k_eq29,|--test uncertainty k_eq29_budget"
   "mc-projection-length-draw|src/uncertainty.rs|q\.projection_length \+= at\(Input::ProjectionLength\);|q.projection_length += 2.0 * at(Input::ProjectionLength);|--test uncertainty monte_carlo"
@@ -55,7 +55,9 @@ for m in "${mutations[@]}"; do
     result=caught
   fi
   summary=$(grep -E '^test result' <<<"$out" | tail -1 | sed -E 's/.*\. ([0-9]+) passed; ([0-9]+) failed.*/\1 passed, \2 failed/')
-  if grep -qE '^error(\[|:)' <<<"$out"; then summary="does not compile"; fi
+  if grep -qE '^error(\[E[0-9]+\]|: could not compile)' <<<"$out"; then
+    result=NO-BUILD summary="the mutation does not compile"
+  fi
   printf '%-28s %-10s %s\n' "$name" "$result" "$summary"
   restore
 done

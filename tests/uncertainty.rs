@@ -103,8 +103,11 @@ fn size(p: &Params, input: Input) -> f64 {
 }
 
 /// Every contribution of the budget at X against sigma times the reference
-/// derivative: to 1e-4 relative, or 1e-7 of the force where a derivative
-/// vanishes (the projection length of a constant-area cell).
+/// derivative: to 1e-4 relative, or 1e-9 of the force where a derivative
+/// vanishes (the projection length of a constant-area cell, whose
+/// differences are rounding, 1e-12 of the force). A floor of 1e-7 hid the
+/// projection length's derivative with K_A (a few 1e-6 of the force) 1 % off
+/// (issue 17 mutation check).
 fn check_scene(name: &str, p: &Params, x: f64) {
     let sigmas = all_sigmas(p);
     let solver = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
@@ -118,7 +121,7 @@ fn check_scene(name: &str, p: &Params, x: f64) {
         let sigma = sigmas.get(input);
         let (d, err) = reference_derivative(p, x, input, size(p, input));
         let want = d * sigma;
-        let floor = 1e-7 * state.force.abs();
+        let floor = 1e-9 * state.force.abs();
         assert!(
             err * sigma < 0.2e-4 * want.abs() + floor,
             "{name} {input:?}: the reference itself is off by {:e} of {want:e}",
@@ -380,15 +383,12 @@ fn sigma_keys_are_parameters() {
     assert_eq!(back, p);
 }
 
-/// The table tier's force_uncertainty (and every budget entry) equals the
-/// exact tier's within 1 % of sigma_f along each scene's range: pull to
-/// 0.9 f_max, push to 0.9 of the push limit, a K_A cell away from its
-/// reference pressure (tables over pressure), a cantilever push with a
-/// series spring.
-#[test]
-fn table_uncertainty_matches_exact() {
+/// The scenes of the table tests: the example pull and push, a K_A cell
+/// away from its reference pressure (tables over pressure), a cantilever
+/// push with a series spring, a glued pull with one; every input's sigma.
+fn table_cases() -> Vec<(&'static str, Params)> {
     let cases = [
-        ("example", example(), 0.9),
+        ("example", example()),
         (
             "K_A at 2 dp_ref",
             Params {
@@ -397,7 +397,6 @@ fn table_uncertainty_matches_exact() {
                 pressure: 2.0 * example().pressure,
                 ..example()
             },
-            0.9,
         ),
         (
             "cantilever push",
@@ -407,7 +406,6 @@ fn table_uncertainty_matches_exact() {
                 series_stiffness: 7.1e-3,
                 ..example()
             },
-            0.9,
         ),
         (
             "glued pull, series spring",
@@ -415,57 +413,106 @@ fn table_uncertainty_matches_exact() {
                 series_stiffness: 2e-3,
                 ..example()
             },
-            0.9,
         ),
     ];
-    for (name, p, reach) in cases {
-        let p = Params {
-            sigmas: all_sigmas(&p),
-            ..p
-        };
-        let solver = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
-        let mut xs = Vec::new();
-        if let Some(l) = solver.push_limit() {
-            let lo = solver
-                .displacement_end_state()
-                .map(|s| s.displacement)
-                .unwrap_or(l.state.displacement);
-            xs.extend((1..=10).map(|i| reach * lo * i as f64 / 10.0));
-        }
-        if p.contact == Contact::Fixed {
-            let fmax = solver.force_limit().unwrap().state.force;
-            let to = solver.solve_force(reach * fmax).unwrap().displacement;
-            xs.extend((1..=10).map(|i| to * i as f64 / 10.0));
-        }
-        let mut table = Estimator::new(&Params {
-            tier: Tier::Table,
-            ..p.clone()
+    cases
+        .into_iter()
+        .map(|(name, p)| {
+            let sigmas = all_sigmas(&p);
+            (name, Params { sigmas, ..p })
         })
-        .unwrap();
-        let mut exact = Estimator::new(&Params {
-            tier: Tier::Exact,
-            ..p.clone()
-        })
-        .unwrap();
-        for &x in &xs {
-            let (t, e) = (table.estimate(x), exact.estimate(x));
-            assert_eq!(t.tier, Tier::Table, "{name} at {x:e}: {}", t.message);
-            let (bt, be) = (table.budget(&t).unwrap(), exact.budget(&e).unwrap());
-            let sigma = e.force_uncertainty;
-            assert!(sigma > 0.0 && sigma == be.force_uncertainty);
+        .collect()
+}
+
+/// Ten displacements to 0.9 of the push limit and, for a glued cell, ten to
+/// 0.9 f_max, of `solver`'s scene at its pressure.
+fn table_displacements(solver: &Solver, contact: Contact) -> Vec<f64> {
+    let reach = 0.9;
+    let mut xs = Vec::new();
+    if let Some(l) = solver.push_limit() {
+        let lo = solver
+            .displacement_end_state()
+            .map(|s| s.displacement)
+            .unwrap_or(l.state.displacement);
+        xs.extend((1..=10).map(|i| reach * lo * i as f64 / 10.0));
+    }
+    if contact == Contact::Fixed {
+        let fmax = solver.force_limit().unwrap().state.force;
+        let to = solver.solve_force(reach * fmax).unwrap().displacement;
+        xs.extend((1..=10).map(|i| to * i as f64 / 10.0));
+    }
+    xs
+}
+
+/// The table tier's sigma_f and every budget entry against the exact
+/// tier's, within 1 % of sigma_f, at each of `xs`.
+fn assert_table_matches_exact(
+    name: &str,
+    table: &mut Estimator,
+    exact: &mut Estimator,
+    xs: &[f64],
+) {
+    assert!(!xs.is_empty(), "{name}: no displacement to compare at");
+    for &x in xs {
+        let (t, e) = (table.estimate(x), exact.estimate(x));
+        assert_eq!(t.tier, Tier::Table, "{name} at {x:e}: {}", t.message);
+        let (bt, be) = (table.budget(&t).unwrap(), exact.budget(&e).unwrap());
+        let sigma = e.force_uncertainty;
+        assert!(sigma > 0.0 && sigma == be.force_uncertainty);
+        assert!(
+            (t.force_uncertainty - sigma).abs() <= 1e-2 * sigma,
+            "{name} at {x:e}: table {:e}, exact {sigma:e}",
+            t.force_uncertainty
+        );
+        for (input, c) in be.entries() {
             assert!(
-                (t.force_uncertainty - sigma).abs() <= 1e-2 * sigma,
-                "{name} at {x:e}: table {:e}, exact {sigma:e}",
-                t.force_uncertainty
+                (bt.contribution(input) - c).abs() <= 1e-2 * sigma,
+                "{name} at {x:e} {input:?}: table {:e}, exact {c:e}",
+                bt.contribution(input)
             );
-            for (input, c) in be.entries() {
-                assert!(
-                    (bt.contribution(input) - c).abs() <= 1e-2 * sigma,
-                    "{name} at {x:e} {input:?}: table {:e}, exact {c:e}",
-                    bt.contribution(input)
-                );
-            }
         }
+    }
+}
+
+fn estimators(p: &Params) -> (Estimator, Estimator) {
+    let at = |tier| Estimator::new(&Params { tier, ..p.clone() }).unwrap();
+    (at(Tier::Table), at(Tier::Exact))
+}
+
+/// The table tier's force_uncertainty (and every budget entry) equals the
+/// exact tier's within 1 % of sigma_f along each scene's range: pull to
+/// 0.9 f_max, push to 0.9 of the push limit.
+#[test]
+fn table_uncertainty_matches_exact() {
+    for (name, p) in table_cases() {
+        let solver = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
+        let (mut table, mut exact) = estimators(&p);
+        let xs = table_displacements(&solver, p.contact);
+        assert_table_matches_exact(name, &mut table, &mut exact, &xs);
+    }
+}
+
+/// The same after the suction moves to 1.4 times where the tables were
+/// built: a constant-area table rescaled with its carried derivatives
+/// (their dp scaling is what is checked), a K_A one built anew for the
+/// pressure; the exact tier's propagation moves with the solver. A
+/// derivative left at the build pressure (29 % low here) passed the
+/// test above (issue 17 mutation check).
+#[test]
+fn table_uncertainty_matches_exact_after_a_pressure_change() {
+    for (name, p) in table_cases() {
+        let (mut table, mut exact) = estimators(&p);
+        let moved = 1.4 * p.pressure;
+        table.set_pressure(moved).unwrap();
+        table.fill_tables(8).unwrap();
+        exact.set_pressure(moved).unwrap();
+        let q = Params {
+            pressure: moved,
+            ..p.clone()
+        };
+        let solver = Solver::new(&q.model_scene(), moved, SolveOptions::default()).unwrap();
+        let xs = table_displacements(&solver, p.contact);
+        assert_table_matches_exact(&format!("{name} at 1.4 dp"), &mut table, &mut exact, &xs);
     }
 }
 
