@@ -38,13 +38,18 @@ mutations=(
 )
 
 want=("$@")
-restore() { git checkout --quiet -- src; }
-trap restore EXIT
-
+# Checked before the trap is set: restoring src/ must never throw away
+# work that is not committed.
 if ! git diff --quiet -- src; then
   echo "src/ has uncommitted changes; commit or stash them first" >&2
   exit 2
 fi
+for name in "${want[@]}"; do
+  printf '%s\n' "${mutations[@]}" | grep -q "^$name|" ||
+    { echo "no mutation named $name" >&2; exit 2; }
+done
+restore() { git checkout --quiet -- src; }
+trap restore EXIT
 
 printf '%-28s %-10s %s\n' mutation result "tests run: failed"
 for m in "${mutations[@]}"; do

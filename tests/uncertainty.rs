@@ -426,7 +426,7 @@ fn table_cases() -> Vec<(&'static str, Params)> {
 
 /// Ten displacements to 0.9 of the push limit and, for a glued cell, ten to
 /// 0.9 f_max, of `solver`'s scene at its pressure.
-fn table_displacements(solver: &Solver, contact: Contact) -> Vec<f64> {
+fn table_displacements(solver: &Solver) -> Vec<f64> {
     let reach = 0.9;
     let mut xs = Vec::new();
     if let Some(l) = solver.push_limit() {
@@ -436,7 +436,7 @@ fn table_displacements(solver: &Solver, contact: Contact) -> Vec<f64> {
             .unwrap_or(l.state.displacement);
         xs.extend((1..=10).map(|i| reach * lo * i as f64 / 10.0));
     }
-    if contact == Contact::Fixed {
+    if solver.scene().contact == Contact::Fixed {
         let fmax = solver.force_limit().unwrap().state.force;
         let to = solver.solve_force(reach * fmax).unwrap().displacement;
         xs.extend((1..=10).map(|i| to * i as f64 / 10.0));
@@ -485,9 +485,8 @@ fn estimators(p: &Params) -> (Estimator, Estimator) {
 #[test]
 fn table_uncertainty_matches_exact() {
     for (name, p) in table_cases() {
-        let solver = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).unwrap();
         let (mut table, mut exact) = estimators(&p);
-        let xs = table_displacements(&solver, p.contact);
+        let xs = table_displacements(exact.solver());
         assert_table_matches_exact(name, &mut table, &mut exact, &xs);
     }
 }
@@ -506,12 +505,7 @@ fn table_uncertainty_matches_exact_after_a_pressure_change() {
         table.set_pressure(moved).unwrap();
         table.fill_tables(8).unwrap();
         exact.set_pressure(moved).unwrap();
-        let q = Params {
-            pressure: moved,
-            ..p.clone()
-        };
-        let solver = Solver::new(&q.model_scene(), moved, SolveOptions::default()).unwrap();
-        let xs = table_displacements(&solver, p.contact);
+        let xs = table_displacements(exact.solver());
         assert_table_matches_exact(&format!("{name} at 1.4 dp"), &mut table, &mut exact, &xs);
     }
 }
