@@ -3,7 +3,9 @@
 //! - `linear`: f = k_eq29 dD;
 //! - `table`: cubic Hermite interpolation in a curve built by the exact
 //!   solver, nodes refined until the measured midpoint error meets a target;
-//! - `exact`: the shooting solve, warm-started from the previous sample;
+//! - `exact`: the quadrature of the meridian's first integral
+//!   (src/model/roulette.rs), warm-started from the previous sample; the
+//!   shooting (src/model/solver.rs) checks every table node it builds;
 //! - `auto`: per sample, the cheapest tier whose error bound meets the budget.
 //!
 //! Every [`Estimate`] carries the tier used and an absolute force error
@@ -15,6 +17,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
+use crate::model::roulette::{Roulette, RouletteLimit, RouletteState};
 use crate::model::{Contact, ModelError, SolveOptions, Solver, State, StiffnessReport};
 use crate::scene::{Params, Tier};
 use crate::uncertainty::{Budget, CellDerivatives, Propagation, Sigmas};
@@ -189,6 +192,10 @@ pub struct Table {
     /// that the local stiffness turns into a force error: the exact tier's.
     node_error: f64,
     deflection_error: f64,
+    /// The largest disagreement of the shooting with the quadrature over
+    /// the nodes, relative to the force scale there (the table's target
+    /// bounds it: a table beyond is refused).
+    cross_check: f64,
     /// k_eq29 at the build pressure: the floor of that stiffness.
     k_linear: f64,
     /// The deflection range planned ([`table_range`]).
@@ -211,6 +218,10 @@ pub struct TableOptions {
     /// Nodes per side before refinement.
     pub initial_nodes: usize,
     pub max_nodes: usize,
+    /// Test hook: the node of this index is put off by 1e-4 of its force
+    /// before the cross-check (which must then refuse the table).
+    #[doc(hidden)]
+    pub corrupt_node: Option<usize>,
 }
 
 impl Default for TableOptions {
@@ -219,6 +230,7 @@ impl Default for TableOptions {
             target: 2e-7,
             initial_nodes: 32,
             max_nodes: 4000,
+            corrupt_node: None,
         }
     }
 }
@@ -233,9 +245,9 @@ enum SideEnd {
     /// At a limit that f(dD) reaches with a finite slope (the pipette face,
     /// the rod wrap, Lp = Rp, the equator at the mouth): the limit state
     /// itself, as the limit walk found it. A solve aimed at the limit's
-    /// deflection lands a rounding past it (1e-13 relative), where the
-    /// limit's own check refuses it.
-    Limit(Box<State>),
+    /// deflection lands a rounding past it, where the limit's own check
+    /// refuses it.
+    Limit(Box<RouletteState>),
 }
 
 impl SideEnd {
@@ -249,63 +261,51 @@ impl SideEnd {
 
 /// The ends of a table's push side and pull side: the scene's whole branch,
 /// short of the singular ends (the fixed-contact pull past its fold, where
-/// dD turns; the push where dD turns; the unbinding bound) and at the
-/// limits themselves elsewhere.
-fn side_ends(solver: &Solver) -> (SideEnd, SideEnd) {
-    use crate::model::LimitKind as K;
-    let push = match (solver.push_limit(), solver.push_end_state()) {
-        (Some(limit), Some(end))
-            if matches!(
-                limit.kind,
-                K::PushLimit | K::IndentationLimit | K::ProjectionEnd
-            ) && end.deflection == limit.state.deflection =>
-        {
-            SideEnd::Limit(Box::new(limit.state))
+/// dD turns; the push where dD or the force turns; the unbinding bound) and
+/// at the limits themselves elsewhere.
+fn side_ends(q: &Roulette) -> (SideEnd, SideEnd) {
+    use RouletteLimit as K;
+    let push = match q.push_limit_kind().zip(q.push_limit()) {
+        Some((K::PipetteFace | K::RodWrap | K::ProjectionExhausted, limit)) => {
+            SideEnd::Limit(Box::new(limit))
         }
-        (_, Some(end)) => SideEnd::Short(0.999 * end.deflection),
-        _ => SideEnd::Short(0.0),
+        Some((_, end)) => SideEnd::Short(0.999 * end.deflection),
+        None => SideEnd::Short(0.0),
     };
-    if solver.scene().contact == Contact::Free && solver.scene().adhesion_energy == 0.0 {
+    let scene = q.scene();
+    if scene.contact == Contact::Free && scene.adhesion_energy == 0.0 {
         // A point contact at f = 0: f ~ dD / ln|dD| there, which no
         // polynomial follows; the last 1e-4 of the range is left to the
         // exact tier.
         let inner = 1e-4 * push.deflection();
         return (push, SideEnd::Short(inner));
     }
-    let pull = match (
-        solver.scene().contact,
-        solver.force_limit(),
-        solver.pull_end_state(),
-    ) {
+    let snap = match q.displacement_pull_limit() {
+        Some((K::BranchEnd, s)) if scene.series_stiffness > 0.0 => Some(s),
+        _ => None,
+    };
+    let pull = match (scene.contact, q.pull_limit(), q.deflection_pull_limit()) {
         // Past the fold the branch goes on smoothly to Lp = Rp or the
         // equator at the mouth (no spring in series to snap before).
-        (Contact::Fixed, Some(fold), Some(end))
-            if fold.kind == K::ForceMaximum
-                && solver.snap_through().is_none()
-                && matches!(
-                    solver.pull_end_kind(),
-                    Some(K::ProjectionEnd | K::EquatorAtMouth)
-                ) =>
+        (Contact::Fixed, Some((K::ForceMaximum, _)), Some((K::ProjectionExhausted | K::EquatorAtMouth, end)))
+            if snap.is_none() =>
         {
             SideEnd::Limit(Box::new(end))
         }
-        (Contact::Fixed, Some(fold), Some(end)) if fold.kind == K::ForceMaximum => {
+        (Contact::Fixed, Some((K::ForceMaximum, fold)), Some((_, end))) => {
             // With a transducer in series X turns at the snap: the table
             // stops short of it, where X is still monotone in dD.
-            let end_d = solver
-                .snap_through()
-                .map(|s| s.state.deflection)
-                .unwrap_or(end.deflection);
-            let fold_d = fold.state.deflection;
+            let end_d = snap.map(|s| s.deflection).unwrap_or(end.deflection);
+            let fold_d = fold.deflection;
             SideEnd::Short(fold_d + 0.8 * (end_d - fold_d))
         }
-        (_, Some(limit), _) if matches!(limit.kind, K::ProjectionEnd | K::EquatorAtMouth) => {
-            SideEnd::Limit(Box::new(limit.state))
+        (_, Some((K::ProjectionExhausted | K::EquatorAtMouth, limit)), _) => {
+            SideEnd::Limit(Box::new(limit))
         }
         // dD turns first (a soft cell).
-        (Contact::Fixed, Some(_), Some(end)) => SideEnd::Short(0.999 * end.deflection),
+        (Contact::Fixed, Some(_), Some((_, end))) => SideEnd::Short(0.999 * end.deflection),
         // The unbinding bound, or dD turning first.
-        (Contact::Free, Some(limit), _) => SideEnd::Short(0.999 * limit.state.deflection),
+        (Contact::Free, Some((_, limit)), _) => SideEnd::Short(0.999 * limit.deflection),
         _ => SideEnd::Short(0.0),
     };
     (push, pull)
@@ -314,17 +314,17 @@ fn side_ends(solver: &Solver) -> (SideEnd, SideEnd) {
 /// The deflection range a table is planned to cover (see [`side_ends`]);
 /// [`Table::range`] is what it covers, shorter where a side could not be
 /// followed to its end.
-pub fn table_range(solver: &Solver) -> (f64, f64) {
-    let (push, pull) = side_ends(solver);
+pub fn table_range(q: &Roulette) -> (f64, f64) {
+    let (push, pull) = side_ends(q);
     (push.deflection(), pull.deflection())
 }
 
 struct Node {
-    state: State,
+    state: RouletteState,
 }
 
-/// The state at deflection `d` warm-started from `from`, by way of the
-/// halfway deflections (at most `depth` halvings) where the direct
+/// The shooting's state at deflection `d` warm-started from `from`, by way
+/// of the halfway deflections (at most `depth` halvings) where the direct
 /// continuation fails: a step near a sharp turn of the branch (a glued pull
 /// with a spring in series near its snap) that a shorter one follows.
 fn solve_on_from(solver: &Solver, from: &State, d: f64, depth: u32) -> Result<State, ModelError> {
@@ -335,6 +335,24 @@ fn solve_on_from(solver: &Solver, from: &State, d: f64, depth: u32) -> Result<St
         }
         result => result,
     }
+}
+
+/// The shooting's tolerance for checking a table of relative target
+/// `target`: its own error (about 100 tol, measured) a decade below
+/// the target, within what it can reach.
+fn check_tolerance(target: f64) -> f64 {
+    (1e-3 * target).clamp(1e-12, 1e-8)
+}
+
+/// The exact tier's solver: the quadrature at the solve options'
+/// tolerance (the same number as the shooting's integrator tolerance; the
+/// quadrature takes at most 1e-4).
+pub fn quadrature(
+    scene: &crate::model::ModelScene,
+    pressure: f64,
+    options: SolveOptions,
+) -> Result<Roulette, ModelError> {
+    Roulette::with_tolerance(scene, pressure, options.tolerance.min(1e-4))
 }
 
 /// Slopes at the nodes of (x, y) from the parabola through each node and its
@@ -376,27 +394,47 @@ fn hermite(x: f64, x0: f64, x1: f64, y0: f64, y1: f64, d0: f64, d1: f64) -> (f64
 }
 
 impl Table {
-    /// Builds the table for `solver`'s scene and pressure over `range`
-    /// (deflections dD, m), refining until every interval's midpoint error is
-    /// below `options.target` times the force scale there.
+    /// Builds the table for the scene and pressure of `q` (the quadrature,
+    /// which solves every node) over its deflection range, refining until
+    /// every interval's midpoint error is below `options.target` times the
+    /// force scale there; `checker` (the shooting, at the same scene and
+    /// pressure) solves every node again ([`Table::cross_check`]).
     pub fn build(
-        solver: &Solver,
+        q: &Roulette,
+        checker: &Solver,
         k_linear: f64,
         options: TableOptions,
     ) -> Result<Table, ModelError> {
-        Table::build_with(solver, k_linear, options, None)
+        Table::build_with(q, checker, k_linear, options, None)
     }
 
     /// [`Table::build`], carrying at each node the derivatives of
-    /// `propagation` (made for `solver`).
+    /// `propagation` (made for `checker`).
     pub fn build_with(
-        solver: &Solver,
+        q: &Roulette,
+        checker: &Solver,
         k_linear: f64,
         options: TableOptions,
         propagation: Option<&Propagation>,
     ) -> Result<Table, ModelError> {
         let started = Instant::now();
-        let (push_end, pull_end) = side_ends(solver);
+        let length = q.scene().cell.cell_radius;
+        // The check must resolve the target: the shooting's own error is
+        // about 100 tol (relative).
+        let tight;
+        let checker = if checker.tolerance() > check_tolerance(options.target) {
+            tight = Solver::new(
+                checker.scene(),
+                checker.pressure(),
+                SolveOptions {
+                    tolerance: check_tolerance(options.target),
+                },
+            )?;
+            &tight
+        } else {
+            checker
+        };
+        let (push_end, pull_end) = side_ends(q);
         let (lo, hi) = (push_end.deflection(), pull_end.deflection());
         if !(hi > lo) {
             return Err(ModelError::InvalidInput {
@@ -408,9 +446,9 @@ impl Table {
         // Each side from 0 (or the end nearest to it) outwards, warm-started.
         let inner_d = if lo < 0.0 && hi < 0.0 { hi } else { 0.0 };
         let inner = if inner_d == 0.0 {
-            solver.zero_force()
+            q.zero_force()
         } else {
-            solver.solve_deflection(inner_d, None)?
+            q.solve_deflection(inner_d)?
         };
         // Why a side stops short of its planned end (low end, high end).
         let mut cut: [Option<String>; 2] = [None, None];
@@ -428,8 +466,8 @@ impl Table {
                 let d = inner_d + (to - inner_d) * i as f64 / n as f64;
                 let next = match end {
                     SideEnd::Limit(limit) if i == n => Ok((**limit).clone()),
-                    SideEnd::Short(d) if i == n => solve_on_from(solver, &prev, *d, 3),
-                    _ => solve_on_from(solver, &prev, d, 3),
+                    SideEnd::Short(d) if i == n => q.solve_deflection_from(*d, Some(&prev)),
+                    _ => q.solve_deflection_from(d, Some(&prev)),
                 };
                 match next {
                     Ok(s) => {
@@ -459,12 +497,8 @@ impl Table {
 
         // Refine: solve each interval's midpoint; split where the Hermite
         // interpolant misses it by more than the target.
-        let scale = |s: &State| {
-            s.force
-                .abs()
-                .max(k_linear * 1e-3 * solver.scene().cell.cell_radius)
-        };
-        let mut midpoint_error: Vec<Option<(f64, State)>> = vec![None; nodes.len() - 1];
+        let scale = |f: f64| f.abs().max(k_linear * 1e-3 * length);
+        let mut midpoint_error: Vec<Option<(f64, RouletteState)>> = vec![None; nodes.len() - 1];
         loop {
             let mut split = Vec::new();
             // The contact radius, interpolated as `interpolate` will: it must
@@ -477,9 +511,9 @@ impl Table {
                 if midpoint_error[i].is_none() {
                     let (a, b) = (&nodes[i].state, &nodes[i + 1].state);
                     let mid = 0.5 * (a.deflection + b.deflection);
-                    let exact = match solver
-                        .solve_deflection(mid, Some(a))
-                        .or_else(|_| solver.solve_deflection(mid, Some(b)))
+                    let exact = match q
+                        .solve_deflection_from(mid, Some(a))
+                        .or_else(|_| q.solve_deflection_from(mid, Some(b)))
                     {
                         Ok(s) => s,
                         Err(e) => {
@@ -511,7 +545,9 @@ impl Table {
                 );
                 let rc_off = (rc - exact.contact_radius).abs()
                     > 2.0 * options.target * exact.contact_radius.abs();
-                if (*err > options.target * scale(exact) || rc_off) && width > 1e-6 * (hi - lo) {
+                if (*err > options.target * scale(exact.force) || rc_off)
+                    && width > 1e-6 * (hi - lo)
+                {
                     split.push(i);
                 }
             }
@@ -551,28 +587,118 @@ impl Table {
                 midpoint_error.insert(i + 1, None);
             }
         }
-        let errors: Vec<(f64, State)> = midpoint_error
+        let mut midpoint: Vec<f64> = midpoint_error
             .into_iter()
-            .map(|e| e.expect("filled"))
+            .map(|e| e.expect("filled").0)
             .collect();
-        let col = |f: fn(&State) -> f64| nodes.iter().map(|n| f(&n.state)).collect::<Vec<f64>>();
+        if let Some(i) = options.corrupt_node.filter(|&i| i < nodes.len()) {
+            // The test hook: a node off by 1e-4 of its force, as a wrong
+            // solve would leave it, for the cross-check to find.
+            nodes[i].state.force *= 1.0 + 1e-4;
+        }
+
+        // The other exact method solves every node again, warm from the
+        // inner node outwards on each side; a node it cannot reach cuts its
+        // side there (only checked nodes are served).
+        let at_inner = nodes
+            .iter()
+            .position(|n| n.state.deflection == inner_d)
+            .unwrap_or(0);
+        let mut checked: Vec<Option<State>> = vec![None; nodes.len()];
+        let mut cross_check: f64 = 0.0;
+        let mut worst_at = inner_d;
+        let inner_shot = if inner_d == 0.0 {
+            Ok(checker.zero_force())
+        } else {
+            checker.solve_deflection(inner_d, None)
+        };
+        let mut keep = (0, nodes.len());
+        if let Ok(first) = inner_shot {
+            for order in [
+                (at_inner..nodes.len()).collect::<Vec<_>>(),
+                (0..=at_inner).rev().collect(),
+            ] {
+                let mut prev = first.clone();
+                for i in order {
+                    let node = &nodes[i].state;
+                    let shot = if i == at_inner {
+                        Ok(prev.clone())
+                    } else {
+                        solve_on_from(checker, &prev, node.deflection, 3)
+                            .or_else(|_| checker.solve_deflection(node.deflection, None))
+                    };
+                    match shot {
+                        Ok(shot) => {
+                            let off = (shot.force - node.force).abs() / scale(node.force);
+                            if off > cross_check {
+                                cross_check = off;
+                                worst_at = node.deflection;
+                            }
+                            prev = shot.clone();
+                            checked[i] = Some(shot);
+                        }
+                        Err(e) => {
+                            let why = format!(
+                                "dD = {:e} m: the shooting cannot check this node ({e})",
+                                node.deflection
+                            );
+                            if i > at_inner {
+                                keep.1 = i;
+                                cut[1] = Some(why);
+                            } else {
+                                keep.0 = i + 1;
+                                cut[0] = Some(why);
+                            }
+                            break;
+                        }
+                    }
+                }
+            }
+        } else {
+            keep = (at_inner, at_inner + 1);
+        }
+        if cross_check > options.target {
+            return Err(ModelError::CrossCheck {
+                deflection: worst_at,
+                disagreement: cross_check,
+                target: options.target,
+            });
+        }
+        if keep.1 - keep.0 < 2 {
+            return Err(ModelError::InvalidInput {
+                quantity: "table range",
+                value: 0.0,
+                limit: format!(
+                    "the shooting could check no interval beside dD = {inner_d:e} m ({})",
+                    cut.iter().flatten().cloned().collect::<Vec<_>>().join("; ")
+                ),
+            });
+        }
+        let nodes: Vec<Node> = nodes.drain(keep.0..keep.1).collect();
+        let checked: Vec<State> = checked
+            .drain(keep.0..keep.1)
+            .map(|s| s.expect("every kept node was checked"))
+            .collect();
+        let midpoint_error: Vec<f64> = midpoint.drain(keep.0..keep.1 - 1).collect();
+
+        let col = |f: fn(&RouletteState) -> f64| {
+            nodes.iter().map(|n| f(&n.state)).collect::<Vec<f64>>()
+        };
         // A node without a derivative (the side's end where D turns: the
         // linear propagation diverges there) keeps its force; its
         // uncertainty is NaN, not a refusal of the table.
         let uncertainty = match propagation {
-            Some(p) => nodes
+            Some(p) => checked
                 .iter()
-                .map(|n| {
-                    p.cell_derivatives(solver, &n.state)
-                        .unwrap_or([f64::NAN; 10])
-                })
+                .map(|s| p.cell_derivatives(checker, s).unwrap_or([f64::NAN; 10]))
                 .collect(),
             None => Vec::new(),
         };
+        let (node_error, deflection_error) = q.error_floors();
         let mut table = Table {
-            scene: *solver.scene(),
-            pressure: solver.pressure(),
-            length: solver.scene().cell.cell_radius,
+            scene: *q.scene(),
+            pressure: q.pressure(),
+            length,
             deflection: col(|s| s.deflection),
             force: col(|s| s.force),
             stiffness: col(|s| s.stiffness),
@@ -581,12 +707,13 @@ impl Table {
             curvature_radius: col(|s| s.curvature_radius),
             projection_length: col(|s| s.projection_length),
             slopes: Default::default(),
-            midpoint_error: errors.iter().map(|e| e.0).collect(),
+            midpoint_error,
             linear_error: Vec::new(),
-            node_error: EXACT_RELATIVE_ERROR_PER_TOL * solver.tolerance(),
-            deflection_error: EXACT_FLOOR_PER_TOL
-                * solver.tolerance()
-                * solver.scene().cell.cell_radius,
+            // The nodes are the quadrature's; how far the shooting puts
+            // them is added, so the bound holds against either method.
+            node_error: node_error + cross_check,
+            deflection_error,
+            cross_check,
             k_linear,
             planned: (lo, hi),
             cut,
@@ -631,6 +758,13 @@ impl Table {
 
     pub fn is_empty(&self) -> bool {
         self.deflection.is_empty()
+    }
+
+    /// The largest relative disagreement of the two exact methods over the
+    /// nodes (the shooting against the quadrature's node force, relative to
+    /// the force scale there).
+    pub fn cross_check(&self) -> f64 {
+        self.cross_check
     }
 
     pub fn build_time(&self) -> Duration {
@@ -832,11 +966,13 @@ impl TableJob {
 
     /// Builds the table (tens of ms).
     pub fn run(&self) -> Result<Table, ModelError> {
+        let q = quadrature(&self.scene, self.pressure, self.solve_options)?;
         let solver = Solver::new(&self.scene, self.pressure, self.solve_options)?;
         let propagation = Propagation::new(&solver, &self.sigmas, self.piezo_sign)?;
         Table::build_with(
+            &q,
             &solver,
-            solver.zero_force_geometry().k_eq29(),
+            q.zero_force_geometry().k_eq29(),
             self.table_options,
             propagation.as_ref(),
         )
@@ -1031,6 +1167,11 @@ enum Tables {
 /// node) and [`Estimator::add_table`] took its result.
 pub struct Estimator {
     params: Params,
+    /// The exact tier's solver (the quadrature) at the current pressure.
+    quadrature: Roulette,
+    /// The shooting at the current pressure: the limits and stiffness
+    /// report, the calibration uncertainty's derivatives, and the check of
+    /// every table node.
     solver: Solver,
     /// k_eq29 at the current pressure.
     k_linear: f64,
@@ -1039,7 +1180,11 @@ pub struct Estimator {
     /// X = dD + f/k at the nodes of the table in view (View::One), for the
     /// current pressure.
     series_nodes: Vec<f64>,
-    last: Option<State>,
+    /// The exact tier's last state (its warm start).
+    last: Option<RouletteState>,
+    /// The shooting's state at the exact tier's last displacement, where
+    /// the uncertainty needed it (its derivatives come from the shooting).
+    last_shot: Option<(f64, State)>,
     /// The f = 0 state's geometry, reported by the linear tier.
     zero: ZeroSummary,
     table_options: TableOptions,
@@ -1059,8 +1204,8 @@ struct ZeroSummary {
 }
 
 impl ZeroSummary {
-    fn of(solver: &Solver) -> Self {
-        let z = solver.zero_force();
+    fn of(q: &Roulette) -> Self {
+        let z = q.zero_force();
         ZeroSummary {
             contact_radius: z.contact_radius,
             tension: z.tension,
@@ -1088,8 +1233,9 @@ impl Estimator {
             reference_pressure: params.reference_pressure(),
             ..params.clone()
         };
+        let q = quadrature(&params.model_scene(), params.pressure, solve_options)?;
         let solver = Solver::new(&params.model_scene(), params.pressure, solve_options)?;
-        let k_linear = solver.zero_force_geometry().k_eq29();
+        let k_linear = q.zero_force_geometry().k_eq29();
         let propagation = Propagation::new(&solver, &params.sigmas, params.piezo_sign)?;
         let mut table_problem = None;
         let tables = if params.tier == Tier::Exact {
@@ -1098,7 +1244,7 @@ impl Estimator {
             // A table that cannot be built at all (no state beside f = 0
             // could be tabulated) leaves the exact tier to serve: a scene
             // with states is never refused for its table.
-            match Table::build_with(&solver, k_linear, table_options, propagation.as_ref()) {
+            match Table::build_with(&q, &solver, k_linear, table_options, propagation.as_ref()) {
                 Ok(table) if solver.scene().shape_scales_with_pressure() => {
                     Tables::Scaled(Box::new(table))
                 }
@@ -1114,13 +1260,15 @@ impl Estimator {
         };
         let mut estimator = Estimator {
             params: params.clone(),
-            zero: ZeroSummary::of(&solver),
+            zero: ZeroSummary::of(&q),
+            quadrature: q,
             solver,
             k_linear,
             tables,
             view: View::None,
             series_nodes: Vec::new(),
             last: None,
+            last_shot: None,
             table_options,
             table_problem,
             propagation,
@@ -1133,8 +1281,22 @@ impl Estimator {
         &self.params
     }
 
+    /// The shooting at the current pressure (limits, the stiffness
+    /// report, the uncertainty's derivatives, the tables' check).
     pub fn solver(&self) -> &Solver {
         &self.solver
+    }
+
+    /// The exact tier's solver (the quadrature) at the current pressure.
+    pub fn quadrature(&self) -> &Roulette {
+        &self.quadrature
+    }
+
+    /// The cross-check of the table in view (the largest relative
+    /// disagreement of the two exact methods over its nodes); None without
+    /// a table.
+    pub fn table_cross_check(&self) -> Option<f64> {
+        self.table().map(Table::cross_check)
     }
 
     /// The table serving the pressure in use, or the nearest one.
@@ -1163,12 +1325,12 @@ impl Estimator {
 
     /// The full state of the last exact solve (the exact tier's estimates
     /// carry only the reported quantities).
-    pub fn last_exact_state(&self) -> Option<&State> {
+    pub fn last_exact_state(&self) -> Option<&RouletteState> {
         self.last.as_ref()
     }
 
     pub fn pressure(&self) -> f64 {
-        self.solver.pressure()
+        self.quadrature.pressure()
     }
 
     /// Moves to suction `pressure` (Pa): the solver rescaled (constant area,
@@ -1176,17 +1338,19 @@ impl Estimator {
     /// and the tables in hand looked up for it. Never builds a table. On
     /// error nothing changes.
     pub fn set_pressure(&mut self, pressure: f64) -> Result<(), ModelError> {
-        if pressure == self.solver.pressure() {
+        if pressure == self.quadrature.pressure() {
             return Ok(());
         }
+        let q = self.quadrature.at_pressure(pressure)?;
         let solver = self.solver.at_pressure(pressure)?;
         let propagation = match &self.propagation {
             Some(p) => p.at_pressure(&solver)?,
             None => None,
         };
         self.propagation = propagation;
-        self.k_linear = solver.zero_force_geometry().k_eq29();
-        self.zero = ZeroSummary::of(&solver);
+        self.k_linear = q.zero_force_geometry().k_eq29();
+        self.zero = ZeroSummary::of(&q);
+        self.quadrature = q;
         self.solver = solver;
         self.params.pressure = pressure;
         self.update_view();
@@ -1271,7 +1435,7 @@ impl Estimator {
 
     /// As [`Estimator::estimate`], with a tier chosen for this sample.
     pub fn estimate_with(&mut self, displacement: f64, tier: Tier) -> Estimate {
-        let pressure = self.solver.pressure();
+        let pressure = self.pressure();
         if !displacement.is_finite() {
             return Estimate::invalid(
                 displacement,
@@ -1436,7 +1600,7 @@ impl Estimator {
             tension: zero.tension,
             curvature_radius: zero.curvature_radius,
             projection_length: zero.projection_length,
-            pressure: self.solver.pressure(),
+            pressure: self.pressure(),
             tier: Tier::Linear,
             error_bound: bound(force),
             force_uncertainty: f64::NAN,
@@ -1454,7 +1618,7 @@ impl Estimator {
     /// The table tier's estimate at X and, with sigmas, its uncertainty
     /// budget from the derivatives the table carries.
     fn table_lookup(&self, displacement: f64) -> Option<(Estimate, Option<Budget>)> {
-        let pressure = self.solver.pressure();
+        let pressure = self.pressure();
         let k_series = self.params.series_stiffness;
         let carried = self.propagation.is_some();
         let (deflection, v, cell) = match (self.view, &self.tables) {
@@ -1557,18 +1721,19 @@ impl Estimator {
         let p = self.propagation.as_ref()?;
         match e.tier {
             Tier::Exact => {
-                let s = self
-                    .last
+                let (_, s) = self
+                    .last_shot
                     .as_ref()
-                    .filter(|s| s.deflection == e.deflection)?;
+                    .filter(|(x, _)| *x == e.displacement)?;
                 p.budget(&self.solver, s)
             }
             _ => match self.table_lookup(e.displacement) {
                 Some((_, b)) => b,
                 None => {
+                    let from = self.last_shot.as_ref().map(|(_, s)| s);
                     let s = self
                         .solver
-                        .solve_displacement(e.displacement, self.last.as_ref())
+                        .solve_displacement(e.displacement, from)
                         .ok()?;
                     p.budget(&self.solver, &s)
                 }
@@ -1582,17 +1747,22 @@ impl Estimator {
     }
 
     fn exact(&mut self, displacement: f64, status: Status) -> Estimate {
-        let pressure = self.solver.pressure();
+        let pressure = self.pressure();
         match self
-            .solver
-            .solve_displacement(displacement, self.last.as_ref())
+            .quadrature
+            .solve_displacement_from(displacement, self.last.as_ref())
         {
             Ok(s) => {
                 let past = s.past_force_maximum;
-                let budget = self
-                    .propagation
-                    .as_ref()
-                    .and_then(|p| p.budget(&self.solver, &s));
+                // The uncertainty's derivatives are the shooting's (its
+                // linear response at the same state).
+                let budget = self.propagation.as_ref().and_then(|p| {
+                    let from = self.last_shot.as_ref().map(|(_, s)| s);
+                    let shot = self.solver.solve_displacement(displacement, from).ok()?;
+                    let budget = p.budget(&self.solver, &shot);
+                    self.last_shot = Some((displacement, shot));
+                    budget
+                });
                 let (force_uncertainty, uncertainty_note) =
                     self.uncertainty_of(s.force, budget.as_ref());
                 let e = Estimate {
@@ -1606,7 +1776,7 @@ impl Estimator {
                     projection_length: s.projection_length,
                     pressure,
                     tier: Tier::Exact,
-                    error_bound: exact_error_bound(&self.solver, s.force, s.stiffness),
+                    error_bound: self.quadrature.error_bound(&s, self.k_linear),
                     force_uncertainty,
                     uncertainty_note,
                     valid: true,

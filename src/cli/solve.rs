@@ -6,7 +6,8 @@ use clap::Args;
 use serde_json::json;
 
 use super::{load, SceneArgs};
-use crate::model::{SolveOptions, Solver, State};
+use crate::model::roulette::{Roulette, RouletteState};
+use crate::model::SolveOptions;
 use crate::scene::{Tier, CMH2O};
 use crate::tiers::{Estimate, Estimator};
 use crate::uncertainty::Propagation;
@@ -58,15 +59,25 @@ pub fn run(args: SolveArgs) -> Result<()> {
         bail!("--monte-carlo draws the inputs from their *_sigma: the scene sets none");
     }
     let series = solver.scene().series_stiffness > 0.0;
+    let q = crate::tiers::quadrature(
+        solver.scene(),
+        solver.pressure(),
+        SolveOptions {
+            tolerance: scene.tolerance,
+        },
+    )?;
     let (state, estimate, budget) = match (force, deflection) {
         (Some(f), None) => {
             if matches!(tier, Some(Tier::Linear | Tier::Table)) {
                 bail!("--tier linear and table answer a measured --deflection; a --force is solved exactly");
             }
-            let s = solver.solve_force(f)?;
-            // The uncertainty of the force at this state's displacement.
-            let budget = Propagation::new(&solver, &params.sigmas, params.piezo_sign)?
-                .and_then(|p| p.budget(&solver, &s));
+            let s = q.solve_force(f)?;
+            // The uncertainty of the force at this state's displacement
+            // (its derivatives are the shooting's, at the same force).
+            let budget = match Propagation::new(&solver, &params.sigmas, params.piezo_sign)? {
+                Some(p) => p.budget(&solver, &solver.solve_force(f)?),
+                None => None,
+            };
             (Some(s), None, budget)
         }
         (None, Some(x)) => {
@@ -144,7 +155,7 @@ pub fn run(args: SolveArgs) -> Result<()> {
             Some(e) => (e.tier, e.relative_error_bound(), e.error_bound, e.status),
             None => {
                 let s = state.as_ref().expect("a force solve gives a state");
-                let e = exact_bound(&solver, s);
+                let e = exact_bound(&q, s);
                 let rel = if s.force != 0.0 {
                     e / s.force.abs()
                 } else {
@@ -187,7 +198,7 @@ pub fn run(args: SolveArgs) -> Result<()> {
             Some(e) => (e.tier, e.error_bound),
             None => {
                 let s = state.as_ref().expect("a force solve gives a state");
-                (Tier::Exact, exact_bound(&solver, s))
+                (Tier::Exact, exact_bound(&q, s))
             }
         };
         println!(
@@ -221,8 +232,8 @@ pub fn run(args: SolveArgs) -> Result<()> {
 }
 
 /// The exact tier's bound for a force solve: the one the estimator gives.
-fn exact_bound(solver: &Solver, s: &State) -> f64 {
-    crate::tiers::exact_error_bound(solver, s.force, s.stiffness)
+fn exact_bound(q: &Roulette, s: &RouletteState) -> f64 {
+    q.error_bound(s, q.zero_force_geometry().k_eq29())
 }
 
 fn print_estimate(e: &Estimate, series: bool) {
@@ -249,7 +260,7 @@ fn print_estimate(e: &Estimate, series: bool) {
     }
 }
 
-fn print_state(s: &State, pressure: f64, series: bool) {
+fn print_state(s: &RouletteState, pressure: f64, series: bool) {
     println!(
         "pressure            {:12.4} Pa = {:.4} cmH2O",
         pressure,

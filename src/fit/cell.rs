@@ -78,9 +78,11 @@ impl CellCurve {
             ..*scene
         };
         let solver = Solver::new(&scene, pressure, SolveOptions::default())?;
+        let q = crate::tiers::quadrature(&scene, pressure, SolveOptions::default())?;
         let table = Table::build(
+            &q,
             &solver,
-            solver.zero_force_geometry().k_eq29(),
+            q.zero_force_geometry().k_eq29(),
             TableOptions {
                 target,
                 ..TableOptions::default()
@@ -101,7 +103,7 @@ impl CellCurve {
                 let d = hi * 10f64.powf(-0.5 * f64::from(j));
                 // A solve that fails this near the point contact only
                 // widens one linear piece.
-                if let Ok(s) = solver.solve_deflection(d, None) {
+                if let Ok(s) = q.solve_deflection(d) {
                     if s.force < 0.0 && s.force > inner.last().expect("seeded").1 {
                         inner.push((s.deflection, s.force));
                     }

@@ -54,6 +54,12 @@ pub enum ModelError {
         limit: f64,
         series_stiffness: f64,
     },
+    #[error("the table's cross-check failed at dD = {deflection:e} m: the two exact methods (the quadrature that built it, the shooting that checks it) disagree by {disagreement:e} of the force, more than the table's target {target:e}; the table is not served")]
+    CrossCheck {
+        deflection: f64,
+        disagreement: f64,
+        target: f64,
+    },
     #[error("the shape solve did not converge ({what}) after {iterations} iterations, residual {residual:e}")]
     NoConvergence {
         what: String,

@@ -67,12 +67,13 @@
 
 use std::f64::consts::PI;
 use std::ops::{Add, Div, Mul, Neg, Sub};
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use serde::Serialize;
 
 use super::error::ModelError;
 use super::solver::ModelScene;
+use super::stiffness::ZeroForceGeometry;
 use super::Contact;
 
 const TAU: f64 = 2.0 * PI;
@@ -99,6 +100,21 @@ const MIN_STEP: f64 = 1e-14;
 /// The first piece of a free contact's branch, continued in p from the
 /// singular f = 0 point (p = Rc^2 in units of Rp^2).
 const SINGULAR_STEP: f64 = 1e-3;
+/// The quadrature's force error per tol^1.5 (relative), and the rounding
+/// floors of the force (relative) and of the deflection (in R0).
+const QUADRATURE_ERROR: f64 = 100.0;
+const ROUNDING_FORCE: f64 = 1e-13;
+const ROUNDING_DEFLECTION: f64 = 1e-15;
+/// What a Newton step of length s leaves, per s^2 (relative, and in R0).
+const NEWTON_CURVATURE: f64 = 100.0;
+/// A warm solve stops at a Newton step this short (in R0): from the tangent
+/// predictor of the previous sample the first step is usually shorter, so
+/// one quadrature settles a sample; the O(step^2) it leaves is in
+/// [`Roulette::error_bound`].
+const WARM_NEWTON_STEP: f64 = 1e-6;
+/// Longest tangent step (in the (R, p / ps) plane) a warm start takes
+/// from the previous solution; farther targets are solved cold.
+const WARM_REACH: f64 = 2.0 * MARCH_STEP;
 /// Most continuation steps on one side of the branch.
 const MAX_STEPS: usize = 5000;
 /// Deepest bisection of a quadrature panel (the integrands are never
@@ -447,7 +463,7 @@ enum Fail {
 
 /// One evaluation at (p, R): every quantity of the free part and the area
 /// residual (model units).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct Eval<N> {
     r: N,
     sigma: N,
@@ -925,7 +941,7 @@ fn brent(
 /// A solved state: the area condition holds, all quantities carry their
 /// derivatives, and (`tr`, `tp`) = (dR/ds, dp/ds) is the oriented unit
 /// tangent of the branch (s the arc length in the (R, p / ps) plane).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct Point {
     p: f64,
     tr: f64,
@@ -1219,7 +1235,7 @@ struct Branch {
     limit: Option<Limit>,
 }
 
-type Cached = OnceLock<Result<Branch, ModelError>>;
+type Cached = Arc<OnceLock<Result<Branch, ModelError>>>;
 
 /// A solved state (SI; angles in rad), with the keys of `bfp solve --json`
 /// plus the pipette-face sine, the local stiffness and the contact parameter.
@@ -1253,21 +1269,47 @@ pub struct RouletteState {
     /// V, Eq. 2 (m^3).
     pub volume: f64,
     /// sin(psi_p) = Rp/R + c/Rp (Eq. 11 at the pipette); >= 0 in the domain.
+    #[serde(skip)]
     pub face_sine: f64,
     /// df/dD along the branch (N/m), from the exact derivatives of the
     /// quadrature (0 at f = 0 for a free point contact, where dD/df diverges
     /// logarithmically).
     pub stiffness: f64,
+    /// On the pulling side past the force maximum (df/dD < 0).
+    pub past_force_maximum: bool,
     /// The contact parameter: psi_c (rad) for a fixed contact, Rc (m) for a
     /// free one.
+    #[serde(skip)]
     pub contact_parameter: f64,
+    /// The last Newton step of the solve (in R0 and p / ps), applied to
+    /// first order: the state is off by O(step^2) ([`Roulette::error_bound`]).
+    #[serde(skip)]
+    pub newton_step: f64,
+    /// Where the solve ended on the branch, to warm-start the next one
+    /// ([`Roulette::solve_displacement_from`]).
+    #[serde(skip)]
+    pub warm: Warm,
+}
+
+/// Where a solve ended on the branch from f = 0: the point (R, p) with its
+/// oriented tangent, and the side it lies on. Opaque: only a solve of the
+/// same [`Roulette`] reads it (a warm start from another scene or pressure
+/// is harmless but useless: the checks refuse it and the solve goes cold).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Warm(Option<WarmPoint>);
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct WarmPoint {
+    pt: Point,
+    pull: bool,
 }
 
 /// One scene at one suction pressure, solved by quadrature of the Delaunay
 /// meridian (see the module documentation). Its f = 0 state is solved in
 /// [`Roulette::new`]; the limits are found on first use and cached.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Roulette {
+    scene: ModelScene,
     m: Model,
     /// The unit of length, R0 of the reference state (m).
     length: f64,
@@ -1278,7 +1320,8 @@ pub struct Roulette {
     /// [`Roulette::dir`] of pulls.
     pull_dir: f64,
     /// The branch walked to its first limit, per side:
-    /// [push, pull(force), pull(deflection), pull(displacement)].
+    /// [push, pull(force), pull(deflection), pull(displacement)]; shared
+    /// by the rescaled copies of [`Roulette::at_pressure`] where they hold.
     branches: [Cached; 4],
 }
 
@@ -1485,6 +1528,7 @@ impl Roulette {
             1.0
         };
         Ok(Roulette {
+            scene: *scene,
             m,
             length: r0,
             pressure,
@@ -1497,6 +1541,106 @@ impl Roulette {
 
     fn force_unit(&self) -> f64 {
         self.pressure * self.length * self.length
+    }
+
+    /// The scene it solves.
+    pub fn scene(&self) -> &ModelScene {
+        &self.scene
+    }
+
+    /// The suction pressure dp (Pa).
+    pub fn pressure(&self) -> f64 {
+        self.pressure
+    }
+
+    /// The quadrature tolerance.
+    pub fn tolerance(&self) -> f64 {
+        self.m.tol
+    }
+
+    /// The same scene at suction `pressure` (Pa). Where the shape depends on
+    /// f/dp alone (constant area, no adhesion) this is a rescaling: the
+    /// f = 0 state and the branches in model units are the same and shared,
+    /// nothing is solved (only the series compliance dp R0 / k moves, and
+    /// with it the displacement-controlled branch). Otherwise the f = 0
+    /// sphere is solved anew (closed form, then one Newton on the area
+    /// condition): a few microseconds.
+    pub fn at_pressure(&self, pressure: f64) -> Result<Roulette, ModelError> {
+        if !self.scene.shape_scales_with_pressure() {
+            return Roulette::with_tolerance(&self.scene, pressure, self.m.tol);
+        }
+        positive("pressure", pressure)?;
+        let mut out = self.clone();
+        out.pressure = pressure;
+        if self.scene.series_stiffness > 0.0 {
+            out.m.k_series = self.scene.series_stiffness / (pressure * self.length);
+            out.branches[3] = Cached::default();
+        }
+        Ok(out)
+    }
+
+    /// The exact tier's bound on |force - exact force| (N) at a state of
+    /// this solver: the quadrature's error (measured to go as tol^1.5,
+    /// QUADPACK's law for Gauss-Kronrod: 22-33 tol^1.5 relative at 1e-6 and
+    /// 1e-8, below 1e-12 from 1e-10 on), rounding (D - D0 is a difference
+    /// of two extensions of order R0, resolved to about 1e-15 R0), both
+    /// through the local stiffness as well as relative to the force, and
+    /// the O(step^2) of the last Newton step applied to first order.
+    /// `k_floor` (N/m) is the least stiffness the deflection's error is
+    /// weighed with (Eq. 29's slope: a free contact's stiffness is 0 at
+    /// its f = 0 point).
+    pub fn error_bound(&self, s: &RouletteState, k_floor: f64) -> f64 {
+        let (relative, deflection) = self.error_floors();
+        let k = k_floor.max(s.stiffness.abs());
+        let newton = NEWTON_CURVATURE * s.newton_step * s.newton_step;
+        s.force.abs() * (relative + newton) + k * (deflection + newton * self.length)
+    }
+
+    /// The parts of [`Roulette::error_bound`] every state of this solver
+    /// shares: relative to the force, and the deflection's resolution (m).
+    pub fn error_floors(&self) -> (f64, f64) {
+        let quadrature = QUADRATURE_ERROR * self.m.tol.powf(1.5);
+        (
+            quadrature + ROUNDING_FORCE,
+            (quadrature + ROUNDING_DEFLECTION) * self.length,
+        )
+    }
+
+    /// The end of the pull under deflection control (fixed contact: past
+    /// the fold, to Lp = Rp, the equator at the mouth or D turning;
+    /// adhesion: the unbinding bound), with its kind.
+    pub fn deflection_pull_limit(&self) -> Option<(RouletteLimit, RouletteState)> {
+        match self.limit(Side::Pull(Target::Deflection)) {
+            Ok(Some(l)) => Some((l.kind, self.state(&l.point))),
+            _ => None,
+        }
+    }
+
+    /// The end of the pull under displacement control (X = dD + f / k): with
+    /// a transducer in series past the fold, the snap-through where X turns
+    /// ([`RouletteLimit::BranchEnd`]).
+    pub fn displacement_pull_limit(&self) -> Option<(RouletteLimit, RouletteState)> {
+        match self.limit(Side::Pull(Target::Displacement)) {
+            Ok(Some(l)) => Some((l.kind, self.state(&l.point))),
+            _ => None,
+        }
+    }
+
+    /// The f = 0 geometry Eqs. 29-30 and Evans use (see
+    /// [`super::Solver::zero_force_geometry`]): the sphere's radius, and the
+    /// contact radius measured in the reference state (a free contact is a
+    /// point at f = 0).
+    pub fn zero_force_geometry(&self) -> ZeroForceGeometry {
+        let rc = self.zero.rc * self.length;
+        ZeroForceGeometry {
+            cell_radius: self.zero.r * self.length,
+            pipette_radius: self.scene.cell.pipette_radius,
+            contact_radius: match self.scene.contact {
+                Contact::Fixed => self.scene.cell.contact_radius,
+                Contact::Free => self.scene.cell.contact_radius.max(rc),
+            },
+            pressure: self.pressure,
+        }
     }
 
     /// The sign of the change of p when the cell is pulled (+1: p grows),
@@ -1584,8 +1728,24 @@ impl Roulette {
         orient: (f64, f64),
         same_sheet: bool,
     ) -> Result<Point, Fail> {
+        self.newton2_to(t, goal, start, orient, same_sheet, NEWTON_STEP)
+            .map(|(pt, _)| pt)
+    }
+
+    /// [`Roulette::newton2`], stopping where the Newton step (in R0, and
+    /// in p / ps) is at most `step`; also the last step's length in the
+    /// (R, p / ps) plane (applied to first order, it leaves O(step^2)).
+    fn newton2_to(
+        &self,
+        t: Target,
+        goal: f64,
+        start: (f64, f64),
+        orient: (f64, f64),
+        same_sheet: bool,
+        step: f64,
+    ) -> Result<(Point, f64), Fail> {
         let (mut r, mut p) = start;
-        let tol = 1e-10 * self.p_scale();
+        let tol = step * 0.1 * self.p_scale();
         for _ in 0..20 {
             let e = self
                 .m
@@ -1597,11 +1757,12 @@ impl Roulette {
             if !(dr.is_finite() && dp.is_finite()) {
                 return Err(Fail::NoConvergence);
             }
-            if dr.abs() <= NEWTON_STEP && dp.abs() <= tol {
+            if dr.abs() <= step && dp.abs() <= tol {
                 if same_sheet && f.r * self.m.fr_sign < 0.0 {
                     return Err(Fail::OtherBranch);
                 }
-                return Ok(self.m.point(e, p, (dr, dp), orient));
+                let length = dr.hypot(dp / self.p_scale());
+                return Ok((self.m.point(e, p, (dr, dp), orient), length));
             }
             let room = r - self.m.rp;
             r += dr.clamp(-0.5 * room, room);
@@ -2238,10 +2399,13 @@ impl Roulette {
             volume: (e.v_free.v + PI * rp * rp * e.lp.v - PI * rp.powi(3) / 3.0) * l.powi(3),
             face_sine: e.face.v,
             stiffness,
+            past_force_maximum: e.force.v > 0.0 && stiffness < 0.0,
             contact_parameter: match self.m.law {
                 Law::Fixed { .. } => pt.p,
                 _ => e.rc.v * l,
             },
+            newton_step: 0.0,
+            warm: Warm::default(),
         }
     }
 
@@ -2252,6 +2416,7 @@ impl Roulette {
         let (l, rp) = (self.length, self.m.rp);
         let mut s = self.state(&self.zero_point);
         s.force = 0.0;
+        s.past_force_maximum = false;
         s.deflection = 0.0;
         s.displacement = 0.0;
         s.extension = z.d * l;
@@ -2340,27 +2505,109 @@ impl Roulette {
     /// The state at force `force` (N) on the branch from f = 0: for a glued
     /// pull below f_max the pre-fold state.
     pub fn solve_force(&self, force: f64) -> Result<RouletteState, ModelError> {
-        Ok(match self.solve(Target::Force, force)? {
-            Some(pt) => self.state(&pt),
-            None => self.zero_force(),
-        })
+        self.solve_from(Target::Force, force, None)
     }
 
     /// The state at deflection dD = D - D0 (m); glued pulls continue past the fold.
     pub fn solve_deflection(&self, deflection: f64) -> Result<RouletteState, ModelError> {
-        Ok(match self.solve(Target::Deflection, deflection)? {
-            Some(pt) => self.state(&pt),
-            None => self.zero_force(),
-        })
+        self.solve_from(Target::Deflection, deflection, None)
     }
 
     /// The state at displacement X = dD + f / k (m), k the series stiffness
     /// (X = dD without one).
     pub fn solve_displacement(&self, displacement: f64) -> Result<RouletteState, ModelError> {
-        Ok(match self.solve(Target::Displacement, displacement)? {
-            Some(pt) => self.state(&pt),
+        self.solve_from(Target::Displacement, displacement, None)
+    }
+
+    /// [`Roulette::solve_force`] warm-started from a state of this solver.
+    pub fn solve_force_from(
+        &self,
+        force: f64,
+        from: Option<&RouletteState>,
+    ) -> Result<RouletteState, ModelError> {
+        self.solve_from(Target::Force, force, from)
+    }
+
+    /// [`Roulette::solve_deflection`] warm-started from a state of this solver.
+    pub fn solve_deflection_from(
+        &self,
+        deflection: f64,
+        from: Option<&RouletteState>,
+    ) -> Result<RouletteState, ModelError> {
+        self.solve_from(Target::Deflection, deflection, from)
+    }
+
+    /// [`Roulette::solve_displacement`] warm-started from `from` (the
+    /// previous sample's state): Newton on (R, p) from the tangent predictor
+    /// at `from`, kept only where it stays on `from`'s piece of the branch
+    /// (the same handedness, the target still monotone, no limit breached);
+    /// otherwise the cold solve (the f = 0 tangent, then the stored branch).
+    /// Either way the state is the one the cold solve gives.
+    pub fn solve_displacement_from(
+        &self,
+        displacement: f64,
+        from: Option<&RouletteState>,
+    ) -> Result<RouletteState, ModelError> {
+        self.solve_from(Target::Displacement, displacement, from)
+    }
+
+    fn solve_from(
+        &self,
+        t: Target,
+        value: f64,
+        from: Option<&RouletteState>,
+    ) -> Result<RouletteState, ModelError> {
+        let warm = from.and_then(|s| s.warm.0).filter(|_| value.is_finite());
+        let unit = if t == Target::Force {
+            self.force_unit()
+        } else {
+            self.length
+        };
+        let goal = value / unit;
+        let solved = match warm.and_then(|w| self.warm_step(t, goal, &w)) {
+            Some(warm) => Some(warm),
+            None => self.solve(t, value)?.map(|pt| (pt, NEWTON_STEP)),
+        };
+        Ok(match solved {
+            Some((pt, step)) => {
+                let mut s = self.state(&pt);
+                s.newton_step = step;
+                s.warm = Warm(Some(WarmPoint {
+                    pt,
+                    pull: goal * self.lengthens(t) > 0.0,
+                }));
+                s
+            }
             None => self.zero_force(),
         })
+    }
+
+    /// G = `goal` by Newton on (R, p) from the tangent predictor at a
+    /// previous solution `w`; None where the step leaves `w`'s side or
+    /// piece of the branch, or is too long to trust (the cold solve decides
+    /// there).
+    fn warm_step(&self, t: Target, goal: f64, w: &WarmPoint) -> Option<(Point, f64)> {
+        if goal == 0.0 || (goal * self.lengthens(t) > 0.0) != w.pull {
+            return None;
+        }
+        let side = if w.pull { Side::Pull(t) } else { Side::Push };
+        let from = &w.pt;
+        let (gv, gd) = self.g(t, from);
+        let ds = (goal - gv) / gd;
+        if !(ds.is_finite() && ds.abs() <= WARM_REACH) {
+            return None;
+        }
+        let start = (from.e.r.v + ds * from.tr, from.p + ds * from.tp);
+        let (pt, step) = self
+            .newton2_to(t, goal, start, (from.tr, from.tp), false, WARM_NEWTON_STEP)
+            .ok()?;
+        let (_, gd_new) = self.g(t, &pt);
+        let off = (pt.e.r.v - start.0).hypot((pt.p - start.1) / self.m.ps);
+        let on_piece = gd_new * gd > 0.0
+            && pt.handedness(self.m.ps) == from.handedness(self.m.ps)
+            && off <= MAX_TURN * ds.abs() + 1e-9
+            && self.violation(side, &pt).is_none();
+        on_piece.then_some((pt, step))
     }
 
     /// Glued contact: the fold df/dpsi_c = 0 (f_max); adhesion: the f* state
