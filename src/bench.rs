@@ -1,18 +1,19 @@
 //! `bfp bench`: what each tier costs per sample and how far it is from the
 //! exact force, measured on each scene's deflection range.
 //!
-//! The reference is the exact solve at a tolerance 100 times tighter than the
-//! exact tier's default, so the exact tier's own error shows too; the second
-//! exact method (the quadrature) is measured against the same reference. Times are
-//! medians over repeated sweeps, the samples of a sweep in order (a ramp, as
-//! a piezo delivers them), so the exact tier runs warm as in the node.
+//! The reference is the exact tier (the quadrature) at a tolerance 100
+//! times tighter than its default, so the exact tier's own error shows too;
+//! the second exact method (the ODE shooting, the tables' check) is
+//! measured against the same reference, warm-started as the tier is. Times
+//! are medians over repeated sweeps, the samples of a sweep in order (a
+//! ramp, as a piezo delivers them), so the exact tier runs warm as in the
+//! node.
 
 use std::hint::black_box;
 use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::model::roulette::Roulette;
 use crate::model::{ModelError, SolveOptions, Solver};
 use crate::scene::{Params, Tier};
 use crate::tiers::{Estimator, TableOptions};
@@ -32,6 +33,9 @@ pub struct BenchRow {
     /// Largest |error| / error_bound over the sweep (<= 1 when every bound holds).
     #[serde(skip)]
     pub max_error_over_bound: f64,
+    /// Table rows: the largest relative disagreement of the two exact
+    /// methods over the table's nodes (null elsewhere).
+    pub cross_check: Option<f64>,
 }
 
 /// A scene to benchmark and the displacements to sweep.
@@ -260,6 +264,10 @@ pub fn run(
                 _ => setting.label.clone(),
             };
             let max = errors.iter().copied().fold(0.0, f64::max);
+            let cross_check = match setting.tier {
+                Tier::Table | Tier::Auto => est.table_cross_check(),
+                _ => None,
+            };
             let row = BenchRow {
                 scene: scene.name.clone(),
                 tier: setting.tier.as_str().to_string(),
@@ -269,49 +277,64 @@ pub fn run(
                 median_rel_error: median(&mut errors),
                 build_us,
                 max_error_over_bound: over_bound,
+                cross_check,
             };
             progress(&row);
             rows.push(row);
         }
-        // The second exact method beside the tiers: the quadrature of the
-        // meridian's first integral, each sample solved from the f = 0
-        // sphere (it keeps no state between samples).
-        for tolerance in [1e-10, 1e-12] {
+        // The second exact method beside the tiers: the ODE shooting
+        // (src/model/solver.rs), warm-started from the previous sample as
+        // the exact tier is.
+        for tolerance in [1e-8, 1e-10] {
             let started = Instant::now();
-            let q = Roulette::with_tolerance(
+            let solver = Solver::new(
                 &scene.params.model_scene(),
                 scene.params.pressure,
-                tolerance,
+                SolveOptions { tolerance },
             )?;
             let build_us = started.elapsed().as_secs_f64() * 1e6;
-            let mut errors = Vec::with_capacity(reference.len());
-            for (&x, &f_ref) in scene.displacements.iter().zip(&reference) {
-                errors.push(match q.solve_displacement(x) {
-                    Ok(s) => (s.force - f_ref).abs() / f_ref.abs(),
-                    Err(_) => f64::INFINITY,
-                });
-            }
+            let sweep = || {
+                let mut last = None;
+                scene
+                    .displacements
+                    .iter()
+                    .map(|&x| {
+                        let s = solver.solve_displacement(black_box(x), last.as_ref()).ok();
+                        let force = s.as_ref().map(|s| s.force);
+                        if s.is_some() {
+                            last = s;
+                        }
+                        force
+                    })
+                    .collect::<Vec<_>>()
+            };
+            let mut errors: Vec<f64> = sweep()
+                .iter()
+                .zip(&reference)
+                .map(|(f, f_ref)| match f {
+                    Some(f) => (f - f_ref).abs() / f_ref.abs(),
+                    None => f64::INFINITY,
+                })
+                .collect();
             let mut times = Vec::with_capacity(3);
             for _ in 0..3 {
                 let t = Instant::now();
-                for &x in &scene.displacements {
-                    let _ = black_box(q.solve_displacement(black_box(x)));
-                }
+                black_box(sweep());
                 times.push(t.elapsed().as_secs_f64() * 1e9 / scene.displacements.len() as f64);
             }
             let row = BenchRow {
                 scene: scene.name.clone(),
-                tier: "quadrature".into(),
+                tier: "shooting".into(),
                 setting: format!("tolerance {tolerance:.0e}"),
                 ns_per_sample: median(&mut times),
                 max_rel_error: errors.iter().copied().fold(0.0, f64::max),
                 median_rel_error: median(&mut errors),
                 build_us,
                 max_error_over_bound: f64::NAN,
+                cross_check: None,
             };
             progress(&row);
             rows.push(row);
         }
-    }
     Ok(rows)
 }

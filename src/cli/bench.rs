@@ -150,7 +150,7 @@ fn batch(recordings: usize, cycles: usize, json: bool) -> Result<()> {
 
 fn print_bench(rows: &[BenchRow]) {
     println!(
-        "| {:<20} | {:<10} | {:<26} | {:>12} | {:>13} | {:>13} | {:>10} | {:>11} |",
+        "| {:<20} | {:<10} | {:<26} | {:>12} | {:>13} | {:>13} | {:>10} | {:>11} | {:>11} |",
         "scene",
         "tier",
         "setting",
@@ -158,21 +158,26 @@ fn print_bench(rows: &[BenchRow]) {
         "max rel err",
         "median rel",
         "build ms",
-        "err/bound"
+        "err/bound",
+        "cross-check"
     );
     println!(
-        "|{:-<22}|{:-<12}|{:-<28}|{:->14}|{:->15}|{:->15}|{:->12}|{:->13}|",
-        "", "", "", "", "", "", "", ""
+        "|{:-<22}|{:-<12}|{:-<28}|{:->14}|{:->15}|{:->15}|{:->12}|{:->13}|{:->13}|",
+        "", "", "", "", "", "", "", "", ""
     );
     for r in rows {
-        // The quadrature carries no bound of its own: it is the check.
+        // The shooting carries no bound here: it is the check.
         let over = if r.max_error_over_bound.is_nan() {
             "-".to_string()
         } else {
             format!("{:.3}", r.max_error_over_bound)
         };
+        let check = r
+            .cross_check
+            .map(|c| format!("{c:.2e}"))
+            .unwrap_or_else(|| "-".into());
         println!(
-            "| {:<20} | {:<10} | {:<26} | {:>12.1} | {:>13.2e} | {:>13.2e} | {:>10.2} | {:>11} |",
+            "| {:<20} | {:<10} | {:<26} | {:>12.1} | {:>13.2e} | {:>13.2e} | {:>10.2} | {:>11} | {:>11} |",
             r.scene,
             r.tier,
             r.setting,
@@ -180,7 +185,8 @@ fn print_bench(rows: &[BenchRow]) {
             r.max_rel_error,
             r.median_rel_error,
             r.build_us / 1e3,
-            over
+            over,
+            check
         );
     }
 }

@@ -638,6 +638,12 @@ impl Pipeline {
                 KeyValue::new("bad_input", c.bad_input),
                 KeyValue::new("no_solution", c.no_solution),
                 KeyValue::new("tier_fallback", c.fallback),
+                // The two exact methods' largest disagreement over the
+                // nodes of the table in view (NaN without one).
+                KeyValue::new(
+                    "table_cross_check",
+                    self.estimator.table_cross_check().unwrap_or(f64::NAN),
+                ),
                 KeyValue::new("past_force_maximum", c.past_force_maximum),
                 KeyValue::new("rejected_pressures", c.rejected_pressures),
                 KeyValue::new("force_uncertainty", self.uncertainty.force_uncertainty),
