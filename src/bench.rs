@@ -336,5 +336,6 @@ pub fn run(
             progress(&row);
             rows.push(row);
         }
+    }
     Ok(rows)
 }

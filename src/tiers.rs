@@ -287,11 +287,11 @@ fn side_ends(q: &Roulette) -> (SideEnd, SideEnd) {
     let pull = match (scene.contact, q.pull_limit(), q.deflection_pull_limit()) {
         // Past the fold the branch goes on smoothly to Lp = Rp or the
         // equator at the mouth (no spring in series to snap before).
-        (Contact::Fixed, Some((K::ForceMaximum, _)), Some((K::ProjectionExhausted | K::EquatorAtMouth, end)))
-            if snap.is_none() =>
-        {
-            SideEnd::Limit(Box::new(end))
-        }
+        (
+            Contact::Fixed,
+            Some((K::ForceMaximum, _)),
+            Some((K::ProjectionExhausted | K::EquatorAtMouth, end)),
+        ) if snap.is_none() => SideEnd::Limit(Box::new(end)),
         (Contact::Fixed, Some((K::ForceMaximum, fold)), Some((_, end))) => {
             // With a transducer in series X turns at the snap: the table
             // stops short of it, where X is still monotone in dD.
@@ -600,13 +600,19 @@ impl Table {
         // The other exact method solves every node again, warm from the
         // inner node outwards on each side; a node it cannot reach cuts its
         // side there (only checked nodes are served).
-        let at_inner = nodes
-            .iter()
-            .position(|n| n.state.deflection == inner_d)
-            .unwrap_or(0);
+        // The inner node's deflection is its solve's, within rounding of
+        // inner_d: the nearest node is it.
+        let at_inner = (0..nodes.len())
+            .min_by(|&a, &b| {
+                let off = |i: usize| (nodes[i].state.deflection - inner_d).abs();
+                off(a).total_cmp(&off(b))
+            })
+            .expect("at least two nodes");
         let mut checked: Vec<Option<State>> = vec![None; nodes.len()];
         let mut cross_check: f64 = 0.0;
-        let mut worst_at = inner_d;
+        // The node furthest past what is allowed it, and its disagreement.
+        let mut worst_excess: f64 = 0.0;
+        let mut worst_at = (inner_d, 0.0);
         let inner_shot = if inner_d == 0.0 {
             Ok(checker.zero_force())
         } else {
@@ -621,18 +627,35 @@ impl Table {
                 let mut prev = first.clone();
                 for i in order {
                     let node = &nodes[i].state;
+                    let off = |s: &State| (s.force - node.force).abs() / scale(node.force);
                     let shot = if i == at_inner {
                         Ok(prev.clone())
                     } else {
-                        solve_on_from(checker, &prev, node.deflection, 3)
-                            .or_else(|_| checker.solve_deflection(node.deflection, None))
+                        match solve_on_from(checker, &prev, node.deflection, 3) {
+                            // A warm start can land on another state near a
+                            // limit (a contact radius at Rp): the cold solve
+                            // decides before the methods are said to differ.
+                            Ok(s) if off(&s) <= options.target => Ok(s),
+                            warm => checker.solve_deflection(node.deflection, None).or(warm),
+                        }
                     };
                     match shot {
                         Ok(shot) => {
-                            let off = (shot.force - node.force).abs() / scale(node.force);
+                            let off = off(&shot);
                             if off > cross_check {
                                 cross_check = off;
-                                worst_at = node.deflection;
+                            }
+                            // Beyond the target by more than the two
+                            // methods' own bounds allow (the shooting's
+                            // floor, 100 tol k R0, is above a tight target
+                            // near a point contact's f = 0).
+                            let allowed = options.target * scale(node.force)
+                                + exact_error_bound(checker, node.force, node.stiffness)
+                                + q.error_bound(node, k_linear);
+                            let excess = (shot.force - node.force).abs() / allowed;
+                            if excess > worst_excess {
+                                worst_excess = excess;
+                                worst_at = (node.deflection, off);
                             }
                             prev = shot.clone();
                             checked[i] = Some(shot);
@@ -657,10 +680,10 @@ impl Table {
         } else {
             keep = (at_inner, at_inner + 1);
         }
-        if cross_check > options.target {
+        if worst_excess > 1.0 {
             return Err(ModelError::CrossCheck {
-                deflection: worst_at,
-                disagreement: cross_check,
+                deflection: worst_at.0,
+                disagreement: worst_at.1,
                 target: options.target,
             });
         }
@@ -681,9 +704,8 @@ impl Table {
             .collect();
         let midpoint_error: Vec<f64> = midpoint.drain(keep.0..keep.1 - 1).collect();
 
-        let col = |f: fn(&RouletteState) -> f64| {
-            nodes.iter().map(|n| f(&n.state)).collect::<Vec<f64>>()
-        };
+        let col =
+            |f: fn(&RouletteState) -> f64| nodes.iter().map(|n| f(&n.state)).collect::<Vec<f64>>();
         // A node without a derivative (the side's end where D turns: the
         // linear propagation diverges there) keeps its force; its
         // uncertainty is NaN, not a refusal of the table.
@@ -817,13 +839,19 @@ impl Table {
     }
 
     /// The measured displacement X = dD + f/k at every node, for a series
-    /// transducer of stiffness k at `pressure`.
+    /// transducer of stiffness k at `pressure` (X = dD without one, k = 0).
     pub fn node_displacements(&self, series_stiffness: f64, pressure: f64) -> Vec<f64> {
         let scale = pressure / self.pressure;
         self.deflection
             .iter()
             .zip(&self.force)
-            .map(|(d, f)| d + scale * f / series_stiffness)
+            .map(|(d, f)| {
+                if series_stiffness > 0.0 {
+                    d + scale * f / series_stiffness
+                } else {
+                    *d
+                }
+            })
             .collect()
     }
 
@@ -1731,10 +1759,7 @@ impl Estimator {
                 Some((_, b)) => b,
                 None => {
                     let from = self.last_shot.as_ref().map(|(_, s)| s);
-                    let s = self
-                        .solver
-                        .solve_displacement(e.displacement, from)
-                        .ok()?;
+                    let s = self.solver.solve_displacement(e.displacement, from).ok()?;
                     p.budget(&self.solver, &s)
                 }
             },

@@ -15,6 +15,8 @@ use bfp_force::tiers::displacement_domain;
 /// Warm and cold agree to this (relative to the force scale): the warm
 /// Newton stops at a step of 1e-6 R0, which leaves O(1e-12).
 const AGREE: f64 = 1e-10;
+/// The stiffness's agreement (see `same`).
+const STIFFNESS_AGREE: f64 = 1e-5;
 
 fn scenes() -> Vec<(&'static str, Params)> {
     vec![
@@ -68,12 +70,25 @@ fn same(
     what: &str,
     warm: &Result<RouletteState, ModelError>,
     cold: &Result<RouletteState, ModelError>,
-    scale: f64,
+    q: &Roulette,
+    force: f64,
 ) {
+    let scale = scale(q, force);
+    // The stiffness against Eq. 29's (it passes 0 at the fold).
+    let k29 = q.zero_force_geometry().k_eq29();
     match (warm, cold) {
         (Ok(w), Ok(c)) => {
+            // The force: within the two solves' bounds of each other (the
+            // warm one's carries its longer last Newton step), and to
+            // AGREE of the force wherever that is looser.
+            let bounds = q.error_bound(w, k29) + q.error_bound(c, k29);
+            assert!(
+                (w.force - c.force).abs() <= bounds.max(AGREE * scale),
+                "{what}: force warm {:e} cold {:e}, bounds {bounds:e}",
+                w.force,
+                c.force
+            );
             for (key, a, b, unit) in [
-                ("force", w.force, c.force, scale),
                 ("deflection", w.deflection, c.deflection, 1e-6),
                 ("contact_radius", w.contact_radius, c.contact_radius, 1e-6),
                 ("tension", w.tension, c.tension, c.tension.abs()),
@@ -81,11 +96,22 @@ fn same(
                     "stiffness",
                     w.stiffness,
                     c.stiffness,
-                    c.stiffness.abs().max(1e-6),
+                    c.stiffness.abs().max(k29),
                 ),
             ] {
+                // The stiffness is the tangent at the last Newton iterate,
+                // which a warm solve stops a step of up to 1e-6 (in R0)
+                // earlier than a cold one: good to O(step), where the state
+                // is to O(step^2) (measured: up to 2.4e-7 relative, 5.5e-6
+                // at 1e-3 R0 from a free point contact, where the stiffness
+                // changes fastest).
+                let agree = if key == "stiffness" {
+                    STIFFNESS_AGREE
+                } else {
+                    AGREE
+                };
                 assert!(
-                    (a - b).abs() <= AGREE * unit.max(1e-300),
+                    (a - b).abs() <= agree * unit.max(1e-300),
                     "{what}: {key} warm {a:e} cold {b:e}"
                 );
             }
@@ -120,13 +146,16 @@ fn warm_solves_are_the_cold_ones_on_ramps_through_zero_and_to_the_limits() {
             let warm = q.solve_displacement_from(x, last.as_ref());
             let cold = q.solve_displacement(x);
             let f = cold.as_ref().map(|s| s.force).unwrap_or(0.0);
-            same(&format!("{name}, X = {x:e}"), &warm, &cold, scale(&q, f));
+            same(&format!("{name}, X = {x:e}"), &warm, &cold, &q, f);
             if let Ok(s) = warm {
                 warm_ok += 1;
                 last = Some(s);
             }
         }
-        assert!(warm_ok > n / 2, "{name}: only {warm_ok} of {n} samples solved");
+        assert!(
+            warm_ok > n / 2,
+            "{name}: only {warm_ok} of {n} samples solved"
+        );
     }
 }
 
@@ -151,7 +180,7 @@ fn warm_solves_from_far_away_and_for_every_target_are_the_cold_ones() {
             let warm = q.solve_displacement_from(x, last.as_ref());
             let cold = q.solve_displacement(x);
             let f = cold.as_ref().map(|s| s.force).unwrap_or(0.0);
-            same(&format!("{name}, shuffled X = {x:e}"), &warm, &cold, scale(&q, f));
+            same(&format!("{name}, shuffled X = {x:e}"), &warm, &cold, &q, f);
             if let Ok(s) = warm {
                 last = Some(s);
             }
@@ -163,7 +192,7 @@ fn warm_solves_from_far_away_and_for_every_target_are_the_cold_ones() {
             let warm = q.solve_deflection_from(d, last.as_ref());
             let cold = q.solve_deflection(d);
             let f = cold.as_ref().map(|s| s.force).unwrap_or(0.0);
-            same(&format!("{name}, dD = {d:e}"), &warm, &cold, scale(&q, f));
+            same(&format!("{name}, dD = {d:e}"), &warm, &cold, &q, f);
             last = warm.ok().or(last);
         }
         let f_lo = q.push_limit().map(|s| s.force).unwrap_or(-1e-9);
@@ -172,7 +201,7 @@ fn warm_solves_from_far_away_and_for_every_target_are_the_cold_ones() {
             let f = 0.98 * f_lo * i as f64 / 60.0;
             let warm = q.solve_force_from(f, last.as_ref());
             let cold = q.solve_force(f);
-            same(&format!("{name}, f = {f:e}"), &warm, &cold, scale(&q, f));
+            same(&format!("{name}, f = {f:e}"), &warm, &cold, &q, f);
             last = warm.ok().or(last);
         }
     }
@@ -196,11 +225,6 @@ fn a_warm_start_from_another_pressure_still_gives_this_pressures_state() {
             .unwrap()
             .solve_displacement(201e-9);
         let f = cold.as_ref().unwrap().force;
-        same(
-            &format!("K_A at {factor} x dp"),
-            &warm,
-            &cold,
-            scale(&moved, f),
-        );
+        same(&format!("K_A at {factor} x dp"), &warm, &cold, &moved, f);
     }
 }

@@ -13,7 +13,7 @@ use std::time::Duration;
 
 use bfp_force::model::{Contact, ModelError, SolveOptions, Solver, State};
 use bfp_force::scene::{Params, Tier};
-use bfp_force::tiers::{Estimator, Status};
+use bfp_force::tiers::{Estimator, Status, EXACT_FLOOR_PER_TOL, EXACT_RELATIVE_ERROR_PER_TOL};
 use proptest::prelude::*;
 
 /// No single solve (or scene set-up with its limits) may take longer.
@@ -796,6 +796,14 @@ fn check_tiers(
     };
     let exact = reference_walk(&params, &xs, tolerance);
     let reference_zero = est.solver().zero_force();
+    let k29 = eq29(reference_zero.curvature_radius, sc.rp, sc.rc, sc.dp);
+    // The reference is the shooting, the tiers rest on the quadrature: each
+    // within its own bound of the true force (the shooting's, 100 tol
+    // relative and 100 tol k R0, is the looser one).
+    let reference_bound = |s: &State| {
+        EXACT_RELATIVE_ERROR_PER_TOL * tolerance * s.force.abs()
+            + EXACT_FLOOR_PER_TOL * tolerance * k29.max(s.stiffness.abs()) * sc.r0
+    };
     for (x, reference) in xs.iter().zip(&exact) {
         let reference = reference
             .as_ref()
@@ -808,15 +816,15 @@ fn check_tiers(
         );
         prop_assert!(t.error_bound.is_finite() && t.error_bound >= 0.0);
         prop_assert!(
-            (t.force - fx).abs() <= t.error_bound,
-            "table at {x:e}: {:e} vs exact {fx:e}, bound {:e}",
+            (t.force - fx).abs() <= t.error_bound + reference_bound(reference),
+            "table at {x:e}: {:e} vs exact {fx:e}, bound {:e} + the reference's {:e}",
             t.force,
-            t.error_bound
+            t.error_bound,
+            reference_bound(reference)
         );
         let l = est.estimate_with(*x, Tier::Linear);
         prop_assert!(l.valid && l.tier == Tier::Linear && l.error_bound.is_finite());
         // The linear tier is Eq. 29's spring, on the f = 0 sphere.
-        let k29 = eq29(reference_zero.curvature_radius, sc.rp, sc.rc, sc.dp);
         prop_assert!(
             (l.force - k29 * x).abs() <= 1e-9 * (k29 * x).abs(),
             "linear at {x:e}: {:e} != k29 dD {:e}",
@@ -859,9 +867,10 @@ fn check_tiers(
                 e.message
             );
             previous = xs[i];
+            let reference_bound = reference_bound(exact[i].as_ref().expect("checked"));
             prop_assert!(
-                (e.force - fx).abs() <= e.error_bound,
-                "exact tier at {:e} (previous sample {previous:e}): {:e} (dD {:e}) vs {fx:e}, bound {:e}",
+                (e.force - fx).abs() <= e.error_bound + reference_bound,
+                "exact tier at {:e} (previous sample {previous:e}): {:e} (dD {:e}) vs {fx:e}, bound {:e} + the reference's {reference_bound:e}",
                 xs[i],
                 e.force,
                 e.deflection,

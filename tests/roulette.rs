@@ -725,7 +725,7 @@ fn displacement_with_a_series_spring() {
     assert!(s.solve_displacement(1e-5).is_ok());
     assert!(matches!(
         s.solve_displacement(2e-5),
-        Err(ModelError::BeyondDomain { .. })
+        Err(ModelError::SnapThrough { .. })
     ));
 }
 
@@ -770,12 +770,13 @@ fn the_contact_boundary_conditions_hold() {
 // ---------------------------------------------------------------------------
 // Convergence and input checks.
 
+/// The numbers of a state's JSON (its flags compared apart).
 fn keys(s: &RouletteState) -> Vec<(String, f64)> {
     let v = serde_json::to_value(s).unwrap();
     v.as_object()
         .unwrap()
         .iter()
-        .map(|(k, v)| (k.clone(), v.as_f64().unwrap()))
+        .filter_map(|(k, v)| Some((k.clone(), v.as_f64()?)))
         .collect()
 }
 
@@ -794,6 +795,10 @@ fn halving_the_quadrature_tolerance_changes_nothing() {
             let sa = a.solve_force(f).unwrap();
             for (other, bound) in [(&b, 1e-12), (&tight, 1e-12)] {
                 let sb = other.solve_force(f).unwrap();
+                assert_eq!(
+                    sa.past_force_maximum, sb.past_force_maximum,
+                    "{scene:?} at {f:e}"
+                );
                 for ((key, x), (_, y)) in keys(&sa).into_iter().zip(keys(&sb)) {
                     // Deflections are differences of extensions: compare
                     // against the extension; the stiffness carries the

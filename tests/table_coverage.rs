@@ -52,7 +52,13 @@ fn table_ends_on_the_limit(p: &Params, kind: LimitKind, what: &str) {
     .unwrap_or_else(|err| panic!("{what}: refused: {err}"));
     let s = e.solver();
     assert_eq!(s.pull_end_kind(), Some(kind), "{what}");
-    let end = s.pull_end_state().expect("a pull end");
+    // The shooting's end (the other method's), and the quadrature's, which
+    // built the table.
+    let shot_end = s.pull_end_state().expect("a pull end");
+    let (_, end) = e
+        .quadrature()
+        .deflection_pull_limit()
+        .expect("the quadrature's pull end");
     let table = e.table().expect("a table");
     assert_eq!(table.cut(), [None, None], "{what}");
     assert_eq!(table.range(), table.planned_range(), "{what}");
@@ -68,6 +74,15 @@ fn table_ends_on_the_limit(p: &Params, kind: LimitKind, what: &str) {
         "{what}: {:e} at the end vs {:e}",
         at.force,
         end.force
+    );
+    // The two methods put the end at nearly one place: a limit is where a
+    // margin crosses 0, located to about the square root of each one's
+    // resolution along a fold (the equator at the mouth), better elsewhere.
+    assert!(
+        (shot_end.deflection - end.deflection).abs() <= 1e-6 * end.deflection.abs(),
+        "{what}: the ends at dD {:e} (shooting) and {:e} (quadrature)",
+        shot_end.deflection,
+        end.deflection
     );
 }
 

@@ -4,9 +4,11 @@
 
 use bfp_force::model::{Contact, SolveOptions, Solver};
 use bfp_force::scene::{Params, Tier};
-use bfp_force::tiers::{Estimator, Status, TableOptions};
+use bfp_force::tiers::{exact_error_bound, Estimator, Status, TableOptions};
 
-fn reference(params: &Params, xs: &[f64]) -> Vec<f64> {
+/// The shooting's forces at a tight tolerance (the other method than the
+/// exact tier's quadrature), each with its own error bound.
+fn reference(params: &Params, xs: &[f64]) -> Vec<(f64, f64)> {
     let s = Solver::new(
         &params.model_scene(),
         params.pressure,
@@ -19,7 +21,7 @@ fn reference(params: &Params, xs: &[f64]) -> Vec<f64> {
             let st = s
                 .solve_displacement(x, prev.as_ref())
                 .expect("reference solve");
-            let f = st.force;
+            let f = (st.force, exact_error_bound(&s, st.force, st.stiffness));
             prev = Some(st);
             f
         })
@@ -32,12 +34,12 @@ fn check_bounds(params: &Params, xs: &[f64]) {
         let mut p = params.clone();
         p.tier = tier;
         let mut e = Estimator::new(&p).expect("estimator");
-        for (&x, &f) in xs.iter().zip(&want) {
+        for (&x, &(f, reference_bound)) in xs.iter().zip(&want) {
             let est = e.estimate(x);
             assert!(est.valid, "{tier} at {x:e}: {}", est.message);
             assert!(
-                (est.force - f).abs() <= est.error_bound,
-                "{tier} at {x:e}: error {:e} > bound {:e}",
+                (est.force - f).abs() <= est.error_bound + reference_bound,
+                "{tier} at {x:e}: error {:e} > bound {:e} + the reference's {reference_bound:e}",
                 (est.force - f).abs(),
                 est.error_bound
             );
@@ -99,7 +101,7 @@ fn table_meets_1e_6_up_to_095_fmax() {
     let worst = xs
         .iter()
         .zip(&want)
-        .map(|(&x, &f)| (e.estimate(x).force - f).abs() / f.abs())
+        .map(|(&x, &(f, _))| (e.estimate(x).force - f).abs() / f.abs())
         .fold(0.0, f64::max);
     assert!(worst <= 1e-6, "table max relative error {worst:e}");
 }
@@ -123,10 +125,10 @@ fn pressure_change_rescales_constant_area_and_rebuilds_area_stretch() {
             pressure: dp,
             ..p.clone()
         };
-        let want = reference(&q, &[2e-7, 8e-7])[1];
+        let (want, reference_bound) = reference(&q, &[2e-7, 8e-7])[1];
         let check = |got: &bfp_force::tiers::Estimate| {
             assert!(
-                (got.force - want).abs() <= got.error_bound,
+                (got.force - want).abs() <= got.error_bound + reference_bound,
                 "K_A {area_modulus}: {:e} vs {want:e} ({:?})",
                 got.force,
                 got.tier

@@ -54,7 +54,7 @@ pub enum ModelError {
         limit: f64,
         series_stiffness: f64,
     },
-    #[error("the table's cross-check failed at dD = {deflection:e} m: the two exact methods (the quadrature that built it, the shooting that checks it) disagree by {disagreement:e} of the force, more than the table's target {target:e}; the table is not served")]
+    #[error("the table's cross-check failed at dD = {deflection:e} m: the two exact methods (the quadrature that built it, the shooting that checks it) disagree by {disagreement:e} of the force, more than the table's target {target:e} and their own error bounds allow; the table is not served")]
     CrossCheck {
         deflection: f64,
         disagreement: f64,

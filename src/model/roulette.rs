@@ -120,6 +120,11 @@ const MAX_STEPS: usize = 5000;
 /// Deepest bisection of a quadrature panel (the integrands are never
 /// singular on the path, so this is a safety net only).
 const MAX_DEPTH: u32 = 48;
+/// Gauss-Kronrod panels one evaluation may spend (a smooth state at
+/// tolerance 1e-14 takes tens): past it the point is refused, so that a
+/// Newton iterate thrown far from the branch (an absurd target) costs
+/// about a millisecond, not 2^MAX_DEPTH panels.
+const MAX_PANELS: u32 = 4096;
 
 // ---------------------------------------------------------------------------
 // Numbers with exact first derivatives.
@@ -361,15 +366,16 @@ fn gk15<N: Num, F: Fn(N) -> [N; 4]>(f: &F, x0: N, x1: N) -> ([N; 4], [f64; 4]) {
 /// Adaptive Gauss-Kronrod of `f` over [x0, x1], added to `acc`. A panel is
 /// accepted when every component's 7/15-point difference is below
 /// `tol * scale[i] * width / (2 pi)`, otherwise bisected (depth-first, no
-/// allocation).
+/// allocation). Each panel spends one of `budget`; an empty budget is
+/// [`Fail::NoConvergence`].
 fn integrate<N: Num, F: Fn(N) -> [N; 4]>(
     f: &F,
-    x0: N,
-    x1: N,
+    (x0, x1): (N, N),
     tol: f64,
     scale: [f64; 4],
     acc: &mut [N; 4],
-) {
+    budget: &mut u32,
+) -> Result<(), Fail> {
     // Panels are sub-intervals u in [0, 1] of the piece, mapped linearly
     // (so the derivatives of x0 and x1 flow into every node).
     let len = x1 - x0;
@@ -385,6 +391,10 @@ fn integrate<N: Num, F: Fn(N) -> [N; 4]>(
     let mut top = n;
     while top > 0 {
         top -= 1;
+        if *budget == 0 {
+            return Err(Fail::NoConvergence);
+        }
+        *budget -= 1;
         let (u0, u1, depth) = stack[top];
         let (k, err) = gk15(f, x0 + len * u0, x0 + len * u1);
         let width = (u1 - u0) * len.v().abs() / TAU;
@@ -400,6 +410,7 @@ fn integrate<N: Num, F: Fn(N) -> [N; 4]>(
             top += 2;
         }
     }
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------
@@ -620,13 +631,16 @@ impl Model {
         let scale = [rv, rv, rv * rv, rv * rv * rv];
         let mut acc = [N::cst(0.0); 4];
         let mut from = phi_c;
+        let mut budget = MAX_PANELS;
         for knot in [0.0, PI] {
             if from.v() < knot && knot < phi_p.v() {
-                integrate(&integrand, from, N::cst(knot), self.tol, scale, &mut acc);
+                let piece = (from, N::cst(knot));
+                integrate(&integrand, piece, self.tol, scale, &mut acc, &mut budget)?;
                 from = N::cst(knot);
             }
         }
-        integrate(&integrand, from, phi_p, self.tol, scale, &mut acc);
+        let piece = (from, phi_p);
+        integrate(&integrand, piece, self.tol, scale, &mut acc, &mut budget)?;
         let [s_free, d, a_sum, v_sum] = acc;
         let a_free = r * a_sum * TAU; // Eq. 1, free part
         let v_free = v_sum * PI; // Eq. 2, free part
@@ -1192,16 +1206,6 @@ enum Target {
     Displacement,
 }
 
-impl Target {
-    fn name(self) -> &'static str {
-        match self {
-            Target::Force => "force",
-            Target::Deflection => "deflection",
-            Target::Displacement => "displacement",
-        }
-    }
-}
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Side {
     Push,
@@ -1671,6 +1675,18 @@ impl Roulette {
     }
 
     /// Scale of the contact parameter (for steps and tolerances).
+    /// The quantity as a message names it: the measured X is "the
+    /// deflection" of DESIGN (dD, or dD + f/k with a transducer in series),
+    /// as the shooting names it; the cell's own dD is "cell deflection"
+    /// where the two differ.
+    fn quantity(&self, t: Target) -> &'static str {
+        match t {
+            Target::Force => "force",
+            Target::Deflection if self.m.k_series > 0.0 => "cell deflection",
+            _ => "deflection",
+        }
+    }
+
     fn p_scale(&self) -> f64 {
         self.m.ps
     }
@@ -2141,7 +2157,7 @@ impl Roulette {
                     self.length
                 };
                 return Err(ModelError::BeyondDomain {
-                    quantity: t.name(),
+                    quantity: self.quantity(t),
                     value,
                     limit: gt * unit,
                 });
@@ -2150,7 +2166,7 @@ impl Roulette {
         Err(match &br.limit {
             Some(l) => self.limit_error(l, t, value),
             None => ModelError::BeyondDomain {
-                quantity: t.name(),
+                quantity: self.quantity(t),
                 value,
                 limit: f64::NAN,
             },
@@ -2220,7 +2236,7 @@ impl Roulette {
 
     /// The error for a target beyond `limit` (`value` in SI).
     fn limit_error(&self, limit: &Limit, t: Target, value: f64) -> ModelError {
-        let quantity = t.name();
+        let quantity = self.quantity(t);
         let unit = if t == Target::Force {
             self.force_unit()
         } else {
@@ -2265,6 +2281,20 @@ impl Roulette {
                 force: if t == Target::Force { value } else { f64::NAN },
                 unbinding_force: force_at,
             },
+            // X = dD + f/k turning past the force maximum: the cell and
+            // the transducer snap through (the shooting's error, too).
+            RouletteLimit::BranchEnd
+                if t == Target::Displacement
+                    && self.m.k_series > 0.0
+                    && force_at > 0.0
+                    && self.state(&limit.point).stiffness < 0.0 =>
+            {
+                ModelError::SnapThrough {
+                    displacement: value,
+                    limit: at,
+                    series_stiffness: self.scene.series_stiffness,
+                }
+            }
             RouletteLimit::BranchEnd | RouletteLimit::EquatorAtMouth => ModelError::BeyondDomain {
                 quantity,
                 value,
@@ -2306,7 +2336,7 @@ impl Roulette {
 
     /// Solves for a target `value` (SI) of `t` on the branch from f = 0.
     fn solve(&self, t: Target, value: f64) -> Result<Option<Point>, ModelError> {
-        let quantity = t.name();
+        let quantity = self.quantity(t);
         if !value.is_finite() {
             return Err(ModelError::InvalidInput {
                 quantity,
@@ -2320,7 +2350,10 @@ impl Roulette {
             self.length
         };
         let goal = value / unit;
-        if goal == 0.0 {
+        // A length below the resolution of G (D - D0 is a difference of two
+        // lengths of order R0): the f = 0 state is the answer, within the
+        // bound.
+        if goal == 0.0 || (t != Target::Force && goal.abs() <= ROUNDING_DEFLECTION) {
             return Ok(None);
         }
         // A pull raises f; D and X rise with it unless the f = 0 state has
