@@ -1199,8 +1199,10 @@ pub struct Estimator {
     quadrature: Roulette,
     /// The shooting at the current pressure: the limits and stiffness
     /// report, the calibration uncertainty's derivatives, and the check of
-    /// every table node.
-    solver: Solver,
+    /// every table node. Moved to a new pressure when first asked for
+    /// there, not on the sample path: a K_A scene's shooting solves its
+    /// f = 0 state anew (tens of microseconds), the quadrature's is closed.
+    shooting: Shooting,
     /// k_eq29 at the current pressure.
     k_linear: f64,
     tables: Tables,
@@ -1221,6 +1223,37 @@ pub struct Estimator {
     /// The calibration uncertainty's propagation at the current pressure
     /// (None without sigmas).
     propagation: Option<Propagation>,
+}
+
+/// The shooting made at some pressure, and at the current one once asked
+/// for.
+struct Shooting {
+    made: Solver,
+    now: std::sync::OnceLock<Result<Solver, ModelError>>,
+}
+
+impl Shooting {
+    fn new(made: Solver) -> Shooting {
+        let now = std::sync::OnceLock::new();
+        let _ = now.set(Ok(made.clone()));
+        Shooting { made, now }
+    }
+
+    /// The shooting at `pressure` (the estimator's current one).
+    fn at(&self, pressure: f64) -> Result<&Solver, ModelError> {
+        self.now
+            .get_or_init(|| self.made.at_pressure(pressure))
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
+    /// Forgets the current pressure's solver (keeping the latest one made,
+    /// to move from).
+    fn moved(&mut self) {
+        if let Some(Ok(s)) = self.now.take() {
+            self.made = s;
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -1290,7 +1323,7 @@ impl Estimator {
             params: params.clone(),
             zero: ZeroSummary::of(&q),
             quadrature: q,
-            solver,
+            shooting: Shooting::new(solver),
             k_linear,
             tables,
             view: View::None,
@@ -1310,9 +1343,17 @@ impl Estimator {
     }
 
     /// The shooting at the current pressure (limits, the stiffness
-    /// report, the uncertainty's derivatives, the tables' check).
+    /// report, the uncertainty's derivatives, the tables' check), made
+    /// here if a pressure move left it for later. Should the shooting
+    /// refuse a pressure the quadrature took, this is the shooting at the
+    /// last pressure it took, and [`Estimator::shooting`] says why.
     pub fn solver(&self) -> &Solver {
-        &self.solver
+        self.shooting().unwrap_or(&self.shooting.made)
+    }
+
+    /// The shooting at the current pressure, or why it has none.
+    pub fn shooting(&self) -> Result<&Solver, ModelError> {
+        self.shooting.at(self.pressure())
     }
 
     /// The exact tier's solver (the quadrature) at the current pressure.
@@ -1370,16 +1411,23 @@ impl Estimator {
             return Ok(());
         }
         let q = self.quadrature.at_pressure(pressure)?;
-        let solver = self.solver.at_pressure(pressure)?;
-        let propagation = match &self.propagation {
-            Some(p) => p.at_pressure(&solver)?,
+        // With sigmas the propagation needs the shooting at once; without,
+        // it is made when first asked for.
+        let moved = match &self.propagation {
+            Some(p) => {
+                let solver = self.solver().at_pressure(pressure)?;
+                Some((p.at_pressure(&solver)?, solver))
+            }
             None => None,
         };
-        self.propagation = propagation;
+        self.shooting.moved();
+        if let Some((propagation, solver)) = moved {
+            self.propagation = propagation;
+            self.shooting = Shooting::new(solver);
+        }
         self.k_linear = q.zero_force_geometry().k_eq29();
         self.zero = ZeroSummary::of(&q);
         self.quadrature = q;
-        self.solver = solver;
         self.params.pressure = pressure;
         self.update_view();
         Ok(())
@@ -1400,7 +1448,7 @@ impl Estimator {
             piezo_sign: self.params.piezo_sign,
             table_options: self.table_options,
             solve_options: SolveOptions {
-                tolerance: self.solver.tolerance(),
+                tolerance: self.shooting.made.tolerance(),
             },
         })
     }
@@ -1449,7 +1497,7 @@ impl Estimator {
 
     /// The linear springs and limits at the current pressure.
     pub fn stiffness(&self) -> Result<StiffnessReport, ModelError> {
-        let mut report = self.solver.stiffness_report()?;
+        let mut report = self.shooting()?.stiffness_report()?;
         if let Some(p) = &self.propagation {
             p.fill_stiffness(&mut report);
         }
@@ -1753,14 +1801,15 @@ impl Estimator {
                     .last_shot
                     .as_ref()
                     .filter(|(x, _)| *x == e.displacement)?;
-                p.budget(&self.solver, s)
+                p.budget(self.shooting().ok()?, s)
             }
             _ => match self.table_lookup(e.displacement) {
                 Some((_, b)) => b,
                 None => {
                     let from = self.last_shot.as_ref().map(|(_, s)| s);
-                    let s = self.solver.solve_displacement(e.displacement, from).ok()?;
-                    p.budget(&self.solver, &s)
+                    let solver = self.shooting().ok()?;
+                    let s = solver.solve_displacement(e.displacement, from).ok()?;
+                    p.budget(solver, &s)
                 }
             },
         }
@@ -1783,8 +1832,9 @@ impl Estimator {
                 // linear response at the same state).
                 let budget = self.propagation.as_ref().and_then(|p| {
                     let from = self.last_shot.as_ref().map(|(_, s)| s);
-                    let shot = self.solver.solve_displacement(displacement, from).ok()?;
-                    let budget = p.budget(&self.solver, &shot);
+                    let solver = self.shooting.at(pressure).ok()?;
+                    let shot = solver.solve_displacement(displacement, from).ok()?;
+                    let budget = p.budget(solver, &shot);
                     self.last_shot = Some((displacement, shot));
                     budget
                 });

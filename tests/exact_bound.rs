@@ -1,22 +1,26 @@
-//! The exact tier's error bound against its true error (issue 16): at
-//! several integrator tolerances, the force of the shooting against the
-//! quadrature (the second method, src/model/roulette.rs, at 1e-12) on
-//! scenes of every kind. The bound must hold (true / bound <= 1), must not
-//! be absurdly loose on any scene (its worst true / bound at least
-//! MIN_WORST_PER_SCENE), and is nearly reached where it is tightest
-//! (adhesive K_A contacts, the deflection's resolution dominating: worst
-//! true / bound at least MIN_WORST), so a bound 100 times smaller than the
-//! one the tier reports is broken there by a factor of 2 or more.
+//! The exact tier's error bound against its true error (issues 16, 22): at
+//! several tolerances, the force of the exact tier (the quadrature,
+//! src/model/roulette.rs, warm from the previous sample) against the true
+//! force on scenes of every kind. The true force is the quadrature at
+//! 1e-14, and it is itself checked against the other method (the ODE
+//! shooting at 1e-12) within the shooting's bound at every sample. The bound
+//! must hold (true / bound <= 1), must not be absurdly loose on any scene
+//! (its worst true / bound at least MIN_WORST_PER_SCENE), and is nearly
+//! reached where it is tightest (worst true / bound at least MIN_WORST), so
+//! a bound several times smaller than the one the tier reports is broken.
 //!
-//! Measured (2026-12-19, this file's samples): worst true / bound 2.4e-3 to
-//! 6.8e-3 on the example glued cell, up to 4.9e-2 on random adhesive K_A
-//! scenes (60 random scenes of tests/second_method.rs's kinds: 23 of 180
-//! scene-tolerance pairs above 1e-2).
+//! Measured (2026-12-23, this file's samples, printed with --nocapture):
+//! worst true / bound 3.0e-3 to 5.0e-2 at tolerance 1e-10 (the tier's
+//! default; highest on the adhesive K_A scenes), 4e-6 to 8e-5 at 1e-8 and
+//! 6e-9 to 8e-6 at 1e-6: the bound's tol^1.5 law is what the hardest sweeps
+//! of `bfp bench` need (22-33 tol^1.5 on the Fig. 4 cantilever sweep out to
+//! its push limit), far above what these samples meet at loose tolerances.
 
 use bfp_force::model::roulette::Roulette;
+use bfp_force::model::Solver;
 use bfp_force::model::{Contact, SolveOptions};
 use bfp_force::scene::{Params, Tier};
-use bfp_force::tiers::{displacement_domain, Estimator, TableOptions};
+use bfp_force::tiers::{displacement_domain, exact_error_bound, Estimator, TableOptions};
 
 const TOLERANCES: [f64; 3] = [1e-6, 1e-8, 1e-10];
 
@@ -62,6 +66,15 @@ fn scenes() -> Vec<(&'static str, Params)> {
                 area_modulus: 0.5,
                 pressure: 300.0,
                 reference_pressure: 245.0,
+                ..Params::default()
+            },
+        ),
+        (
+            "free push, K_A, a cantilever in series (Fig. 4)",
+            Params {
+                contact: Contact::Free,
+                area_modulus: 0.5,
+                series_stiffness: 7.1e-3,
                 ..Params::default()
             },
         ),
@@ -118,12 +131,41 @@ fn scenes() -> Vec<(&'static str, Params)> {
     ]
 }
 
+/// Fractions of each side of the displacement domain, walked outwards from
+/// 0 as an experiment would (the exact tier warm-starts from the sample
+/// before).
+const FRACTIONS: [f64; 12] = [
+    0.001, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.8, 0.9, 0.97, 0.99,
+];
+
 #[test]
 fn the_exact_bound_holds_and_is_reached_at_every_tolerance() {
     let mut report = String::new();
     let mut worst_of_all: f64 = 0.0;
     for (name, p) in scenes() {
-        let truth = Roulette::with_tolerance(&p.model_scene(), p.pressure, 1e-12).unwrap();
+        let scene = p.model_scene();
+        let truth = Roulette::with_tolerance(&scene, p.pressure, 1e-14).unwrap();
+        let shooting = Solver::new(&scene, p.pressure, SolveOptions { tolerance: 1e-12 }).unwrap();
+        let (lo, hi) = displacement_domain(&shooting);
+        let xs: Vec<f64> = [lo, hi]
+            .into_iter()
+            .filter(|end| end.is_finite() && *end != 0.0)
+            .flat_map(|end| FRACTIONS.map(|u| u * end))
+            .collect();
+        // The truth, checked by the other method.
+        let mut truths = Vec::with_capacity(xs.len());
+        for &x in &xs {
+            let t = truth.solve_displacement(x).unwrap();
+            let s = shooting.solve_displacement(x, None).unwrap();
+            let allowed = exact_error_bound(&shooting, s.force, s.stiffness);
+            assert!(
+                (t.force - s.force).abs() <= allowed,
+                "{name}, X = {x:e}: quadrature at 1e-14 {:e}, shooting at 1e-12 {:e} (its bound {allowed:e})",
+                t.force,
+                s.force
+            );
+            truths.push(t.force);
+        }
         let mut worst_all: f64 = 0.0;
         for tol in TOLERANCES {
             let mut e = Estimator::with_options(
@@ -135,26 +177,18 @@ fn the_exact_bound_holds_and_is_reached_at_every_tolerance() {
                 SolveOptions { tolerance: tol },
             )
             .unwrap();
-            let (lo, hi) = displacement_domain(e.solver());
             let mut worst: f64 = 0.0;
-            for u in [0.01, 0.1, 0.3, 0.5, 0.7, 0.9, 0.99] {
-                for end in [lo, hi] {
-                    let x = u * if end.is_finite() { end } else { 0.0 };
-                    if x == 0.0 {
-                        continue;
-                    }
-                    let est = e.estimate(x);
-                    assert!(est.valid, "{name}, tol {tol:e}, X = {x:e}: {}", est.message);
-                    let t = truth.solve_displacement(x).unwrap();
-                    let ratio = (est.force - t.force).abs() / est.error_bound;
-                    assert!(
-                        ratio <= 1.0,
-                        "{name}, tol {tol:e}, X = {x:e}: error {:e} > bound {:e}",
-                        (est.force - t.force).abs(),
-                        est.error_bound
-                    );
-                    worst = worst.max(ratio);
-                }
+            for (&x, &truth) in xs.iter().zip(&truths) {
+                let est = e.estimate(x);
+                assert!(est.valid, "{name}, tol {tol:e}, X = {x:e}: {}", est.message);
+                let ratio = (est.force - truth).abs() / est.error_bound;
+                assert!(
+                    ratio <= 1.0,
+                    "{name}, tol {tol:e}, X = {x:e}: error {:e} > bound {:e}",
+                    (est.force - truth).abs(),
+                    est.error_bound
+                );
+                worst = worst.max(ratio);
             }
             report += &format!("{name}, tol {tol:e}: worst true/bound {worst:.3e}\n");
             worst_all = worst_all.max(worst);
@@ -165,9 +199,9 @@ fn the_exact_bound_holds_and_is_reached_at_every_tolerance() {
         );
         worst_of_all = worst_of_all.max(worst_all);
     }
+    println!("{report}");
     assert!(
         worst_of_all >= MIN_WORST,
         "the bound is nowhere nearly reached (worst true/bound {worst_of_all:e}):\n{report}"
     );
-    println!("{report}");
 }
