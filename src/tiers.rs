@@ -208,6 +208,7 @@ pub struct Table {
     /// without sigmas. Interpolated linearly with the force.
     uncertainty: Vec<CellDerivatives>,
     build_time: Duration,
+    hint: Hint,
 }
 
 /// Options of a table build.
@@ -377,20 +378,80 @@ fn three_point_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
 }
 
 fn hermite(x: f64, x0: f64, x1: f64, y0: f64, y1: f64, d0: f64, d1: f64) -> (f64, f64) {
-    let h = x1 - x0;
-    let t = (x - x0) / h;
-    let t2 = t * t;
-    let t3 = t2 * t;
-    let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
-    let h10 = t3 - 2.0 * t2 + t;
-    let h01 = -2.0 * t3 + 3.0 * t2;
-    let h11 = t3 - t2;
-    let value = h00 * y0 + h10 * h * d0 + h01 * y1 + h11 * h * d1;
-    let dh00 = (6.0 * t2 - 6.0 * t) / h;
-    let dh10 = 3.0 * t2 - 4.0 * t + 1.0;
-    let dh01 = (-6.0 * t2 + 6.0 * t) / h;
-    let dh11 = 3.0 * t2 - 2.0 * t;
-    (value, dh00 * y0 + dh10 * d0 + dh01 * y1 + dh11 * d1)
+    let b = Basis::new(x, x0, x1);
+    (b.value(y0, y1, d0, d1), b.slope(y0, y1, d0, d1))
+}
+
+/// The cubic Hermite basis at x in [x0, x1], made once for every column a
+/// lookup interpolates.
+struct Basis {
+    h: f64,
+    /// Weights of y0, h d0, y1, h d1 for the value; of y0, d0, y1, d1 for
+    /// the slope.
+    value: [f64; 4],
+    slope: [f64; 4],
+}
+
+impl Basis {
+    #[inline]
+    fn new(x: f64, x0: f64, x1: f64) -> Basis {
+        let h = x1 - x0;
+        let t = (x - x0) / h;
+        let t2 = t * t;
+        let t3 = t2 * t;
+        Basis {
+            h,
+            value: [
+                2.0 * t3 - 3.0 * t2 + 1.0,
+                t3 - 2.0 * t2 + t,
+                -2.0 * t3 + 3.0 * t2,
+                t3 - t2,
+            ],
+            slope: [
+                (6.0 * t2 - 6.0 * t) / h,
+                3.0 * t2 - 4.0 * t + 1.0,
+                (-6.0 * t2 + 6.0 * t) / h,
+                3.0 * t2 - 2.0 * t,
+            ],
+        }
+    }
+
+    #[inline]
+    fn value(&self, y0: f64, y1: f64, d0: f64, d1: f64) -> f64 {
+        let w = &self.value;
+        w[0] * y0 + w[1] * self.h * d0 + w[2] * y1 + w[3] * self.h * d1
+    }
+
+    #[inline]
+    fn slope(&self, y0: f64, y1: f64, d0: f64, d1: f64) -> f64 {
+        let w = &self.slope;
+        w[0] * y0 + w[1] * d0 + w[2] * y1 + w[3] * d1
+    }
+}
+
+/// The interval the last lookup found: samples of a ramp or a hold fall in
+/// it or its neighbour, so most lookups need no search. Shared by the
+/// threads that read one table (a relaxed atomic: a stale hint only costs
+/// the search).
+#[derive(Debug, Default)]
+struct Hint(std::sync::atomic::AtomicUsize);
+
+impl Clone for Hint {
+    fn clone(&self) -> Hint {
+        Hint(std::sync::atomic::AtomicUsize::new(self.get()))
+    }
+}
+
+impl Hint {
+    #[inline]
+    fn get(&self) -> usize {
+        self.0.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    #[inline]
+    fn set(&self, i: usize) {
+        self.0.store(i, std::sync::atomic::Ordering::Relaxed)
+    }
 }
 
 impl Table {
@@ -741,6 +802,7 @@ impl Table {
             cut,
             uncertainty,
             build_time: started.elapsed(),
+            hint: Hint::default(),
         };
         table.slopes = [
             three_point_slopes(&table.deflection, &table.contact_radius),
@@ -816,12 +878,28 @@ impl Table {
     /// The interval holding dD, if inside the table.
     #[inline]
     fn locate(&self, deflection: f64) -> Option<usize> {
-        let n = self.deflection.len();
-        if !(deflection >= self.deflection[0] && deflection <= self.deflection[n - 1]) {
+        let x = &self.deflection;
+        let n = x.len();
+        if !(deflection >= x[0] && deflection <= x[n - 1]) {
             return None;
         }
-        let i = self.deflection.partition_point(|&d| d <= deflection);
-        Some(i.saturating_sub(1).min(n - 2))
+        // The hinted interval or a neighbour, else the search; the same
+        // interval either way (a node belongs to the interval it starts,
+        // the last node to the last interval).
+        let inside = |i: usize| x[i] <= deflection && (deflection < x[i + 1] || i == n - 2);
+        let hint = self.hint.get().min(n - 2);
+        for i in [hint, hint + 1, hint.wrapping_sub(1)] {
+            if i <= n - 2 && inside(i) {
+                self.hint.set(i);
+                return Some(i);
+            }
+        }
+        let i = x
+            .partition_point(|&d| d <= deflection)
+            .saturating_sub(1)
+            .min(n - 2);
+        self.hint.set(i);
+        Some(i)
     }
 
     /// Force and df/dD at dD in interval i (at the build pressure).
@@ -895,18 +973,12 @@ impl Table {
     pub fn interpolate(&self, deflection: f64, pressure: f64) -> Option<TableValue> {
         let i = self.locate(deflection)?;
         let (x0, x1) = (self.deflection[i], self.deflection[i + 1]);
-        let (force, stiffness) = hermite(
-            deflection,
-            x0,
-            x1,
-            self.force[i],
-            self.force[i + 1],
-            self.stiffness[i],
-            self.stiffness[i + 1],
-        );
+        let basis = Basis::new(deflection, x0, x1);
+        let (f, k) = (&self.force, &self.stiffness);
+        let force = basis.value(f[i], f[i + 1], k[i], k[i + 1]);
+        let stiffness = basis.slope(f[i], f[i + 1], k[i], k[i + 1]);
         let t = (deflection - x0) / (x1 - x0);
-        let cubic =
-            |v: &[f64], d: &[f64]| hermite(deflection, x0, x1, v[i], v[i + 1], d[i], d[i + 1]).0;
+        let cubic = |v: &[f64], d: &[f64]| basis.value(v[i], v[i + 1], d[i], d[i + 1]);
         // The cubic Hermite error is f''''(xi)/4! (x-x0)^2 (x-x1)^2, largest
         // mid-interval; scale the measured midpoint error by that shape and
         // a safety factor of 2, and add the nodes' own (exact-tier) error.
