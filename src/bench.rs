@@ -283,7 +283,7 @@ pub fn run(
             rows.push(row);
         }
         // The second exact method beside the tiers: the ODE shooting
-        // (src/model/solver.rs), warm-started from the previous sample as
+        // (src/model/solver/), warm-started from the previous sample as
         // the exact tier is.
         for tolerance in [1e-8, 1e-10] {
             let started = Instant::now();

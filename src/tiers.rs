@@ -4,8 +4,8 @@
 //! - `table`: cubic Hermite interpolation in a curve built by the exact
 //!   solver, nodes refined until the measured midpoint error meets a target;
 //! - `exact`: the quadrature of the meridian's first integral
-//!   (src/model/roulette.rs), warm-started from the previous sample; the
-//!   shooting (src/model/solver.rs) checks every table node it builds;
+//!   (src/model/roulette/), warm-started from the previous sample; the
+//!   shooting (src/model/solver/) checks every table node it builds;
 //! - `auto`: per sample, the cheapest tier whose error bound meets the budget.
 //!
 //! Every [`Estimate`] carries the tier used and an absolute force error

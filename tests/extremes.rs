@@ -1,7 +1,7 @@
 //! Stability at the extremes (issue 3, item 4): property tests over forces,
 //! geometry, pressure, K_A and adhesion. For every input the solver gives
 //! either an error or a finite state that the second exact method (the
-//! quadrature, src/model/roulette.rs) confirms at the same force, with the
+//! quadrature, src/model/roulette/) confirms at the same force, with the
 //! area law from A0 computed here (Eqs. 1-2, 16), within a wall-clock
 //! bound. Also: the tiers agree within their error bounds, `auto` meets its
 //! budget, and the force curve is continuous through the fold.
@@ -259,7 +259,7 @@ fn brief(s: &State) -> String {
 /// Checks a solved state against the physics, independently of the solver.
 /// A state the solver returned, checked against what the shooting does not
 /// itself define: the second exact method (the quadrature of
-/// src/model/roulette.rs, sharing nothing with the shooting) at the same
+/// src/model/roulette/, sharing nothing with the shooting) at the same
 /// force, the reference cell's A0 and V0 from Eqs. 1-2 computed here, and
 /// the domain (Lp >= Rp, the contact law's fixed quantities).
 fn check_state(sc: &Scene, s: &State) -> Result<(), String> {

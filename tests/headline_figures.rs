@@ -1,6 +1,6 @@
 //! The figures the README and docs/physics.md state (the CLI examples, the
 //! limits table), each computed by the shooting (the exact tier) and by the
-//! second method (the quadrature, src/model/roulette.rs), which must agree
+//! second method (the quadrature, src/model/roulette/), which must agree
 //! to 1e-8, and each equal to the printed digits.
 
 use bfp_force::model::roulette::{Roulette, RouletteLimit};

@@ -1,4 +1,4 @@
-//! The quadrature solver (src/model/roulette.rs) against the independent
+//! The quadrature solver (src/model/roulette/) against the independent
 //! reference solutions, closed forms written here from the problem
 //! statement, Eq. 29, and the physics of its limits.
 

@@ -1,5 +1,5 @@
-//! The ODE shooting (src/model/solver.rs) against the second exact method,
-//! the meridian by quadrature of its first integral (src/model/roulette.rs).
+//! The ODE shooting (src/model/solver/) against the second exact method,
+//! the meridian by quadrature of its first integral (src/model/roulette/).
 //! The two share nothing but the problem statement (Eqs. 1-21 and the
 //! reference geometry's A0 and V0), so where they agree to 1e-9 relative
 //! both are right, and where one finds a limit the other must find it too.

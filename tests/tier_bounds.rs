@@ -1,5 +1,5 @@
 //! Every tier's error bound holds against the second exact method (the
-//! quadrature of src/model/roulette.rs, which shares nothing with the
+//! quadrature of src/model/roulette/, which shares nothing with the
 //! shooting behind the tiers), for every contact kind, with and without K_A,
 //! adhesion and a transducer in series, at the pressure the estimator was
 //! built at and after pressure changes (issue 8: an adhesion table kept
