@@ -1,6 +1,6 @@
 //! The exact tier's error bound against its true error (issues 16, 22): at
 //! several tolerances, the force of the exact tier (the quadrature,
-//! src/model/roulette.rs, warm from the previous sample) against the true
+//! src/model/roulette/, warm from the previous sample) against the true
 //! force on scenes of every kind. The true force is the quadrature at
 //! 1e-14, and it is itself checked against the other method (the ODE
 //! shooting at 1e-12) within the shooting's bound at every sample. The bound
