@@ -13,6 +13,7 @@ mutations=(
   "shooting-bound-100x-smaller|src/tiers.rs|let tol = solver\.tolerance\(\);|let tol = 0.01 * solver.tolerance();|--test exact_bound"
   "cross-check-never-refuses|src/tiers.rs|if worst_excess > 1\.0 \{|if worst_excess > f64::INFINITY {|--test cross_check"
   "cross-check-not-in-bound|src/tiers.rs|node_error: node_error \+ cross_check,|node_error,|--test cross_check"
+  "table-nodes-loose-newton|src/tiers.rs|let q = &q\.for_tables\(\);|let q = &q.clone();|--test tiers a_tight_table"
   "rupture-error-abs|src/events.rs|end_error \+= w\.abs\(\) \* p\.e;|end_error += w * p.e;|--lib events::"
   "loading-rate-error-abs|src/events.rs|slope_error \+= v\.abs\(\) \* p\.e;|slope_error += v * p.e;|--lib events::"
   "rupture-stamp-late|src/events.rs|ev\.rupture_ns = Some\(pts\[kr\]\.t\);|ev.rupture_ns = Some(pts[(kr + 1).min(pts.len() - 1)].t);|--lib events::"

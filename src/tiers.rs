@@ -479,6 +479,7 @@ impl Table {
         propagation: Option<&Propagation>,
     ) -> Result<Table, ModelError> {
         let started = Instant::now();
+        let q = &q.for_tables();
         let length = q.scene().cell.cell_radius;
         // The check must resolve the target: the shooting's own error is
         // about 100 tol (relative).

@@ -83,6 +83,43 @@ fn bounds_hold_on_a_cantilever_push_with_area_stretch() {
     check_bounds(&p, &xs);
 }
 
+/// A tight table (target 1e-9) holds its bound between its nodes, not only
+/// at their midpoints, on a dense sweep against the shooting. Node slopes
+/// from warm solves stopped at a Newton step of 1e-6 were good to only about
+/// 1e-7: slope errors of one sign at both ends of an interval vanish at its
+/// midpoint, where the build measures the error, and broke the bound 2.3
+/// times a sixth of the way in (`bfp bench`, before the table's solves were
+/// made as converged as cold ones).
+#[test]
+fn a_tight_table_holds_its_bound_between_its_nodes() {
+    let p = Params {
+        tier: Tier::Table,
+        ..Params::default()
+    };
+    let options = TableOptions {
+        target: 1e-9,
+        ..TableOptions::default()
+    };
+    let mut e = Estimator::with_options(&p, options, SolveOptions::default()).expect("estimator");
+    let s = Solver::new(&p.model_scene(), p.pressure, SolveOptions::default()).expect("scene");
+    let to = s
+        .solve_force(0.95 * s.force_limit().expect("f_max").state.force)
+        .expect("0.95 f_max");
+    let xs: Vec<f64> = (1..=2000)
+        .map(|i| to.deflection * i as f64 / 2000.0)
+        .collect();
+    for (&x, &(f, reference_bound)) in xs.iter().zip(&reference(&p, &xs)) {
+        let est = e.estimate(x);
+        assert_eq!(est.tier, Tier::Table, "X = {x:e}: {}", est.message);
+        assert!(
+            (est.force - f).abs() <= est.error_bound + reference_bound,
+            "X = {x:e}: error {:e} > bound {:e} + the reference's {reference_bound:e}",
+            (est.force - f).abs(),
+            est.error_bound
+        );
+    }
+}
+
 #[test]
 fn table_meets_1e_6_up_to_095_fmax() {
     let p = Params {

@@ -305,6 +305,10 @@ pub struct Roulette {
     /// [push, pull(force), pull(deflection), pull(displacement)]; shared
     /// by the rescaled copies of [`Roulette::at_pressure`] where they hold.
     branches: [Cached; 4],
+    /// Where a warm solve stops its Newton iteration (in R0):
+    /// WARM_NEWTON_STEP for the exact tier, NEWTON_STEP for a table's
+    /// nodes ([`Roulette::for_tables`]).
+    warm_step: f64,
 }
 
 fn positive(quantity: &'static str, value: f64) -> Result<(), ModelError> {
@@ -518,7 +522,21 @@ impl Roulette {
             zero_point,
             pull_dir,
             branches: Default::default(),
+            warm_step: WARM_NEWTON_STEP,
         })
+    }
+
+    /// This solver with warm solves as converged as cold ones (a Newton
+    /// step of at most 1e-9 R0, one more quadrature a sample): a table's
+    /// node slopes are its stiffness, which a step of 1e-6 leaves good to
+    /// only about 1e-7, and slope errors of one sign at both ends of an
+    /// interval vanish at its midpoint, where the build measures the
+    /// interpolation's error, but not a sixth of the way in.
+    pub fn for_tables(&self) -> Roulette {
+        Roulette {
+            warm_step: NEWTON_STEP,
+            ..self.clone()
+        }
     }
 
     fn force_unit(&self) -> f64 {

@@ -9,7 +9,7 @@ use super::dual::Dual;
 use super::model::{Fail, Law};
 use super::{
     Roulette, RouletteLimit, RouletteState, Seg, Side, Target, Warm, WarmPoint, MAX_TURN,
-    NEWTON_STEP, ROUNDING_DEFLECTION, TAU, WARM_NEWTON_STEP, WARM_REACH,
+    NEWTON_STEP, ROUNDING_DEFLECTION, TAU, WARM_REACH,
 };
 use crate::model::error::ModelError;
 
@@ -300,7 +300,7 @@ impl Roulette {
         }
         let start = (from.e.r.v + ds * from.tr, from.p + ds * from.tp);
         let (pt, step) = self
-            .newton2_to(t, goal, start, (from.tr, from.tp), false, WARM_NEWTON_STEP)
+            .newton2_to(t, goal, start, (from.tr, from.tp), false, self.warm_step)
             .ok()?;
         let (_, gd_new) = self.g(t, &pt);
         let off = (pt.e.r.v - start.0).hypot((pt.p - start.1) / self.m.ps);
