@@ -5,6 +5,10 @@
 # at the same rates. Everything inside a private network namespace; one
 # JSON line per run on stdout:
 #   {"target": ..., "scene": ..., "noise_pa": ..., "rate": ..., <bfp load --json>}
+# and, per scene and rate, the noise check the rclpy test used to assert
+# (a latency is a benchmark's figure, not a test's): the noisy run's p99
+# within 3 times the quiet one's plus 5 ms,
+#   {"check": "noisy_p99", "scene": ..., "rate": ..., "quiet_ms": ..., "noisy_ms": ..., "ok": ...}
 #
 # Usage: scripts/bench-load.sh [--seconds S] [--rates "1000 10000 20000"]
 # (needs the release build and scripts/setup-ros.sh's .venv)
@@ -49,11 +53,24 @@ run() { # target scene-file noise rate
     "$target" "$(basename "$file" .yaml)" "$noise" "$rate" "$out"
 }
 
+noise_check() { # quiet-line noisy-line
+  python3 - "$1" "$2" <<'PY'
+import json, sys
+q, n = (json.loads(a) for a in sys.argv[1:])
+qp, np_ = q["load"].get("p99_ms"), n["load"].get("p99_ms")
+ok = qp is not None and np_ is not None and np_ <= 3.0 * qp + 5.0
+print(json.dumps({"check": "noisy_p99", "scene": q["scene"], "rate": q["rate"],
+                  "quiet_ms": qp, "noisy_ms": np_, "ok": ok}))
+PY
+}
+
 for rate in $rates; do
   for file in launch_config/bfp_pull.yaml "$tmp/ka.yaml"; do
-    for noise in 0 0.5; do
-      run node "$file" "$noise" "$rate"
-    done
+    quiet=$(run node "$file" 0 "$rate")
+    echo "$quiet"
+    noisy=$(run node "$file" 0.5 "$rate")
+    echo "$noisy"
+    noise_check "$quiet" "$noisy"
   done
   run rclpy_echo launch_config/bfp_pull.yaml 0 "$rate"
 done

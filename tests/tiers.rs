@@ -2,6 +2,7 @@
 //! the exact force, the table meets 1e-6 on the example cell up to 0.95 f_max,
 //! a pressure change rescales a constant-area table and rebuilds a K_A one.
 
+use bfp_force::model::roulette::Roulette;
 use bfp_force::model::{Contact, SolveOptions, Solver};
 use bfp_force::scene::{Params, Tier};
 use bfp_force::tiers::{exact_error_bound, Estimator, Status, TableOptions};
@@ -84,12 +85,14 @@ fn bounds_hold_on_a_cantilever_push_with_area_stretch() {
 }
 
 /// A tight table (target 1e-9) holds its bound between its nodes, not only
-/// at their midpoints, on a dense sweep against the shooting. Node slopes
-/// from warm solves stopped at a Newton step of 1e-6 were good to only about
-/// 1e-7: slope errors of one sign at both ends of an interval vanish at its
-/// midpoint, where the build measures the error, and broke the bound 2.3
-/// times a sixth of the way in (`bfp bench`, before the table's solves were
-/// made as converged as cold ones).
+/// at their midpoints, on a dense sweep against the quadrature at 1e-14
+/// solved cold (tests/exact_bound.rs checks it against the shooting; the
+/// shooting's own floor, 100 tol k R0, is too coarse for 1e-9 near f = 0).
+/// Node slopes from warm solves stopped at a Newton step of 1e-6 were good
+/// to only about 1e-7: slope errors of one sign at both ends of an interval
+/// vanish at its midpoint, where the build measures the error, and broke
+/// the bound 2.3 times elsewhere (`bfp bench`, before the table's solves
+/// were made as converged as cold ones).
 #[test]
 fn a_tight_table_holds_its_bound_between_its_nodes() {
     let p = Params {
@@ -105,19 +108,24 @@ fn a_tight_table_holds_its_bound_between_its_nodes() {
     let to = s
         .solve_force(0.95 * s.force_limit().expect("f_max").state.force)
         .expect("0.95 f_max");
-    let xs: Vec<f64> = (1..=2000)
-        .map(|i| to.deflection * i as f64 / 2000.0)
-        .collect();
-    for (&x, &(f, reference_bound)) in xs.iter().zip(&reference(&p, &xs)) {
+    let truth = Roulette::with_tolerance(&p.model_scene(), p.pressure, 1e-14).expect("scene");
+    let k29 = truth.zero_force_geometry().k_eq29();
+    let mut worst: f64 = 0.0;
+    for i in 1..=2000 {
+        let x = to.deflection * i as f64 / 2000.0;
         let est = e.estimate(x);
         assert_eq!(est.tier, Tier::Table, "X = {x:e}: {}", est.message);
+        let t = truth.solve_displacement(x).expect("the truth");
+        let ratio = (est.force - t.force).abs() / (est.error_bound + truth.error_bound(&t, k29));
         assert!(
-            (est.force - f).abs() <= est.error_bound + reference_bound,
-            "X = {x:e}: error {:e} > bound {:e} + the reference's {reference_bound:e}",
-            (est.force - f).abs(),
+            ratio <= 1.0,
+            "X = {x:e}: error {:e} > bound {:e}",
+            (est.force - t.force).abs(),
             est.error_bound
         );
+        worst = worst.max(ratio);
     }
+    println!("worst error / bound {worst:.3}");
 }
 
 #[test]
