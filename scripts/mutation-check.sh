@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 # name | file | perl regex | replacement | cargo test arguments
 mutations=(
   "exact-bound-100x-smaller|src/model/roulette/mod.rs|s\.force\.abs\(\) \* \(relative \+ newton\) \+ k \* \(deflection \+ newton \* self\.length\)|0.01 * (s.force.abs() * (relative + newton) + k * (deflection + newton * self.length))|--test exact_bound"
-  "shooting-bound-100x-smaller|src/tiers.rs|let tol = solver\.tolerance\(\);|let tol = 0.01 * solver.tolerance();|--test extremes tiers_agree_near_zero"
+  "shooting-bound-100x-smaller|src/tiers.rs|let tol = solver\.tolerance\(\);|let tol = 0.01 * solver.tolerance();|--test exact_bound"
   "cross-check-never-refuses|src/tiers.rs|if worst_excess > 1\.0 \{|if worst_excess > f64::INFINITY {|--test cross_check"
   "cross-check-not-in-bound|src/tiers.rs|node_error: node_error \+ cross_check,|node_error,|--test cross_check"
   "table-nodes-loose-newton|src/tiers.rs|let q = &q\.for_tables\(\);|let q = &q.clone();|--test tiers a_tight_table"

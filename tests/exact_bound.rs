@@ -8,6 +8,8 @@
 //! (its worst true / bound at least MIN_WORST_PER_SCENE), and is nearly
 //! reached where it is tightest (worst true / bound at least MIN_WORST), so
 //! a bound several times smaller than the one the tier reports is broken.
+//! The shooting (the tables' run-time check) is held to its own bound the
+//! same way, warm from the previous sample.
 //!
 //! Measured (2026-12-23, this file's samples, printed with --nocapture):
 //! worst true / bound 3.0e-3 to 5.0e-2 at tolerance 1e-10 (the tier's
@@ -15,10 +17,11 @@
 //! 6e-9 to 8e-6 at 1e-6: the bound's tol^1.5 law is what the hardest sweeps
 //! of `bfp bench` need (22-33 tol^1.5 on the Fig. 4 cantilever sweep out to
 //! its push limit), far above what these samples meet at loose tolerances.
+//! The shooting's: 1.5e-3 to 4.9e-2 at every tolerance.
 
 use bfp_force::model::roulette::Roulette;
-use bfp_force::model::Solver;
 use bfp_force::model::{Contact, SolveOptions};
+use bfp_force::model::{Solver, State};
 use bfp_force::scene::{Params, Tier};
 use bfp_force::tiers::{displacement_domain, exact_error_bound, Estimator, TableOptions};
 
@@ -142,6 +145,7 @@ const FRACTIONS: [f64; 12] = [
 fn the_exact_bound_holds_and_is_reached_at_every_tolerance() {
     let mut report = String::new();
     let mut worst_of_all: f64 = 0.0;
+    let mut worst_shooting_of_all: f64 = 0.0;
     for (name, p) in scenes() {
         let scene = p.model_scene();
         let truth = Roulette::with_tolerance(&scene, p.pressure, 1e-14).unwrap();
@@ -167,6 +171,7 @@ fn the_exact_bound_holds_and_is_reached_at_every_tolerance() {
             truths.push(t.force);
         }
         let mut worst_all: f64 = 0.0;
+        let mut worst_shooting: f64 = 0.0;
         for tol in TOLERANCES {
             let mut e = Estimator::with_options(
                 &Params {
@@ -190,15 +195,47 @@ fn the_exact_bound_holds_and_is_reached_at_every_tolerance() {
                 );
                 worst = worst.max(ratio);
             }
-            report += &format!("{name}, tol {tol:e}: worst true/bound {worst:.3e}\n");
+            // The other method, the tables' check, keeps its bound too.
+            let shooting =
+                Solver::new(&scene, p.pressure, SolveOptions { tolerance: tol }).unwrap();
+            let mut previous = None;
+            let mut worst_shot: f64 = 0.0;
+            for (&x, &truth) in xs.iter().zip(&truths) {
+                let from = previous
+                    .as_ref()
+                    .filter(|s: &&State| s.displacement * x > 0.0);
+                let s = shooting.solve_displacement(x, from).unwrap();
+                let ratio =
+                    (s.force - truth).abs() / exact_error_bound(&shooting, s.force, s.stiffness);
+                assert!(
+                    ratio <= 1.0,
+                    "{name}, the shooting at tol {tol:e}, X = {x:e}: error {:e} > its bound",
+                    (s.force - truth).abs()
+                );
+                worst_shot = worst_shot.max(ratio);
+                previous = Some(s);
+            }
+            report += &format!(
+                "{name}, tol {tol:e}: worst true/bound {worst:.3e} (the shooting's {worst_shot:.3e})\n"
+            );
             worst_all = worst_all.max(worst);
+            worst_shooting = worst_shooting.max(worst_shot);
         }
         assert!(
             worst_all >= MIN_WORST_PER_SCENE,
             "{name}: the bound is never approached (worst true/bound {worst_all:e}):\n{report}"
         );
+        assert!(
+            worst_shooting >= MIN_WORST_PER_SCENE,
+            "{name}: the shooting's bound is never approached (worst true/bound {worst_shooting:e}):\n{report}"
+        );
         worst_of_all = worst_of_all.max(worst_all);
+        worst_shooting_of_all = worst_shooting_of_all.max(worst_shooting);
     }
+    assert!(
+        worst_shooting_of_all >= MIN_WORST,
+        "the shooting's bound is nowhere nearly reached (worst true/bound {worst_shooting_of_all:e}):\n{report}"
+    );
     println!("{report}");
     assert!(
         worst_of_all >= MIN_WORST,
