@@ -1,6 +1,6 @@
 //! The figures the README and docs/physics.md state (the CLI examples, the
-//! limits table), each computed by the shooting (the exact tier) and by the
-//! second method (the quadrature, src/model/roulette/), which must agree
+//! limits table), each computed by the shooting and by the quadrature (the
+//! exact tier's method, src/model/roulette/), which must agree
 //! to 1e-8, and each equal to the printed digits.
 
 use bfp_force::model::roulette::{Roulette, RouletteLimit};
@@ -215,4 +215,27 @@ fn a_thin_rod_ends_where_it_wraps() {
         2,
     );
     assert!((l.state.contact_angle.to_degrees() - -90.0).abs() < 0.2);
+}
+
+/// README: the exact tier's bound at the Fig. 3 point is 1e-12 of the force
+/// (printed 9.7e-13), and the force is within it of the shooting's within
+/// the shooting's own bound (the other method).
+#[test]
+fn exact_tier_bound_at_437_nm() {
+    let p = Params {
+        tier: bfp_force::scene::Tier::Exact,
+        ..example()
+    };
+    let mut e = bfp_force::tiers::Estimator::new(&p).expect("estimator");
+    let est = e.estimate(4.37e-7);
+    let relative = est.error_bound / est.force.abs();
+    assert!(relative <= 1e-12, "{relative:e}");
+    assert_eq!(format!("{relative:.1e}"), "9.7e-13");
+    let (shooting, _) = both(&p);
+    let s = shooting
+        .solve_displacement(4.37e-7, None)
+        .expect("shooting");
+    let allowed =
+        est.error_bound + bfp_force::tiers::exact_error_bound(&shooting, s.force, s.stiffness);
+    assert!((est.force - s.force).abs() <= allowed);
 }
