@@ -377,8 +377,15 @@ def test_bfp_analyze_exact_reproduces_bfp_solve_for_the_recorded_samples(session
             row = rows[i]
             assert float(row["force"]) == pytest.approx(ref["force"], rel=1e-6, abs=1e-18), (i, positions[i])
             assert float(row["contact_radius"]) == pytest.approx(ref["contact_radius"], rel=1e-6), i
-    # The live estimates (auto, budget 1e-3) agree with the exact re-analysis.
+    # The live estimates (auto, budget 1e-3) agree with the exact re-analysis,
+    # away from the pressure switch: there a pressure message and a piezo
+    # sample sent together on two topics reach the node and the recorder in
+    # either order (DDS orders nothing across topics), so the live estimate
+    # may have used the old pressure where the re-analysis uses the new.
     if "live_force" in rows[0]:
-        for row in rows[::100]:
+        for i in range(0, len(rows), 100):
+            if abs(i - switch) <= 50:
+                continue
+            row = rows[i]
             f, live = float(row["force"]), float(row["live_force"])
             assert abs(live - f) <= 1e-3 * abs(f) + 1e-18, row
