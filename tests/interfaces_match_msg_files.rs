@@ -492,6 +492,12 @@ fn cdr_layout_and_round_trip_of_every_type() {
         nanosec: 999_999_999,
     });
     check_layout(&header("pipette"));
+    check_layout(&Clock {
+        clock: Time {
+            sec: 5000,
+            nanosec: 250_000_000,
+        },
+    });
     check_layout(&Header::default());
     check_layout(&JointState {
         header: header("piezo_frame"),

@@ -1006,6 +1006,24 @@ ros_message!(ParameterEvent, "rcl_interfaces/msg/ParameterEvent", PARAMETER_EVEN
     [stamp: "builtin_interfaces/Time", node: "string", new_parameters: "Parameter[]",
      changed_parameters: "Parameter[]", deleted_parameters: "Parameter[]"], []);
 
+// ------------------------------------------------------------------ rosgraph_msgs
+
+/// `rosgraph_msgs/msg/Clock` as installed by the ROS 2 Kilted wheel `ros-rosgraph-msgs`.
+pub const CLOCK_MSG: &str = r#"# This message communicates the current time.
+#
+# For more information, see https://design.ros2.org/articles/clock_and_time.html.
+builtin_interfaces/Time clock
+"#;
+
+/// `rosgraph_msgs/msg/Clock`: the time of `/clock`, which a node under
+/// `use_sim_time` takes as its clock (what `ros2 bag play --clock` and
+/// `bfp play --clock` publish).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Clock {
+    pub clock: Time,
+}
+ros_message!(Clock, "rosgraph_msgs/msg/Clock", CLOCK_MSG, [clock: "builtin_interfaces/Time"], []);
+
 // ------------------------------------------------------------------ std_srvs/srv/Trigger
 
 /// `std_srvs/srv/Trigger` as installed by the ROS 2 Kilted wheel `ros-std-srvs`.
@@ -1066,6 +1084,7 @@ pub const ALL_MESSAGES: &[MsgDescription] = &[
     ParameterValue::DESCRIPTION,
     Parameter::DESCRIPTION,
     ParameterEvent::DESCRIPTION,
+    Clock::DESCRIPTION,
 ];
 
 /// The description of a type given as `pkg/msg/Type` or `pkg/Type`.
