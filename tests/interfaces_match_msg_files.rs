@@ -492,6 +492,28 @@ fn cdr_layout_and_round_trip_of_every_type() {
         nanosec: 999_999_999,
     });
     check_layout(&header("pipette"));
+    let state = |id: u8, label: &str| State {
+        id,
+        label: label.into(),
+    };
+    let transition = |id: u8, label: &str| Transition {
+        id,
+        label: label.into(),
+    };
+    check_layout(&TransitionEvent {
+        timestamp: 5_000_000_000_123,
+        transition: transition(
+            Transition::TRANSITION_ON_CONFIGURE_SUCCESS,
+            "transition_success",
+        ),
+        start_state: state(State::TRANSITION_STATE_CONFIGURING, "configuring"),
+        goal_state: state(State::PRIMARY_STATE_INACTIVE, "inactive"),
+    });
+    check_layout(&TransitionDescription {
+        transition: transition(Transition::TRANSITION_ACTIVATE, "activate"),
+        start_state: state(State::PRIMARY_STATE_INACTIVE, "inactive"),
+        goal_state: state(State::TRANSITION_STATE_ACTIVATING, "activating"),
+    });
     check_layout(&Clock {
         clock: Time {
             sec: 5000,
