@@ -155,6 +155,7 @@ pub const PARAMS: &[ParamSpec] = &[
     spec_d("pressure_time_constant", "time constant (s) of a first-order low-pass on the measured suction; 0 = off"),
     spec_s("input_qos", "reliable | sensor_data: QoS of the piezo and pressure subscriptions (reliable keep last 1000, or best effort keep last 5 as rclcpp's SensorDataQoS); read at start"),
     spec_s("record", "MCAP file the node records to; empty = no recording"),
+    spec_s("hardware_id", "the instrument named in every /diagnostics status (hardware_id); empty = the node's fully qualified name"),
     // The contact-event detector (src/events.rs); thresholds in units of the baseline noise.
     spec_d("event_contact_threshold", "contact events: a compressive excursion starts this many noise (standard deviations of the baseline) below the baseline"),
     spec_d("event_bond_threshold", "contact events: a tensile excursion (a bond) starts this many noise above the baseline"),
@@ -245,6 +246,8 @@ pub struct Params {
     pub pressure_time_constant: f64,
     pub input_qos: InputQos,
     pub record: String,
+    /// `/diagnostics`' hardware_id; empty = the node's fully qualified name.
+    pub hardware_id: String,
     /// The contact-event detector's parameters (`event_*`).
     pub events: EventParams,
     /// The measured inputs' uncertainties (`*_sigma`).
@@ -277,6 +280,7 @@ impl Default for Params {
             pressure_time_constant: 0.0,
             input_qos: InputQos::Reliable,
             record: String::new(),
+            hardware_id: String::new(),
             events: EventParams::default(),
             sigmas: Sigmas::default(),
         }
@@ -441,6 +445,7 @@ impl Params {
             "pressure_time_constant" => D(self.pressure_time_constant),
             "input_qos" => S(self.input_qos.as_str().into()),
             "record" => S(self.record.clone()),
+            "hardware_id" => S(self.hardware_id.clone()),
             "event_contact_threshold" => D(self.events.contact_threshold),
             "event_bond_threshold" => D(self.events.bond_threshold),
             "event_clamp_threshold" => D(self.events.clamp_threshold),
@@ -543,6 +548,7 @@ impl Params {
                     "piezo_joint" => self.piezo_joint = s,
                     "deflection_joint" => self.deflection_joint = s,
                     "record" => self.record = s,
+                    "hardware_id" => self.hardware_id = s,
                     _ => unreachable!("every string parameter has a slot"),
                 }
             }

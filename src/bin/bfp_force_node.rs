@@ -65,17 +65,15 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => return fail(USAGE_EXIT, e),
     };
-    let pipeline = match Pipeline::new(&config.params) {
-        Ok(p) => p,
-        Err(e) => return fail(USAGE_EXIT, format!("the model refused the parameters: {e}")),
-    };
-    let recording = if config.params.record.is_empty() {
-        None
-    } else {
-        match node::start_recording(&config.params.record, &config.topics, &config.params) {
-            Ok(r) => Some(r),
-            Err(e) => return fail(USAGE_EXIT, e),
+    // With autostart a bad scene is refused before any DDS is opened (exit
+    // 2, as without a lifecycle); without it, configure judges it.
+    let pipeline = if config.autostart {
+        match Pipeline::new(&config.params) {
+            Ok(p) => Some(p),
+            Err(e) => return fail(USAGE_EXIT, format!("the model refused the parameters: {e}")),
         }
+    } else {
+        None
     };
 
     let runtime = match tokio::runtime::Builder::new_multi_thread()
@@ -100,7 +98,7 @@ fn main() -> ExitCode {
             Ok(d) => d,
             Err(e) => return Err(node::NodeError::Setup(e)),
         };
-        let result = node::run(config, pipeline, recording).await;
+        let result = node::run(config, pipeline).await;
         if let Some(d) = demo {
             d.stop().await;
         }
@@ -108,6 +106,7 @@ fn main() -> ExitCode {
     });
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e @ node::NodeError::Usage(_)) => fail(USAGE_EXIT, e),
         Err(e) => fail(1, e),
     }
 }

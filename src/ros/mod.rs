@@ -14,7 +14,9 @@
 //! - [`node`]: the DDS wiring (topics, services, signals).
 
 pub mod args;
+pub mod clock;
 pub mod events;
+pub mod lifecycle;
 pub mod msgs;
 pub mod node;
 pub mod params;

@@ -11,7 +11,8 @@
 //! - the main task serves `recompute_stiffness`, `tare` and the six
 //!   parameter services, starts and stops recordings, and waits for
 //!   SIGINT/SIGTERM;
-//! - ros2-client's spinner task handles discovery.
+//! - the `/clock` reader task keeps the node's clock (sim time); no
+//!   ros2-client Spinner runs (see [`run`]).
 //!
 //! QoS: inputs reliable, volatile, keep last 1000 (`input_qos: reliable`,
 //! the default), or best effort, volatile, keep last 5 (`input_qos:
@@ -32,6 +33,8 @@ use std::future::Future;
 use std::net::Ipv4Addr;
 use std::path::Path;
 use std::pin::Pin;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Duration;
 
 use futures::stream::FuturesUnordered;
@@ -49,13 +52,17 @@ use tokio::sync::oneshot;
 
 use crate::record::RecordError;
 use crate::ros::args::{DiscoveryRange, Mapping, Names, RosEnv};
+use crate::ros::clock::{NodeClock, Observed};
+use crate::ros::lifecycle::{self, Lifecycle, Outcome, Primary, Step};
 use crate::ros::msgs::{
-    ContactEvent, DiagnosticArray, FluidPressure, ForceEstimate, JointState, Parameter,
-    ParameterEvent, ParameterValue as MsgParameterValue, RecomputeStiffness,
-    RecomputeStiffnessRequest, RecomputeStiffnessResponse, RosMessage, RosService, Stiffness, Time,
-    TriggerRequest, TriggerResponse, WrenchStamped,
+    ChangeStateRequest, ChangeStateResponse, Clock, ContactEvent, DiagnosticArray, EmptyRequest,
+    FluidPressure, ForceEstimate, GetAvailableStatesResponse, GetAvailableTransitionsResponse,
+    GetStateResponse, JointState, Parameter, ParameterEvent, ParameterValue as MsgParameterValue,
+    RecomputeStiffness, RecomputeStiffnessRequest, RecomputeStiffnessResponse, RosMessage,
+    RosService, Stiffness, Time, Transition, TransitionEvent, TriggerRequest, TriggerResponse,
+    WrenchStamped,
 };
-use crate::ros::params::{self, Changes, ParamView, USE_SIM_TIME};
+use crate::ros::params::{self, Changes, ParamView, AUTOSTART, USE_SIM_TIME};
 use crate::ros::pipeline::Pipeline;
 use crate::ros::recording::{
     self, now_ns, NodeRecording, RecordingSlot, Stream, TopicNames, DIAGNOSTICS_DEPTH,
@@ -75,6 +82,8 @@ pub struct NodeConfig {
     pub env: RosEnv,
     pub params: Params,
     pub use_sim_time: bool,
+    /// Straight to active at start (the `autostart` parameter).
+    pub autostart: bool,
     pub topics: TopicNames,
     /// Fully qualified name of the `recompute_stiffness` service.
     pub service: String,
@@ -105,6 +114,7 @@ impl NodeConfig {
             env,
             params: loaded.params,
             use_sim_time: loaded.use_sim_time,
+            autostart: loaded.autostart,
             topics,
             service,
             tare,
@@ -119,6 +129,9 @@ pub enum NodeError {
     Dds(String),
     #[error("{0}")]
     Setup(String),
+    /// The parameters or the files they name (exit status 2).
+    #[error("{0}")]
+    Usage(String),
 }
 
 fn dds(e: impl std::fmt::Debug) -> NodeError {
@@ -213,12 +226,14 @@ fn topic_name(full: &str) -> Result<Name, NodeError> {
     Name::parse(full).map_err(|e| NodeError::Setup(format!("topic {full:?}: {e}")))
 }
 
-/// The ros2-client publishers of the sample worker.
+/// The ros2-client publishers of the sample worker (shared: a worker made
+/// again after a lifecycle cleanup publishes through the same ones).
+#[derive(Clone)]
 struct DdsSamples {
-    estimate: Publisher<ForceEstimate>,
-    wrench: Publisher<WrenchStamped>,
-    diagnostics: Publisher<DiagnosticArray>,
-    events: Publisher<ContactEvent>,
+    estimate: Arc<Publisher<ForceEstimate>>,
+    wrench: Arc<Publisher<WrenchStamped>>,
+    diagnostics: Arc<Publisher<DiagnosticArray>>,
+    events: Arc<Publisher<ContactEvent>>,
 }
 
 impl SampleOutlets for DdsSamples {
@@ -236,7 +251,7 @@ impl SampleOutlets for DdsSamples {
     }
 }
 
-struct DdsStiffness(Publisher<Stiffness>);
+struct DdsStiffness(Arc<Publisher<Stiffness>>);
 
 impl StiffnessOutlet for DdsStiffness {
     fn stiffness(&self, msg: Stiffness) -> Result<(), String> {
@@ -258,17 +273,69 @@ pub fn start_recording(
     })
 }
 
+/// What the input reader tasks hand their messages to: the worker while
+/// the node is configured, piezo samples only while it is active.
+#[derive(Clone, Default)]
+struct Gate(Arc<GateInner>);
+
+#[derive(Default)]
+struct GateInner {
+    worker: std::sync::Mutex<Option<WorkerSender>>,
+    active: AtomicBool,
+}
+
+impl Gate {
+    fn worker(&self) -> Option<WorkerSender> {
+        self.0
+            .worker
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
+    }
+
+    fn set_worker(&self, w: Option<WorkerSender>) {
+        *self.0.worker.lock().unwrap_or_else(|e| e.into_inner()) = w;
+    }
+
+    fn active(&self) -> bool {
+        self.0.active.load(Ordering::Acquire)
+    }
+
+    fn set_active(&self, on: bool) {
+        self.0.active.store(on, Ordering::Release);
+    }
+}
+
 type Pending =
     Pin<Box<dyn Future<Output = (ros2_client::RmwRequestId, Result<Stiffness, String>)> + Send>>;
+
+/// What a new sample worker is made of (at every lifecycle configure).
+struct WorkerParts {
+    samples: DdsSamples,
+    stiffness: Arc<Publisher<Stiffness>>,
+    node_name: String,
+    node_fqn: String,
+    problems: ProblemSlot,
+}
 
 /// What the main task keeps between requests.
 struct Main<'a> {
     node: &'a ros2_client::Node,
     params: Params,
     use_sim_time: bool,
-    worker: WorkerSender,
+    autostart: bool,
+    clock: NodeClock,
+    lifecycle: Lifecycle,
+    /// The sample worker, while configured.
+    worker: Option<Worker>,
+    /// The model made before the node started (autostart), for the first
+    /// configure.
+    first_pipeline: Option<Pipeline>,
+    parts: WorkerParts,
+    gate: Gate,
     slot: RecordingSlot,
     topics: &'a TopicNames,
+    transition_events: Publisher<TransitionEvent>,
 }
 
 impl Main<'_> {
@@ -276,13 +343,25 @@ impl Main<'_> {
         ParamView {
             params: &self.params,
             use_sim_time: self.use_sim_time,
+            autostart: self.autostart,
         }
+    }
+
+    fn sender(&self) -> Option<WorkerSender> {
+        self.worker.as_ref().map(Worker::sender)
+    }
+
+    fn unconfigured() -> String {
+        "the node is unconfigured: configure it first \
+         (ros2 lifecycle set NODE configure, or ~/change_state)"
+            .to_string()
     }
 
     /// Applies one set of changes as a whole, or refuses it with the reason
     /// (nothing changes then): validation ([`Params::set_many`]), a new
-    /// recording if `record` changes, the model (rebuilt by the worker),
-    /// then the commit (stored values, /parameter_events, recording swap).
+    /// recording if `record` changes while active, the model (rebuilt by
+    /// the worker, when configured), then the commit (stored values,
+    /// /parameter_events, recording swap).
     async fn apply(&mut self, changes: Changes) -> Result<(), String> {
         tracing::debug!("parameter request: {:?}", changes);
         let next = params::candidate(&self.params, &changes)?;
@@ -291,25 +370,28 @@ impl Main<'_> {
             // Nothing changes (a repeated request, say): no rebuild, no events.
             return Ok(());
         }
+        let active = self.lifecycle.state() == Primary::Active;
         let record_changed = next.record != self.params.record;
-        let new_recording = if record_changed && !next.record.is_empty() {
+        let new_recording = if active && record_changed && !next.record.is_empty() {
             Some(start_recording(&next.record, self.topics, &next)?)
         } else {
             None
         };
         // Samples received before this go through the worker before the
         // change, those after it after: the recorded event's time.
-        let changed_ns = now_ns();
-        let model = if changes.scene.is_empty() {
-            Ok(false)
-        } else {
-            let (tx, rx) = oneshot::channel();
-            self.worker.send(Command::SetParams {
-                params: Box::new(next.clone()),
-                reply: tx,
-            });
-            rx.await
-                .unwrap_or_else(|_| Err("the node is shutting down".to_string()))
+        let changed_ns = self.clock.now_ns();
+        let model = match self.sender() {
+            Some(worker) if !changes.scene.is_empty() => {
+                let (tx, rx) = oneshot::channel();
+                worker.send(Command::SetParams {
+                    params: Box::new(next.clone()),
+                    reply: tx,
+                });
+                rx.await
+                    .unwrap_or_else(|_| Err("the node is shutting down".to_string()))
+            }
+            // Unconfigured: the model is made (and judges the scene) at configure.
+            _ => Ok(false),
         };
         if let Err(why) = model {
             if let Some(rec) = new_recording {
@@ -324,6 +406,11 @@ impl Main<'_> {
         }
         if let Some(b) = changes.use_sim_time {
             self.use_sim_time = b;
+            self.clock.set_sim(b);
+            tracing::info!(
+                "use_sim_time = {b}: the node's clock is {}",
+                if b { "/clock" } else { "the system clock" }
+            );
             let _ = self
                 .node
                 .set_parameter(USE_SIM_TIME, ros2_client::ParameterValue::Boolean(b));
@@ -366,7 +453,7 @@ impl Main<'_> {
             }
         }
         self.params = next;
-        if record_changed {
+        if active && record_changed {
             let old = self.slot.replace(new_recording);
             if !self.params.record.is_empty() {
                 tracing::info!("recording to {}", self.params.record);
@@ -387,11 +474,15 @@ impl Main<'_> {
     /// Refused when there is no sample yet or the latest one had no usable
     /// position.
     async fn tare(&mut self) -> TriggerResponse {
-        let (tx, rx) = oneshot::channel();
-        self.worker.send(Command::LatestPosition { reply: tx });
-        let latest = rx
-            .await
-            .unwrap_or_else(|_| Err("the node is shutting down".to_string()));
+        let latest = match self.sender() {
+            Some(worker) => {
+                let (tx, rx) = oneshot::channel();
+                worker.send(Command::LatestPosition { reply: tx });
+                rx.await
+                    .unwrap_or_else(|_| Err("the node is shutting down".to_string()))
+            }
+            None => Err(Main::unconfigured()),
+        };
         let result = match latest {
             Ok(x) => {
                 let changes = Changes {
@@ -498,6 +589,177 @@ impl Main<'_> {
         }
         r.into()
     }
+
+    // ------------------------------------------------------------ lifecycle
+
+    /// Runs the transition `asked` (`~/change_state`, autostart, shutdown
+    /// on a signal) to its end, publishing a transition event per edge.
+    /// Ok(()) when it reached its goal, else why not.
+    async fn change_state(&mut self, asked: &Transition) -> Result<(), String> {
+        let begun = self.lifecycle.begin(asked)?;
+        self.publish_edge(&begun.edge);
+        let (outcome, why) = match begun.step {
+            Step::Configure => self.on_configure().await,
+            Step::Activate => self.on_activate().await,
+            Step::Deactivate => self.on_deactivate().await,
+            Step::Cleanup => self.on_cleanup().await,
+            Step::Shutdown => self.on_shutdown().await,
+        };
+        // The error path cleans up and lands unconfigured, as rclcpp's
+        // default on_error does.
+        let on_error = if outcome == Outcome::Error {
+            self.on_shutdown().await.0
+        } else {
+            Outcome::Success
+        };
+        let edges = self.lifecycle.complete(&begun, outcome, on_error);
+        for e in &edges {
+            self.publish_edge(e);
+        }
+        let label = lifecycle::state_label(self.lifecycle.state().id());
+        match why {
+            None => {
+                tracing::info!("lifecycle: {} -> {label}", begun.edge.transition.label);
+                Ok(())
+            }
+            Some(why) => {
+                let why = format!(
+                    "lifecycle: {} failed, the node is {label}: {why}",
+                    begun.edge.transition.label
+                );
+                tracing::warn!("{why}");
+                self.report_failure(&why);
+                Err(why)
+            }
+        }
+    }
+
+    fn publish_edge(&self, e: &lifecycle::Edge) {
+        let msg = TransitionEvent {
+            timestamp: self.clock.now_ns(),
+            transition: e.transition.clone(),
+            start_state: e.start_state.clone(),
+            goal_state: e.goal_state.clone(),
+        };
+        if let Err(err) = self.transition_events.publish(msg) {
+            tracing::warn!("publishing the transition event failed: {err:?}");
+        }
+    }
+
+    /// A failed transition on `/diagnostics` (an unconfigured node has no
+    /// worker to report it at 1 Hz).
+    fn report_failure(&self, why: &str) {
+        let named = &self.params.hardware_id;
+        let status = crate::ros::msgs::DiagnosticStatus {
+            level: crate::ros::msgs::DiagnosticStatus::ERROR,
+            name: format!("{}: force estimation", self.parts.node_name),
+            message: why.to_string(),
+            hardware_id: if named.is_empty() {
+                self.parts.node_fqn.clone()
+            } else {
+                named.clone()
+            },
+            values: vec![crate::ros::msgs::KeyValue::new(
+                "lifecycle_state",
+                lifecycle::state_label(self.lifecycle.state().id()),
+            )],
+        };
+        let msg = DiagnosticArray {
+            header: crate::ros::msgs::Header::new(self.clock.now(), ""),
+            status: vec![status],
+        };
+        let _ = self.parts.samples.diagnostics.publish(msg);
+    }
+
+    /// Reads the parameters into a model and starts the sample worker.
+    async fn on_configure(&mut self) -> (Outcome, Option<String>) {
+        let pipeline = match self.first_pipeline.take() {
+            Some(p) => Ok(p),
+            None => Pipeline::new(&self.params),
+        };
+        let pipeline = match pipeline {
+            Ok(p) => p,
+            Err(e) => {
+                return (
+                    Outcome::Failure,
+                    Some(format!("the model refused the parameters: {e}")),
+                )
+            }
+        };
+        let parts = &self.parts;
+        match Worker::start(WorkerSetup {
+            pipeline,
+            samples: parts.samples.clone(),
+            stiffness: DdsStiffness(parts.stiffness.clone()),
+            recording: self.slot.clone(),
+            node_name: parts.node_name.clone(),
+            node_fqn: parts.node_fqn.clone(),
+            diagnostics_period: Duration::from_secs(1),
+            problems: parts.problems.clone(),
+            clock: self.clock.clone(),
+        }) {
+            Ok(w) => {
+                self.gate.set_worker(Some(w.sender()));
+                self.worker = Some(w);
+                (Outcome::Success, None)
+            }
+            Err(e) => (
+                Outcome::Error,
+                Some(format!("cannot start the worker threads: {e}")),
+            ),
+        }
+    }
+
+    /// Starts the recording (if `record` names one) and lets piezo samples
+    /// through.
+    async fn on_activate(&mut self) -> (Outcome, Option<String>) {
+        if !self.params.record.is_empty() {
+            match start_recording(&self.params.record, self.topics, &self.params) {
+                Ok(rec) => {
+                    tracing::info!("recording to {}", rec.path().display());
+                    self.slot.replace(Some(rec));
+                }
+                Err(why) => return (Outcome::Failure, Some(why)),
+            }
+        }
+        self.gate.set_active(true);
+        (Outcome::Success, None)
+    }
+
+    /// Stops the per-sample outputs: no piezo sample passes any more, those
+    /// queued are answered (and recorded), then the recording is finished.
+    async fn on_deactivate(&mut self) -> (Outcome, Option<String>) {
+        self.gate.set_active(false);
+        if let Some(w) = self.sender() {
+            let (tx, rx) = oneshot::channel();
+            w.send(Command::LatestPosition { reply: tx });
+            let _ = rx.await;
+        }
+        if let Some(rec) = self.slot.replace(None) {
+            let _ =
+                tokio::task::spawn_blocking(move || recording::finish(rec, Duration::from_secs(5)))
+                    .await;
+        }
+        (Outcome::Success, None)
+    }
+
+    /// Stops the sample worker and drops the model.
+    async fn on_cleanup(&mut self) -> (Outcome, Option<String>) {
+        self.gate.set_worker(None);
+        if let Some(w) = self.worker.take() {
+            let _ = tokio::task::spawn_blocking(move || w.shutdown()).await;
+        }
+        (Outcome::Success, None)
+    }
+
+    /// From any state: deactivate and clean up as far as needed.
+    async fn on_shutdown(&mut self) -> (Outcome, Option<String>) {
+        if self.gate.active() || self.slot.current().is_some() {
+            self.on_deactivate().await;
+        }
+        self.on_cleanup().await;
+        (Outcome::Success, None)
+    }
 }
 
 fn server<Req, Resp>(
@@ -523,18 +785,23 @@ where
     .map_err(dds)
 }
 
-/// Runs the node until SIGINT or SIGTERM; `pipeline` is built from
-/// `config.params`, `recording` is the one `--record`/`record` asked for.
-pub async fn run(
-    config: NodeConfig,
-    pipeline: Pipeline,
-    recording: Option<NodeRecording>,
-) -> Result<(), NodeError> {
+fn transition(id: u8) -> Transition {
+    Transition {
+        id,
+        label: String::new(),
+    }
+}
+
+/// Runs the node until SIGINT or SIGTERM. `pipeline` is the model built
+/// from `config.params` before start (autostart: a bad scene is refused
+/// before any DDS is opened); without it the first configure builds it.
+pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), NodeError> {
     let NodeConfig {
         names,
         env,
         params,
         use_sim_time,
+        autostart,
         topics,
         service,
         tare: tare_name,
@@ -543,6 +810,7 @@ pub async fn run(
         signal(SignalKind::interrupt()).map_err(|e| NodeError::Setup(e.to_string()))?;
     let mut sigterm =
         signal(SignalKind::terminate()).map_err(|e| NodeError::Setup(e.to_string()))?;
+    let clock = NodeClock::new(use_sim_time);
 
     // ---------------------------------------------------------------- DDS
     // Context::new() would ignore ROS_DOMAIN_ID: build the participant here.
@@ -558,19 +826,19 @@ pub async fn run(
         .declare_parameter(
             USE_SIM_TIME,
             ros2_client::ParameterValue::Boolean(use_sim_time),
-        );
+        )
+        .declare_parameter(AUTOSTART, ros2_client::ParameterValue::Boolean(autostart));
     for (name, value) in params::declared_values(&params) {
         options = options.declare_parameter(name, value);
     }
     let node_name = NodeName::new(&names.namespace, &names.node)
         .map_err(|e| NodeError::Setup(e.to_string()))?;
+    // No ros2-client Spinner: this node serves its parameter services
+    // itself and waits for no match, and the Spinner's `spin()` would open
+    // a `/clock` reader typed builtin_interfaces/msg/Time, which no ROS 2
+    // clock publisher matches and which the graph shows as a second type
+    // on /clock. The node's own reader below has the right type.
     let mut node = context.new_node(node_name, options).map_err(dds)?;
-    let spinner = node.spinner().map_err(dds)?;
-    let (spin_tx, spin_rx) = oneshot::channel::<()>();
-    let spinner = tokio::spawn(async move {
-        let _ = spin_tx.send(());
-        spinner.spin().await
-    });
 
     let input = input_qos_profile(params.input_qos);
     let output = qos(OUTPUT_DEPTH as usize, WhenFull::Fail, Durability::Volatile);
@@ -599,6 +867,15 @@ pub async fn run(
     let sub_pressure = node
         .create_subscription::<FluidPressure>(&t, Some(input.clone()))
         .map_err(dds)?;
+    // rclcpp's ClockQoS: best effort, volatile, keep last 1.
+    let clock_qos = QosProfile::subscription_default()
+        .reliability(Reliability::BestEffort)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 1 });
+    let t = topic::<Clock>(&node, "/clock", &clock_qos)?;
+    let sub_clock = node
+        .create_subscription::<Clock>(&t, Some(clock_qos.clone()))
+        .map_err(dds)?;
     let t = topic::<ForceEstimate>(&node, &topics.estimate, &output)?;
     let pub_estimate = node
         .create_publisher::<ForceEstimate>(&t, Some(output.clone()))
@@ -626,6 +903,14 @@ pub async fn run(
     let pub_events = node
         .create_publisher::<ContactEvent>(&t, Some(events_qos.clone()))
         .map_err(dds)?;
+    let fqn = names.fully_qualified();
+    let svc = |s: &str| format!("{fqn}/{s}");
+    // rcl_lifecycle's transition event publisher: reliable, volatile, keep last 10.
+    let transition_qos = qos(10, WhenFull::DEFAULT, Durability::Volatile);
+    let t = topic::<TransitionEvent>(&node, &svc("transition_event"), &transition_qos)?;
+    let pub_transitions = node
+        .create_publisher::<TransitionEvent>(&t, Some(transition_qos.clone()))
+        .map_err(dds)?;
 
     let sm = mapping(env.mapping);
     let recompute: Server<RecomputeStiffnessRequest, RecomputeStiffnessResponse> = {
@@ -641,8 +926,6 @@ pub async fn run(
     };
     let tare: Server<TriggerRequest, TriggerResponse> =
         server(&mut node, sm, &tare_name, "std_srvs", "Trigger", 100)?;
-    let fqn = names.fully_qualified();
-    let svc = |s: &str| format!("{fqn}/{s}");
     let rcl_pkg = "rcl_interfaces";
     let get_params: Server<rcl::GetParametersRequest, rcl::GetParametersResponse> = server(
         &mut node,
@@ -693,37 +976,57 @@ pub async fn run(
         "DescribeParameters",
         100,
     )?;
+    let lc_pkg = "lifecycle_msgs";
+    let change_state: Server<ChangeStateRequest, ChangeStateResponse> = server(
+        &mut node,
+        sm,
+        &svc("change_state"),
+        lc_pkg,
+        "ChangeState",
+        100,
+    )?;
+    let get_state: Server<EmptyRequest, GetStateResponse> =
+        server(&mut node, sm, &svc("get_state"), lc_pkg, "GetState", 100)?;
+    let get_states: Server<EmptyRequest, GetAvailableStatesResponse> = server(
+        &mut node,
+        sm,
+        &svc("get_available_states"),
+        lc_pkg,
+        "GetAvailableStates",
+        100,
+    )?;
+    let get_transitions: Server<EmptyRequest, GetAvailableTransitionsResponse> = server(
+        &mut node,
+        sm,
+        &svc("get_available_transitions"),
+        lc_pkg,
+        "GetAvailableTransitions",
+        100,
+    )?;
+    let get_graph: Server<EmptyRequest, GetAvailableTransitionsResponse> = server(
+        &mut node,
+        sm,
+        &svc("get_transition_graph"),
+        lc_pkg,
+        "GetAvailableTransitions",
+        100,
+    )?;
 
-    // ---------------------------------------------------------------- threads
+    // ---------------------------------------------------------------- tasks
     let slot = RecordingSlot::default();
     let problems = ProblemSlot::default();
-    if let Some(rec) = recording {
-        tracing::info!("recording to {}", rec.path().display());
-        slot.replace(Some(rec));
-    }
-    let worker = Worker::start(WorkerSetup {
-        pipeline,
-        samples: DdsSamples {
-            estimate: pub_estimate,
-            wrench: pub_wrench,
-            diagnostics: pub_diagnostics,
-            events: pub_events,
-        },
-        stiffness: DdsStiffness(pub_stiffness),
-        recording: slot.clone(),
-        node_name: names.node.clone(),
-        node_fqn: fqn.clone(),
-        diagnostics_period: Duration::from_secs(1),
-        problems: problems.clone(),
-    })
-    .map_err(|e| NodeError::Setup(format!("cannot start the worker threads: {e}")))?;
+    let gate = Gate::default();
 
     let piezo_task = spawn_reader(
         sub_piezo,
         "piezo/position",
         Stream::Piezo,
-        slot.clone(),
-        worker.sender(),
+        Inputs {
+            recording: slot.clone(),
+            gate: gate.clone(),
+            clock: clock.clone(),
+        },
+        true,
         |msg: &JointState| msg.header.stamp,
         |msg, received_ns| Command::Piezo { msg, received_ns },
     );
@@ -731,16 +1034,21 @@ pub async fn run(
         sub_pressure,
         "pipette/pressure",
         Stream::Pressure,
-        slot.clone(),
-        worker.sender(),
+        Inputs {
+            recording: slot.clone(),
+            gate: gate.clone(),
+            clock: clock.clone(),
+        },
+        false,
         |msg: &FluidPressure| msg.header.stamp,
         |msg, received_ns| Command::Pressure { msg, received_ns },
     );
+    let clock_task = spawn_clock_reader(sub_clock, clock.clone(), gate.clone());
 
-    let _ = spin_rx.await;
     tracing::info!(
         "node {fqn} on domain {} ({}, {:?} service mapping, discovery {:?}); \
-         inputs {} and {}, outputs {}, {}, {}, {}, {}; services {service}, {tare_name}",
+         inputs {} and {}, outputs {}, {}, {}, {}, {}; services {service}, {tare_name}; \
+         clock {}",
         env.domain_id,
         env.rmw,
         sm,
@@ -752,18 +1060,53 @@ pub async fn run(
         topics.stiffness,
         topics.diagnostics,
         topics.events,
+        if use_sim_time {
+            "/clock (use_sim_time)"
+        } else {
+            "system"
+        },
     );
-    eprintln!("{READY_LINE}");
 
     // ---------------------------------------------------------------- requests
     let mut main = Main {
         node: &node,
         params,
         use_sim_time,
-        worker: worker.sender(),
+        autostart,
+        clock: clock.clone(),
+        lifecycle: Lifecycle::default(),
+        worker: None,
+        first_pipeline: pipeline,
+        parts: WorkerParts {
+            samples: DdsSamples {
+                estimate: Arc::new(pub_estimate),
+                wrench: Arc::new(pub_wrench),
+                diagnostics: Arc::new(pub_diagnostics),
+                events: Arc::new(pub_events),
+            },
+            stiffness: Arc::new(pub_stiffness),
+            node_name: names.node.clone(),
+            node_fqn: fqn.clone(),
+            problems: problems.clone(),
+        },
+        gate: gate.clone(),
         slot: slot.clone(),
         topics: &topics,
+        transition_events: pub_transitions,
     };
+    if autostart {
+        for id in [
+            Transition::TRANSITION_CONFIGURE,
+            Transition::TRANSITION_ACTIVATE,
+        ] {
+            if let Err(why) = main.change_state(&transition(id)).await {
+                return Err(NodeError::Usage(why));
+            }
+        }
+    } else {
+        tracing::info!("autostart false: unconfigured, waiting for ~/change_state");
+    }
+    eprintln!("{READY_LINE}");
     {
         let mut s_recompute = std::pin::pin!(recompute.receive_request_stream());
         let mut s_tare = std::pin::pin!(tare.receive_request_stream());
@@ -773,6 +1116,11 @@ pub async fn run(
         let mut s_atomic = std::pin::pin!(set_atomic.receive_request_stream());
         let mut s_list = std::pin::pin!(list_params.receive_request_stream());
         let mut s_describe = std::pin::pin!(describe.receive_request_stream());
+        let mut s_change = std::pin::pin!(change_state.receive_request_stream());
+        let mut s_state = std::pin::pin!(get_state.receive_request_stream());
+        let mut s_states = std::pin::pin!(get_states.receive_request_stream());
+        let mut s_transitions = std::pin::pin!(get_transitions.receive_request_stream());
+        let mut s_graph = std::pin::pin!(get_graph.receive_request_stream());
         let mut pending: FuturesUnordered<Pending> = FuturesUnordered::new();
         let participant = context.domain_participant();
         let input_qos = main.params.input_qos;
@@ -792,13 +1140,16 @@ pub async fn run(
                     }
                 },
                 Some(r) = s_recompute.next() => match r {
-                    Ok((id, req)) => {
-                        let (tx, rx) = oneshot::channel();
-                        main.worker.send(Command::Stiffness { pressure: req.pressure, reply: tx });
-                        pending.push(Box::pin(async move {
-                            (id, rx.await.unwrap_or_else(|_| Err("the node is shutting down".into())))
-                        }));
-                    }
+                    Ok((id, req)) => match main.sender() {
+                        Some(worker) => {
+                            let (tx, rx) = oneshot::channel();
+                            worker.send(Command::Stiffness { pressure: req.pressure, reply: tx });
+                            pending.push(Box::pin(async move {
+                                (id, rx.await.unwrap_or_else(|_| Err("the node is shutting down".into())))
+                            }));
+                        }
+                        None => pending.push(Box::pin(async move { (id, Err(Main::unconfigured())) })),
+                    },
                     Err(e) => tracing::warn!("recompute_stiffness: bad request: {e:?}"),
                 },
                 Some((id, result)) = pending.next(), if !pending.is_empty() => {
@@ -849,32 +1200,68 @@ pub async fn run(
                     let result = main.set_parameters_atomically(req).await;
                     let _ = set_atomic.async_send_response(id, rcl::SetParametersAtomicallyResponse { result }).await;
                 },
+                Some(r) = s_change.next() => if let Ok((id, req)) = r {
+                    let success = main.change_state(&req.transition).await.is_ok();
+                    let _ = change_state.async_send_response(id, ChangeStateResponse { success }).await;
+                },
+                Some(r) = s_state.next() => if let Ok((id, _)) = r {
+                    let current_state = main.lifecycle.state().msg();
+                    let _ = get_state.async_send_response(id, GetStateResponse { current_state }).await;
+                },
+                Some(r) = s_states.next() => if let Ok((id, _)) = r {
+                    let available_states = Lifecycle::available_states();
+                    let _ = get_states.async_send_response(id, GetAvailableStatesResponse { available_states }).await;
+                },
+                Some(r) = s_transitions.next() => if let Ok((id, _)) = r {
+                    let available_transitions = main.lifecycle.available_transitions();
+                    let _ = get_transitions
+                        .async_send_response(id, GetAvailableTransitionsResponse { available_transitions })
+                        .await;
+                },
+                Some(r) = s_graph.next() => if let Ok((id, _)) = r {
+                    let available_transitions = Lifecycle::transition_graph();
+                    let _ = get_graph
+                        .async_send_response(id, GetAvailableTransitionsResponse { available_transitions })
+                        .await;
+                },
             }
         };
         tracing::info!("{why}: shutting down");
     }
 
     // ---------------------------------------------------------------- shutdown
-    // A second signal while shutting down exits at once.
+    // A second signal while shutting down (GNU timeout and `ros2 launch`
+    // with a terminal's Ctrl-C send two within a millisecond) is the same
+    // request: the recording is finished first, then the node exits at once.
+    let (files_done, mut files_done_rx) = tokio::sync::watch::channel(false);
     tokio::spawn(async move {
         tokio::select! {
             _ = sigint.recv() => {},
             _ = sigterm.recv() => {},
+        }
+        if !*files_done_rx.borrow() {
+            eprintln!(
+                "bfp_force_node: second signal: finishing the recording first (at most {} s)",
+                SECOND_SIGNAL_PATIENCE.as_secs()
+            );
+            let _ =
+                tokio::time::timeout(SECOND_SIGNAL_PATIENCE, files_done_rx.wait_for(|done| *done))
+                    .await;
         }
         eprintln!("bfp_force_node: second signal, exiting without a clean shutdown");
         std::process::exit(130);
     });
     piezo_task.abort();
     pressure_task.abort();
+    clock_task.abort();
     let _ = piezo_task.await;
     let _ = pressure_task.await;
+    let _ = clock_task.await;
+    // Deactivate (the queued samples answered and recorded, the recording
+    // finished) and clean up, without transition events: the node is going.
+    main.on_shutdown().await;
+    let _ = files_done.send(true);
     drop(main);
-    // The worker handles what it has queued, then stops (with the calibration thread).
-    let _ = tokio::task::spawn_blocking(move || worker.shutdown()).await;
-    if let Some(rec) = slot.replace(None) {
-        let _ = tokio::task::spawn_blocking(move || recording::finish(rec, Duration::from_secs(5)))
-            .await;
-    }
     drop((
         recompute,
         tare,
@@ -885,27 +1272,41 @@ pub async fn run(
         list_params,
         describe,
     ));
+    drop((
+        change_state,
+        get_state,
+        get_states,
+        get_transitions,
+        get_graph,
+    ));
     drop(node);
-    match tokio::time::timeout(Duration::from_secs(3), spinner).await {
-        Ok(Ok(Ok(()))) => {}
-        Ok(Ok(Err(e))) => tracing::warn!("spinner: {e:?}"),
-        Ok(Err(e)) => tracing::warn!("spinner task: {e}"),
-        Err(_) => tracing::warn!("the spinner did not stop within 3 s"),
-    }
     drop(context);
     tracing::info!("stopped");
     Ok(())
 }
 
+/// How long a second signal waits for the recording to be finished.
+const SECOND_SIGNAL_PATIENCE: Duration = Duration::from_secs(10);
+
+/// What an input reader task needs besides its subscription.
+struct Inputs {
+    recording: RecordingSlot,
+    gate: Gate,
+    clock: NodeClock,
+}
+
 /// An input's reader task: stamp the receipt time, record the message, hand
 /// it to the worker; never waits on model work. Unreadable messages are
-/// counted and logged (at 1, 2, 4, ... of them), not fatal.
+/// counted and logged (at 1, 2, 4, ... of them), not fatal. `per_sample`
+/// inputs (the piezo) pass only while the node is active; the pressure
+/// passes whenever it is configured (the model follows it, so that
+/// `stiffness` is right when it is activated).
 fn spawn_reader<M>(
     sub: ros2_client::Subscription<M>,
     label: &'static str,
     stream: Stream,
-    recording: RecordingSlot,
-    to_worker: WorkerSender,
+    inputs: Inputs,
+    per_sample: bool,
     stamp: fn(&M) -> crate::ros::msgs::Time,
     command: fn(M, u64) -> Command,
 ) -> tokio::task::JoinHandle<()>
@@ -919,12 +1320,21 @@ where
             match r {
                 Ok((msg, _)) => {
                     let received_ns = now_ns();
-                    if let Some(rec) = recording.current() {
-                        rec.record(stream, received_ns, stamp(&msg), &msg);
+                    if per_sample && !inputs.gate.active() {
+                        continue;
                     }
-                    if !to_worker.send(command(msg, received_ns)) {
-                        break;
+                    let Some(worker) = inputs.gate.worker() else {
+                        continue;
+                    };
+                    if let Some(rec) = inputs.recording.current() {
+                        let log_ns = if inputs.clock.is_sim() {
+                            inputs.clock.now_ns()
+                        } else {
+                            received_ns
+                        };
+                        rec.record(stream, log_ns, stamp(&msg), &msg);
                     }
+                    worker.send(command(msg, received_ns));
                 }
                 Err(e) => {
                     errors += 1;
@@ -932,6 +1342,37 @@ where
                         tracing::warn!("{label}: unreadable message ({errors} so far): {e:?}");
                     }
                 }
+            }
+        }
+    })
+}
+
+/// The `/clock` reader: the node's clock follows it (used under sim time),
+/// and under sim time the worker hears each one in order with the samples.
+fn spawn_clock_reader(
+    sub: ros2_client::Subscription<Clock>,
+    clock: NodeClock,
+    gate: Gate,
+) -> tokio::task::JoinHandle<()> {
+    tokio::spawn(async move {
+        let mut messages = std::pin::pin!(sub.async_stream());
+        while let Some(r) = messages.next().await {
+            match r {
+                Ok((msg, _)) => {
+                    let observed = clock.observe(msg.clock);
+                    if observed == Observed::First && clock.is_sim() {
+                        tracing::info!("/clock: first time {:.3} s", msg.clock.to_secs_f64());
+                    }
+                    if clock.is_sim() {
+                        if let Some(w) = gate.worker() {
+                            w.send(Command::Clock {
+                                observed,
+                                ns: msg.clock.to_nanos(),
+                            });
+                        }
+                    }
+                }
+                Err(e) => tracing::debug!("/clock: unreadable message: {e:?}"),
             }
         }
     })

@@ -27,14 +27,33 @@ use crate::scene::{ParamKind, ParamValue, Params, Reader, PARAMS};
 /// The built-in ROS parameter every node has; kept beside [`Params`].
 pub const USE_SIM_TIME: &str = "use_sim_time";
 
-/// The one parameter that cannot change once the node runs.
+/// The one scene parameter that cannot change once the node runs.
 pub const INPUT_QOS: &str = "input_qos";
+
+/// The node's own parameter (read-only): go straight to the lifecycle's
+/// active state at start (true), or wait unconfigured for a `configure`.
+pub const AUTOSTART: &str = "autostart";
+
+/// A true/false of a params file or a `-p` rule.
+fn boolean(v: &Value) -> Option<bool> {
+    match v {
+        Value::Bool(b) => Some(*b),
+        Value::String(s) => match s.as_str() {
+            "true" | "True" | "TRUE" => Some(true),
+            "false" | "False" | "FALSE" => Some(false),
+            _ => None,
+        },
+        _ => None,
+    }
+}
 
 /// Parameters as loaded at start.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Loaded {
     pub params: Params,
     pub use_sim_time: bool,
+    /// [`AUTOSTART`], default true.
+    pub autostart: bool,
 }
 
 /// Reads the params files (in order; later files override earlier ones) and
@@ -54,6 +73,7 @@ pub fn load(
         name: &names.node,
     };
     let mut use_sim_time = false;
+    let mut autostart = true;
     // The entries that apply, file after file, merged into one `/**` entry
     // (later values win), then read as one parameter set.
     let mut merged = Mapping::new();
@@ -68,13 +88,15 @@ pub fn load(
             .map_err(|e| format!("{}: {e}", shown()))?
         {
             for (k, v) in entry {
-                if k.as_str() == Some(USE_SIM_TIME) {
-                    use_sim_time = v.as_bool().ok_or_else(|| {
-                        format!(
-                            "params file {}: use_sim_time must be true or false",
-                            shown()
-                        )
+                if let Some(name @ (USE_SIM_TIME | AUTOSTART)) = k.as_str() {
+                    let b = boolean(v).ok_or_else(|| {
+                        format!("params file {}: {name} must be true or false", shown())
                     })?;
+                    if name == USE_SIM_TIME {
+                        use_sim_time = b;
+                    } else {
+                        autostart = b;
+                    }
                 } else {
                     merged.insert(k.clone(), v.clone());
                 }
@@ -100,12 +122,14 @@ pub fn load(
     };
     let mut values = Vec::new();
     for (name, text) in overrides {
-        if name == USE_SIM_TIME {
-            use_sim_time = match text.trim() {
-                "true" | "True" | "TRUE" => true,
-                "false" | "False" | "FALSE" => false,
-                other => return Err(format!("-p use_sim_time:={other}: must be true or false")),
-            };
+        if name == USE_SIM_TIME || name == AUTOSTART {
+            let b = boolean(&Value::String(text.trim().to_string()))
+                .ok_or_else(|| format!("-p {name}:={text}: must be true or false"))?;
+            if name == USE_SIM_TIME {
+                use_sim_time = b;
+            } else {
+                autostart = b;
+            }
             continue;
         }
         values.push((name.as_str(), value_from_text(name, text)?));
@@ -119,6 +143,7 @@ pub fn load(
     Ok(Loaded {
         params,
         use_sim_time,
+        autostart,
     })
 }
 
@@ -129,7 +154,7 @@ pub fn value_from_text(name: &str, text: &str) -> Result<ParamValue, String> {
     let spec = PARAMS.iter().find(|s| s.name == name).ok_or_else(|| {
         let known: Vec<&str> = PARAMS.iter().map(|s| s.name).collect();
         format!(
-            "-p {name}:={text}: unknown parameter {name:?} (known: {}, use_sim_time)",
+            "-p {name}:={text}: unknown parameter {name:?} (known: {}, use_sim_time, autostart)",
             known.join(", ")
         )
     })?;
@@ -197,6 +222,7 @@ pub fn declared_values(params: &Params) -> Vec<(&'static str, ParameterValue)> {
 pub struct ParamView<'a> {
     pub params: &'a Params,
     pub use_sim_time: bool,
+    pub autostart: bool,
 }
 
 impl ParamView<'_> {
@@ -204,6 +230,9 @@ impl ParamView<'_> {
     pub fn value(&self, name: &str) -> ParameterValue {
         if name == USE_SIM_TIME {
             return ParameterValue::Boolean(self.use_sim_time);
+        }
+        if name == AUTOSTART {
+            return ParameterValue::Boolean(self.autostart);
         }
         match self.params.get(name) {
             Ok(v) => to_ros(&v),
@@ -230,6 +259,7 @@ impl ParamView<'_> {
     pub fn list(&self, prefixes: &[String], _depth: u64) -> ListParametersResult {
         let mut names: Vec<String> = PARAMS.iter().map(|s| s.name.to_string()).collect();
         names.push(USE_SIM_TIME.to_string());
+        names.push(AUTOSTART.to_string());
         names.sort();
         if !prefixes.is_empty() {
             names.retain(|n| {
@@ -253,9 +283,17 @@ impl ParamView<'_> {
         let ty = ParameterValue::to_parameter_type_raw(&self.value(name));
         let (description, constraints) = if name == USE_SIM_TIME {
             (
-                "built-in ROS parameter; bfp_force_node stamps its own messages \
-                 (stiffness, diagnostics) with the system clock either way",
+                "built-in ROS parameter: true = the node's clock is /clock \
+                 (rosgraph_msgs/msg/Clock; 0 until the first), which stamps stiffness, \
+                 diagnostics, transition events and recording log times and paces the 1 Hz \
+                 reports; estimates keep their input's stamp either way",
                 "",
+            )
+        } else if name == AUTOSTART {
+            (
+                "true = the node goes through configure and activate at start; false = it \
+                 starts unconfigured and waits for lifecycle transitions (~/change_state)",
+                "read-only once the node runs (set it in the params file or with -p)",
             )
         } else if let Some(spec) = PARAMS.iter().find(|s| s.name == name) {
             (spec.description, constraints(name))
@@ -267,7 +305,7 @@ impl ParamView<'_> {
             r#type: ty,
             description: description.to_string(),
             additional_constraints: constraints.to_string(),
-            read_only: name == INPUT_QOS,
+            read_only: name == INPUT_QOS || name == AUTOSTART,
             dynamic_typing: false,
             floating_point_range: Vec::new(),
             integer_range: Vec::new(),
@@ -322,6 +360,12 @@ pub fn changes(requested: &[(String, ParameterValue)]) -> Result<Changes, String
                 _ => return Err("parameter use_sim_time must be a boolean".into()),
             }
             continue;
+        }
+        if name == AUTOSTART {
+            return Err(format!(
+                "parameter {AUTOSTART} is read-only: it only matters at start; \
+                 restart the node with -p {AUTOSTART}:=true|false"
+            ));
         }
         if !PARAMS.iter().any(|s| s.name == name) {
             return Err(format!(
@@ -414,6 +458,15 @@ mod tests {
         let l = load(std::slice::from_ref(&b), &[], None, &n).unwrap();
         assert_eq!(l.params.pressure, 250.0);
         assert!(!l.use_sim_time);
+        assert!(l.autostart, "autostart defaults to true");
+        let c = tmp("c.yaml", "/**:\n  ros__parameters:\n    autostart: false\n");
+        assert!(
+            !load(std::slice::from_ref(&c), &[], None, &n)
+                .unwrap()
+                .autostart
+        );
+        let l = load(&[c], &[("autostart".into(), "true".into())], None, &n).unwrap();
+        assert!(l.autostart, "-p overrides the file");
     }
 
     #[test]
@@ -452,10 +505,20 @@ mod tests {
         let view = ParamView {
             params: &params,
             use_sim_time: false,
+            autostart: true,
         };
         let list = view.list(&[], 0);
-        assert_eq!(list.names.len(), PARAMS.len() + 1);
+        assert_eq!(list.names.len(), PARAMS.len() + 2);
         assert!(list.names.contains(&"use_sim_time".to_string()));
+        assert!(list.names.contains(&"autostart".to_string()));
+        let d = view.describe(&["autostart".into(), "use_sim_time".into()]);
+        assert!(d[0].read_only && d[0].description.contains("unconfigured"));
+        assert!(!d[1].read_only && d[1].description.contains("/clock"));
+        let e = changes(&[("autostart".into(), ParameterValue::Boolean(false))]).unwrap_err();
+        assert!(
+            e.contains("read-only") && e.contains("-p autostart:="),
+            "{e}"
+        );
         let d = view.describe(&["tier".into(), "nope".into()]);
         assert_eq!(d[0].r#type, raw::ParameterType::STRING);
         assert!(d[0].description.contains("linear"));

@@ -211,6 +211,15 @@ impl Pipeline {
         &self.counters
     }
 
+    /// Forgets what depends on the passing of time: the pressure low-pass
+    /// and the contact-event detector's state (its baseline, a cycle under
+    /// way). For a clock that went backwards (a bag played in a loop), whose
+    /// stamps would otherwise meet the state of a later time.
+    pub fn restart_time(&mut self) {
+        self.filtered = None;
+        self.events = Events::new(self.params.events);
+    }
+
     /// The contact-event detector (its summary, its state).
     pub fn events(&self) -> &Events {
         &self.events

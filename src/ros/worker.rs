@@ -25,6 +25,7 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::oneshot;
 
+use crate::ros::clock::{NodeClock, Observed};
 use crate::ros::msgs::{
     ContactEvent, DiagnosticArray, DiagnosticStatus, FluidPressure, ForceEstimate, Header,
     JointState, KeyValue, Stiffness, Time, WrenchStamped,
@@ -86,6 +87,12 @@ pub enum Command {
     LatestPosition {
         reply: Reply<f64>,
     },
+    /// A `/clock` message under sim time (in order with the samples: the
+    /// worker's 1 Hz period runs on it).
+    Clock {
+        observed: Observed,
+        ns: i64,
+    },
     /// Handle what is queued before this, then stop.
     Shutdown,
 }
@@ -137,8 +144,11 @@ pub struct WorkerSetup<S: SampleOutlets, T: StiffnessOutlet> {
     pub recording: RecordingSlot,
     /// The node's base name (the diagnostic status is `NAME: force estimation`).
     pub node_name: String,
-    /// The node's fully qualified name (the status's hardware_id).
+    /// The node's fully qualified name (the status's hardware_id unless
+    /// the `hardware_id` parameter names the instrument).
     pub node_fqn: String,
+    /// The node's clock (ROS time).
+    pub clock: NodeClock,
     /// Period of `/diagnostics`.
     pub diagnostics_period: Duration,
     /// Problems found outside the worker, for `/diagnostics`.
@@ -159,7 +169,11 @@ impl Worker {
     ) -> std::io::Result<Worker> {
         let (tx, rx) = mpsc::channel();
         let queued = Arc::new(AtomicUsize::new(0));
-        let calibration = Calibration::start(setup.stiffness, setup.recording.clone())?;
+        let calibration = Calibration::start(
+            setup.stiffness,
+            setup.recording.clone(),
+            setup.clock.clone(),
+        )?;
         let builder = Builder::start(WorkerSender {
             tx: tx.clone(),
             queued: queued.clone(),
@@ -174,6 +188,7 @@ impl Worker {
             queued.clone(),
             calibration,
             builder,
+            setup.clock,
         );
         state.problems = setup.problems;
         let thread = std::thread::Builder::new()
@@ -306,7 +321,11 @@ struct Calibration {
 }
 
 impl Calibration {
-    fn start<T: StiffnessOutlet>(outlet: T, recording: RecordingSlot) -> std::io::Result<Self> {
+    fn start<T: StiffnessOutlet>(
+        outlet: T,
+        recording: RecordingSlot,
+        clock: NodeClock,
+    ) -> std::io::Result<Self> {
         let (tx, rx) = mpsc::channel::<CalibrationRequest>();
         let last_error = Arc::new(Mutex::new(None));
         let failed_publish = Arc::new(AtomicU64::new(0));
@@ -315,7 +334,7 @@ impl Calibration {
             .name("bfp-calibration".into())
             .spawn(move || {
                 background_priority();
-                calibration_loop(rx, outlet, recording, err, failed)
+                calibration_loop(rx, outlet, recording, clock, err, failed)
             })?;
         Ok(Calibration {
             tx: Some(tx),
@@ -355,6 +374,7 @@ fn calibration_loop<T: StiffnessOutlet>(
     rx: Receiver<CalibrationRequest>,
     outlet: T,
     recording: RecordingSlot,
+    clock: NodeClock,
     last_error: Arc<Mutex<Option<String>>>,
     failed_publish: Arc<AtomicU64>,
 ) {
@@ -378,12 +398,14 @@ fn calibration_loop<T: StiffnessOutlet>(
                 Ok(s) => {
                     *last_error.lock().unwrap_or_else(|e| e.into_inner()) = None;
                     let mut s = s.clone();
-                    s.header = Header::new(Time::now(), "");
-                    publish_recorded(&recording, Stream::Stiffness, &s, |m| outlet.stiffness(m))
-                        .unwrap_or_else(|e| {
-                            failed_publish.fetch_add(1, Ordering::Relaxed);
-                            tracing::warn!("publishing the stiffness failed: {e}");
-                        });
+                    s.header = Header::new(clock.now(), "");
+                    publish_recorded(&recording, &clock, Stream::Stiffness, &s, |m| {
+                        outlet.stiffness(m)
+                    })
+                    .unwrap_or_else(|e| {
+                        failed_publish.fetch_add(1, Ordering::Relaxed);
+                        tracing::warn!("publishing the stiffness failed: {e}");
+                    });
                     tracing::info!(
                         "stiffness at dp = {:.6} Pa: k_eq29 = {:.6e} N/m, k_eq30 = {:.6e} N/m, k_evans = {:.6e} N/m",
                         s.pressure,
@@ -407,10 +429,11 @@ fn calibration_loop<T: StiffnessOutlet>(
     }
 }
 
-/// Publishes `msg` through `publish`, recording it (log time = now) when a
-/// recording is on.
+/// Publishes `msg` through `publish`, recording it (log time = now on the
+/// node's clock) when a recording is on.
 fn publish_recorded<M>(
     recording: &RecordingSlot,
+    clock: &NodeClock,
     stream: Stream,
     msg: &M,
     publish: impl FnOnce(M) -> Result<(), String>,
@@ -418,7 +441,7 @@ fn publish_recorded<M>(
 where
     M: crate::ros::msgs::RosMessage + serde::Serialize + HasStamp,
 {
-    let t = now_ns();
+    let t = clock.now_ns();
     let result = publish(msg.clone());
     if result.is_ok() {
         if let Some(rec) = recording.current() {
@@ -467,6 +490,18 @@ const STIFFNESS_MIN_INTERVAL: Duration = Duration::from_secs(1);
 const MAX_BATCH: usize = 4096;
 /// Piezo periods remembered for the input-rate check.
 const RATE_HISTORY: usize = 12;
+/// Longest wait of the worker for a command under sim time.
+const SIM_TIME_POLL: Duration = Duration::from_millis(100);
+
+/// Now on the time line of the worker's period (ns): `/clock` under sim
+/// time, else a monotonic clock (the system clock may be stepped).
+fn tick_time(sim: bool, sim_now: u64, started: Instant) -> u64 {
+    if sim {
+        sim_now
+    } else {
+        u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX)
+    }
+}
 
 #[derive(Default)]
 struct Limited {
@@ -506,15 +541,24 @@ struct State<S: SampleOutlets> {
     /// The calibration is due (the pressure moved beyond
     /// `pressure_tolerance`), and when one was last submitted.
     stiffness_due: bool,
-    stiffness_submitted: Option<Instant>,
+    /// On [`State::tick_now`]'s time line (ns).
+    stiffness_submitted: Option<u64>,
     status_name: String,
     node_fqn: String,
+    clock: NodeClock,
+    /// The time line the 1 Hz period runs on: `/clock` under sim time (as
+    /// of the last [`Command::Clock`] handled, so that the samples queued
+    /// before a clock message count in the period before it), else a
+    /// monotonic clock (ns since `started`).
+    started: Instant,
+    sim_timing: bool,
+    sim_now: u64,
     period: Duration,
     queued: Arc<AtomicUsize>,
     queued_max: usize,
-    // diagnostics bookkeeping
-    next_tick: Instant,
-    last_diag: Option<Instant>,
+    // diagnostics bookkeeping (ns, on the tick time line)
+    next_tick: u64,
+    last_diag: Option<u64>,
     published_level: Option<u8>,
     piezo_window: u64,
     pressure_window: u64,
@@ -554,7 +598,12 @@ impl<S: SampleOutlets> State<S> {
         queued: Arc<AtomicUsize>,
         calibration: Calibration,
         builder: Builder,
+        clock: NodeClock,
     ) -> Self {
+        let sim_timing = clock.is_sim();
+        let started = Instant::now();
+        let sim_now = u64::try_from(clock.sim_nanos()).unwrap_or(0);
+        let now = tick_time(sim_timing, sim_now, started);
         State {
             pipeline,
             out,
@@ -566,13 +615,17 @@ impl<S: SampleOutlets> State<S> {
             table_time: Duration::ZERO,
             tables_built_last: (0, Duration::ZERO),
             stiffness_due: false,
-            stiffness_submitted: Some(Instant::now()),
+            stiffness_submitted: Some(now),
             status_name: format!("{node_name}: force estimation"),
             node_fqn,
+            clock,
+            started,
+            sim_timing,
+            sim_now,
             period,
             queued,
             queued_max: 0,
-            next_tick: Instant::now() + period,
+            next_tick: now + period.as_nanos() as u64,
             last_diag: None,
             published_level: None,
             piezo_window: 0,
@@ -606,14 +659,22 @@ impl<S: SampleOutlets> State<S> {
         self.publish_diagnostics();
         let mut stop = false;
         while !stop {
-            let now = Instant::now();
+            let now = self.tick_now();
             let mut deadline = self.next_tick;
             if self.level_change_pending() {
                 if let Some(t) = self.last_diag {
-                    deadline = deadline.min(t + LEVEL_CHANGE_MIN_INTERVAL);
+                    deadline = deadline.min(t + LEVEL_CHANGE_MIN_INTERVAL.as_nanos() as u64);
                 }
             }
-            let first = match rx.recv_timeout(deadline.saturating_duration_since(now)) {
+            // Under sim time the period moves with `/clock`, which comes
+            // through this queue: a short wait only notices a switch of
+            // `use_sim_time`.
+            let wait = if self.sim_timing {
+                SIM_TIME_POLL
+            } else {
+                Duration::from_nanos(deadline.saturating_sub(now))
+            };
+            let first = match rx.recv_timeout(wait) {
                 Ok(c) => Some(c),
                 Err(RecvTimeoutError::Timeout) => None,
                 Err(RecvTimeoutError::Disconnected) => {
@@ -664,13 +725,45 @@ impl<S: SampleOutlets> State<S> {
         );
     }
 
+    /// Now on the time line of the 1 Hz period (ns).
+    fn tick_now(&self) -> u64 {
+        tick_time(self.sim_timing, self.sim_now, self.started)
+    }
+
+    /// Starts the period, the input rates and whatever depends on time
+    /// afresh from `now` (a clock that went back, a switch of clock).
+    fn restart_timing(&mut self) {
+        let now = self.tick_now();
+        self.next_tick = now + self.period.as_nanos() as u64;
+        self.last_diag = None;
+        self.stiffness_submitted = Some(now);
+        self.piezo_window = 0;
+        self.pressure_window = 0;
+        self.piezo_rates.clear();
+        self.rate_problem = None;
+        self.pipeline.restart_time();
+    }
+
     /// The 1 Hz report, and a report on a change of level (at most 10 Hz).
     fn periodic(&mut self) {
-        let now = Instant::now();
+        if self.sim_timing != self.clock.is_sim() {
+            self.sim_timing = self.clock.is_sim();
+            self.sim_now = u64::try_from(self.clock.sim_nanos()).unwrap_or(0);
+            tracing::info!(
+                "the 1 Hz reports now run on {}",
+                if self.sim_timing {
+                    "/clock (use_sim_time)"
+                } else {
+                    "the system clock"
+                }
+            );
+            self.restart_timing();
+        }
+        let now = self.tick_now();
         if self.stiffness_due
             && self
                 .stiffness_submitted
-                .is_none_or(|t| now >= t + STIFFNESS_MIN_INTERVAL)
+                .is_none_or(|t| now >= t + STIFFNESS_MIN_INTERVAL.as_nanos() as u64)
         {
             self.stiffness_due = false;
             self.stiffness_submitted = Some(now);
@@ -682,7 +775,7 @@ impl<S: SampleOutlets> State<S> {
         } else if self.level_change_pending()
             && self
                 .last_diag
-                .is_none_or(|t| now >= t + LEVEL_CHANGE_MIN_INTERVAL)
+                .is_none_or(|t| now >= t + LEVEL_CHANGE_MIN_INTERVAL.as_nanos() as u64)
         {
             self.publish_diagnostics();
         }
@@ -710,7 +803,7 @@ impl<S: SampleOutlets> State<S> {
                 if result.is_ok() {
                     self.calibration
                         .submit(self.pipeline.calibration_now(), None);
-                    self.stiffness_submitted = Some(Instant::now());
+                    self.stiffness_submitted = Some(self.tick_now());
                     self.failed_table = None;
                     self.request_table();
                 }
@@ -758,6 +851,20 @@ impl<S: SampleOutlets> State<S> {
             }
             Command::LatestPosition { reply } => {
                 let _ = reply.send(self.pipeline.latest_position());
+            }
+            Command::Clock { observed, ns } => {
+                self.sim_now = u64::try_from(ns).unwrap_or(0);
+                if let Observed::Backward { from, to } = observed {
+                    tracing::info!(
+                        "/clock went back from {:.3} s to {:.3} s: input rates, the pressure \
+                         low-pass and the contact-event detector start again",
+                        from as f64 * 1e-9,
+                        to as f64 * 1e-9
+                    );
+                    if self.sim_timing {
+                        self.restart_timing();
+                    }
+                }
             }
             Command::Shutdown => {}
         }
@@ -901,7 +1008,7 @@ impl<S: SampleOutlets> State<S> {
     ) where
         M: crate::ros::msgs::RosMessage + serde::Serialize,
     {
-        let t = now_ns();
+        let t = self.clock.now_ns();
         let result = match recording {
             Some(rec) => {
                 let r = publish(&self.out, msg.clone());
@@ -973,14 +1080,14 @@ impl<S: SampleOutlets> State<S> {
         if self.level_change_pending()
             && self
                 .last_diag
-                .is_none_or(|t| t.elapsed() >= LEVEL_CHANGE_MIN_INTERVAL)
+                .is_none_or(|t| self.tick_now() >= t + LEVEL_CHANGE_MIN_INTERVAL.as_nanos() as u64)
         {
             self.publish_diagnostics();
         }
     }
 
     /// The end of a diagnostics period: input rates, then /diagnostics.
-    fn tick(&mut self, now: Instant) {
+    fn tick(&mut self, now: u64) {
         let secs = self.period.as_secs_f64();
         self.piezo_rate = self.piezo_window as f64 / secs;
         self.pressure_rate = self.pressure_window as f64 / secs;
@@ -1019,7 +1126,7 @@ impl<S: SampleOutlets> State<S> {
         self.publish_failed_window = 0;
         // Keep the 1 Hz grid; skip ticks missed while busy.
         while self.next_tick <= now {
-            self.next_tick += self.period;
+            self.next_tick += self.period.as_nanos() as u64;
         }
     }
 
@@ -1033,7 +1140,12 @@ impl<S: SampleOutlets> State<S> {
         } else if !node_message.is_empty() {
             status.message = format!("{}; {node_message}", status.message);
         }
-        status.hardware_id.clone_from(&self.node_fqn);
+        let named = &self.pipeline.params().hardware_id;
+        status.hardware_id.clone_from(if named.is_empty() {
+            &self.node_fqn
+        } else {
+            named
+        });
         let rec = self.recording.current();
         status.values.extend([
             KeyValue::new("piezo_rate_hz", format!("{:.1}", self.piezo_rate)),
@@ -1079,7 +1191,7 @@ impl<S: SampleOutlets> State<S> {
         ]);
         let level = status.level;
         let msg = DiagnosticArray {
-            header: Header::new(Time::now(), ""),
+            header: Header::new(self.clock.now(), ""),
             status: vec![status],
         };
         let stamp = msg.header.stamp;
@@ -1094,7 +1206,7 @@ impl<S: SampleOutlets> State<S> {
             o.diagnostics(m)
         });
         self.published_level = Some(level);
-        self.last_diag = Some(Instant::now());
+        self.last_diag = Some(self.tick_now());
     }
 }
 
@@ -1176,9 +1288,22 @@ mod tests {
             Ok(())
         }
         fn diagnostics(&self, msg: DiagnosticArray) -> Result<(), String> {
-            let _ = self
-                .0
-                .send(("diagnostics".into(), format!("{}", msg.status[0].level)));
+            let st = &msg.status[0];
+            let rate = st
+                .values
+                .iter()
+                .find(|kv| kv.key == "piezo_rate_hz")
+                .map(|kv| kv.value.clone())
+                .unwrap_or_default();
+            let _ = self.0.send((
+                "diagnostics".into(),
+                format!(
+                    "{}|{}|{}|{rate}",
+                    st.level,
+                    msg.header.stamp.to_nanos(),
+                    st.hardware_id
+                ),
+            ));
             Ok(())
         }
     }
@@ -1187,6 +1312,10 @@ mod tests {
             let _ = self
                 .0
                 .send(("stiffness".into(), format!("{}", msg.pressure)));
+            let _ = self.0.send((
+                "stiffness_stamp".into(),
+                format!("{}", msg.header.stamp.to_nanos()),
+            ));
             Ok(())
         }
     }
@@ -1234,6 +1363,7 @@ mod tests {
             node_fqn: "/n".into(),
             diagnostics_period: Duration::from_secs(1),
             problems: ProblemSlot::default(),
+            clock: NodeClock::new(false),
         })
         .unwrap();
         let s = worker.sender();
@@ -1289,6 +1419,114 @@ mod tests {
             reply: t,
         });
         assert!(r.blocking_recv().unwrap().unwrap());
+        worker.shutdown();
+    }
+
+    fn clock_at(s: &WorkerSender, clock: &NodeClock, sec: i32) {
+        let t = Time { sec, nanosec: 0 };
+        let observed = clock.observe(t);
+        s.send(Command::Clock {
+            observed,
+            ns: t.to_nanos(),
+        });
+    }
+
+    /// Under sim time the worker's own stamps and its 1 Hz period follow
+    /// `/clock` (the test steps it; no wall time passes between periods),
+    /// a backwards jump starts the rates again, and `hardware_id` names
+    /// the instrument.
+    #[test]
+    fn sim_time_stamps_and_periods_follow_clock() {
+        let (tx, rx) = mpsc::channel();
+        let c = Collect(tx);
+        let params = Params {
+            hardware_id: "rig1_pipette".into(),
+            ..Params::default()
+        };
+        let clock = NodeClock::new(true);
+        let worker = Worker::start(WorkerSetup {
+            pipeline: Pipeline::new(&params).unwrap(),
+            samples: c.clone(),
+            stiffness: c,
+            recording: RecordingSlot::default(),
+            node_name: "n".into(),
+            node_fqn: "/n".into(),
+            diagnostics_period: Duration::from_secs(1),
+            problems: ProblemSlot::default(),
+            clock: clock.clone(),
+        })
+        .unwrap();
+        let s = worker.sender();
+        // Messages of every kind, in order, kept until asked for (the
+        // calibration thread and the worker race to publish first).
+        let mut stash: Vec<(String, String)> = Vec::new();
+        let mut wait = |_: &StdReceiver<(String, String)>, kind: &str| -> String {
+            let deadline = Instant::now() + Duration::from_secs(20);
+            loop {
+                if let Some(i) = stash.iter().position(|(k, _)| k == kind) {
+                    return stash.remove(i).1;
+                }
+                assert!(Instant::now() < deadline, "no {kind} within 20 s");
+                if let Ok(m) = rx.recv_timeout(Duration::from_millis(100)) {
+                    stash.push(m);
+                }
+            }
+        };
+        // Before any /clock: time 0.
+        assert_eq!(wait(&rx, "stiffness_stamp"), "0");
+        let d: Vec<String> = wait(&rx, "diagnostics")
+            .split('|')
+            .map(String::from)
+            .collect();
+        assert_eq!((d[1].as_str(), d[2].as_str()), ("0", "rig1_pipette"));
+        clock_at(&s, &clock, 5000);
+        // The first clock is far past the first period's end: one report, at 5000 s.
+        let d = wait(&rx, "diagnostics");
+        assert_eq!(d.split('|').nth(1), Some("5000000000000"), "{d}");
+        // 200 samples in the next second of /clock: a rate of 200 Hz.
+        for _ in 0..200 {
+            s.send(Command::Piezo {
+                msg: joint(1e-7),
+                received_ns: 0,
+            });
+        }
+        clock_at(&s, &clock, 5001);
+        let d = loop {
+            let d = wait(&rx, "diagnostics");
+            if d.split('|').nth(1) == Some("5001000000000") {
+                break d;
+            }
+        };
+        assert_eq!(d.split('|').nth(3), Some("200.0"), "{d}");
+        // Back to 4000 s (a bag that loops): the period starts again there
+        // (the 4001 s report comes one period later, not at the old grid's
+        // 5002 s) with the rates cleared: no sample in that period.
+        clock_at(&s, &clock, 4000);
+        clock_at(&s, &clock, 4001);
+        let d = loop {
+            let d = wait(&rx, "diagnostics");
+            let stamp: i64 = d.split('|').nth(1).unwrap().parse().unwrap();
+            if stamp == 4_001_000_000_000 {
+                break d;
+            }
+        };
+        assert_eq!(d.split('|').nth(3), Some("0.0"), "{d}");
+        // A new pressure's stiffness is stamped on /clock too.
+        s.send(Command::Pressure {
+            msg: FluidPressure {
+                fluid_pressure: 300.0,
+                ..Default::default()
+            },
+            received_ns: 0,
+        });
+        clock_at(&s, &clock, 4003);
+        let stamp = loop {
+            let st: i64 = wait(&rx, "stiffness_stamp").parse().unwrap();
+            if st >= 4_000_000_000_000 {
+                break st;
+            }
+        };
+        assert!(stamp <= 4_003_000_000_000, "{stamp}");
         worker.shutdown();
     }
 }

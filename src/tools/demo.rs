@@ -141,7 +141,6 @@ pub struct DemoConfig {
 /// The running demo instrument.
 pub struct Demo {
     tasks: Vec<tokio::task::JoinHandle<()>>,
-    spinner: tokio::task::JoinHandle<ros2_client::CreateResult<()>>,
     node: Option<ros2_client::Node>,
     context: Option<Context>,
 }
@@ -204,8 +203,8 @@ impl Demo {
         let mut node = context
             .new_node(name, NodeOptions::new().start_parameter_services(false))
             .map_err(|e| dds("node", e))?;
-        let spinner = node.spinner().map_err(|e| dds("spinner", e))?;
-        let spinner = tokio::spawn(spinner.spin());
+        // No ros2-client Spinner (see crate::ros::node::run: it would put a
+        // wrongly typed /clock reader into the graph).
 
         let reliable = QosProfile::publisher_default()
             .reliability(Reliability::Reliable {
@@ -337,7 +336,6 @@ impl Demo {
         });
         Ok(Demo {
             tasks: vec![publisher, listener],
-            spinner,
             node: Some(node),
             context: Some(context),
         })
@@ -352,13 +350,6 @@ impl Demo {
             let _ = t.await;
         }
         drop(self.node.take());
-        if tokio::time::timeout(Duration::from_secs(3), &mut self.spinner)
-            .await
-            .is_err()
-        {
-            tracing::warn!("demo: the spinner did not stop within 3 s");
-            self.spinner.abort();
-        }
         drop(self.context.take());
     }
 }

@@ -119,8 +119,8 @@ async fn run_async(options: LoadOptions, env: RosEnv) -> Result<LoadReport, Stri
             NodeOptions::new().start_parameter_services(false),
         )
         .map_err(dds)?;
-    let spinner = node.spinner().map_err(dds)?;
-    let spin = tokio::spawn(spinner.spin());
+    // No ros2-client Spinner (see crate::ros::node::run: it would put a
+    // wrongly typed /clock reader into the graph).
     let q = qos();
     let make_topic = |relative: &str, t: MessageTypeName| {
         node.create_topic(&topic(&options.namespace, relative)?, t, &q)
@@ -259,7 +259,6 @@ async fn run_async(options: LoadOptions, env: RosEnv) -> Result<LoadReport, Stri
         }
     }
     receiver.abort();
-    spin.abort();
     let mut l = latencies.lock().unwrap_or_else(|p| p.into_inner()).clone();
     l.sort_by(f64::total_cmp);
     Ok(LoadReport {
