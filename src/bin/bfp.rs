@@ -11,7 +11,7 @@ use bfp_force::cli::{
     kinetics::KineticsArgs, solve::SolveArgs, stiffness::StiffnessArgs,
 };
 #[cfg(feature = "ros")]
-use bfp_force::cli::{analyze::AnalyzeArgs, load::LoadArgs};
+use bfp_force::cli::{analyze::AnalyzeArgs, load::LoadArgs, play::PlayArgs};
 
 #[derive(Parser)]
 #[command(
@@ -39,6 +39,10 @@ enum Command {
     /// pressure in, estimates back, round-trip latency out
     #[cfg(feature = "ros")]
     Load(LoadArgs),
+    /// Republish recordings at their recorded pace (ros2 bag play), with
+    /// /clock on request
+    #[cfg(feature = "ros")]
+    Play(PlayArgs),
     /// The cantilever's stiffness k (and every curve's contact point) from
     /// push curves at several suctions: Fig. 4B as a fit
     FitStiffness(FitStiffnessArgs),
@@ -64,6 +68,8 @@ impl Command {
             Command::Analyze(a) => a.json,
             #[cfg(feature = "ros")]
             Command::Load(a) => a.json,
+            #[cfg(feature = "ros")]
+            Command::Play(_) => false,
         }
     }
 
@@ -79,6 +85,8 @@ impl Command {
             Command::Analyze(a) => cli::analyze::run(a),
             #[cfg(feature = "ros")]
             Command::Load(a) => cli::load::run(a),
+            #[cfg(feature = "ros")]
+            Command::Play(a) => cli::play::run(a),
         }
     }
 }

@@ -6,6 +6,7 @@
 //! - [`demo`]: `bfp_force_node --demo`, a simulated instrument talking to
 //!   the node over DDS;
 //! - [`load`]: `bfp load`, a native load generator and receiver for a node;
+//! - [`play`]: `bfp play`, a recording republished at its pace (with `/clock`);
 //! - [`recorder_bench`]: `bfp bench --recorder`;
 //! - [`analyze`]: `bfp analyze`, a recording re-run through the pipeline;
 //! - [`analyze_events`]: `bfp analyze --events`, the node's contact events
@@ -19,4 +20,5 @@ pub mod analyze_batch;
 pub mod analyze_events;
 pub mod demo;
 pub mod load;
+pub mod play;
 pub mod recorder_bench;
