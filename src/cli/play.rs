@@ -30,7 +30,7 @@ pub struct PlayArgs {
     /// Start again at the end, forever (the clock jumps back at each pass)
     #[arg(long = "loop")]
     pub looping: bool,
-    /// Seconds to wait before the first message (after the publishers exist)
+    /// Seconds to wait before the first message (after --wait-for-subscribers)
     #[arg(
         long,
         value_name = "S",

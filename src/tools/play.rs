@@ -602,11 +602,12 @@ pub struct PlayOptions {
     pub rate: f64,
     pub clock_hz: Option<f64>,
     pub looping: bool,
-    /// Wall time before the first message.
-    pub delay: Duration,
-    /// Before starting (after `delay`), wait until every played topic has at
-    /// least this many matched subscriptions (`/clock` not counted).
+    /// Before starting, wait until every played topic has at least this
+    /// many matched subscriptions (`/clock` not counted: a node not under
+    /// sim time never reads it).
     pub wait_for_subscribers: usize,
+    /// Wall time before the first message (after that wait).
+    pub delay: Duration,
 }
 
 /// What was played.
@@ -782,12 +783,6 @@ async fn play(
     };
     let stopped = |stop: &tokio::sync::watch::Receiver<bool>| *stop.borrow();
 
-    if !options.delay.is_zero() && !stopped(&stop) {
-        tokio::select! {
-            _ = tokio::time::sleep(options.delay) => {},
-            _ = stop.changed() => {},
-        }
-    }
     if options.wait_for_subscribers > 0 && !stopped(&stop) {
         let writers: Vec<rustdds::GUID> = publishers.iter().map(|p| p.guid()).collect();
         let need = options.wait_for_subscribers;
@@ -808,6 +803,12 @@ async fn play(
         }
     }
 
+    if !options.delay.is_zero() && !stopped(&stop) {
+        tokio::select! {
+            _ = tokio::time::sleep(options.delay) => {},
+            _ = stop.changed() => {},
+        }
+    }
     let start = tokio::time::Instant::now();
     let mut passes_seen = 0u64;
     for step in schedule {
