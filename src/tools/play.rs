@@ -1128,6 +1128,141 @@ mod tests {
         );
     }
 
+    /// A channel to write: topic, type, QoS, [(log time, body byte)].
+    type TestChannel<'a> = (&'a str, &'a str, OfferedQos, &'a [(u64, u8)]);
+
+    /// A recording written by the node's recorder.
+    fn write(name: &str, channels: &[TestChannel]) -> PathBuf {
+        use crate::record::{Recorder, RecorderOptions};
+        let dir = std::env::temp_dir().join(format!("bfp-play-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        let mut r = Recorder::create(
+            &path,
+            RecorderOptions {
+                block_when_full: true,
+                ..RecorderOptions::default()
+            },
+        )
+        .unwrap();
+        let ids: Vec<_> = channels
+            .iter()
+            .map(|(t, ty, q, _)| r.add_topic_raw(t, ty, String::new(), *q).unwrap())
+            .collect();
+        let mut all: Vec<(u64, usize, u8)> = Vec::new();
+        for (c, (_, _, _, m)) in channels.iter().enumerate() {
+            all.extend(m.iter().map(|&(t, b)| (t, c, b)));
+        }
+        // In log-time order within the file, as the node writes them.
+        all.sort_by_key(|x| x.0);
+        for (t, c, b) in all {
+            assert!(r.record_payload(ids[c], t, t, vec![0, 1, 0, 0, b, b]));
+        }
+        r.finish().unwrap();
+        path
+    }
+
+    use crate::record::OfferedQos;
+    const REL: OfferedQos = OfferedQos::Reliable { depth: 1000 };
+
+    #[test]
+    fn files_merge_by_log_time_ties_in_file_order_and_topics_filter() {
+        let a = write(
+            "merge-a.mcap",
+            &[
+                ("/a", "std_msgs/msg/String", REL, &[(10, 1), (30, 3)]),
+                ("/clock", "rosgraph_msgs/msg/Clock", REL, &[(10, 9)]),
+            ],
+        );
+        let b = write(
+            "merge-b.mcap",
+            &[(
+                "/b",
+                "std_msgs/msg/UInt8",
+                OfferedQos::BestEffort { depth: 5 },
+                &[(5, 0), (10, 2), (40, 4)],
+            )],
+        );
+        let rec = Recording::load(&[a.clone(), b.clone()], &[], false).unwrap();
+        let order: Vec<(u64, u8)> = rec
+            .messages
+            .iter()
+            .map(|m| (m.log_time, m.body[0]))
+            .collect();
+        assert_eq!(
+            order,
+            [(5, 0), (10, 1), (10, 9), (10, 2), (30, 3), (40, 4)],
+            "by log time; at 10 ns file a (its records in file order) before file b"
+        );
+        // The body after the encapsulation header, as recorded.
+        assert_eq!(&rec.messages[0].body[..], &[0, 0]);
+        let b_topic = &rec.topics[rec.messages[0].topic];
+        assert_eq!(b_topic.name, "/b");
+        assert_eq!(b_topic.type_name, "std_msgs/msg/UInt8");
+        assert_eq!(
+            b_topic.qos,
+            PlayQos {
+                reliable: false,
+                transient_local: false,
+                depth: Some(5)
+            }
+        );
+        // --clock leaves a recorded /clock out; --topics keeps the named.
+        let rec = Recording::load(&[a.clone(), b.clone()], &[], true).unwrap();
+        assert!(rec.topics.iter().all(|t| t.name != "/clock"));
+        assert_eq!(rec.messages.len(), 5);
+        let rec = Recording::load(&[a.clone(), b.clone()], &["/b".to_string()], false).unwrap();
+        assert_eq!(rec.topics.len(), 1);
+        assert_eq!(
+            rec.messages.iter().map(|m| m.log_time).collect::<Vec<_>>(),
+            [5, 10, 40]
+        );
+        let e = Recording::load(&[a, b], &["/nope".to_string()], false).unwrap_err();
+        assert_eq!(
+            e,
+            "--topics /nope: not in the recording (its topics: /a /b /clock)"
+        );
+    }
+
+    #[test]
+    fn bad_files_are_refused_naming_the_file_and_the_problem() {
+        let good = write(
+            "bad-good.mcap",
+            &[("/a", "std_msgs/msg/String", REL, &[(1, 1), (2, 2)])],
+        );
+        let dir = good.parent().unwrap().to_path_buf();
+        let missing = dir.join("bad-missing.mcap");
+        let e = Recording::load(std::slice::from_ref(&missing), &[], false).unwrap_err();
+        assert!(e.starts_with(&format!("{}: ", missing.display())), "{e}");
+        let bytes = std::fs::read(&good).unwrap();
+        let truncated = dir.join("bad-truncated.mcap");
+        std::fs::write(&truncated, &bytes[..bytes.len() - 40]).unwrap();
+        let e = Recording::load(std::slice::from_ref(&truncated), &[], false).unwrap_err();
+        assert!(
+            e.starts_with(&format!(
+                "{}: not a readable MCAP file",
+                truncated.display()
+            )),
+            "{e}"
+        );
+        assert!(!e.contains('\n'), "{e}");
+        let other = write(
+            "bad-type.mcap",
+            &[("/a", "std_msgs/msg/UInt8", REL, &[(3, 3)])],
+        );
+        let e = Recording::load(&[good.clone(), other], &[], false).unwrap_err();
+        assert!(
+            e.ends_with(
+                "topic /a is std_msgs/msg/UInt8 here but std_msgs/msg/String in an earlier file"
+            ),
+            "{e}"
+        );
+        assert_eq!(
+            Recording::load(&[], &[], false).unwrap_err(),
+            "no recording given"
+        );
+    }
+
     #[test]
     fn type_names_split_as_ros2_client_wants() {
         assert_eq!(
