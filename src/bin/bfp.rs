@@ -11,7 +11,7 @@ use bfp_force::cli::{
     kinetics::KineticsArgs, solve::SolveArgs, stiffness::StiffnessArgs,
 };
 #[cfg(feature = "ros")]
-use bfp_force::cli::{analyze::AnalyzeArgs, load::LoadArgs};
+use bfp_force::cli::{analyze::AnalyzeArgs, load::LoadArgs, recover::RecoverArgs};
 
 #[derive(Parser)]
 #[command(
@@ -39,6 +39,10 @@ enum Command {
     /// pressure in, estimates back, round-trip latency out
     #[cfg(feature = "ros")]
     Load(LoadArgs),
+    /// Rewrite a recording cut off by SIGKILL or power loss into a complete
+    /// file, reporting what was kept
+    #[cfg(feature = "ros")]
+    Recover(RecoverArgs),
     /// The cantilever's stiffness k (and every curve's contact point) from
     /// push curves at several suctions: Fig. 4B as a fit
     FitStiffness(FitStiffnessArgs),
@@ -64,6 +68,8 @@ impl Command {
             Command::Analyze(a) => a.json,
             #[cfg(feature = "ros")]
             Command::Load(a) => a.json,
+            #[cfg(feature = "ros")]
+            Command::Recover(a) => a.json,
         }
     }
 
@@ -79,6 +85,8 @@ impl Command {
             Command::Analyze(a) => cli::analyze::run(a),
             #[cfg(feature = "ros")]
             Command::Load(a) => cli::load::run(a),
+            #[cfg(feature = "ros")]
+            Command::Recover(a) => cli::recover::run(a),
         }
     }
 }

@@ -19,6 +19,8 @@ pub mod fit_stiffness;
 pub mod kinetics;
 #[cfg(feature = "ros")]
 pub mod load;
+#[cfg(feature = "ros")]
+pub mod recover;
 pub mod solve;
 pub mod stiffness;
 pub mod uncertainty;

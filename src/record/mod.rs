@@ -8,9 +8,11 @@
 //! Layout (the rosbag2 MCAP storage plugin's): header profile `ros2`;
 //! schemas `pkg/msg/Type` in `ros2msg` encoding with every dependency
 //! ([`Recordable::schema`]); channels in `cdr` encoding with the
-//! `offered_qos_profiles` metadata key; payloads are CDR with the 4-byte
-//! encapsulation header; log time = receipt time, publish time = the
-//! header stamp. Chunks are zstd-compressed.
+//! `offered_qos_profiles` metadata key (and `topic_type_hash` where the
+//! type's hash is known); payloads are CDR with the 4-byte encapsulation
+//! header; log time = receipt time, publish time = the header stamp. Chunks
+//! are zstd-compressed. [`Recorder::finish`] adds rosbag2's own description
+//! of the bag, the `rosbag2` metadata record ([`rosbag2`]).
 //!
 //! Writing happens on a thread of its own behind a bounded channel: the
 //! caller's hot path only serialises and `try_send`s. A full channel drops the
@@ -30,6 +32,15 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+pub mod recover;
+pub mod rosbag2;
+
+pub use recover::{recover, Recovery};
+pub use rosbag2::{
+    BagCounts, TopicCount, OFFERED_QOS_KEY, ROSBAG2_METADATA, SERIALIZED_METADATA_KEY,
+    TOPIC_TYPE_HASH_KEY,
+};
+
 /// A message type a recording can hold.
 pub trait Recordable {
     /// The ROS type name, `pkg/msg/Type`.
@@ -39,6 +50,11 @@ pub trait Recordable {
     fn schema() -> String;
     /// The CDR payload, with its 4-byte encapsulation header.
     fn cdr(&self) -> Result<Vec<u8>, String>;
+    /// The type's RIHS01 hash (`RIHS01_<64 hex>`), if known: rosbag2 stores
+    /// it on the channel and in its bag description.
+    fn type_hash() -> Option<&'static str> {
+        None
+    }
 }
 
 /// Metadata record name under which the node stores its scene.
@@ -60,6 +76,8 @@ pub enum RecordError {
     Mcap { path: PathBuf, message: String },
     #[error("recording: {0}")]
     Writer(String),
+    #[error("{0}")]
+    Refused(String),
     #[error("no schema text for type {0}")]
     UnknownType(String),
     #[error("serialising a {type_name}: {message}")]
@@ -81,19 +99,19 @@ pub enum OfferedQos {
 }
 
 impl OfferedQos {
-    /// One profile in the YAML rosbag2 writes (rmw enum values as integers:
-    /// history 1 = keep last; reliability 1 = reliable, 2 = best effort;
-    /// durability 1 = transient local, 2 = volatile; liveliness 1 =
-    /// automatic; zero durations = unspecified).
+    /// One profile in the YAML rosbag2 on Kilted writes (bag metadata
+    /// version 9: policies by their rmw names, zero durations =
+    /// unspecified; versions up to 8 wrote the rmw enum values as integers,
+    /// which rosbag2 still reads).
     pub fn yaml(self) -> String {
         let (depth, reliability, durability) = match self {
-            OfferedQos::Reliable { depth } => (depth, 1, 2),
-            OfferedQos::TransientLocal { depth } => (depth, 1, 1),
-            OfferedQos::BestEffort { depth } => (depth, 2, 2),
+            OfferedQos::Reliable { depth } => (depth, "reliable", "volatile"),
+            OfferedQos::TransientLocal { depth } => (depth, "reliable", "transient_local"),
+            OfferedQos::BestEffort { depth } => (depth, "best_effort", "volatile"),
         };
         format!(
-            "- history: 1\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  \
-             deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: 1\n  \
+            "- history: keep_last\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  \
+             deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: automatic\n  \
              liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false\n"
         )
     }
@@ -137,6 +155,7 @@ enum Command {
         type_name: String,
         schema: String,
         qos: String,
+        type_hash: Option<String>,
     },
     Message {
         channel: u16,
@@ -221,16 +240,17 @@ impl Recorder {
         topic: &str,
         qos: OfferedQos,
     ) -> Result<ChannelId, RecordError> {
-        self.add_topic_raw(topic, M::TYPE_NAME, M::schema(), qos)
+        self.add_topic_raw(topic, M::TYPE_NAME, M::schema(), M::type_hash(), qos)
     }
 
-    /// As [`Recorder::add_topic`], with the type given by its name and its
-    /// `ros2msg` schema text.
+    /// As [`Recorder::add_topic`], with the type given by its name, its
+    /// `ros2msg` schema text and its RIHS01 hash if known.
     pub fn add_topic_raw(
         &mut self,
         topic: &str,
         type_name: &str,
         schema: String,
+        type_hash: Option<&str>,
         qos: OfferedQos,
     ) -> Result<ChannelId, RecordError> {
         if let Some(&id) = self.topics.get(topic) {
@@ -246,6 +266,7 @@ impl Recorder {
                 type_name: type_name.to_string(),
                 schema,
                 qos: qos.yaml(),
+                type_hash: type_hash.map(str::to_string),
             })
             .map_err(|_| RecordError::Writer("the writer thread has stopped".into()))?;
         self.topics.insert(topic.to_string(), id);
@@ -322,7 +343,9 @@ impl Recorder {
         self.accepted.load(Ordering::Relaxed)
     }
 
-    /// Writes what is queued, the summary section and the footer, and closes the file.
+    /// Writes what is queued, rosbag2's description of the bag (the
+    /// `rosbag2` metadata record: counts, start and duration are known only
+    /// now), the summary section and the footer, and closes the file.
     pub fn finish(mut self) -> Result<RecordSummary, RecordError> {
         self.finish_inner()
     }
@@ -353,7 +376,9 @@ struct Sink {
     path: PathBuf,
     writer: mcap::Writer<BufWriter<File>>,
     sequences: HashMap<u16, u32>,
-    topic_names: HashMap<u16, String>,
+    /// What rosbag2's description lists, by channel id.
+    topics: BTreeMap<u16, TopicCount>,
+    log_times: Option<(u64, u64)>,
     summary: RecordSummary,
 }
 
@@ -372,17 +397,44 @@ impl Sink {
         type_name: &str,
         schema: &str,
         qos: String,
+        type_hash: Option<String>,
     ) -> Result<(), RecordError> {
         let schema_id = self
             .writer
             .add_schema(type_name, "ros2msg", schema.as_bytes())
             .map_err(|e| self.error(e))?;
-        let metadata = BTreeMap::from([("offered_qos_profiles".to_string(), qos)]);
+        let mut metadata = BTreeMap::from([(OFFERED_QOS_KEY.to_string(), qos.clone())]);
+        if let Some(hash) = &type_hash {
+            metadata.insert(TOPIC_TYPE_HASH_KEY.to_string(), hash.clone());
+        }
         self.writer
             .add_channel_with_id(id, schema_id, &topic, "cdr", &metadata)
             .map_err(|e| self.error(e))?;
-        self.topic_names.insert(id, topic);
+        self.topics.insert(
+            id,
+            TopicCount {
+                name: topic,
+                type_name: type_name.to_string(),
+                serialization_format: "cdr".to_string(),
+                offered_qos_profiles: qos,
+                type_hash: type_hash.unwrap_or_default(),
+                messages: 0,
+            },
+        );
         Ok(())
+    }
+
+    /// Writes the `rosbag2` metadata record from what was written.
+    fn rosbag2_metadata(&mut self) -> Result<(), RecordError> {
+        let counts = BagCounts {
+            file_name: file_name(&self.path),
+            topics: self.topics.values().cloned().collect(),
+            log_times: self.log_times,
+        };
+        let record = rosbag2::metadata_record(&counts).map_err(RecordError::Writer)?;
+        self.writer
+            .write_metadata(&record)
+            .map_err(|e| self.error(e))
     }
 
     fn message(
@@ -404,8 +456,13 @@ impl Sink {
             .write_to_known_channel(&header, payload)
             .map_err(|e| self.error(e))?;
         self.summary.messages += 1;
-        if let Some(t) = self.topic_names.get(&channel) {
-            *self.summary.per_topic.entry(t.clone()).or_insert(0) += 1;
+        self.log_times = Some(match self.log_times {
+            None => (log_time, log_time),
+            Some((first, last)) => (first.min(log_time), last.max(log_time)),
+        });
+        if let Some(t) = self.topics.get_mut(&channel) {
+            t.messages += 1;
+            *self.summary.per_topic.entry(t.name.clone()).or_insert(0) += 1;
         }
         Ok(())
     }
@@ -426,7 +483,8 @@ fn write_loop(
         path,
         writer,
         sequences: HashMap::new(),
-        topic_names: HashMap::new(),
+        topics: BTreeMap::new(),
+        log_times: None,
     };
     let mut last_flush = Instant::now();
     let mut unflushed = 0u64;
@@ -444,7 +502,8 @@ fn write_loop(
                 type_name,
                 schema,
                 qos,
-            }) => sink.channel(id, topic, &type_name, &schema, qos)?,
+                type_hash,
+            }) => sink.channel(id, topic, &type_name, &schema, qos, type_hash)?,
             Some(Command::Message {
                 channel,
                 log_time,
@@ -476,6 +535,7 @@ fn write_loop(
                         sink.message(channel, log_time, publish_time, &payload)?;
                     }
                 }
+                sink.rosbag2_metadata()?;
                 sink.writer.finish().map_err(|e| sink.error(e))?;
                 sink.summary.dropped = dropped.load(Ordering::Relaxed);
                 return Ok(sink.summary);
@@ -491,6 +551,13 @@ fn write_loop(
             last_flush = Instant::now();
         }
     }
+}
+
+/// The last component of `path`, as rosbag2 names a bag's files.
+pub(crate) fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 /// One message read from a bag.

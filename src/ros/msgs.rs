@@ -159,6 +159,10 @@ impl<M: RosMessage + Serialize> crate::record::Recordable for M {
     fn cdr(&self) -> Result<Vec<u8>, String> {
         to_cdr(self).map_err(|e| e.to_string())
     }
+
+    fn type_hash() -> Option<&'static str> {
+        type_hash(<M as RosMessage>::TYPE_NAME)
+    }
 }
 
 /// A ROS 2 service type: its request and response messages and its name.
@@ -1128,4 +1132,76 @@ pub fn schema_text(type_name: &str) -> Option<String> {
     let mut seen = Vec::new();
     append(d, &mut seen, &mut out)?;
     Some(out)
+}
+
+// ------------------------------------------------------------------ type hashes
+
+/// The RIHS01 type hash (REP 2016) of a type of this module, `pkg/msg/Type`,
+/// as the Kilted interface packages generate it (`type_hashes` of
+/// `share/<pkg>/msg/<Type>.json`) and rosbag2 stores it on each channel
+/// (`topic_type_hash`). The hash covers the type's fields and those of its
+/// dependencies, so a changed `.msg` changes it:
+/// `tests/interfaces_match_msg_files.rs` compares this table with the
+/// installed json files, bfp_interfaces' with the one its build produced.
+pub fn type_hash(type_name: &str) -> Option<&'static str> {
+    Some(match type_name {
+        "builtin_interfaces/msg/Time" => {
+            "RIHS01_b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197"
+        }
+        "std_msgs/msg/Header" => {
+            "RIHS01_f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01"
+        }
+        "sensor_msgs/msg/JointState" => {
+            "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"
+        }
+        "sensor_msgs/msg/FluidPressure" => {
+            "RIHS01_22dfb2b145a0bd5a31a1ac3882a1b32148b51d9b2f3bab250290d66f3595bc32"
+        }
+        "geometry_msgs/msg/Vector3" => {
+            "RIHS01_cc12fe83e4c02719f1ce8070bfd14aecd40f75a96696a67a2a1f37f7dbb0765d"
+        }
+        "geometry_msgs/msg/Wrench" => {
+            "RIHS01_018e8519d57c16adbe97c9fe1460ef21fec7e31bc541de3d653a35895677ce52"
+        }
+        "geometry_msgs/msg/WrenchStamped" => {
+            "RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77"
+        }
+        "diagnostic_msgs/msg/KeyValue" => {
+            "RIHS01_d68081eaa540288c5440753baecef0c4e16e81a5f78ad68902ded5100413bb42"
+        }
+        "diagnostic_msgs/msg/DiagnosticStatus" => {
+            "RIHS01_b0e3e692ea2d54a8af2f4ef1930e81556a2db55216b771f8a7d2724ed47bf0e4"
+        }
+        "diagnostic_msgs/msg/DiagnosticArray" => {
+            "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e"
+        }
+        "bfp_interfaces/msg/ForceEstimate" => {
+            "RIHS01_d50099e1b3afc62f49d3d973594e6e3d3af476b83e69a09b29b34b6a99449c41"
+        }
+        "bfp_interfaces/msg/Stiffness" => {
+            "RIHS01_608af89a48153c22cd2d200d4387943211c7588318c97291423e7d4725b90834"
+        }
+        "bfp_interfaces/msg/ContactEvent" => {
+            "RIHS01_30cd4f20a712091f8020f3dafe727559ea55f8dfa70ff1c9bc0df34f6ce479b1"
+        }
+        "bfp_interfaces/srv/RecomputeStiffness_Request" => {
+            "RIHS01_8bf34669c41225b886d7595630059bcf9c26970d2674028d83149a0afdbf70d2"
+        }
+        "bfp_interfaces/srv/RecomputeStiffness_Response" => {
+            "RIHS01_cf81e4033ad3fc095a57df442b205d2bd079445e0d52d68f816beb4f130fc0f7"
+        }
+        "rcl_interfaces/msg/ParameterValue" => {
+            "RIHS01_115fc089a387e23c7ecd3525c9189c379109119d6ab82e8dfbde0fdf6a7f9b68"
+        }
+        "rcl_interfaces/msg/Parameter" => {
+            "RIHS01_ddfe6442cffc462317adb5c92536a7b6dd55858c5c3e1e328165a6b73c2831af"
+        }
+        "rcl_interfaces/msg/ParameterEvent" => {
+            "RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204"
+        }
+        "rosgraph_msgs/msg/Clock" => {
+            "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564"
+        }
+        _ => return None,
+    })
 }

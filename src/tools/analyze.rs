@@ -17,8 +17,8 @@ use crate::record::{
     SCENE_METADATA, SCENE_PARAMS_KEY,
 };
 use crate::ros::msgs::{
-    from_cdr, schema_text, ContactEvent, FluidPressure, ForceEstimate, JointState, ParameterEvent,
-    RosMessage, Stiffness, WrenchStamped,
+    from_cdr, schema_text, type_hash, ContactEvent, FluidPressure, ForceEstimate, JointState,
+    ParameterEvent, RosMessage, Stiffness, WrenchStamped,
 };
 use crate::ros::pipeline::{Outputs, Pipeline, PressureUpdate};
 use crate::scene::{Params, Reader};
@@ -379,7 +379,7 @@ pub fn write_bag(
                     .ok_or_else(|| RecordError::UnknownType(type_name.into()))?;
                 input_channels.insert(
                     m.topic.clone(),
-                    rec.add_topic_raw(&m.topic, type_name, schema, reliable)?,
+                    rec.add_topic_raw(&m.topic, type_name, schema, type_hash(type_name), reliable)?,
                 );
             }
             rec.record_payload(
