@@ -790,3 +790,109 @@ fn trigger_is_std_srvs_trigger() {
         assert_eq!(read(&installed), TRIGGER_SRV);
     }
 }
+
+// ------------------------------------------------------------------ type hashes
+
+/// The types the node records; each channel carries its hash.
+const RECORDED: [&str; 8] = [
+    JointState::TYPE_NAME,
+    FluidPressure::TYPE_NAME,
+    ForceEstimate::TYPE_NAME,
+    WrenchStamped::TYPE_NAME,
+    Stiffness::TYPE_NAME,
+    DiagnosticArray::TYPE_NAME,
+    ParameterEvent::TYPE_NAME,
+    ContactEvent::TYPE_NAME,
+];
+
+/// The `type_hashes` of an installed interface's json: `(type, RIHS01 hash)`.
+/// A service part (`pkg/srv/X_Request`) is in `share/pkg/srv/X.json`.
+fn installed_hashes(share: &Path, type_name: &str) -> Option<Vec<(String, String)>> {
+    let mut parts = type_name.split('/');
+    let (pkg, kind, name) = (parts.next()?, parts.next()?, parts.next()?);
+    let file = match kind {
+        "srv" => name
+            .trim_end_matches("_Request")
+            .trim_end_matches("_Response"),
+        _ => name,
+    };
+    let path = share.join(pkg).join(kind).join(format!("{file}.json"));
+    let json: Value = serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()?;
+    Some(
+        json["type_hashes"]
+            .as_array()?
+            .iter()
+            .map(|h| {
+                (
+                    h["type_name"].as_str().unwrap().to_string(),
+                    h["hash_string"].as_str().unwrap().to_string(),
+                )
+            })
+            .collect(),
+    )
+}
+
+#[test]
+fn type_hashes_are_the_installed_kilted_ones() {
+    for t in RECORDED {
+        let hash = type_hash(t).unwrap_or_else(|| panic!("{t}: recorded without a type hash"));
+        assert!(
+            hash.len() == 71
+                && hash.starts_with("RIHS01_")
+                && hash[7..]
+                    .bytes()
+                    .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b)),
+            "{t}: {hash}"
+        );
+    }
+    assert_eq!(type_hash("std_msgs/msg/String"), None);
+    let share = repo().join(".venv/share");
+    if !share.is_dir() {
+        eprintln!(
+            "skipped the comparison with the json files: no .venv/share (run scripts/setup-ros.sh)"
+        );
+        return;
+    }
+    let mut compared = 0;
+    for d in ALL_MESSAGES {
+        let Some(hashes) = installed_hashes(&share, d.type_name) else {
+            assert!(
+                d.package() != "bfp_interfaces",
+                "{}: no json in .venv/share (run scripts/setup-ros.sh)",
+                d.type_name
+            );
+            continue;
+        };
+        let installed = hashes
+            .iter()
+            .find(|(name, _)| name == d.type_name)
+            .map(|(_, h)| h.as_str());
+        let Some(ours) = type_hash(d.type_name) else {
+            // A type added to ALL_MESSAGES that no channel records yet.
+            eprintln!("{}: no entry in msgs::type_hash", d.type_name);
+            continue;
+        };
+        if d.package() == "bfp_interfaces" {
+            let kind = if d.type_name.contains("/srv/") {
+                "srv"
+            } else {
+                "msg"
+            };
+            assert_eq!(
+                installed,
+                Some(ours),
+                "{}: the hash of our own type is not the one the interface build \
+                 produced (did its .{kind} text change? then rebuild with scripts/setup-ros.sh \
+                 and put .venv/share/bfp_interfaces/{kind}/*.json's hash into msgs::type_hash)",
+                d.type_name
+            );
+        } else {
+            assert_eq!(installed, Some(ours), "{}", d.type_name);
+        }
+        compared += 1;
+    }
+    assert!(
+        compared >= RECORDED.len(),
+        "only {compared} hashes compared"
+    );
+}
