@@ -396,10 +396,21 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovery, RecordError> {
         }
     }
     out.report.bytes_dropped = (bytes.len() - used_to) as u64;
-    out.report.stopped = match (out.report.finished, stop) {
-        (true, _) => None,
-        (false, Some(why)) => Some(why),
-        (false, None) => Some("the file ends without a footer".into()),
+    out.report.stopped = if out.report.finished {
+        None
+    } else if corrupt {
+        stop
+    } else if used_to == bytes.len() {
+        Some("the file ends between records, without its summary and footer".into())
+    } else if bytes[used_to] == op::CHUNK {
+        Some(format!(
+            "cut off inside the chunk at byte {used_to}, which was never finished"
+        ))
+    } else {
+        Some(format!(
+            "cut off inside the record at byte {used_to} ({})",
+            stop.unwrap_or_else(|| "torn".into())
+        ))
     };
     out.finish()
 }
