@@ -112,13 +112,14 @@ impl Rewriter {
 
     fn take(&mut self, record: Record<'_>, partial: bool) -> Result<(), RecordError> {
         match record {
-            Record::Schema { header, data } => {
-                if header.id != 0 && !self.schemas.contains_key(&header.id) {
-                    self.writer
-                        .add_schema_with_id(header.id, &header.name, &header.encoding, &data)
-                        .map_err(|e| self.error(e))?;
-                    self.schemas.insert(header.id, header.name);
-                }
+            // Schema 0 means none; a known id is a repeat (the summary's).
+            Record::Schema { header, data }
+                if header.id != 0 && !self.schemas.contains_key(&header.id) =>
+            {
+                self.writer
+                    .add_schema_with_id(header.id, &header.name, &header.encoding, &data)
+                    .map_err(|e| self.error(e))?;
+                self.schemas.insert(header.id, header.name);
             }
             Record::Channel(c) => {
                 let schema_known = c.schema_id == 0 || self.schemas.contains_key(&c.schema_id);
@@ -178,12 +179,11 @@ impl Rewriter {
                     self.report.partial_chunk_messages += 1;
                 }
             }
-            Record::Metadata(m) => {
-                // Replaced at the end by a description of this file.
-                if m.name != ROSBAG2_METADATA {
-                    self.writer.write_metadata(&m).map_err(|e| self.error(e))?;
-                    self.report.metadata.push(m.name);
-                }
+            // The old `rosbag2` record is replaced at the end by a
+            // description of this file.
+            Record::Metadata(m) if m.name != ROSBAG2_METADATA => {
+                self.writer.write_metadata(&m).map_err(|e| self.error(e))?;
+                self.report.metadata.push(m.name);
             }
             Record::Attachment { header, data, .. } => {
                 self.writer
