@@ -431,6 +431,11 @@ fn bfp_analyze_reads_a_recovered_recording() {
     // A cut file is refused by analyze, and says how to fix it.
     let refused = bfp(&["analyze", cut_path.to_str().unwrap(), "--json"]);
     assert_eq!(refused.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("bfp recover"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
 
     let out_path = d.join("recovered.mcap");
     let out = bfp(&[

@@ -600,7 +600,7 @@ impl Bag {
         let reader = mcap::read::ChunkFlattener::new(&bytes).map_err(|e| bad(e.to_string()))?;
         let mut saw_footer = false;
         for record in reader {
-            let record = record.map_err(|e| bad(format!("{e} (truncated or corrupt; a recording killed before it finished is readable up to its last flushed chunk with a streaming reader)")))?;
+            let record = record.map_err(|e| bad(format!("{e} (truncated or corrupt: `bfp recover IN.mcap OUT.mcap` rewrites a recording killed before it finished)")))?;
             use mcap::records::Record;
             match record {
                 Record::Schema { header, .. } => {
@@ -629,7 +629,10 @@ impl Bag {
             }
         }
         if !saw_footer {
-            return Err(bad("no footer: the file is truncated".into()));
+            return Err(bad(
+                "no footer: the file is truncated (`bfp recover IN.mcap OUT.mcap` makes it whole)"
+                    .into(),
+            ));
         }
         Ok(bag)
     }
