@@ -11,7 +11,7 @@ use bfp_force::cli::{
     kinetics::KineticsArgs, solve::SolveArgs, stiffness::StiffnessArgs,
 };
 #[cfg(feature = "ros")]
-use bfp_force::cli::{analyze::AnalyzeArgs, load::LoadArgs, play::PlayArgs};
+use bfp_force::cli::{analyze::AnalyzeArgs, load::LoadArgs, play::PlayArgs, recover::RecoverArgs};
 
 #[derive(Parser)]
 #[command(
@@ -43,6 +43,11 @@ enum Command {
     /// /clock on request
     #[cfg(feature = "ros")]
     Play(PlayArgs),
+    #[cfg(feature = "ros")]
+    /// Rewrite a recording cut off by SIGKILL or power loss into a complete
+    /// file, reporting what was kept
+    #[cfg(feature = "ros")]
+    Recover(RecoverArgs),
     /// The cantilever's stiffness k (and every curve's contact point) from
     /// push curves at several suctions: Fig. 4B as a fit
     FitStiffness(FitStiffnessArgs),
@@ -70,6 +75,8 @@ impl Command {
             Command::Load(a) => a.json,
             #[cfg(feature = "ros")]
             Command::Play(_) => false,
+            #[cfg(feature = "ros")]
+            Command::Recover(a) => a.json,
         }
     }
 
@@ -87,6 +94,8 @@ impl Command {
             Command::Load(a) => cli::load::run(a),
             #[cfg(feature = "ros")]
             Command::Play(a) => cli::play::run(a),
+            #[cfg(feature = "ros")]
+            Command::Recover(a) => cli::recover::run(a),
         }
     }
 }

@@ -21,6 +21,8 @@ pub mod kinetics;
 pub mod load;
 #[cfg(feature = "ros")]
 pub mod play;
+#[cfg(feature = "ros")]
+pub mod recover;
 pub mod solve;
 pub mod stiffness;
 pub mod uncertainty;

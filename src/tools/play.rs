@@ -1147,7 +1147,7 @@ mod tests {
         .unwrap();
         let ids: Vec<_> = channels
             .iter()
-            .map(|(t, ty, q, _)| r.add_topic_raw(t, ty, String::new(), *q).unwrap())
+            .map(|(t, ty, q, _)| r.add_topic_raw(t, ty, String::new(), None, *q).unwrap())
             .collect();
         let mut all: Vec<(u64, usize, u8)> = Vec::new();
         for (c, (_, _, _, m)) in channels.iter().enumerate() {
