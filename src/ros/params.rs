@@ -307,10 +307,87 @@ impl ParamView<'_> {
             additional_constraints: constraints.to_string(),
             read_only: name == INPUT_QOS || name == AUTOSTART,
             dynamic_typing: false,
-            floating_point_range: Vec::new(),
+            floating_point_range: range(name)
+                .map(|(from_value, to_value, step)| raw::FloatingPointRange {
+                    from_value,
+                    to_value,
+                    step,
+                })
+                .into_iter()
+                .collect(),
             integer_range: Vec::new(),
         }
     }
+}
+
+/// The interval `[from, to]` (with `step`, 0 = any value) a double
+/// parameter's value lies in by the scene rules, as a ROS
+/// `FloatingPointRange` shows it (`ros2 param describe`, rqt). A bound that
+/// is strict (a radius > 0) is the smallest positive double. Limits that
+/// depend on another parameter (pipette_radius < cell_radius) are in the
+/// constraints text only.
+pub fn range(name: &str) -> Option<(f64, f64, f64)> {
+    const POSITIVE: (f64, f64, f64) = (f64::MIN_POSITIVE, f64::MAX, 0.0);
+    const NON_NEGATIVE: (f64, f64, f64) = (0.0, f64::MAX, 0.0);
+    Some(match name {
+        "pipette_radius" | "cell_radius" | "projection_length" | "pressure" | "error_budget" => {
+            POSITIVE
+        }
+        "contact_radius"
+        | "reference_pressure"
+        | "area_modulus"
+        | "adhesion_energy"
+        | "series_stiffness"
+        | "pressure_tolerance"
+        | "pressure_time_constant" => NON_NEGATIVE,
+        "piezo_zero" | "pressure_offset" => (-f64::MAX, f64::MAX, 0.0),
+        "piezo_sign" => (-1.0, 1.0, 2.0),
+        "event_contact_threshold" | "event_bond_threshold" | "event_clamp_threshold" => POSITIVE,
+        "event_baseline_duration" | "event_separation" | "event_rupture_time" => {
+            (f64::MIN_POSITIVE, 3600.0, 0.0)
+        }
+        "event_min_contact" | "event_min_bond" | "event_clamp_min_duration" => (0.0, 3600.0, 0.0),
+        n if n.ends_with("_sigma") => NON_NEGATIVE,
+        _ => return None,
+    })
+}
+
+/// Refuses a value outside [`range`], naming the range (before the scene
+/// rules judge it: the same reason `ros2 param describe` shows).
+fn check_range(name: &str, v: &ParamValue) -> Result<(), String> {
+    let x = match v {
+        ParamValue::Double(x) => *x,
+        ParamValue::Integer(i) => *i as f64,
+        _ => return Ok(()),
+    };
+    let Some((from, to, step)) = range(name) else {
+        return Ok(());
+    };
+    let on_step = step == 0.0 || ((x - from) / step).fract() == 0.0;
+    if x >= from && x <= to && on_step {
+        return Ok(());
+    }
+    let shown = |b: f64| {
+        if b == f64::MAX {
+            "inf".to_string()
+        } else if b == -f64::MAX {
+            "-inf".to_string()
+        } else if b == f64::MIN_POSITIVE {
+            "0 (excluded)".to_string()
+        } else {
+            format!("{b}")
+        }
+    };
+    let steps = if step > 0.0 {
+        format!(" in steps of {step}")
+    } else {
+        String::new()
+    };
+    Err(format!(
+        "parameter {name} = {x}: outside its range [{}, {}]{steps}",
+        shown(from),
+        shown(to)
+    ))
 }
 
 /// The limits `Params::validate` enforces, in words, for `describe`.
@@ -372,7 +449,9 @@ pub fn changes(requested: &[(String, ParameterValue)]) -> Result<Changes, String
                 "parameter {name:?} is not declared by bfp_force_node"
             ));
         }
-        out.scene.push((name.clone(), from_ros(name, value)?));
+        let v = from_ros(name, value)?;
+        check_range(name, &v)?;
+        out.scene.push((name.clone(), v));
     }
     Ok(out)
 }
@@ -497,6 +576,50 @@ mod tests {
             value_from_text("piezo_joint", "").unwrap(),
             ParamValue::String("".into())
         );
+    }
+
+    /// The described ranges agree with the scene rules: the defaults lie
+    /// inside, and a value just outside is refused by them too (the range
+    /// is never the only guard), with the range named.
+    #[test]
+    fn ranges_agree_with_the_scene_rules() {
+        let defaults = Params::default();
+        for spec in PARAMS.iter().filter(|s| s.kind == ParamKind::Double) {
+            let (from, to, _) =
+                range(spec.name).unwrap_or_else(|| panic!("{} has no range", spec.name));
+            let v = defaults.get(spec.name).unwrap();
+            assert!(
+                check_range(spec.name, &v).is_ok(),
+                "{}: default {v} outside",
+                spec.name
+            );
+            let below = if from == f64::MIN_POSITIVE {
+                0.0
+            } else if from == 0.0 {
+                -1e-30
+            } else {
+                f64::NEG_INFINITY
+            };
+            let mut p = defaults.clone();
+            assert!(
+                p.set_many([(spec.name, ParamValue::Double(below))])
+                    .is_err(),
+                "{} = {below} passes the scene rules",
+                spec.name
+            );
+            let e = changes(&[(spec.name.into(), ParameterValue::Double(below))]).unwrap_err();
+            assert!(e.contains("outside its range"), "{e}");
+            if to < f64::MAX {
+                let mut p = defaults.clone();
+                assert!(p
+                    .set_many([(spec.name, ParamValue::Double(to * 1.5))])
+                    .is_err());
+            }
+        }
+        let e = changes(&[("piezo_sign".into(), ParameterValue::Double(0.0))]).unwrap_err();
+        assert!(e.contains("[-1, 1] in steps of 2"), "{e}");
+        assert!(changes(&[("piezo_sign".into(), ParameterValue::Integer(-1))]).is_ok());
+        assert!(changes(&[("piezo_zero".into(), ParameterValue::Double(f64::NAN))]).is_err());
     }
 
     #[test]

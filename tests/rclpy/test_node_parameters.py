@@ -216,3 +216,39 @@ def test_the_launch_files_wildcard_key_applies_in_every_namespace(start_node, pe
     assert root == want
     other = Params(peer, "/other/bfp_force_node").get("contact", "piezo_sign", "series_stiffness", "area_modulus")
     assert other == want
+
+
+@pytest.mark.timeout(60)
+def test_described_parameters_show_their_ranges_and_a_value_outside_is_refused_with_it(pull_node):
+    """What `ros2 param describe` and rqt show: a description for every key,
+    the range the scene rules give (strict bounds as the smallest positive
+    double), read_only where it is; a value outside its range is refused
+    with that range in the reason."""
+    from rcl_interfaces.srv import DescribeParameters
+
+    node, params, _ = pull_node
+    names = params.list()
+    r = params.peer.call(DescribeParameters, f"{params.fqn}/describe_parameters",
+                         DescribeParameters.Request(names=names))
+    d = {x.name: x for x in r.descriptors}
+    assert all(x.description.strip() for x in d.values()), [n for n, x in d.items() if not x.description.strip()]
+    fp = {n: (x.floating_point_range[0].from_value, x.floating_point_range[0].to_value,
+              x.floating_point_range[0].step) for n, x in d.items() if x.floating_point_range}
+    assert 0.0 < fp["cell_radius"][0] < 1e-300 and fp["cell_radius"][1] > 1e300
+    assert fp["contact_radius"][0] == 0.0 and fp["area_modulus"][0] == 0.0
+    assert fp["piezo_sign"] == (-1.0, 1.0, 2.0)
+    assert fp["event_separation"][1] == 3600.0 and fp["event_min_bond"] == (0.0, 3600.0, 0.0)
+    assert all(n in fp for n in names if n.endswith("_sigma"))
+    assert "tier" not in fp and "linear" in d["tier"].additional_constraints
+    assert d["autostart"].read_only and d["input_qos"].read_only and not d["pressure"].read_only
+    assert not any(x.integer_range for x in d.values())
+    # Every double parameter has its range.
+    doubles = {n for n, x in d.items() if x.type == 3}
+    assert doubles - set(fp) == set(), f"doubles without a range: {doubles - set(fp)}"
+    for name, value, shown in [("pressure", -5.0, "[0 (excluded), inf]"),
+                               ("event_separation", 5000.0, "[0 (excluded), 3600]"),
+                               ("piezo_sign", 0.0, "[-1, 1] in steps of 2"),
+                               ("area_modulus", -1.0, "[0, inf]")]:
+        ((ok, reason),) = params.set(**{name: value})
+        assert not ok and "outside its range" in reason and shown in reason, (name, reason)
+    assert node.alive()
