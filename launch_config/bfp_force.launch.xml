@@ -16,6 +16,14 @@
     node       the node binary (default: the release build of this checkout,
                build it with cargo in release mode first)
     log_level  error, warn, info (default), debug or trace
+    autostart  true (default): the node goes through configure and activate at
+               start; false: it starts unconfigured, a managed node that a
+               launch system or an operator moves through its lifecycle:
+                 ros2 launch launch_config/bfp_force.launch.xml autostart:=false
+                 ros2 lifecycle set /bfp_force_node configure
+                 ros2 lifecycle set /bfp_force_node activate
+    use_sim_time  true: the node's clock is /clock (what ros2 bag play and
+               bfp play publish with their clock option); default false
   To record, set `record` in the params file, or at run time:
     ros2 param set /bfp_force_node record /data/run1.mcap
 
@@ -36,9 +44,11 @@
   <arg name="node" default="$(dirname)/../target/release/bfp_force_node"
        description="the bfp_force_node binary"/>
   <arg name="log_level" default="info" description="log level"/>
+  <arg name="autostart" default="true" description="configure and activate at start (false: a managed node, unconfigured)"/>
+  <arg name="use_sim_time" default="false" description="the node's clock is /clock"/>
 
   <executable name="bfp_force_node" output="screen"
-              cmd="$(var node) --ros-args --params-file $(var params) -r __ns:=$(var namespace) --log-level $(var log_level)">
+              cmd="$(var node) --ros-args --params-file $(var params) -r __ns:=$(var namespace) --log-level $(var log_level) -p autostart:=$(var autostart) -p use_sim_time:=$(var use_sim_time)">
     <env name="ROS_DISTRO" value="kilted"/>
   </executable>
 </launch>

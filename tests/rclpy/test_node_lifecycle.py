@@ -179,3 +179,31 @@ def test_autostart_is_active_at_once(start_node, peer, tmp_path):
     assert rig.send_one(1e-7)["valid"]
     rig.close()
     assert node.stop(signal.SIGINT) == 0
+
+
+def launch_command(**args) -> list:
+    """The node's command line of launch_config/bfp_force.launch.xml with
+    `args` over its defaults, as `ros2 launch` substitutes it."""
+    import re
+    import xml.etree.ElementTree as ET
+
+    path = nh.ROOT / "launch_config" / "bfp_force.launch.xml"
+    root = ET.parse(path).getroot()
+    values = {a.get("name"): a.get("default") for a in root.iter("arg")}
+    values.update({k: str(v) for k, v in args.items()})
+    cmd = root.find("executable").get("cmd")
+    cmd = re.sub(r"\$\(var (\w+)\)", lambda m: values[m.group(1)], cmd)
+    cmd = cmd.replace("$(dirname)", str(path.parent))
+    return cmd.split()
+
+
+def test_the_launch_file_starts_a_managed_node_with_autostart_false(start_node, peer):
+    from lifecycle_msgs.msg import State
+
+    argv = launch_command(autostart="false", namespace=NS)
+    assert "autostart:=false" in argv
+    node = start_node(None, *argv[1:])
+    assert state(peer) == (State.PRIMARY_STATE_UNCONFIGURED, "unconfigured")
+    assert change(peer, label="configure") and change(peer, label="activate")
+    assert state(peer)[0] == State.PRIMARY_STATE_ACTIVE
+    assert node.stop(signal.SIGINT) == 0
