@@ -39,9 +39,9 @@ mutations=(
   "k-eq29-pressure-scaling|src/uncertainty.rs|Route::PressureScaling => k_eq29 / self\.pressure,|Route::PressureScaling => 2.0 * k_eq29 / self.pressure,|--test uncertainty k_eq29_budget"
   "k-eq29-length-scaling|src/uncertainty.rs|Route::LengthScaling => k_eq29,|Route::LengthScaling => 2.0 * k_eq29,|--test uncertainty k_eq29_budget"
   "clock-jump-no-restart|src/ros/worker.rs|if self\.sim_timing \{\n                        self\.restart_timing\(\);|if false { self.restart_timing();|--lib worker::tests::sim_time"
-  "diagnostics-on-system-clock|src/ros/worker.rs|header: Header::new\(self\.clock\.now\(\), ""\),|header: Header::new(Time::now(), ""),|--lib worker::tests::sim_time"
+  "diagnostics-on-system-clock|src/ros/worker.rs|header: Header::new\(self\.clock\.now\(\), \"\"\),|header: Header::new(Time::now(), \"\"),|--lib worker::tests::sim_time"
   "lifecycle-failure-succeeds|src/ros/lifecycle.rs|Outcome::Failure => 1,|Outcome::Failure => 0,|--lib lifecycle::"
-  "piezo-sign-range-no-step|src/ros/params.rs|"piezo_sign" => \(-1\.0, 1\.0, 2\.0\),|"piezo_sign" => (-1.0, 1.0, 0.0),|--lib params::"
+  "piezo-sign-range-no-step|src/ros/params.rs|\"piezo_sign\" => \(-1\.0, 1\.0, 2\.0\),|\"piezo_sign\" => (-1.0, 1.0, 0.0),|--lib params::"
   "mc-projection-length-draw|src/uncertainty.rs|q\.projection_length \+= at\(Input::ProjectionLength\);|q.projection_length += 2.0 * at(Input::ProjectionLength);|--test uncertainty monte_carlo"
 )
 
