@@ -221,7 +221,10 @@ fn bad_input_is_one_line_and_exit_2() {
     std::fs::write(&broken, r#"[{"bond": true}]"#).unwrap();
     let (rc, _, err) = bfp(&["kinetics", broken.to_str().unwrap()]);
     assert_eq!(rc, 2);
-    assert!(err.contains("has no `rupture_force`"), "{err}");
+    assert!(
+        err.contains("no analysis has the columns") && err.contains("rupture_force"),
+        "{err}"
+    );
     let (rc, _, err) = bfp(&["kinetics", empty.to_str().unwrap(), "--temperature", "-3"]);
     assert_eq!(rc, 2, "{err}");
 }

@@ -1,15 +1,16 @@
 //! `bfp kinetics INPUT...`: kinetic parameters from contact events, pooled
-//! over event files (the JSON array or CSV of `bfp analyze --events`) and
-//! MCAP recordings (their events as `bfp analyze --events` finds them),
-//! folders expanded to the .mcap/.json/.csv files in them. Inputs are read
-//! in parallel (`--jobs`), results in input order, so they do not depend on
-//! the thread count.
+//! over event files (the JSON array or CSV of `bfp analyze --events`, or a
+//! lab's own CSV: [`super::kinetics_input`]) and MCAP recordings (their
+//! events as `bfp analyze --events` finds them), folders expanded to the
+//! .mcap/.json/.csv files in them. Inputs are read in parallel (`--jobs`),
+//! results in input order, so they do not depend on the thread count.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
 
+use super::kinetics_input::{self as input, Format, NotEventFile, Window};
 use crate::kinetics::{self, Event, Options, Report};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -35,10 +36,29 @@ pub struct KineticsArgs {
     #[arg(long, value_name = "N")]
     pub bootstrap: Option<usize>,
     /// The observable window's lower end for the lifetimes of event files
-    /// (s; the detector's event_clamp_min_duration). A recording uses the
-    /// value it was recorded with (or this, if larger)
+    /// (s; the detector's event_clamp_min_duration). Without it a file of
+    /// `bfp analyze --events` gets the detector's default 0.02 s, its own
+    /// `min_lifetime` column if it has one, any other file none (0). A
+    /// recording uses the value it was recorded with (or this, if larger)
     #[arg(long, value_name = "S")]
     pub min_lifetime: Option<f64>,
+    /// Read the file's column HEADER as bfp's NAME (rupture_force,
+    /// loading_rate, clamp_force, lifetime, contact_duration, contact_radius,
+    /// bond, cycle, min_lifetime, recording); repeatable
+    #[arg(long = "column", value_name = "NAME=HEADER")]
+    pub columns: Vec<String>,
+    /// The unit of columns whose header states none: force=pN|nN|N,
+    /// rate=pN/s|nN/s|N/s, time=s|ms|us, length=nm|um|m (default SI);
+    /// repeatable
+    #[arg(long = "unit", value_name = "DIM=UNIT")]
+    pub units: Vec<String>,
+    /// Every contact's area (um^2), for files without a contact_radius
+    #[arg(long, value_name = "UM2")]
+    pub contact_area: Option<f64>,
+    /// Refit every clamp model with the window's lower end t_min from 0 up
+    /// to the median lifetime (`clamp.window_scan`; drawn with --plot)
+    #[arg(long)]
+    pub window_scan: bool,
 }
 
 /// The events of one input, and where they came from.
@@ -51,187 +71,8 @@ pub struct Input {
     /// A per-event recording name the file itself gave (a `recording`
     /// column), if any.
     pub names: Vec<Option<String>>,
-    pub min_lifetime: f64,
-}
-
-/// Files and folders -> files, folders expanded (sorted) to their
-/// .mcap/.json/.csv.
-pub fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    #[cfg(feature = "ros")]
-    {
-        crate::cli::analyze::expand(inputs, &["mcap", "json", "csv"])
-    }
-    #[cfg(not(feature = "ros"))]
-    {
-        let mut out = Vec::new();
-        for p in inputs {
-            if p.is_file() {
-                out.push(p.clone());
-            } else {
-                bail!(
-                    "{}: no such file (folders need bfp built with the `ros` feature)",
-                    p.display()
-                );
-            }
-        }
-        Ok(out)
-    }
-}
-
-fn number(v: Option<&Value>, key: &str, path: &Path, row: usize) -> Result<f64> {
-    match v {
-        None => bail!("{}: event {row} has no `{key}`", path.display()),
-        Some(Value::Null) => Ok(f64::NAN),
-        Some(Value::Number(n)) => n
-            .as_f64()
-            .ok_or_else(|| anyhow!("{}: event {row}: `{key}` is not a number", path.display())),
-        Some(other) => bail!(
-            "{}: event {row}: `{key}` is {other}, not a number",
-            path.display()
-        ),
-    }
-}
-
-const KEYS: [&str; 7] = [
-    "rupture_force",
-    "loading_rate",
-    "clamp_force",
-    "lifetime",
-    "contact_duration",
-    "contact_radius",
-    "cycle",
-];
-
-/// The JSON array `bfp analyze --events --json` prints (NaN as null).
-pub fn read_json(path: &Path, text: &str, min_lifetime: f64) -> Result<Input> {
-    let v: Value =
-        serde_json::from_str(text).with_context(|| format!("{}: not JSON", path.display()))?;
-    let rows = v
-        .as_array()
-        .ok_or_else(|| anyhow!("{}: expected a JSON array of events", path.display()))?;
-    let mut input = Input {
-        path: path.to_path_buf(),
-        events: Vec::new(),
-        cycles: Vec::new(),
-        names: Vec::new(),
-        min_lifetime,
-    };
-    for (i, r) in rows.iter().enumerate() {
-        let row = i + 1;
-        let bond = match r.get("bond") {
-            Some(Value::Bool(b)) => *b,
-            _ => bail!("{}: event {row} has no boolean `bond`", path.display()),
-        };
-        let x: Vec<f64> = KEYS
-            .iter()
-            .map(|k| number(r.get(*k), k, path, row))
-            .collect::<Result<_>>()?;
-        input.events.push(Event {
-            bond,
-            rupture_force: x[0],
-            loading_rate: x[1],
-            clamp_force: x[2],
-            lifetime: x[3],
-            contact_duration: x[4],
-            contact_radius: x[5],
-            min_lifetime,
-        });
-        input.cycles.push(if x[6].is_finite() {
-            x[6] as u64
-        } else {
-            row as u64
-        });
-        input.names.push(
-            r.get("recording")
-                .and_then(|v| v.as_str())
-                .map(str::to_string),
-        );
-    }
-    Ok(input)
-}
-
-/// The CSV `bfp analyze --events --csv` writes (a header row, NaN as an
-/// empty field); columns found by name.
-pub fn read_csv(path: &Path, text: &str, min_lifetime: f64) -> Result<Input> {
-    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| anyhow!("{}: empty CSV", path.display()))?
-        .split(',')
-        .map(str::trim)
-        .collect();
-    let col = |k: &str| {
-        header
-            .iter()
-            .position(|h| *h == k)
-            .ok_or_else(|| anyhow!("{}: no `{k}` column", path.display()))
-    };
-    let bond_col = col("bond")?;
-    let cols: Vec<usize> = KEYS.iter().map(|k| col(k)).collect::<Result<_>>()?;
-    let rec_col = header.iter().position(|h| *h == "recording");
-    let mut input = Input {
-        path: path.to_path_buf(),
-        events: Vec::new(),
-        cycles: Vec::new(),
-        names: Vec::new(),
-        min_lifetime,
-    };
-    for (i, line) in lines.enumerate() {
-        let row = i + 1;
-        let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        if f.len() != header.len() {
-            bail!(
-                "{}: row {row} has {} fields, the header {}",
-                path.display(),
-                f.len(),
-                header.len()
-            );
-        }
-        let bond = match f[bond_col] {
-            "true" => true,
-            "false" => false,
-            other => bail!(
-                "{}: row {row}: bond {other:?} is not true or false",
-                path.display()
-            ),
-        };
-        let x: Vec<f64> = cols
-            .iter()
-            .zip(KEYS)
-            .map(|(&c, k)| {
-                if f[c].is_empty() {
-                    Ok(f64::NAN)
-                } else {
-                    f[c].parse::<f64>().map_err(|_| {
-                        anyhow!(
-                            "{}: row {row}: `{k}` {:?} is not a number",
-                            path.display(),
-                            f[c]
-                        )
-                    })
-                }
-            })
-            .collect::<Result<_>>()?;
-        input.events.push(Event {
-            bond,
-            rupture_force: x[0],
-            loading_rate: x[1],
-            clamp_force: x[2],
-            lifetime: x[3],
-            contact_duration: x[4],
-            contact_radius: x[5],
-            min_lifetime,
-        });
-        input.cycles.push(if x[6].is_finite() {
-            x[6] as u64
-        } else {
-            row as u64
-        });
-        input
-            .names
-            .push(rec_col.map(|c| f[c].to_string()).filter(|s| !s.is_empty()));
-    }
-    Ok(input)
+    /// The window its lifetimes get unless a row states its own, and why.
+    pub window: Window,
 }
 
 /// A recording's events as `bfp analyze --events` finds them (the same
@@ -267,7 +108,13 @@ pub fn read_mcap(path: &Path, min_lifetime: Option<f64>) -> Result<Input> {
                 min_lifetime: window,
             })
             .collect(),
-        min_lifetime: window,
+        window: Window {
+            min_lifetime: window,
+            reason: match min_lifetime {
+                Some(m) if m > recorded => "--min-lifetime (above the recorded one)".into(),
+                _ => "the recording's event_clamp_min_duration".into(),
+            },
+        },
     })
 }
 
@@ -280,54 +127,94 @@ pub fn read_mcap(path: &Path, _: Option<f64>) -> Result<Input> {
 }
 
 /// One input by its extension.
-pub fn read(path: &Path, min_lifetime: Option<f64>) -> Result<Input> {
+pub fn read(path: &Path, fmt: &Format, min_lifetime: Option<f64>) -> Result<Input> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let window = min_lifetime.unwrap_or(kinetics::DEFAULT_MIN_LIFETIME);
-    match ext.as_deref() {
-        Some("mcap") => read_mcap(path, min_lifetime),
+    let table = match ext.as_deref() {
+        Some("mcap") => {
+            let mut input = read_mcap(path, min_lifetime)?;
+            if let Some(a) = fmt.contact_area {
+                for e in &mut input.events {
+                    e.contact_radius = (a / std::f64::consts::PI).sqrt();
+                }
+            }
+            return Ok(input);
+        }
         Some("json") => {
             let text =
                 std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-            read_json(path, &text, window)
+            input::json_table(path, &text)?
         }
         Some("csv") => {
             let text =
                 std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-            read_csv(path, &text, window)
+            input::csv_table(path, &text)?
         }
         _ => bail!(
             "{}: not an event file (.json, .csv) or a recording (.mcap)",
             path.display()
         ),
-    }
+    };
+    let (events, cycles, names, window) = input::events(path, &table, fmt, min_lifetime)?;
+    Ok(Input {
+        path: path.to_path_buf(),
+        events,
+        cycles,
+        names,
+        window,
+    })
 }
 
 /// Reads every input on the current rayon pool, one progress bar for the
 /// batch; results in input order.
+/// A file found in a folder that is not an event file is skipped with a
+/// note (`skipped`: the file and why); one named on the command line is an
+/// error.
 pub fn read_all(
-    files: &[PathBuf],
+    files: &[(PathBuf, bool)],
+    fmt: &Format,
     min_lifetime: Option<f64>,
     bar: &indicatif::ProgressBar,
-) -> Result<Vec<Input>> {
+) -> Result<(Vec<Input>, Vec<(PathBuf, String)>)> {
     use rayon::prelude::*;
     bar.set_length(files.len() as u64);
     let out: Vec<Result<Input>> = files
         .par_iter()
-        .map(|f| {
-            let r = read(f, min_lifetime);
+        .map(|(f, _)| {
+            let r = read(f, fmt, min_lifetime);
             bar.inc(1);
             r
         })
         .collect();
-    out.into_iter().collect()
+    let (mut inputs, mut skipped) = (Vec::new(), Vec::new());
+    for (r, (f, in_folder)) in out.into_iter().zip(files) {
+        match r {
+            Ok(i) => inputs.push(i),
+            Err(e) if *in_folder && e.downcast_ref::<NotEventFile>().is_some() => {
+                skipped.push((f.clone(), e.to_string()))
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    Ok((inputs, skipped))
+}
+
+/// The distinct windows of an input's events: one number, or a list.
+fn windows(events: &[Event]) -> Value {
+    let mut w: Vec<f64> = events.iter().map(|e| e.min_lifetime).collect();
+    w.sort_by(f64::total_cmp);
+    w.dedup();
+    match w.as_slice() {
+        [one] => json!(one),
+        many => json!(many),
+    }
 }
 
 /// The JSON of the report, with the inputs and each excluded event's
 /// recording and cycle.
-pub fn to_json(report: &Report, inputs: &[Input]) -> Value {
+pub fn to_json(report: &Report, inputs: &[Input], skipped: &[(PathBuf, String)]) -> Value {
     let mut j = serde_json::to_value(report).expect("a report serialises");
     let several = inputs.len() > 1;
     let mut owner = Vec::new();
@@ -357,11 +244,21 @@ pub fn to_json(report: &Report, inputs: &[Input]) -> Value {
         .map(|i| json!({
             "recording": i.path.display().to_string(),
             "events": i.events.len(),
-            "min_lifetime": i.min_lifetime,
+            "min_lifetime": windows(&i.events),
+            "window": i.window.reason,
         }))
         .collect::<Vec<_>>());
+    if !skipped.is_empty() {
+        j["skipped"] = json!(skipped
+            .iter()
+            .map(|(f, why)| json!({"file": f.display().to_string(), "reason": why}))
+            .collect::<Vec<_>>());
+    }
     j
 }
+
+/// The window scan's steps between t_min = 0 and the median lifetime.
+const WINDOW_SCAN_STEPS: usize = 10;
 
 pub fn run(args: KineticsArgs) -> Result<()> {
     if let Some(m) = args.min_lifetime {
@@ -376,7 +273,8 @@ pub fn run(args: KineticsArgs) -> Result<()> {
         .num_threads(args.jobs.unwrap_or(0))
         .build()
         .context("the thread pool")?;
-    let files = expand(&args.inputs)?;
+    let fmt = Format::parse(&args.columns, &args.units, args.contact_area)?;
+    let files = input::expand(&args.inputs)?;
     let bar = {
         use std::io::IsTerminal;
         let bar = indicatif::ProgressBar::new(files.len() as u64);
@@ -393,14 +291,24 @@ pub fn run(args: KineticsArgs) -> Result<()> {
         temperature: args.temperature,
         bootstrap: args.bootstrap.unwrap_or(0),
     };
-    let (inputs, report) = pool.install(|| -> Result<_> {
-        let inputs = read_all(&files, args.min_lifetime, &bar)?;
+    let (inputs, skipped, report) = pool.install(|| -> Result<_> {
+        let (inputs, skipped) = read_all(&files, &fmt, args.min_lifetime, &bar)?;
+        for (f, why) in &skipped {
+            eprintln!("bfp: skipped {}: not an event file ({why})", f.display());
+        }
         let events: Vec<Event> = inputs
             .iter()
             .flat_map(|i| i.events.iter().cloned())
             .collect();
-        let report = kinetics::analyze(&events, &opts)?;
-        Ok((inputs, report))
+        let mut report = kinetics::analyze(&events, &opts)?;
+        if args.window_scan {
+            report.clamp.window_scan = Some(kinetics::clamp::window_scan(
+                &report.clamp.data,
+                &opts,
+                WINDOW_SCAN_STEPS,
+            ));
+        }
+        Ok((inputs, skipped, report))
     })?;
     bar.finish_and_clear();
     if let Some(path) = &args.plot {
@@ -410,7 +318,7 @@ pub fn run(args: KineticsArgs) -> Result<()> {
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&to_json(&report, &inputs))?
+            serde_json::to_string_pretty(&to_json(&report, &inputs, &skipped))?
         );
     } else {
         print_table(&report, &inputs);
@@ -487,6 +395,22 @@ fn print_table(r: &Report, inputs: &[Input]) {
         "force-clamp lifetimes: {} (window t >= {} s)",
         r.clamp.n, r.clamp.min_lifetime
     );
+    // Each window once, with how many inputs got it and why: a folder of
+    // many files stays a few lines.
+    let mut said: Vec<(String, String, usize)> = Vec::new();
+    for i in inputs {
+        let w = windows(&i.events).to_string();
+        match said
+            .iter_mut()
+            .find(|(a, b, _)| *a == w && *b == i.window.reason)
+        {
+            Some(s) => s.2 += 1,
+            None => said.push((w, i.window.reason.clone(), 1)),
+        }
+    }
+    for (w, why, n) in &said {
+        println!("  window t_min {w} s for {n} input(s): {why}");
+    }
     for b in &r.clamp.bins {
         println!(
             "  {:>8.2} pN  n {:>4}  1/k {:.4} s [{:.4} .. {:.4}]",
@@ -526,6 +450,9 @@ fn print_table(r: &Report, inputs: &[Input]) {
         }
     }
     println!("  best (AIC)  {}", r.clamp.best.unwrap_or("-"));
+    if let Some(scan) = &r.clamp.window_scan {
+        print_scan(scan);
+    }
     println!(
         "adhesion frequency: {} cycles, {} bonds",
         r.adhesion.n, r.adhesion.bonds
@@ -547,5 +474,40 @@ fn print_table(r: &Report, inputs: &[Input]) {
     }
     if !r.excluded.is_empty() {
         println!("excluded: {} (see --json for each)", r.excluded.len());
+    }
+}
+
+fn print_scan(scan: &[kinetics::clamp::ScanRow]) {
+    println!("  window scan (each model refitted to the lifetimes >= t_min):");
+    for row in scan {
+        let parts: Vec<String> = row
+            .models
+            .iter()
+            .map(|(name, m)| match m {
+                kinetics::clamp::ScanFit::LeftOut(why) => format!("{name} left out ({why})"),
+                kinetics::clamp::ScanFit::Fitted {
+                    parameters, aic, ..
+                } => {
+                    let p: Vec<String> = parameters
+                        .iter()
+                        .map(|(k, v)| {
+                            if k.starts_with("x_") {
+                                format!("{k} {:.4} nm", v * 1e9)
+                            } else {
+                                format!("{k} {v:.4} 1/s")
+                            }
+                        })
+                        .collect();
+                    format!("{name} {} AIC {aic:.2}", p.join(" "))
+                }
+            })
+            .collect();
+        println!(
+            "    t_min {:.4} s  n {:>4}  {}  best {}",
+            row.min_lifetime,
+            row.n,
+            parts.join("; "),
+            row.best.unwrap_or("-")
+        );
     }
 }

@@ -17,6 +17,7 @@ pub mod bench;
 pub mod curve;
 pub mod fit_stiffness;
 pub mod kinetics;
+pub mod kinetics_input;
 #[cfg(feature = "ros")]
 pub mod load;
 #[cfg(feature = "ros")]

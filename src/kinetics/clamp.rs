@@ -93,8 +93,138 @@ pub struct ClampReport {
     pub slip: ModelResult,
     pub catch_slip: ModelResult,
     pub best: Option<&'static str>,
+    /// Every model refitted against the window's lower end, when asked
+    /// ([`window_scan`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub window_scan: Option<Vec<ScanRow>>,
     #[serde(skip)]
     pub data: Vec<Lifetime>,
+}
+
+/// One model's maximum in a window scan (SI), or why it was left out.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ScanFit {
+    Fitted {
+        parameters: Vec<(&'static str, f64)>,
+        log_likelihood: f64,
+        aic: f64,
+    },
+    LeftOut(String),
+}
+
+/// The clamp models fitted to the lifetimes >= `min_lifetime`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScanRow {
+    /// s
+    pub min_lifetime: f64,
+    pub n: usize,
+    pub models: Vec<(&'static str, ScanFit)>,
+    pub best: Option<&'static str>,
+}
+
+impl Serialize for ScanRow {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(None)?;
+        m.serialize_entry("min_lifetime", &self.min_lifetime)?;
+        m.serialize_entry("n", &self.n)?;
+        for (name, fit) in &self.models {
+            let v = match fit {
+                ScanFit::LeftOut(why) => serde_json::json!({ "left_out": why }),
+                ScanFit::Fitted {
+                    parameters,
+                    log_likelihood,
+                    aic,
+                } => {
+                    let mut o = serde_json::Map::new();
+                    for (k, v) in parameters {
+                        o.insert(k.to_string(), serde_json::json!(v));
+                    }
+                    o.insert("log_likelihood".into(), serde_json::json!(log_likelihood));
+                    o.insert("aic".into(), serde_json::json!(aic));
+                    serde_json::Value::Object(o)
+                }
+            };
+            m.serialize_entry(name, &v)?;
+        }
+        m.serialize_entry("best", &self.best)?;
+        m.end()
+    }
+}
+
+/// How every model's maximum moves with the window: at `steps + 1` values
+/// of t_min evenly from 0 to the median lifetime, each model refitted to
+/// the lifetimes >= t_min with each event's window max(t_min, its own).
+/// Where the answer moves with t_min, the short lifetimes disagree with
+/// the model (or the window is wrong); a single exponential per force
+/// would not move. Maxima only (no intervals): the scan is for the eye.
+pub fn window_scan(data: &[Lifetime], opts: &Options, steps: usize) -> Vec<ScanRow> {
+    use rayon::prelude::*;
+    if data.is_empty() {
+        return Vec::new();
+    }
+    let mut t: Vec<f64> = data.iter().map(|d| d.lifetime).collect();
+    t.sort_by(f64::total_cmp);
+    let median = if t.len() % 2 == 1 {
+        t[t.len() / 2]
+    } else {
+        0.5 * (t[t.len() / 2 - 1] + t[t.len() / 2])
+    };
+    let kt = opts.kt_pn_nm() * 1e-21;
+    let steps = steps.max(1);
+    (0..=steps)
+        .into_par_iter()
+        .map(|i| {
+            let t_min = median * i as f64 / steps as f64;
+            let cut: Vec<Lifetime> = data
+                .iter()
+                .filter(|d| d.lifetime >= t_min)
+                .map(|d| Lifetime {
+                    min_lifetime: d.min_lifetime.max(t_min),
+                    ..*d
+                })
+                .collect();
+            let models: Vec<(&'static str, ScanFit)> = [Bond::Slip, Bond::CatchSlip]
+                .into_iter()
+                .map(|bond| {
+                    let k = bond.parameters().len();
+                    let fit = match too_few(cut.len(), k, "clamp lifetimes") {
+                        Some(ModelResult::LeftOut { reason }) => ScanFit::LeftOut(reason),
+                        _ => match model(bond, &cut, kt).maximum() {
+                            None => ScanFit::LeftOut(
+                                "no parameters give the data a finite likelihood".into(),
+                            ),
+                            Some((theta, lnl)) => ScanFit::Fitted {
+                                parameters: bond
+                                    .parameters()
+                                    .iter()
+                                    .copied()
+                                    .zip(si(bond, &theta))
+                                    .collect(),
+                                log_likelihood: lnl,
+                                aic: 2.0 * k as f64 - 2.0 * lnl,
+                            },
+                        },
+                    };
+                    (bond.name(), fit)
+                })
+                .collect();
+            let best = models
+                .iter()
+                .filter_map(|(name, f)| match f {
+                    ScanFit::Fitted { aic, .. } if aic.is_finite() => Some((*name, *aic)),
+                    _ => None,
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(n, _)| n);
+            ScanRow {
+                min_lifetime: t_min,
+                n: cut.len(),
+                models,
+                best,
+            }
+        })
+        .collect()
 }
 
 impl ClampReport {
@@ -267,6 +397,7 @@ pub fn fit(data: &[Lifetime], opts: &Options) -> ClampReport {
         slip,
         catch_slip,
         best,
+        window_scan: None,
         data: data.to_vec(),
     }
 }
