@@ -409,7 +409,10 @@ pub fn events(
     let has = |name: &str| {
         col(name).is_some() || (name == "contact_radius" && fmt.contact_area.is_some())
     };
-    if !NEEDS.iter().any(|(_, need)| need.iter().all(|c| has(c))) {
+    // An empty JSON array has no keys to check: it is an input with no
+    // events (an error only if no input has any).
+    let empty = table.headers.is_empty() && table.rows.is_empty();
+    if !empty && !NEEDS.iter().any(|(_, need)| need.iter().all(|c| has(c))) {
         let missing: Vec<Vec<&str>> = NEEDS
             .iter()
             .map(|(_, need)| need.iter().copied().filter(|c| !has(c)).collect())
