@@ -3,7 +3,8 @@
 //! mean of the model's density over the bin's own loading rates), the
 //! most-probable force against ln(rate) with the classic line and the
 //! Bell fit's, mean lifetime against clamp force with both models, and the
-//! adhesion frequency against contact time with the fit.
+//! adhesion frequency against contact time with the fit; with a window
+//! scan, every clamp model's distances and rates against t_min.
 
 use std::path::Path;
 
@@ -284,6 +285,82 @@ fn adhesion_panel(r: &Report) -> Option<Panel> {
     })
 }
 
+/// The window scan: each clamp model's distances (nm) and, on a log scale
+/// since they span decades, its rates against t_min; a model left out at a
+/// t_min has no point there.
+fn window_scan_panels(r: &Report) -> Vec<Panel> {
+    let Some(scan) = r.clamp.window_scan.as_ref().filter(|s| !s.is_empty()) else {
+        return Vec::new();
+    };
+    let mut names: Vec<(&'static str, &'static str)> = Vec::new();
+    for row in scan {
+        for (model, fit) in &row.models {
+            if let clamp::ScanFit::Fitted { parameters, .. } = fit {
+                for (p, _) in parameters {
+                    if !names.contains(&(*model, *p)) {
+                        names.push((*model, *p));
+                    }
+                }
+            }
+        }
+    }
+    let points = |model: &str, param: &str, f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
+        scan.iter()
+            .filter_map(|row| {
+                row.models
+                    .iter()
+                    .find(|(m, _)| *m == model)
+                    .and_then(|(_, fit)| match fit {
+                        clamp::ScanFit::Fitted { parameters, .. } => parameters
+                            .iter()
+                            .find(|(p, _)| *p == param)
+                            .map(|(_, v)| (row.min_lifetime, f(*v))),
+                        clamp::ScanFit::LeftOut(_) => None,
+                    })
+            })
+            .collect()
+    };
+    let mut distances = Vec::new();
+    let mut rates = Vec::new();
+    for (k, (model, param)) in names.iter().enumerate() {
+        let color = PALETTE[k % PALETTE.len()];
+        if param.starts_with("x_") {
+            distances.push(series(
+                format!("{model} {param}"),
+                color,
+                false,
+                points(model, param, &|v| v * 1e9),
+            ));
+        } else {
+            // A rate at its bound 0 has no logarithm: that t_min has no point.
+            rates.push(series(
+                format!("{model} {param}"),
+                color,
+                false,
+                points(model, param, &|v| {
+                    if v > 0.0 {
+                        v.log10()
+                    } else {
+                        f64::NAN
+                    }
+                }),
+            ));
+        }
+    }
+    vec![
+        Panel {
+            x_label: "window's lower end t_min [s]".into(),
+            y_label: "distance [nm]".into(),
+            series: distances,
+        },
+        Panel {
+            x_label: "window's lower end t_min [s]".into(),
+            y_label: "log10 rate [log10(1/s)]".into(),
+            series: rates,
+        },
+    ]
+}
+
 /// Every panel the report has data for, stacked, into `path` (.svg/.png).
 pub fn draw(path: &Path, report: &Report) -> Result<()> {
     let panels: Vec<Panel> = [
@@ -294,6 +371,7 @@ pub fn draw(path: &Path, report: &Report) -> Result<()> {
     ]
     .into_iter()
     .flatten()
+    .chain(window_scan_panels(report))
     .collect();
     if panels.is_empty() {
         bail!("nothing to plot: no ruptures, clamps or cycles");
