@@ -353,28 +353,38 @@ pub fn events(
 ) -> Result<(Vec<Event>, Vec<u64>, Vec<Option<String>>, Window)> {
     let split: Vec<(String, Option<String>)> =
         table.headers.iter().map(|h| split_header(h)).collect();
+    // bfp's own files are SI whatever --unit says: --unit is for the lab
+    // files read beside them.
+    let own = BFP_SIGNATURE
+        .iter()
+        .all(|s| split.iter().any(|(n, _)| n == s));
     let mut cols: Vec<Option<Col>> = Vec::new();
     for (name, dim) in FIELDS {
-        let mapped = fmt.columns.iter().rev().find(|(n, _)| n == name);
-        let index = match mapped {
-            Some((_, header)) => {
+        // A --column whose header this file lacks leaves the column found
+        // by bfp's own name: one command can pool a lab's files with bfp's.
+        let mapped = fmt
+            .columns
+            .iter()
+            .rev()
+            .filter(|(n, _)| n == name)
+            .find_map(|(_, header)| {
+                // The exact header first: "r" and "R" may be two columns.
                 let want = header.to_lowercase();
                 let (want_name, _) = split_header(header);
-                let i = table
+                let trimmed = |h: &String| h.trim().to_string();
+                table
                     .headers
                     .iter()
-                    .position(|h| h.trim().to_lowercase() == want)
-                    .or_else(|| split.iter().position(|(n, _)| *n == want_name));
-                Some(i.ok_or_else(|| {
-                    anyhow!(
-                        "{}: --column {name}={header}: no such header (the headers: {})",
-                        path.display(),
-                        table.headers.join(", ")
-                    )
-                })?)
-            }
-            None => split.iter().position(|(n, _)| n == name),
-        };
+                    .position(|h| trimmed(h) == header.as_str())
+                    .or_else(|| {
+                        table
+                            .headers
+                            .iter()
+                            .position(|h| h.trim().to_lowercase() == want)
+                    })
+                    .or_else(|| split.iter().position(|(n, _)| *n == want_name))
+            });
+        let index = mapped.or_else(|| split.iter().position(|(n, _)| n == name));
         let Some(index) = index else {
             cols.push(None);
             continue;
@@ -395,6 +405,7 @@ pub fn events(
                         .join(", ")
                 ),
             },
+            (Some(_), None) if own => 1.0,
             (Some(d), None) => fmt.default_factor(d),
         };
         cols.push(Some(Col { index, factor }));
@@ -455,9 +466,6 @@ pub fn events(
             example.join(" ")
         )));
     }
-    let own = BFP_SIGNATURE
-        .iter()
-        .all(|s| split.iter().any(|(n, _)| n == s));
     let window = match flag {
         Some(m) => Window {
             min_lifetime: m,
