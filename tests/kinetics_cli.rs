@@ -392,19 +392,28 @@ fn mixed(seed: u64) -> Vec<Row> {
     rows
 }
 
-/// `rows` as a CSV: `headers` for bond, rupture_force, loading_rate,
-/// clamp_force, lifetime, contact_duration, contact_radius, each value
-/// divided by its `scales` entry; `yes_no` the words for a bond and none.
-fn write_dialect(
-    path: &Path,
-    rows: &[Row],
-    headers: [&str; 7],
+/// How a file is written: `headers` for bond, rupture_force,
+/// loading_rate, clamp_force, lifetime, contact_duration, contact_radius,
+/// each value divided by its `scales` entry; `yes_no` the words for a bond
+/// and none.
+struct Dialect<'a> {
+    headers: [&'a str; 7],
     scales: [f64; 7],
-    sep: &str,
-    eol: &str,
+    sep: &'a str,
+    eol: &'a str,
     bom: bool,
-    yes_no: (&str, &str),
-) {
+    yes_no: (&'a str, &'a str),
+}
+
+fn write_dialect(path: &Path, rows: &[Row], w: Dialect) {
+    let Dialect {
+        headers,
+        scales,
+        sep,
+        eol,
+        bom,
+        yes_no,
+    } = w;
     let mut s = String::new();
     if bom {
         s.push('\u{feff}');
@@ -460,12 +469,14 @@ fn the_reader_takes_every_dialect_a_lab_writes_and_gives_the_same_events() {
     write_dialect(
         &reference,
         &rows,
-        names,
-        si,
-        ",",
-        "\n",
-        false,
-        ("true", "false"),
+        Dialect {
+            headers: names,
+            scales: si,
+            sep: ",",
+            eol: "\n",
+            bom: false,
+            yes_no: ("true", "false"),
+        },
     );
     let run = |path: &Path, extra: &[&str]| {
         let mut args = vec!["kinetics", path.to_str().unwrap(), "--json"];
@@ -488,7 +499,18 @@ fn the_reader_takes_every_dialect_a_lab_writes_and_gives_the_same_events() {
     let upper = names.map(|n| n.to_uppercase());
     let upper: [&str; 7] = std::array::from_fn(|i| upper[i].as_str());
     let p = d.join("excel.csv");
-    write_dialect(&p, &rows, upper, si, ";", "\r\n", true, ("TRUE", "FALSE"));
+    write_dialect(
+        &p,
+        &rows,
+        Dialect {
+            headers: upper,
+            scales: si,
+            sep: ";",
+            eol: "\r\n",
+            bom: true,
+            yes_no: ("TRUE", "FALSE"),
+        },
+    );
     same(&run(&p, &[]), "BOM, CRLF, ;, TRUE/FALSE");
     // Tab separated, units in the headers in every form understood, yes/no.
     let headers = [
@@ -502,13 +524,35 @@ fn the_reader_takes_every_dialect_a_lab_writes_and_gives_the_same_events() {
     ];
     let scales = [1.0, PN, PN, PN, 1e-3, 1e-3, 1e-6];
     let p = d.join("units.csv");
-    write_dialect(&p, &rows, headers, scales, "\t", "\n", false, ("yes", "No"));
+    write_dialect(
+        &p,
+        &rows,
+        Dialect {
+            headers,
+            scales,
+            sep: "\t",
+            eol: "\n",
+            bom: false,
+            yes_no: ("yes", "No"),
+        },
+    );
     same(&run(&p, &[]), "tab, header units, yes/no");
     // A lab's own names, mapped with --column, units with --unit, 1/0.
     let headers = ["B", "F", "r", "Fc", "tau", "tc", "R"];
     let p = d.join("mapped.csv");
     let scales = [1.0, PN, PN, PN, 1e-3, 1e-3, 1e-9];
-    write_dialect(&p, &rows, headers, scales, ",", "\r\n", false, ("1", "0"));
+    write_dialect(
+        &p,
+        &rows,
+        Dialect {
+            headers,
+            scales,
+            sep: ",",
+            eol: "\r\n",
+            bom: false,
+            yes_no: ("1", "0"),
+        },
+    );
     let args_ms: Vec<String> = [
         "bond=B",
         "rupture_force=F",

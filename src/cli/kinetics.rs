@@ -157,18 +157,21 @@ pub fn read(path: &Path, fmt: &Format, min_lifetime: Option<f64>) -> Result<Inpu
             path.display()
         ),
     };
-    let (events, cycles, names, window) = input::events(path, &table, fmt, min_lifetime)?;
+    let f = input::events(path, &table, fmt, min_lifetime)?;
     Ok(Input {
         path: path.to_path_buf(),
-        events,
-        cycles,
-        names,
-        window,
+        events: f.events,
+        cycles: f.cycles,
+        names: f.names,
+        window: f.window,
     })
 }
 
 /// Reads every input on the current rayon pool, one progress bar for the
 /// batch; results in input order.
+/// Files of a folder that were not event files, and why.
+pub type Skipped = Vec<(PathBuf, String)>;
+
 /// A file found in a folder that is not an event file is skipped with a
 /// note (`skipped`: the file and why); one named on the command line is an
 /// error.
@@ -177,7 +180,7 @@ pub fn read_all(
     fmt: &Format,
     min_lifetime: Option<f64>,
     bar: &indicatif::ProgressBar,
-) -> Result<(Vec<Input>, Vec<(PathBuf, String)>)> {
+) -> Result<(Vec<Input>, Skipped)> {
     use rayon::prelude::*;
     bar.set_length(files.len() as u64);
     let out: Vec<Result<Input>> = files

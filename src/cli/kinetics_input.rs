@@ -316,6 +316,15 @@ pub struct Window {
     pub reason: String,
 }
 
+/// An event file's events, each one's cycle and recording name (if the
+/// file gives them), and the window they get.
+pub struct FileEvents {
+    pub events: Vec<Event>,
+    pub cycles: Vec<u64>,
+    pub names: Vec<Option<String>>,
+    pub window: Window,
+}
+
 /// A column found: its index and its factor to SI.
 #[derive(Clone, Copy)]
 struct Col {
@@ -345,12 +354,7 @@ const NEEDS: [(&str, &[&str]); 3] = [
 
 /// The events of a table. `flag`: `--min-lifetime`, which overrides the
 /// window of every event file.
-pub fn events(
-    path: &Path,
-    table: &Table,
-    fmt: &Format,
-    flag: Option<f64>,
-) -> Result<(Vec<Event>, Vec<u64>, Vec<Option<String>>, Window)> {
+pub fn events(path: &Path, table: &Table, fmt: &Format, flag: Option<f64>) -> Result<FileEvents> {
     let split: Vec<(String, Option<String>)> =
         table.headers.iter().map(|h| split_header(h)).collect();
     // bfp's own files are SI whatever --unit says: --unit is for the lab
@@ -555,7 +559,12 @@ pub fn events(
                 .filter(|s| !s.is_empty()),
         );
     }
-    Ok((out, cycles, names, window))
+    Ok(FileEvents {
+        events: out,
+        cycles,
+        names,
+        window,
+    })
 }
 
 /// Files and folders -> (file, found in a folder), folders expanded
