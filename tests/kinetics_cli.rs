@@ -832,3 +832,79 @@ fn the_window_scan_refits_every_model_from_no_window_to_the_median_lifetime() {
     ]);
     assert!(parse(&out)["clamp"].get("window_scan").is_none());
 }
+
+#[test]
+fn the_window_scan_at_one_force_is_the_closed_form_of_each_window() {
+    // At one force the slip MLE in a window [t_min, inf) is
+    // k = n / sum(t - t_min) over the lifetimes >= t_min (memorylessness).
+    let d = dir("scan-closed");
+    let rows = slip_lifetimes(91, &[0.0], 80);
+    let lab = d.join("zero.csv");
+    write_lab(&lab, &rows);
+    let (rc, out, err) = bfp(&[
+        "kinetics",
+        lab.to_str().unwrap(),
+        "--column",
+        "clamp_force=F",
+        "--column",
+        "lifetime=t",
+        "--window-scan",
+        "--json",
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    let j = parse(&out);
+    for row in j["clamp"]["window_scan"].as_array().unwrap() {
+        let t_min = number(&row["min_lifetime"]);
+        let seen: Vec<f64> = rows.iter().map(|r| r.1).filter(|&t| t >= t_min).collect();
+        let closed = seen.len() as f64 / seen.iter().map(|t| t - t_min).sum::<f64>();
+        let k = number(&row["slip"]["k_off"]);
+        assert!(
+            (k / closed - 1.0).abs() < 1e-6,
+            "t_min {t_min}: {k} vs {closed}"
+        );
+    }
+}
+
+#[test]
+fn a_contact_area_for_every_cycle_stands_for_a_radius_column() {
+    let d = dir("area");
+    let mut rng = Noise::new(101);
+    let area_um2: f64 = 0.8;
+    let radius_um = (area_um2 / std::f64::consts::PI).sqrt();
+    let (mut with_radius, mut without) = (
+        String::from("contact_duration,bond,contact_radius [um]\n"),
+        String::from("Contact Duration [s];Bond\n"),
+    );
+    for i in 0..200 {
+        let t_c: f64 = [0.1, 0.3, 1.0, 3.0][i % 4];
+        let p = 1.0 - (-area_um2 * 1.5 * (1.0 - (-0.8 * t_c).exp())).exp();
+        let bond = rng.uniform() < p;
+        with_radius.push_str(&format!("{t_c},{bond},{radius_um}\n"));
+        without.push_str(&format!("{t_c};{}\n", if bond { "Yes" } else { "No" }));
+    }
+    let (a, b) = (d.join("radius.csv"), d.join("area.csv"));
+    std::fs::write(&a, with_radius).unwrap();
+    std::fs::write(&b, without).unwrap();
+    let (rc, x, err) = bfp(&["kinetics", a.to_str().unwrap(), "--json"]);
+    assert_eq!(rc, 0, "{err}");
+    let (rc, y, err) = bfp(&[
+        "kinetics",
+        b.to_str().unwrap(),
+        "--contact-area",
+        "0.8",
+        "--json",
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    let (x, y) = (parse(&x), parse(&y));
+    assert_eq!(x["adhesion"]["n"], 200);
+    for k in ["m_k", "k_off"] {
+        let (p, q) = (
+            number(&x["adhesion"]["fit"][k]),
+            number(&y["adhesion"]["fit"][k]),
+        );
+        assert!((p / q - 1.0).abs() < 1e-9, "{k}: {p} vs {q}");
+    }
+    let (rc, _, err) = bfp(&["kinetics", b.to_str().unwrap()]);
+    assert_eq!(rc, 2);
+    assert!(err.contains("contact_radius (or --contact-area)"), "{err}");
+}
