@@ -630,7 +630,7 @@ fn only_the_columns_an_analysis_needs_and_a_file_without_them_is_one_line() {
     assert!(err.contains("not a force unit"), "{err}");
     let (rc, _, err) = bfp(&["kinetics", life.to_str().unwrap(), "--unit", "force=kg"]);
     assert_eq!(rc, 2);
-    assert!(err.contains("--unit") && err.contains("pn"), "{err}");
+    assert!(err.contains("--unit") && err.contains("pN"), "{err}");
     let (rc, _, err) = bfp(&["kinetics", life.to_str().unwrap(), "--column", "force=F"]);
     assert_eq!(rc, 2);
     assert!(err.contains("not one of"), "{err}");

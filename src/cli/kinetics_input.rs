@@ -31,11 +31,11 @@ impl Dim {
         }
     }
 
-    /// The units understood (lowercase) and their factor to SI.
+    /// The units understood (matched in any case) and their factor to SI.
     fn units(self) -> &'static [(&'static str, f64)] {
         match self {
-            Dim::Force => &[("n", 1.0), ("nn", 1e-9), ("pn", 1e-12)],
-            Dim::Rate => &[("n/s", 1.0), ("nn/s", 1e-9), ("pn/s", 1e-12)],
+            Dim::Force => &[("N", 1.0), ("nN", 1e-9), ("pN", 1e-12)],
+            Dim::Rate => &[("N/s", 1.0), ("nN/s", 1e-9), ("pN/s", 1e-12)],
             Dim::Time => &[("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("µs", 1e-6)],
             Dim::Length => &[("m", 1.0), ("um", 1e-6), ("µm", 1e-6), ("nm", 1e-9)],
         }
@@ -50,7 +50,7 @@ fn unit(text: &str) -> Option<(Dim, f64)> {
     DIMS.iter().find_map(|&d| {
         d.units()
             .iter()
-            .find(|(u, _)| *u == t)
+            .find(|(u, _)| u.to_lowercase() == t)
             .map(|&(_, f)| (d, f))
     })
 }
