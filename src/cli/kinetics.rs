@@ -36,10 +36,11 @@ pub struct KineticsArgs {
     #[arg(long, value_name = "N")]
     pub bootstrap: Option<usize>,
     /// The observable window's lower end for the lifetimes of event files
-    /// (s; the detector's event_clamp_min_duration). Without it a file of
-    /// `bfp analyze --events` gets the detector's default 0.02 s, its own
-    /// `min_lifetime` column if it has one, any other file none (0). A
-    /// recording uses the value it was recorded with (or this, if larger)
+    /// (s; the detector's event_clamp_min_duration), for every event file.
+    /// Without it a file's own `min_lifetime` column is used, else a file of
+    /// `bfp analyze --events` gets the detector's default 0.02 s and any
+    /// other file none (0). A recording uses the value it was recorded with
+    /// (or this, if larger)
     #[arg(long, value_name = "S")]
     pub min_lifetime: Option<f64>,
     /// Read the file's column HEADER as bfp's NAME (rupture_force,
