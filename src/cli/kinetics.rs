@@ -356,6 +356,7 @@ fn print_table(r: &Report, inputs: &[Input]) {
             kinetics::IntervalMethod::ProfileLikelihood => "95 % profile likelihood".to_string(),
             kinetics::IntervalMethod::Bootstrap { resamples } =>
                 format!("95 % percentile bootstrap ({resamples} resamples)"),
+            kinetics::IntervalMethod::Wald => "95 % Wald".to_string(),
         }
     );
     println!("rupture-force spectrum: {} ramp ruptures", r.dfs.n);
@@ -425,7 +426,11 @@ fn print_table(r: &Report, inputs: &[Input]) {
             b.lifetime_ci95[1]
         );
     }
-    for (name, m) in [("slip", &r.clamp.slip), ("catch_slip", &r.clamp.catch_slip)] {
+    for (name, m) in [
+        ("slip", &r.clamp.slip),
+        ("catch_slip", &r.clamp.catch_slip),
+        ("two_state", &r.clamp.two_state),
+    ] {
         match m {
             kinetics::ModelResult::LeftOut { reason } => {
                 println!("  {name:<11} left out: {reason}")
@@ -435,7 +440,7 @@ fn print_table(r: &Report, inputs: &[Input]) {
                     .parameters
                     .iter()
                     .map(|p| {
-                        let nm = p.name.starts_with("x_");
+                        let nm = p.name.starts_with('x');
                         format!(
                             "{} {}{}",
                             p.name,
@@ -450,6 +455,13 @@ fn print_table(r: &Report, inputs: &[Input]) {
                     f.log_likelihood,
                     f.aic
                 );
+                if !f.at_bound.is_empty() {
+                    println!(
+                        "  {:<11} at the search range's bound: {}",
+                        "",
+                        f.at_bound.join(", ")
+                    );
+                }
             }
         }
     }

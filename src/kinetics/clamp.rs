@@ -92,6 +92,9 @@ pub struct ClampReport {
     pub bins: Vec<ForceBin>,
     pub slip: ModelResult,
     pub catch_slip: ModelResult,
+    /// The two-state catch bond ([`super::two_state`]); not in the window
+    /// scan (eight-parameter fits at every step would dominate its cost).
+    pub two_state: ModelResult,
     pub best: Option<&'static str>,
     /// Every model refitted against the window's lower end, when asked
     /// ([`window_scan`]).
@@ -378,11 +381,20 @@ fn fit_one(bond: Bond, data: &[Lifetime], opts: &Options) -> ModelResult {
 /// Bins, both models and `best`, over clamp events already checked
 /// (finite force, lifetime >= its window's lower end).
 pub fn fit(data: &[Lifetime], opts: &Options) -> ClampReport {
-    let (slip, catch_slip) = rayon::join(
-        || fit_one(Bond::Slip, data, opts),
-        || fit_one(Bond::CatchSlip, data, opts),
+    let ((slip, catch_slip), two_state) = rayon::join(
+        || {
+            rayon::join(
+                || fit_one(Bond::Slip, data, opts),
+                || fit_one(Bond::CatchSlip, data, opts),
+            )
+        },
+        || super::two_state::fit(data, opts.kt_pn_nm() * 1e-21),
     );
-    let best = super::best(&[("slip", &slip), ("catch_slip", &catch_slip)]);
+    let best = super::best(&[
+        ("slip", &slip),
+        ("catch_slip", &catch_slip),
+        ("two_state", &two_state),
+    ]);
     let mut windows: Vec<f64> = data.iter().map(|d| d.min_lifetime).collect();
     windows.sort_by(f64::total_cmp);
     windows.dedup();
@@ -396,6 +408,7 @@ pub fn fit(data: &[Lifetime], opts: &Options) -> ClampReport {
         bins: bins(data),
         slip,
         catch_slip,
+        two_state,
         best,
         window_scan: None,
         data: data.to_vec(),

@@ -9,7 +9,7 @@
 //!   plus the classic view, the most-probable force per loading-rate bin
 //!   against ln(rate).
 //! - [`clamp`]: force-clamp lifetimes, slip and two-pathway catch-slip
-//!   bonds.
+//!   bonds, and [`two_state`], the two-state catch bond.
 //! - [`adhesion`]: the adhesion frequency against contact duration
 //!   (Chesla, Selvaraj and Zhu 1998), with each contact's own area.
 //!
@@ -34,6 +34,7 @@ pub mod adhesion;
 pub mod clamp;
 pub mod dfs;
 pub mod optim;
+pub mod two_state;
 
 use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
@@ -134,7 +135,12 @@ pub enum KineticsError {
 #[serde(rename_all = "snake_case")]
 pub enum IntervalMethod {
     ProfileLikelihood,
-    Bootstrap { resamples: usize },
+    Bootstrap {
+        resamples: usize,
+    },
+    /// From the observed information in the fitted (log / tanh)
+    /// parameters, mapped back: the two-state model's.
+    Wald,
 }
 
 /// One fitted parameter (SI) and its 95 % interval (`None`: not bounded by
@@ -160,6 +166,9 @@ pub struct Fit {
     /// The optimiser's log-parameters (internal units), for plots and
     /// warm starts.
     pub theta: Vec<f64>,
+    /// Parameters whose estimate sits at the search range's bound (their
+    /// interval is open on that side).
+    pub at_bound: Vec<&'static str>,
 }
 
 impl Fit {
@@ -208,6 +217,7 @@ impl Serialize for ModelResult {
                 m.serialize_entry("aic", &f.aic)?;
                 m.serialize_entry("n", &f.n)?;
                 m.serialize_entry("interval", &f.interval)?;
+                m.serialize_entry("at_bound", &f.at_bound)?;
                 m.end()
             }
         }
@@ -315,6 +325,7 @@ impl Model<'_> {
             aic: 2.0 * theta.len() as f64 - 2.0 * lmax,
             interval: IntervalMethod::ProfileLikelihood,
             theta,
+            at_bound: Vec::new(),
         })
     }
 }
@@ -365,6 +376,7 @@ pub(crate) fn bootstrap_fit(
             resamples: draws.len(),
         },
         theta,
+        at_bound: Vec::new(),
     })
 }
 
@@ -627,6 +639,7 @@ mod tests {
                 aic,
                 interval: IntervalMethod::ProfileLikelihood,
                 theta: vec![],
+                at_bound: vec![],
             })
         };
         let (a, b) = (fit(10.0), fit(8.0));

@@ -11,7 +11,7 @@ use std::path::Path;
 use anyhow::{bail, Result};
 use plotters::style::RGBColor;
 
-use crate::kinetics::{adhesion, clamp, dfs, ModelResult, Report, BOLTZMANN};
+use crate::kinetics::{adhesion, clamp, dfs, two_state, ModelResult, Report, BOLTZMANN};
 use crate::plot::{self, Panel, Series};
 
 const PALETTE: [RGBColor; 6] = [
@@ -211,6 +211,20 @@ fn lifetimes(r: &Report) -> Option<Panel> {
                     .collect(),
             ));
         }
+    }
+    if let ModelResult::Fitted(f) = &r.clamp.two_state {
+        let p: Vec<f64> = f.parameters.iter().map(|e| e.value).collect();
+        s.push(series(
+            format!("two_state (AIC {:.1})", f.aic),
+            PALETTE[3],
+            false,
+            (0..=100)
+                .map(|i| {
+                    let ff = f0 + (f1 - f0) * i as f64 / 100.0;
+                    (ff * 1e12, two_state::mean_lifetime(ff, &p, kt))
+                })
+                .collect(),
+        ));
     }
     Some(Panel {
         x_label: "clamp force [pN]".into(),
