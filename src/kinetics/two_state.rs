@@ -67,20 +67,49 @@ fn ln_propagate(f: f64, p: &[f64], kt: f64, t: f64, v: [f64; 2]) -> f64 {
     let a = 0.5 * (m11 + m22);
     let h = 0.5 * (m11 - m22);
     let d = (h * h + m12 * m21).sqrt();
-    let e = (-2.0 * d * t).exp();
-    let c = 0.5 * (1.0 + e);
-    // (1 - e^{-2dt}) / (2d), -> t as d -> 0.
-    let s = if d * t > 1e-8 {
-        -(-2.0 * d * t).exp_m1() / (2.0 * d)
-    } else {
-        t
-    };
     let q1 = p1(p);
     let q = [q1, 1.0 - q1];
-    // (M - a I) v
-    let w = [(m11 - a) * v[0] + m12 * v[1], m21 * v[0] + (m22 - a) * v[1]];
-    let inner = c * (q[0] * v[0] + q[1] * v[1]) + s * (q[0] * w[0] + q[1] * w[1]);
-    (a + d) * t + inner.max(1e-300).ln()
+    if 2.0 * d * t < 1.0 {
+        // Near-equal eigenvalues: the factored form, whose two terms are
+        // of one size here (no cancellation), and -> t as d -> 0.
+        let e = (-2.0 * d * t).exp();
+        let c = 0.5 * (1.0 + e);
+        let s = if d * t > 1e-8 {
+            -(-2.0 * d * t).exp_m1() / (2.0 * d)
+        } else {
+            t
+        };
+        let w = [(m11 - a) * v[0] + m12 * v[1], m21 * v[0] + (m22 - a) * v[1]];
+        let inner = c * (q[0] * v[0] + q[1] * v[1]) + s * (q[0] * w[0] + q[1] * w[1]);
+        return (a + d) * t + inner.max(1e-300).ln();
+    }
+    // Apart: the two exponentials one by one, A+ e^{l+ t} + A- e^{l- t},
+    // l+- = a +- d, A+ = p0 (M - l- I) v / 2d, A- = -p0 (M - l+ I) v / 2d.
+    // The diagonal differences m_ii - l are h +- d and -h +- d; the one of
+    // each pair that cancels is written as m12 m21 / (sum) so that a
+    // vanishing transition gives an exactly vanishing weight (a state never
+    // entered must not add its slower exponential by rounding).
+    let g = m12 * m21;
+    let (hpd, hmd) = if h >= 0.0 {
+        (h + d, -g / (h + d))
+    } else {
+        (g / (d - h), h - d)
+    };
+    // m11 - l- = h + d, m22 - l- = d - h = -(h - d); m11 - l+ = h - d,
+    // m22 - l+ = -(h + d).
+    let minus = [hpd * v[0] + m12 * v[1], m21 * v[0] - hmd * v[1]];
+    let plus = [hmd * v[0] + m12 * v[1], m21 * v[0] - hpd * v[1]];
+    let ap = (q[0] * minus[0] + q[1] * minus[1]) / (2.0 * d);
+    let am = -(q[0] * plus[0] + q[1] * plus[1]) / (2.0 * d);
+    // ln(A+ e^{(a+d)t} + A- e^{(a-d)t}), relative to the larger term.
+    let (lp, lm) = ((a + d) * t, (a - d) * t);
+    let total = if ap != 0.0 {
+        ap + am * (lm - lp).exp()
+    } else {
+        am
+    };
+    let lead = if ap != 0.0 { lp } else { lm };
+    lead + total.max(1e-300).ln()
 }
 
 /// The survival S(t) at clamp force F (N), SI parameters.
