@@ -462,8 +462,10 @@ fn slip_and_adhesion_intervals_cover_the_truth_at_their_rate() {
                     min_lifetime: e.min_lifetime,
                 })
                 .collect();
-        let r = kinetics::clamp::fit(&data, &opts);
-        let fit = fitted(&r.slip);
+        // The slip model alone: the eight-parameter two-state fit of a
+        // full clamp::fit would cost 60 times a second here.
+        let r = kinetics::clamp::fit_one(kinetics::clamp::Bond::Slip, &data, &opts);
+        let fit = fitted(&r);
         ck += covers(fit, "k_off", k0) as usize;
         cx += covers(fit, "x_beta", xs) as usize;
     }

@@ -361,7 +361,8 @@ fn model<'a>(bond: Bond, data: &'a [Lifetime], kt: f64) -> Model<'a> {
     }
 }
 
-fn fit_one(bond: Bond, data: &[Lifetime], opts: &Options) -> ModelResult {
+/// One of the one-exponential models alone (what [`fit`] does for each).
+pub fn fit_one(bond: Bond, data: &[Lifetime], opts: &Options) -> ModelResult {
     if let Some(r) = too_few(data.len(), bond.parameters().len(), "clamp lifetimes") {
         return r;
     }

@@ -67,6 +67,11 @@ fn ln_propagate(f: f64, p: &[f64], kt: f64, t: f64, v: [f64; 2]) -> f64 {
     let a = 0.5 * (m11 + m22);
     let h = 0.5 * (m11 - m22);
     let d = (h * h + m12 * m21).sqrt();
+    // The slow eigenvalue a + d cancels when one state's rates dwarf the
+    // other's: from the determinant (a sum of positive terms) instead.
+    let fast = a - d;
+    let det = k1 * k2 + k1 * a21 + a12 * k2;
+    let slow = if fast < 0.0 { det / fast } else { a + d };
     let q1 = p1(p);
     let q = [q1, 1.0 - q1];
     if 2.0 * d * t < 1.0 {
@@ -81,7 +86,7 @@ fn ln_propagate(f: f64, p: &[f64], kt: f64, t: f64, v: [f64; 2]) -> f64 {
         };
         let w = [(m11 - a) * v[0] + m12 * v[1], m21 * v[0] + (m22 - a) * v[1]];
         let inner = c * (q[0] * v[0] + q[1] * v[1]) + s * (q[0] * w[0] + q[1] * w[1]);
-        return (a + d) * t + inner.max(1e-300).ln();
+        return slow * t + inner.max(1e-300).ln();
     }
     // Apart: the two exponentials one by one, A+ e^{l+ t} + A- e^{l- t},
     // l+- = a +- d, A+ = p0 (M - l- I) v / 2d, A- = -p0 (M - l+ I) v / 2d.
@@ -102,7 +107,7 @@ fn ln_propagate(f: f64, p: &[f64], kt: f64, t: f64, v: [f64; 2]) -> f64 {
     let ap = (q[0] * minus[0] + q[1] * minus[1]) / (2.0 * d);
     let am = -(q[0] * plus[0] + q[1] * plus[1]) / (2.0 * d);
     // ln(A+ e^{(a+d)t} + A- e^{(a-d)t}), relative to the larger term.
-    let (lp, lm) = ((a + d) * t, (a - d) * t);
+    let (lp, lm) = (slow * t, fast * t);
     let total = if ap != 0.0 {
         ap + am * (lm - lp).exp()
     } else {
