@@ -281,7 +281,7 @@ fn inverse_pd(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
 }
 
 /// Observed information -d2 lnL / d theta2 by central differences.
-fn information(f: &impl Fn(&[f64]) -> f64, theta: &[f64]) -> Vec<Vec<f64>> {
+fn information(f: &impl Fn(&[f64]) -> f64, theta: &[f64]) -> nalgebra::DMatrix<f64> {
     let n = theta.len();
     let h = 1e-3;
     let f0 = f(theta);
@@ -292,15 +292,15 @@ fn information(f: &impl Fn(&[f64]) -> f64, theta: &[f64]) -> Vec<Vec<f64>> {
         }
         f(&t)
     };
-    let mut out = vec![vec![0.0; n]; n];
+    let mut out = nalgebra::DMatrix::zeros(n, n);
     for i in 0..n {
-        out[i][i] = -(at(&[(i, h)]) - 2.0 * f0 + at(&[(i, -h)])) / (h * h);
+        out[(i, i)] = -(at(&[(i, h)]) - 2.0 * f0 + at(&[(i, -h)])) / (h * h);
         for j in 0..i {
             let v = -(at(&[(i, h), (j, h)]) - at(&[(i, h), (j, -h)]) - at(&[(i, -h), (j, h)])
                 + at(&[(i, -h), (j, -h)]))
                 / (4.0 * h * h);
-            out[i][j] = v;
-            out[j][i] = v;
+            out[(i, j)] = v;
+            out[(j, i)] = v;
         }
     }
     out
@@ -328,7 +328,7 @@ pub fn fit(data: &[super::clamp::Lifetime], kt: f64) -> ModelResult {
     let info = information(&f, &theta);
     let sub: Vec<Vec<f64>> = free
         .iter()
-        .map(|&i| free.iter().map(|&j| info[i][j]).collect())
+        .map(|&i| free.iter().map(|&j| info[(i, j)]).collect())
         .collect();
     let cov_free = inverse_pd(&sub);
     let var = |j: usize| -> f64 {
