@@ -224,6 +224,8 @@ fn fit_recovers_a_two_state_bond_and_aic_picks_it() {
     let f = fitted(&r.two_state);
     eprintln!("{:?}", f.parameters);
     assert!(f.at_bound.is_empty(), "{:?}", f.at_bound);
+    // The fit's labelling convention: state 1 dissociates faster.
+    assert!(f.value("k10") >= f.value("k20"));
     // Wald intervals are approximate at a few hundred events: the truth
     // within 1.5 times each interval's half-width, in the fitted
     // coordinates (ln k, atanh(x / 5 nm)), where they are symmetric.
@@ -263,4 +265,27 @@ fn aic_does_not_pick_two_states_on_a_slip_bond() {
     let (s, t) = (fitted(&r.slip), fitted(&r.two_state));
     assert!(t.log_likelihood >= s.log_likelihood - 1e-3);
     assert!(t.log_likelihood - s.log_likelihood < 10.0);
+}
+
+#[test]
+fn swapping_the_states_labels_leaves_the_likelihood_and_the_mean_lifetime() {
+    // The chain with 1 and 2 renamed (1 -> 2 at k12 e^{F x12} becomes
+    // 2 -> 1 at k21' e^{-F x21'} with k21' = k12, x21' = -x12) is the same
+    // chain: the likelihood cannot tell them apart, which is why the fit
+    // names the states by convention.
+    let data = events(3, &TRUTH, &FORCES, 10, 0.005);
+    let t = TRUTH;
+    let swapped = [t[2], t[3], t[0], t[1], t[6], -t[7], t[4], -t[5]];
+    let (a, b) = (
+        two_state::log_likelihood(&data, &t, KT),
+        two_state::log_likelihood(&data, &swapped, KT),
+    );
+    assert!((a - b).abs() < 1e-9 * a.abs(), "{a} vs {b}");
+    for f in [0.0, 12.0 * PN] {
+        let (m, n) = (
+            two_state::mean_lifetime(f, &t, KT),
+            two_state::mean_lifetime(f, &swapped, KT),
+        );
+        assert!((m - n).abs() < 1e-12 * m);
+    }
 }
