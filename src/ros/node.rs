@@ -1280,10 +1280,21 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
         get_graph,
     ));
     drop(node);
+    // Dropping the node publishes the participant's ros_discovery_info
+    // without it (reliable); a process that ends at once can take that
+    // sample with it, and the node then stays in other participants' graph
+    // until its lease ends (seen 1 run in 3 of a SIGTERM test). A moment
+    // for the delivery and a repair (Fast DDS heartbeats every 100 ms with
+    // scripts/fastdds-profile.xml); the ros2-client Spinner's stop gave this
+    // time before, by chance.
+    tokio::time::sleep(GRAPH_LEAVE_GRACE).await;
     drop(context);
     tracing::info!("stopped");
     Ok(())
 }
+
+/// How long the node waits between leaving the graph and closing DDS.
+const GRAPH_LEAVE_GRACE: Duration = Duration::from_millis(300);
 
 /// How long a second signal waits for the recording to be finished.
 const SECOND_SIGNAL_PATIENCE: Duration = Duration::from_secs(10);
