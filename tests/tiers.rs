@@ -250,3 +250,54 @@ fn table_contact_radius_and_geometry_follow_the_exact_solve() {
     // Cubic Hermite with three-point slopes (linear interpolation was 5e-4 off).
     assert!(worst < 5e-6, "table geometry off by {worst:e} relative");
 }
+
+/// Between two tables over pressure, with a cantilever in series, every
+/// sample of a ramp is answered by the tables: X = dD + f/k holds for the
+/// deflection found, and the force meets its bound against the shooting at
+/// that pressure (the other exact method).
+#[test]
+fn between_two_tables_a_series_spring_answers_every_sample_of_a_ramp() {
+    let p = Params {
+        tier: Tier::Table,
+        contact: Contact::Free,
+        area_modulus: 0.5,
+        series_stiffness: 7.1e-3,
+        ..Params::default()
+    };
+    let mut e = Estimator::new(&p).expect("estimator");
+    // Tables at p, 1.03 p and where the gap between them is split; then a
+    // pressure that none of them was built at.
+    for factor in [1.03, 1.012, 1.006] {
+        e.set_pressure(factor * p.pressure).expect("pressure");
+        e.fill_tables(8).expect("tables");
+    }
+    let between = 1.009 * p.pressure;
+    e.set_pressure(between).expect("pressure");
+    assert!(e.table_count() >= 3, "{} tables", e.table_count());
+    let lower = e.table().expect("a table in view").pressure();
+    assert!(lower < between, "the lower table of two: {lower} Pa");
+    let q = Params {
+        pressure: between,
+        ..p.clone()
+    };
+    let (lo, hi) = bfp_force::tiers::displacement_domain(e.solver());
+    // A free contact is pushed only (its pull side is the f = 0 state).
+    assert!(lo < 0.0 && hi == 0.0, "domain {lo:e}..{hi:e}");
+    let xs: Vec<f64> = (1..=300).map(|i| 0.97 * lo * i as f64 / 300.0).collect();
+    let want = reference(&q, &xs);
+    for (&x, &(f, reference_bound)) in xs.iter().zip(&want) {
+        let est = e.estimate(x);
+        assert_eq!(est.tier, Tier::Table, "X = {x:e}: {}", est.message);
+        let closure = est.deflection + est.force / p.series_stiffness;
+        assert!(
+            (closure - x).abs() <= 1e-12 * x.abs(),
+            "X = {x:e}: dD + f/k = {closure:e}"
+        );
+        assert!(
+            (est.force - f).abs() <= est.error_bound + reference_bound,
+            "X = {x:e}: {:e} vs {f:e}, bound {:e}",
+            est.force,
+            est.error_bound
+        );
+    }
+}

@@ -22,6 +22,7 @@ use crate::model::{Contact, ModelError, SolveOptions, Solver, State, StiffnessRe
 use crate::scene::{Params, Tier};
 use crate::uncertainty::{Budget, CellDerivatives, Propagation, Sigmas};
 
+mod lookup;
 mod slices;
 mod table;
 
@@ -194,9 +195,11 @@ pub struct Estimator {
     k_linear: f64,
     tables: Tables,
     view: View,
-    /// X = dD + f/k at the nodes of the table in view (View::One), for the
-    /// current pressure.
+    /// X = dD + f/k at the nodes of the table in view (View::One; the
+    /// lower one for View::Between), for the current pressure.
     series_nodes: Vec<f64>,
+    /// The interval of `series_nodes` the last lookup found.
+    series_hint: table::Hint,
     /// The exact tier's last state (its warm start).
     last: Option<RouletteState>,
     /// The shooting's state at the exact tier's last displacement, where
@@ -315,6 +318,7 @@ impl Estimator {
             tables,
             view: View::None,
             series_nodes: Vec::new(),
+            series_hint: Default::default(),
             last: None,
             last_shot: None,
             table_options,
@@ -473,8 +477,10 @@ impl Estimator {
             Tables::Slices(s) => s.view(pressure),
         };
         let k_series = self.params.series_stiffness;
+        // Between two tables, the lower one's nodes: its answer starts the
+        // Newton on the interpolation of both.
         self.series_nodes = match (self.view, k_series > 0.0) {
-            (View::One(_), true) => self
+            (View::One(_) | View::Between { .. }, true) => self
                 .table()
                 .map(|t| t.node_displacements(k_series, pressure))
                 .unwrap_or_default(),
@@ -674,64 +680,108 @@ impl Estimator {
         }
     }
 
+    #[inline(always)]
     fn table_estimate(&self, displacement: f64) -> Option<Estimate> {
-        self.table_lookup(displacement).map(|(e, _)| e)
+        let (deflection, v) = self.table_point(displacement)?;
+        let budget = self.table_budget(deflection, &v);
+        Some(self.table_estimate_at(displacement, deflection, &v, budget.as_ref()))
     }
 
     /// The table tier's estimate at X and, with sigmas, its uncertainty
     /// budget from the derivatives the table carries.
     fn table_lookup(&self, displacement: f64) -> Option<(Estimate, Option<Budget>)> {
+        let (deflection, v) = self.table_point(displacement)?;
+        let budget = self.table_budget(deflection, &v);
+        let e = self.table_estimate_at(displacement, deflection, &v, budget.as_ref());
+        Some((e, budget))
+    }
+
+    /// The table's dD and state at X.
+    #[inline(always)]
+    fn table_point(&self, displacement: f64) -> Option<(f64, TableValue)> {
         let pressure = self.pressure();
         let k_series = self.params.series_stiffness;
-        let carried = self.propagation.is_some();
-        let (deflection, v, cell) = match (self.view, &self.tables) {
-            (View::None, _) | (_, Tables::None) => return None,
+        match (self.view, &self.tables) {
+            (View::None, _) | (_, Tables::None) => None,
             (View::One(_), _) => {
                 let table = self.table()?;
-                let d = if k_series > 0.0 {
-                    table.deflection_for(&self.series_nodes, displacement, k_series, pressure)?
+                if k_series > 0.0 {
+                    let (i, t) = table.deflection_for(
+                        &self.series_nodes,
+                        &self.series_hint,
+                        displacement,
+                        k_series,
+                        pressure,
+                    )?;
+                    let piece = &table.pieces[i];
+                    Some((piece.x0 + piece.h * t, table.value_at(i, t, pressure)))
                 } else {
-                    displacement
-                };
-                let v = table.interpolate(d, pressure)?;
-                let cell = carried
-                    .then(|| table.cell_derivatives(v.index, d, pressure))
-                    .flatten();
-                (d, v, cell)
+                    Some((displacement, table.interpolate(displacement, pressure)?))
+                }
             }
             (View::Between { lo, t, bound }, Tables::Slices(s)) => {
                 let (a, b) = (&s.tables[lo], &s.tables[lo + 1]);
-                let at = |d: f64| between(a, b, t, bound, d, pressure);
                 let d = if k_series > 0.0 {
-                    series_deflection(a, b, displacement, k_series, |d| {
-                        at(d).map(|v| (v.force, v.stiffness))
+                    let start = a
+                        .deflection_for(
+                            &self.series_nodes,
+                            &self.series_hint,
+                            displacement,
+                            k_series,
+                            pressure,
+                        )
+                        .map(|(i, t)| a.pieces[i].x0 + a.pieces[i].h * t);
+                    series_deflection(a, b, displacement, k_series, start, |d| {
+                        let (fa, ka) = a.force_and_stiffness(d, pressure)?;
+                        let (fb, kb) = b.force_and_stiffness(d, pressure)?;
+                        Some(((1.0 - t) * fa + t * fb, (1.0 - t) * ka + t * kb))
                     })?
                 } else {
                     displacement
                 };
-                let cell = carried
-                    .then(|| {
-                        let of = |t: &Table| t.cell_derivatives(t.locate(d)?, d, pressure);
-                        let (ca, cb) = (of(a)?, of(b)?);
-                        let mut out = ca;
-                        for i in 0..out.len() {
-                            out[i] = (1.0 - t) * ca[i] + t * cb[i];
-                        }
-                        Some(out)
-                    })
-                    .flatten();
-                (d, at(d)?, cell)
+                Some((d, between(a, b, t, bound, d, pressure)?))
             }
-            (View::Between { .. }, Tables::Scaled(_)) => return None,
+            (View::Between { .. }, Tables::Scaled(_)) => None,
+        }
+    }
+
+    /// With sigmas, the calibration uncertainty's budget at the table's
+    /// state `v` at dD, from the derivatives the tables carry.
+    #[inline(always)]
+    fn table_budget(&self, deflection: f64, v: &TableValue) -> Option<Budget> {
+        let p = self.propagation.as_ref()?;
+        let pressure = self.pressure();
+        let cell = match (self.view, &self.tables) {
+            (View::One(_), _) => self
+                .table()?
+                .cell_derivatives(v.index, deflection, pressure)?,
+            (View::Between { lo, t, .. }, Tables::Slices(s)) => {
+                let of = |table: &Table| {
+                    table.cell_derivatives(table.locate(deflection)?, deflection, pressure)
+                };
+                let (ca, cb) = (of(&s.tables[lo])?, of(&s.tables[lo + 1])?);
+                let mut out = ca;
+                for i in 0..out.len() {
+                    out[i] = (1.0 - t) * ca[i] + t * cb[i];
+                }
+                out
+            }
+            _ => return None,
         };
-        let budget = self
-            .propagation
-            .as_ref()
-            .zip(cell)
-            .map(|(p, c)| p.compose(v.force, v.stiffness, deflection, &c));
-        let (force_uncertainty, uncertainty_note) = self.uncertainty_of(v.force, budget.as_ref());
+        Some(p.compose(v.force, v.stiffness, deflection, &cell))
+    }
+
+    #[inline(always)]
+    fn table_estimate_at(
+        &self,
+        displacement: f64,
+        deflection: f64,
+        v: &TableValue,
+        budget: Option<&Budget>,
+    ) -> Estimate {
+        let (force_uncertainty, uncertainty_note) = self.uncertainty_of(v.force, budget);
         let past = v.force > 0.0 && v.stiffness < 0.0;
-        let e = Estimate {
+        Estimate {
             displacement,
             deflection,
             force: v.force,
@@ -740,7 +790,7 @@ impl Estimator {
             tension: v.tension,
             curvature_radius: v.curvature_radius,
             projection_length: v.projection_length,
-            pressure,
+            pressure: self.pressure(),
             tier: Tier::Table,
             error_bound: v.error_bound,
             force_uncertainty,
@@ -756,8 +806,7 @@ impl Estimator {
             } else {
                 String::new()
             },
-        };
-        Some((e, budget))
+        }
     }
 
     /// sigma_f and the note on its trust, NaN and None without a budget

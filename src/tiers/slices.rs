@@ -212,17 +212,34 @@ pub(super) fn between(
 /// The dD whose X = dD + f(dD)/k is `displacement`, f from `at` (force and
 /// df/dD), inside the range both tables cover: X grows with dD there
 /// (1 + (df/dD)/k > 0 before a snap), so a bracketed Newton finds it.
+/// `start` (table a's own answer: the tables differ by a step in pressure)
+/// is tried first, Newton alone from there, which settles in a few steps
+/// without leaving the intervals the lookups' hints hold.
 pub(super) fn series_deflection(
     a: &Table,
     b: &Table,
     displacement: f64,
     k_series: f64,
+    start: Option<f64>,
     at: impl Fn(f64) -> Option<(f64, f64)>,
 ) -> Option<f64> {
     let (a0, a1) = a.range();
     let (b0, b1) = b.range();
     let (mut lo, mut hi) = (a0.max(b0), a1.min(b1));
     let x = |d: f64| at(d).map(|(f, k)| (d + f / k_series - displacement, 1.0 + k / k_series));
+    if let Some(mut d) = start.filter(|d| (lo..=hi).contains(d)) {
+        for _ in 0..8 {
+            let Some((g, slope)) = x(d) else { break };
+            let next = d - g / slope;
+            if !(slope > 0.0 && (lo..=hi).contains(&next)) {
+                break;
+            }
+            if (next - d).abs() <= 1e-13 * d.abs() + 1e-22 {
+                return Some(next);
+            }
+            d = next;
+        }
+    }
     let (glo, _) = x(lo)?;
     let (ghi, _) = x(hi)?;
     if !(glo <= 0.0 && ghi >= 0.0) {

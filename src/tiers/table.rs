@@ -1,6 +1,7 @@
 //! The table tier's curve: [`Table`] built by the quadrature, every node
 //! checked by the shooting, and its lookup (cubic Hermite, the bound).
 
+use super::lookup::Piece;
 use super::*;
 
 /// A force-deflection curve of one scene from the exact solver, with the
@@ -46,6 +47,8 @@ pub struct Table {
     /// without sigmas. Interpolated linearly with the force.
     pub(super) uncertainty: Vec<CellDerivatives>,
     pub(super) build_time: Duration,
+    /// The intervals ready for the sample path (src/tiers/lookup.rs).
+    pub(super) pieces: Vec<Piece>,
     pub(super) hint: Hint,
 }
 
@@ -646,6 +649,7 @@ impl Table {
             cut,
             uncertainty,
             build_time: started.elapsed(),
+            pieces: Vec::new(),
             hint: Hint::default(),
         };
         table.slopes = [
@@ -654,6 +658,7 @@ impl Table {
             three_point_slopes(&table.deflection, &table.curvature_radius),
             three_point_slopes(&table.deflection, &table.projection_length),
         ];
+        table.pieces = super::lookup::pieces(&table);
         table.linear_error = table.linear_errors(k_linear);
         table.build_time = started.elapsed();
         Ok(table)
@@ -688,6 +693,11 @@ impl Table {
         self.deflection.is_empty()
     }
 
+    /// The suction pressure (Pa) it was built at.
+    pub fn pressure(&self) -> f64 {
+        self.pressure
+    }
+
     /// The largest relative disagreement of the two exact methods over the
     /// nodes (the shooting against the quadrature's node force, relative to
     /// the force scale there).
@@ -719,47 +729,6 @@ impl Table {
         )
     }
 
-    /// The interval holding dD, if inside the table.
-    #[inline]
-    pub(super) fn locate(&self, deflection: f64) -> Option<usize> {
-        let x = &self.deflection;
-        let n = x.len();
-        if !(deflection >= x[0] && deflection <= x[n - 1]) {
-            return None;
-        }
-        // The hinted interval or a neighbour, else the search; the same
-        // interval either way (a node belongs to the interval it starts,
-        // the last node to the last interval).
-        let inside = |i: usize| x[i] <= deflection && (deflection < x[i + 1] || i == n - 2);
-        let hint = self.hint.get().min(n - 2);
-        for i in [hint, hint + 1, hint.wrapping_sub(1)] {
-            if i <= n - 2 && inside(i) {
-                self.hint.set(i);
-                return Some(i);
-            }
-        }
-        let i = x
-            .partition_point(|&d| d <= deflection)
-            .saturating_sub(1)
-            .min(n - 2);
-        self.hint.set(i);
-        Some(i)
-    }
-
-    /// Force and df/dD at dD in interval i (at the build pressure).
-    #[inline]
-    pub(super) fn hermite_in(&self, i: usize, deflection: f64) -> (f64, f64) {
-        hermite(
-            deflection,
-            self.deflection[i],
-            self.deflection[i + 1],
-            self.force[i],
-            self.force[i + 1],
-            self.stiffness[i],
-            self.stiffness[i + 1],
-        )
-    }
-
     /// The measured displacement X = dD + f/k at every node, for a series
     /// transducer of stiffness k at `pressure` (X = dD without one, k = 0).
     pub fn node_displacements(&self, series_stiffness: f64, pressure: f64) -> Vec<f64> {
@@ -775,71 +744,6 @@ impl Table {
                 }
             })
             .collect()
-    }
-
-    /// The dD whose X = dD + f/k is `displacement`, with `nodes` from
-    /// [`Table::node_displacements`]: one search for the interval (X grows
-    /// with dD wherever 1 + (df/dD)/k > 0), then Newton on its cubic.
-    pub(super) fn deflection_for(
-        &self,
-        nodes: &[f64],
-        displacement: f64,
-        series_stiffness: f64,
-        pressure: f64,
-    ) -> Option<f64> {
-        let n = nodes.len();
-        if !(displacement >= nodes[0] && displacement <= nodes[n - 1]) {
-            return None;
-        }
-        let i = nodes
-            .partition_point(|&x| x <= displacement)
-            .saturating_sub(1)
-            .min(n - 2);
-        let (x0, x1) = (nodes[i], nodes[i + 1]);
-        let (d0, d1) = (self.deflection[i], self.deflection[i + 1]);
-        let c = (pressure / self.pressure) / series_stiffness;
-        let mut d = d0 + (displacement - x0) / (x1 - x0) * (d1 - d0);
-        for _ in 0..20 {
-            let (f, k) = self.hermite_in(i, d);
-            let step = (d + c * f - displacement) / (1.0 + c * k);
-            d = (d - step).clamp(d0, d1);
-            if step.abs() <= 1e-13 * d.abs() + 1e-20 {
-                return Some(d);
-            }
-        }
-        None
-    }
-
-    /// Interpolated state at dD for pressure `pressure` (constant-area
-    /// scaling: force, stiffness and tension scale with dp), with the
-    /// interpolation's error bound (N).
-    #[inline]
-    pub fn interpolate(&self, deflection: f64, pressure: f64) -> Option<TableValue> {
-        let i = self.locate(deflection)?;
-        let (x0, x1) = (self.deflection[i], self.deflection[i + 1]);
-        let basis = Basis::new(deflection, x0, x1);
-        let (f, k) = (&self.force, &self.stiffness);
-        let force = basis.value(f[i], f[i + 1], k[i], k[i + 1]);
-        let stiffness = basis.slope(f[i], f[i + 1], k[i], k[i + 1]);
-        let t = (deflection - x0) / (x1 - x0);
-        let cubic = |v: &[f64], d: &[f64]| basis.value(v[i], v[i + 1], d[i], d[i + 1]);
-        // The cubic Hermite error is f''''(xi)/4! (x-x0)^2 (x-x1)^2, largest
-        // mid-interval; scale the measured midpoint error by that shape and
-        // a safety factor of 2, and add the nodes' own (exact-tier) error.
-        let shape = 16.0 * t * t * (1.0 - t) * (1.0 - t);
-        let scale = pressure / self.pressure;
-        let floor = self.deflection_error * self.k_linear.max(stiffness.abs());
-        let bound = 2.0 * self.midpoint_error[i] * shape + self.node_error * force.abs() + floor;
-        Some(TableValue {
-            index: i,
-            force: force * scale,
-            stiffness: stiffness * scale,
-            contact_radius: cubic(&self.contact_radius, &self.slopes[0]),
-            tension: cubic(&self.tension, &self.slopes[1]) * scale,
-            curvature_radius: cubic(&self.curvature_radius, &self.slopes[2]),
-            projection_length: cubic(&self.projection_length, &self.slopes[3]),
-            error_bound: bound * scale,
-        })
     }
 
     /// The carried derivatives at dD in interval `index`, rescaled to
