@@ -27,7 +27,8 @@ pub mod tableau;
 pub use error::ModelError;
 pub use geometry::Cell;
 pub use solver::{
-    Limit, LimitKind, LinearResponse, ModelScene, Perturbation, SolveOptions, Solver, State,
+    Limit, LimitKind, LinearResponse, ModelScene, Perturbation, ShapeGuess, SolveOptions, Solver,
+    State,
 };
 pub use stiffness::StiffnessReport;
 

@@ -3,6 +3,7 @@
 
 use super::lookup::Piece;
 use super::*;
+use crate::model::ShapeGuess;
 
 /// A force-deflection curve of one scene from the exact solver, with the
 /// other outputs alongside, at the pressure it was built at.
@@ -536,8 +537,23 @@ impl Table {
                 for i in order {
                     let node = &nodes[i].state;
                     let off = |s: &State| (s.force - node.force).abs() / scale(node.force);
+                    let shape = ShapeGuess {
+                        curvature_radius: node.curvature_radius,
+                        free_arc_length: node.contour_length - node.contact_radius,
+                        contact_radius: node.contact_radius,
+                        contact_angle: node.contact_angle,
+                    };
                     let shot = if i == at_inner {
                         Ok(prev.clone())
+                    } else if let Some(s) = checker
+                        .solve_deflection_from_shape(node.deflection, &shape, None)
+                        .ok()
+                        .filter(|s| off(s) <= options.target)
+                    {
+                        // Newton from the node's own shape: the shooting's
+                        // solution in a shot or two (the continuation
+                        // below decides where it leads elsewhere).
+                        Ok(s)
                     } else {
                         match solve_on_from(checker, &prev, node.deflection, 3) {
                             // A warm start can land on another state near a

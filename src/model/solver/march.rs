@@ -476,7 +476,7 @@ impl Solver {
     /// round for an unstable f = 0 state) and D moves along the family's own
     /// tangent the way it does at f = 0; for a force-controlled path, df/dD
     /// keeps its f = 0 sign (force control ends where f or D turns).
-    fn on_branch(&self, s: &Solution, path: Path) -> bool {
+    pub(super) fn on_branch(&self, s: &Solution, path: Path) -> bool {
         // The same equations have solutions whose meridian turns a full
         // circle more (psi_p past 360 deg, sin psi_p harmless again), found
         // by a corrector from a poor guess; the branch itself ends at the

@@ -97,6 +97,20 @@ pub struct State {
     pub solution: Solution,
 }
 
+/// A state's shape found by other means (the quadrature's), in the terms
+/// the shooting's unknowns (R, l, p) are made of: where its Newton starts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShapeGuess {
+    /// R of Eq. 12 (m).
+    pub curvature_radius: f64,
+    /// Arc length of the free meridian, contact edge to pipette mouth (m).
+    pub free_arc_length: f64,
+    /// Rc (m).
+    pub contact_radius: f64,
+    /// psi_c at the contact edge (rad).
+    pub contact_angle: f64,
+}
+
 /// A limit of the scene's force range and the state there.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Limit {
@@ -716,6 +730,40 @@ impl Solver {
         let sol = self
             .continue_to(start, Path::Extension, goal)
             .map_err(|e| no_convergence(format!("deflection {deflection:e} m"), e))?;
+        self.check_domain(&sol, "deflection", deflection)?;
+        Ok(self.state(&sol))
+    }
+
+    /// The shooting's own state at deflection dD (m), its Newton started
+    /// at `shape`, the same state found by other means (the quadrature's),
+    /// on the mesh of `near`: a check of that state that costs a shot or
+    /// two where a continuation from `near` costs several. Newton converges
+    /// to the shooting's solution whatever the guess's own error; a guess
+    /// that leads off the branch (or nowhere) fails, and the caller falls
+    /// back on [`Solver::solve_deflection`].
+    pub fn solve_deflection_from_shape(
+        &self,
+        deflection: f64,
+        shape: &ShapeGuess,
+        near: Option<&State>,
+    ) -> Result<State, ModelError> {
+        let a = self.length;
+        let p = match self.problem.contact {
+            ContactLaw::Fixed { .. } => shape.contact_angle,
+            ContactLaw::Free => (shape.contact_radius / a).powi(2),
+            ContactLaw::Adhesion { .. } => shape.contact_radius / a,
+        };
+        let guess = [shape.curvature_radius / a, shape.free_arc_length / a, p];
+        let goal = self.zero.shot.extension + deflection / a;
+        let fail = |e| no_convergence(format!("deflection {deflection:e} m from a shape"), e);
+        let warm = near.map(|s| &s.solution);
+        let sol = self
+            .problem
+            .solve(Target::Extension(goal), guess, self.tol, warm)
+            .map_err(fail)?;
+        if !self.on_branch(&sol, Path::Extension) {
+            return Err(fail(ShootError::BadGuess));
+        }
         self.check_domain(&sol, "deflection", deflection)?;
         Ok(self.state(&sol))
     }
