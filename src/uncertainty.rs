@@ -32,6 +32,7 @@
 
 use serde::Serialize;
 
+use crate::model::roulette::{Roulette, RoulettePerturbation, RouletteState};
 use crate::model::{Contact, ModelError, ModelScene, Perturbation, SolveOptions, Solver, State};
 use crate::noise::Noise;
 use crate::scene::Params;
@@ -45,15 +46,43 @@ pub use crate::scene::{Input, Sigmas};
 /// checks by halving it).
 const STEP: f64 = 1e-4;
 
+/// A perturbed scene as one of the two exact methods sees it.
+#[derive(Clone, Debug)]
+enum Perturbed {
+    /// The ODE shooting ([`Solver::perturbation`]).
+    Shooting(Perturbation),
+    /// The quadrature ([`Roulette::perturbation`]).
+    Quadrature(RoulettePerturbation),
+}
+
+impl Perturbed {
+    fn k_eq29(&self) -> f64 {
+        match self {
+            Perturbed::Shooting(p) => p.k_eq29(),
+            Perturbed::Quadrature(p) => p.k_eq29(),
+        }
+    }
+
+    /// At suction pressures `ratio` times its own (a scene that scales).
+    fn rescaled(&self, ratio: f64) -> Perturbed {
+        match self {
+            Perturbed::Shooting(p) => Perturbed::Shooting(p.at_pressure(p.pressure() * ratio)),
+            Perturbed::Quadrature(p) => Perturbed::Quadrature(p.at_pressure(p.pressure() * ratio)),
+        }
+    }
+}
+
 /// How an input's derivative at fixed dD is found.
 #[derive(Clone, Debug)]
 enum Route {
-    /// The closure's implicit function theorem between the scenes at
-    /// +step and -step ([`crate::model::LinearResponse::force_derivative`]).
+    /// The implicit function theorem on the solver's equations between the
+    /// scenes at +step and -step: the quadrature's
+    /// ([`crate::model::roulette::RouletteResponse::force_derivative`]) or
+    /// the shooting's ([`crate::model::LinearResponse::force_derivative`]).
     Closure {
         step: f64,
-        plus: Box<Perturbation>,
-        minus: Box<Perturbation>,
+        plus: Box<Perturbed>,
+        minus: Box<Perturbed>,
     },
     /// f = dp R0^2 phi(dD/R0) (fixed area, no adhesion): df/d(dp) = f/dp.
     PressureScaling,
@@ -158,19 +187,70 @@ fn scale(scene: &ModelScene, pressure: f64, input: Input) -> f64 {
 }
 
 impl Propagation {
-    /// The propagation of `sigmas` for `solver`'s scene and pressure; None
-    /// when no sigma is set. `piezo_sign` maps the piezo to the
+    /// The propagation of `sigmas` for the shooting `solver`'s scene and
+    /// pressure, its derivatives the shooting's ([`Propagation::budget`]);
+    /// None when no sigma is set. `piezo_sign` maps the piezo to the
     /// displacement (X = sign (z - z0)).
     pub fn new(
         solver: &Solver,
         sigmas: &Sigmas,
         piezo_sign: f64,
     ) -> Result<Option<Propagation>, ModelError> {
+        let scene = solver.scene();
+        let limits = || {
+            let force_maximum = match scene.contact {
+                Contact::Free if scene.adhesion_energy == 0.0 => None,
+                _ => solver.force_limit().map(|l| l.state.force),
+            };
+            (force_maximum, solver.push_limit().map(|l| l.state.force))
+        };
+        Propagation::build(
+            scene,
+            solver.pressure(),
+            sigmas,
+            piezo_sign,
+            |s, p| Ok(Perturbed::Shooting(solver.perturbation(s, p)?)),
+            limits,
+        )
+    }
+
+    /// The same for the quadrature `q`, its derivatives the quadrature's
+    /// ([`Propagation::quadrature_budget`]): no shooting is needed, and
+    /// each perturbed scene costs its f = 0 sphere.
+    pub fn for_quadrature(
+        q: &Roulette,
+        sigmas: &Sigmas,
+        piezo_sign: f64,
+    ) -> Result<Option<Propagation>, ModelError> {
+        let scene = q.scene();
+        let limits = || {
+            let force_maximum = match scene.contact {
+                Contact::Free if scene.adhesion_energy == 0.0 => None,
+                _ => q.pull_limit().map(|(_, s)| s.force),
+            };
+            (force_maximum, q.push_limit().map(|s| s.force))
+        };
+        Propagation::build(
+            scene,
+            q.pressure(),
+            sigmas,
+            piezo_sign,
+            |s, p| Ok(Perturbed::Quadrature(q.perturbation(s, p)?)),
+            limits,
+        )
+    }
+
+    fn build(
+        scene: &ModelScene,
+        pressure: f64,
+        sigmas: &Sigmas,
+        piezo_sign: f64,
+        perturbation: impl Fn(&ModelScene, f64) -> Result<Perturbed, ModelError>,
+        limits: impl FnOnce() -> (Option<f64>, Option<f64>),
+    ) -> Result<Option<Propagation>, ModelError> {
         if !sigmas.any() {
             return Ok(None);
         }
-        let scene = solver.scene();
-        let pressure = solver.pressure();
         let scales = scene.shape_scales_with_pressure();
         let mut routes = Vec::new();
         for (input, sigma) in sigmas.given() {
@@ -182,7 +262,7 @@ impl Propagation {
                     let step = STEP * scale(scene, pressure, input);
                     let side = |h: f64| {
                         let (s, p) = moved(scene, pressure, input, h);
-                        solver.perturbation(&s, p).map(Box::new)
+                        perturbation(&s, p).map(Box::new)
                     };
                     Route::Closure {
                         step,
@@ -193,27 +273,41 @@ impl Propagation {
             };
             routes.push((input, sigma, route));
         }
+        let (force_maximum, force_minimum) = limits();
         Ok(Some(Propagation {
             sigmas: *sigmas,
             routes,
             series_stiffness: scene.series_stiffness,
             piezo_sign,
             pressure,
-            force_maximum: match scene.contact {
-                Contact::Free if scene.adhesion_energy == 0.0 => None,
-                _ => solver.force_limit().map(|l| l.state.force),
-            },
-            force_minimum: solver.push_limit().map(|l| l.state.force),
+            force_maximum,
+            force_minimum,
         }))
     }
 
-    /// The same propagation for `solver` at another pressure: a rescaling
-    /// where the shape scales with dp (nothing is solved), else built anew.
+    /// The same (shooting) propagation for `solver` at another pressure: a
+    /// rescaling where the shape scales with dp (nothing is solved), else
+    /// built anew.
     pub fn at_pressure(&self, solver: &Solver) -> Result<Option<Propagation>, ModelError> {
         if !solver.scene().shape_scales_with_pressure() {
             return Propagation::new(solver, &self.sigmas, self.piezo_sign);
         }
-        let ratio = solver.pressure() / self.pressure;
+        Ok(Some(self.rescaled(solver.pressure())))
+    }
+
+    /// The same (quadrature) propagation for `q` at another pressure: a
+    /// rescaling where the shape scales with dp, else built anew (the
+    /// perturbed scenes' f = 0 spheres, microseconds).
+    pub fn at_quadrature_pressure(&self, q: &Roulette) -> Result<Option<Propagation>, ModelError> {
+        if !q.scene().shape_scales_with_pressure() {
+            return Propagation::for_quadrature(q, &self.sigmas, self.piezo_sign);
+        }
+        Ok(Some(self.rescaled(q.pressure())))
+    }
+
+    /// At suction `pressure`, for a scene whose shape scales with dp.
+    fn rescaled(&self, pressure: f64) -> Propagation {
+        let ratio = pressure / self.pressure;
         let routes = self
             .routes
             .iter()
@@ -221,36 +315,68 @@ impl Propagation {
                 let route = match route {
                     Route::Closure { step, plus, minus } => Route::Closure {
                         step: *step,
-                        plus: Box::new(plus.at_pressure(plus_pressure(plus, ratio))),
-                        minus: Box::new(minus.at_pressure(plus_pressure(minus, ratio))),
+                        plus: Box::new(plus.rescaled(ratio)),
+                        minus: Box::new(minus.rescaled(ratio)),
                     },
                     other => other.clone(),
                 };
                 (*input, *sigma, route)
             })
             .collect();
-        Ok(Some(Propagation {
+        Propagation {
             routes,
-            pressure: solver.pressure(),
+            pressure,
             force_maximum: self.force_maximum.map(|f| f * ratio),
             force_minimum: self.force_minimum.map(|f| f * ratio),
             ..self.clone()
-        }))
+        }
     }
 
     pub fn sigmas(&self) -> &Sigmas {
         &self.sigmas
     }
 
-    /// df/dtheta at fixed dD at `state` (of `solver`, the solver this
-    /// propagation was made for) for the inputs that need the closure; None
-    /// where the closure gives none (where D turns).
+    /// df/dtheta at fixed dD at `state` (of `solver`, the shooting this
+    /// propagation was made for by [`Propagation::new`]) for the inputs
+    /// that need the closure; None where the closure gives none (where D
+    /// turns), or for a propagation made for the quadrature.
     pub fn cell_derivatives(&self, solver: &Solver, state: &State) -> Option<CellDerivatives> {
         let mut out = [0.0; 10];
         let mut response = None;
         for (input, _, route) in &self.routes {
             if let Route::Closure { step, plus, minus } = route {
+                let (Perturbed::Shooting(plus), Perturbed::Shooting(minus)) = (&**plus, &**minus)
+                else {
+                    return None;
+                };
                 let r = response.get_or_insert_with(|| solver.linear_response(state));
+                out[*input as usize] = r.force_derivative(plus, minus, *step)?;
+            }
+        }
+        Some(out)
+    }
+
+    /// [`Propagation::cell_derivatives`] at `state` of the quadrature `q`
+    /// (this propagation made for it by [`Propagation::for_quadrature`]):
+    /// the implicit function theorem on F = 0 and the deflection, the
+    /// perturbed scenes evaluated at the state's (R, p); None where J is
+    /// singular (where D turns), or for a propagation made for the
+    /// shooting.
+    pub fn quadrature_cell_derivatives(
+        &self,
+        q: &Roulette,
+        state: &RouletteState,
+    ) -> Option<CellDerivatives> {
+        let mut out = [0.0; 10];
+        let mut response = None;
+        for (input, _, route) in &self.routes {
+            if let Route::Closure { step, plus, minus } = route {
+                let (Perturbed::Quadrature(plus), Perturbed::Quadrature(minus)) =
+                    (&**plus, &**minus)
+                else {
+                    return None;
+                };
+                let r = response.get_or_insert_with(|| q.linear_response(state));
                 out[*input as usize] = r.force_derivative(plus, minus, *step)?;
             }
         }
@@ -300,10 +426,17 @@ impl Propagation {
         }
     }
 
-    /// The budget at an exact state of `solver`; None where the closure
-    /// gives no derivative.
+    /// The budget at an exact state of the shooting `solver`; None where
+    /// the closure gives no derivative.
     pub fn budget(&self, solver: &Solver, state: &State) -> Option<Budget> {
         let cell = self.cell_derivatives(solver, state)?;
+        Some(self.compose(state.force, state.stiffness, state.deflection, &cell))
+    }
+
+    /// The budget at a state of the quadrature `q`; None where the closure
+    /// gives no derivative.
+    pub fn quadrature_budget(&self, q: &Roulette, state: &RouletteState) -> Option<Budget> {
+        let cell = self.quadrature_cell_derivatives(q, state)?;
         Some(self.compose(state.force, state.stiffness, state.deflection, &cell))
     }
 
@@ -364,11 +497,6 @@ impl Propagation {
         }
         None
     }
-}
-
-/// The pressure of a perturbation rescaled by `ratio`.
-fn plus_pressure(p: &Perturbation, ratio: f64) -> f64 {
-    p.pressure() * ratio
 }
 
 impl Serialize for Budget {

@@ -5,11 +5,12 @@
 //! Monte Carlo against linear at small sigmas; the one-at-a-time
 //! table of the example cell.
 
+use bfp_force::model::roulette::Roulette;
 use bfp_force::model::{Contact, SolveOptions, Solver};
 use bfp_force::noise::Noise;
 use bfp_force::scene::{ParamValue, Params, Tier};
 use bfp_force::tiers::Estimator;
-use bfp_force::uncertainty::{disagreement, draw, monte_carlo, Input, Propagation, Sigmas};
+use bfp_force::uncertainty::{disagreement, draw, monte_carlo, moved, Input, Propagation, Sigmas};
 
 /// Sigmas on every input the scene has (lengths 0.1 um, the projection
 /// 0.2 um, the pressure offset 2 Pa, K_A 10 %, gamma 10 %, k 5 %, the piezo
@@ -116,6 +117,14 @@ fn check_scene(name: &str, p: &Params, x: f64) {
         .unwrap()
         .expect("sigmas given");
     let budget = prop.budget(&solver, &state).expect("a budget");
+    // The exact tier's route: the quadrature's own linearization.
+    let q = Roulette::new(&p.model_scene(), p.pressure).unwrap();
+    let q_state = q.solve_displacement(x).unwrap();
+    let q_budget = Propagation::for_quadrature(&q, &sigmas, p.piezo_sign)
+        .unwrap()
+        .expect("sigmas given")
+        .quadrature_budget(&q, &q_state)
+        .expect("a budget");
     let mut n = 0;
     for (input, c) in budget.entries() {
         let sigma = sigmas.get(input);
@@ -127,19 +136,29 @@ fn check_scene(name: &str, p: &Params, x: f64) {
             "{name} {input:?}: the reference itself is off by {:e} of {want:e}",
             err * sigma
         );
+        let cq = q_budget.contribution(input);
         eprintln!(
-            "{name} {input:?}: {:+.4e} pN, reference {:+.4e} pN, rel {:.1e}",
+            "{name} {input:?}: shooting {:+.4e} pN, quadrature {:+.4e} pN, reference {:+.4e} pN, rel {:.1e} {:.1e}",
             c * 1e12,
+            cq * 1e12,
             want * 1e12,
-            (c - want).abs() / want.abs()
+            (c - want).abs() / want.abs(),
+            (cq - want).abs() / want.abs()
         );
-        assert!(
-            (c - want).abs() <= 1e-4 * want.abs() + floor,
-            "{name} {input:?}: contribution {c:e} N, central differences of the exact solver {want:e} N (rel {:e})",
-            (c - want) / want
-        );
+        for (route, c) in [("shooting", c), ("quadrature", cq)] {
+            assert!(
+                (c - want).abs() <= 1e-4 * want.abs() + floor,
+                "{name} {input:?} ({route}): contribution {c:e} N, central differences of the exact solver {want:e} N (rel {:e})",
+                (c - want) / want
+            );
+        }
         n += 1;
     }
+    assert_eq!(
+        q_budget.entries().count(),
+        budget.entries().count(),
+        "{name}: the two routes budget the same inputs"
+    );
     let expected = Input::ALL.iter().filter(|&&i| sigmas.get(i) > 0.0).count();
     assert_eq!(n, expected, "{name}: one entry per input with a sigma");
 }
@@ -213,6 +232,132 @@ fn derivatives_series_spring() {
         ..example()
     };
     check_scene("cantilever push with K_A", &cantilever, -4e-7);
+}
+
+/// The closure derivatives at fixed cell deflection dD, the two routes
+/// (the quadrature's implicit function theorem on F = 0 and D - D0 = dD,
+/// the shooting's on its three unknowns) against each other and both
+/// against full re-solves: a fresh shooting (tolerance 1e-12) of each
+/// perturbed scene solved at the same dD, Richardson-extrapolated central
+/// differences of the forces. Every input that takes the closure route,
+/// on a glued pull and push, a free push, K_A away from the reference
+/// pressure (where the pressure and the length scale take it too),
+/// adhesion and a series spring; to 1e-4 relative, or 1e-9 of the force
+/// per sigma where a derivative vanishes.
+#[test]
+fn closure_derivatives_at_fixed_deflection_two_routes_and_re_solves() {
+    let ka = Params {
+        area_modulus: 0.5,
+        reference_pressure: example().pressure,
+        pressure: 2.0 * example().pressure,
+        ..example()
+    };
+    let adhesion = Params {
+        contact: Contact::Free,
+        adhesion_energy: 5e-5,
+        ..example()
+    };
+    let cases = [
+        ("glued pull", example(), 4.3658e-7),
+        ("glued push", example(), -6e-7),
+        (
+            "free push",
+            Params {
+                contact: Contact::Free,
+                ..example()
+            },
+            -4e-7,
+        ),
+        ("K_A pull at 2 dp_ref", ka.clone(), 4e-7),
+        (
+            "K_A free push at 2 dp_ref",
+            Params {
+                contact: Contact::Free,
+                ..ka
+            },
+            -3e-7,
+        ),
+        ("adhesion pull", adhesion.clone(), 1e-7),
+        ("adhesion push", adhesion, -3e-7),
+        (
+            "glued pull, series spring",
+            Params {
+                series_stiffness: 2e-3,
+                ..example()
+            },
+            6e-7,
+        ),
+    ];
+    for (name, p, x) in cases {
+        let sigmas = all_sigmas(&p);
+        let scene = p.model_scene();
+        let solver = Solver::new(&scene, p.pressure, SolveOptions::default()).unwrap();
+        let shot = solver.solve_displacement(x, None).unwrap();
+        let q = Roulette::new(&scene, p.pressure).unwrap();
+        let state = q.solve_displacement(x).unwrap();
+        let dd = state.deflection;
+        let shooting = Propagation::new(&solver, &sigmas, p.piezo_sign)
+            .unwrap()
+            .unwrap()
+            .cell_derivatives(&solver, &shot)
+            .expect("shooting derivatives");
+        let quadrature = Propagation::for_quadrature(&q, &sigmas, p.piezo_sign)
+            .unwrap()
+            .unwrap()
+            .quadrature_cell_derivatives(&q, &state)
+            .expect("quadrature derivatives");
+        let scales = scene.shape_scales_with_pressure();
+        let mut n = 0;
+        for (input, sigma) in sigmas.given() {
+            let closure = match input {
+                Input::SeriesStiffness | Input::PiezoZero => false,
+                Input::Pressure | Input::LengthScale => !scales,
+                _ => true,
+            };
+            if !closure {
+                assert_eq!(quadrature[input as usize], 0.0, "{name} {input:?}");
+                continue;
+            }
+            let force_at = |h: f64| {
+                let (s, pressure) = moved(&scene, p.pressure, input, h);
+                Solver::new(&s, pressure, SolveOptions { tolerance: 1e-12 })
+                    .and_then(|s| s.solve_deflection(dd, None))
+                    .unwrap_or_else(|e| panic!("{name} {input:?} moved by {h:e}: {e}"))
+                    .force
+            };
+            let h = 2e-3 * size(&p, input);
+            let d = |h: f64| (force_at(h) - force_at(-h)) / (2.0 * h);
+            let (d1, d2) = (d(h), d(0.5 * h));
+            let want = (4.0 * d2 - d1) / 3.0 * sigma;
+            let floor = 1e-9 * state.force.abs();
+            assert!(
+                (d2 - d1).abs() / 3.0 * sigma < 0.2e-4 * want.abs() + floor,
+                "{name} {input:?}: the re-solves themselves disagree"
+            );
+            let (cs, cq) = (
+                shooting[input as usize] * sigma,
+                quadrature[input as usize] * sigma,
+            );
+            eprintln!(
+                "{name} {input:?} at dD = {dd:.4e}: quadrature {:+.5e} pN, shooting {:+.5e} pN, re-solves {:+.5e} pN",
+                cq * 1e12,
+                cs * 1e12,
+                want * 1e12
+            );
+            for (route, c) in [("quadrature", cq), ("shooting", cs)] {
+                assert!(
+                    (c - want).abs() <= 1e-4 * want.abs() + floor,
+                    "{name} {input:?} ({route}): {c:e} N against re-solves {want:e} N"
+                );
+            }
+            assert!(
+                (cq - cs).abs() <= 1e-4 * cs.abs() + floor,
+                "{name} {input:?}: quadrature {cq:e} N, shooting {cs:e} N"
+            );
+            n += 1;
+        }
+        assert!(n >= 3, "{name}: {n} inputs checked");
+    }
 }
 
 /// k_eq29's budget (`Propagation::stiffness_budget`, the `bfp stiffness`

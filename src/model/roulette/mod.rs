@@ -69,7 +69,9 @@
 //! [`RouletteLimit`], [`Warm`]); `dual` the numbers with derivatives,
 //! `quadrature` the Gauss-Kronrod rule and the evaluation of a state,
 //! `model` the scene in model units and the f = 0 sphere, `branch` the
-//! continuation and the limits, `solve` the solve paths.
+//! continuation and the limits, `solve` the solve paths, `linear` the
+//! force linearized in the scene's inputs (the implicit function theorem
+//! on F = 0 and the deflection, for the calibration uncertainty).
 
 use std::f64::consts::PI;
 use std::sync::{Arc, OnceLock};
@@ -83,9 +85,12 @@ use super::Contact;
 
 mod branch;
 mod dual;
+mod linear;
 mod model;
 mod quadrature;
 mod solve;
+
+pub use linear::{RoulettePerturbation, RouletteResponse};
 
 use branch::Point;
 use dual::Dual;
@@ -406,7 +411,7 @@ impl Roulette {
                 ),
             );
         }
-        let law = match scene.contact {
+        match scene.contact {
             Contact::Fixed => {
                 if cell.contact_radius <= 0.0 {
                     return invalid(
@@ -423,43 +428,11 @@ impl Roulette {
                             .into(),
                     );
                 }
-                Law::Fixed {
-                    rc: cell.contact_radius / r0,
-                }
             }
-            Contact::Free if scene.adhesion_energy > 0.0 => Law::Adhesion {
-                gamma: scene.adhesion_energy / (pressure * r0),
-            },
-            Contact::Free => Law::Free,
-        };
-        let rp = cell.pipette_radius / r0;
-        let a0 = cell.area() / (r0 * r0);
-        let ka = scene.area_modulus / (pressure * r0);
-        // Eq. 16 at the reference state: sigma0 from Eq. 12 with R = R0 and
-        // dp = reference_pressure, A_ref = A0 / (1 + sigma0 / K_A).
-        let sigma0 =
-            0.5 * scene.reference_pressure * r0 * cell.pipette_radius / (r0 - cell.pipette_radius);
-        let a_ref = if scene.area_modulus > 0.0 {
-            a0 / (1.0 + sigma0 / scene.area_modulus)
-        } else {
-            a0
-        };
-        let m = Model {
-            rp,
-            v0: cell.volume() / r0.powi(3),
-            a0,
-            ka,
-            a_ref,
-            k_series: scene.series_stiffness / (pressure * r0),
-            law,
-            ps: match law {
-                Law::Fixed { .. } => 1.0,
-                Law::Free => rp * rp,
-                Law::Adhesion { .. } => rp,
-            },
-            tol: tolerance,
-            fr_sign: 0.0,
-        };
+            Contact::Free => {}
+        }
+        let m = Model::new(scene, pressure, r0, tolerance);
+        let (law, rp) = (m.law, m.rp);
         let r_zero = m.zero_radius().map_err(|_| match law {
             Law::Adhesion { .. } => ModelError::InvalidInput {
                 quantity: "adhesion_energy",

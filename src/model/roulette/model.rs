@@ -43,6 +43,61 @@ pub(super) struct Model {
     pub(super) fr_sign: f64,
 }
 
+impl Model {
+    /// `scene` at suction `pressure` (Pa) in units of `length` (m) and of
+    /// `pressure` (unchecked: [`super::Roulette::with_tolerance`] checks
+    /// the scene). The solver's own unit is the reference `cell_radius`;
+    /// a perturbed scene seen from another is taken in the other's
+    /// (`roulette/linear.rs`), where its meridian at the same (R, p) may be
+    /// the other's own.
+    pub(super) fn new(
+        scene: &crate::model::solver::ModelScene,
+        pressure: f64,
+        length: f64,
+        tolerance: f64,
+    ) -> Model {
+        let cell = scene.cell;
+        let law = match scene.contact {
+            crate::model::Contact::Fixed => Law::Fixed {
+                rc: cell.contact_radius / length,
+            },
+            crate::model::Contact::Free if scene.adhesion_energy > 0.0 => Law::Adhesion {
+                gamma: scene.adhesion_energy / (pressure * length),
+            },
+            crate::model::Contact::Free => Law::Free,
+        };
+        let rp = cell.pipette_radius / length;
+        let a0 = cell.area() / (length * length);
+        // Eq. 16 at the reference state: sigma0 from Eq. 12 with R = R0 and
+        // dp = reference_pressure, A_ref = A0 / (1 + sigma0 / K_A) (SI:
+        // R0 is the reference cell's radius whatever the unit).
+        let r0 = cell.cell_radius;
+        let sigma0 =
+            0.5 * scene.reference_pressure * r0 * cell.pipette_radius / (r0 - cell.pipette_radius);
+        let a_ref = if scene.area_modulus > 0.0 {
+            a0 / (1.0 + sigma0 / scene.area_modulus)
+        } else {
+            a0
+        };
+        Model {
+            rp,
+            v0: cell.volume() / length.powi(3),
+            a0,
+            ka: scene.area_modulus / (pressure * length),
+            a_ref,
+            k_series: scene.series_stiffness / (pressure * length),
+            law,
+            ps: match law {
+                Law::Fixed { .. } => 1.0,
+                Law::Free => rp * rp,
+                Law::Adhesion { .. } => rp,
+            },
+            tol: tolerance,
+            fr_sign: 0.0,
+        }
+    }
+}
+
 /// Why an evaluation has no meridian or a solve failed (internal; callers
 /// turn it into a [`ModelError`](crate::model::ModelError)).
 #[derive(Clone, Copy, Debug, PartialEq)]

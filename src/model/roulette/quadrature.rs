@@ -255,11 +255,28 @@ impl Model {
         let [s_free, d, a_sum, v_sum] = acc;
         let a_free = r * a_sum * TAU; // Eq. 1, free part
         let v_free = v_sum * PI; // Eq. 2, free part
+        Ok(self.close(r, (rc, sin_c, cos_c, c), [s_free, d, a_free, v_free]))
+    }
+
+    /// The closure of a meridian: from the contact edge (Rc, sin psi_c,
+    /// cos psi_c, c) and the free part's arc length, extension, area and
+    /// volume at curvature radius R, the rest of the state (Lp from Eq. 2,
+    /// the area of Eq. 1 against the required one, the force). Apart from
+    /// [`Model::eval`], for a perturbed scene whose meridian at the same
+    /// (R, p) is the solved one (`roulette/linear.rs`): only this moves.
+    pub(super) fn close<N: Num>(
+        &self,
+        r: N,
+        (rc, sin_c, cos_c, c): (N, N, N, N),
+        [s_free, d, a_free, v_free]: [N; 4],
+    ) -> Eval<N> {
+        let rp = self.rp;
+        let sigma = self.tension(r);
         let lp = self.projection(v_free);
         // Eq. 1: A = pi Rc^2 + A_free + 2 pi Rp Lp.
         let area = rc * rc * PI + a_free + lp * (TAU * rp);
         let residual = area - self.required_area(sigma);
-        Ok(Eval {
+        Eval {
             r,
             sigma,
             c,
@@ -277,6 +294,6 @@ impl Model {
             force: sigma * c * TAU,
             // Eq. 11 at rho = Rp.
             face: r.recip() * rp + c / rp,
-        })
+        }
     }
 }
