@@ -1110,7 +1110,6 @@ mod tests {
 
     #[test]
     fn force_uncertainty_is_the_propagation_at_the_displacement_and_nan_without_sigmas() {
-        use crate::model::SolveOptions;
         let params = two_sigma_params("exact");
         let mut p = Pipeline::new(&params).unwrap();
         let mut table = Pipeline::new(&two_sigma_params("table")).unwrap();
@@ -1119,13 +1118,10 @@ mod tests {
             ..params.clone()
         })
         .unwrap();
-        let solver = Solver::new(
-            &params.model_scene(),
-            params.pressure,
-            SolveOptions::default(),
-        )
-        .unwrap();
-        let propagation = Propagation::new(&solver, &params.sigmas, params.piezo_sign)
+        // The exact tier's propagation is the quadrature's.
+        let q =
+            crate::model::roulette::Roulette::new(&params.model_scene(), params.pressure).unwrap();
+        let propagation = Propagation::for_quadrature(&q, &params.sigmas, params.piezo_sign)
             .unwrap()
             .unwrap();
         for x in [-2.0e-7, 1.0e-7, 8.0e-7, 2.0e-6] {
@@ -1133,9 +1129,9 @@ mod tests {
             let position = params.piezo_zero + x / params.piezo_sign;
             let e = p.on_piezo(&joint(&[], &[position])).estimate;
             assert!(e.valid && e.tier == "exact", "{e:?}");
-            let state = solver.solve_displacement(x, None).unwrap();
+            let state = q.solve_displacement(x).unwrap();
             let want = propagation
-                .budget(&solver, &state)
+                .quadrature_budget(&q, &state)
                 .unwrap()
                 .force_uncertainty;
             let u = e.force_uncertainty;

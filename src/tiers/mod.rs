@@ -185,8 +185,8 @@ pub struct Estimator {
     /// The exact tier's solver (the quadrature) at the current pressure.
     quadrature: Roulette,
     /// The shooting at the current pressure: the limits and stiffness
-    /// report, the calibration uncertainty's derivatives, and the check of
-    /// every table node. Moved to a new pressure when first asked for
+    /// report, and the check of every table node (the calibration
+    /// uncertainty's derivatives are the quadrature's). Moved to a new pressure when first asked for
     /// there, not on the sample path: a K_A scene's shooting solves its
     /// f = 0 state anew (tens of microseconds), the quadrature's is closed.
     shooting: Shooting,
@@ -197,11 +197,10 @@ pub struct Estimator {
     /// X = dD + f/k at the nodes of the table in view (View::One), for the
     /// current pressure.
     series_nodes: Vec<f64>,
-    /// The exact tier's last state (its warm start).
+    /// The exact tier's last state (its warm start, and the state its
+    /// budget is read at) and the displacement it was solved for.
     last: Option<RouletteState>,
-    /// The shooting's state at the exact tier's last displacement, where
-    /// the uncertainty needed it (its derivatives come from the shooting).
-    last_shot: Option<(f64, State)>,
+    last_displacement: f64,
     /// The f = 0 state's geometry, reported by the linear tier.
     zero: ZeroSummary,
     table_options: TableOptions,
@@ -284,7 +283,7 @@ impl Estimator {
         let q = quadrature(&params.model_scene(), params.pressure, solve_options)?;
         let solver = Solver::new(&params.model_scene(), params.pressure, solve_options)?;
         let k_linear = q.zero_force_geometry().k_eq29();
-        let propagation = Propagation::new(&solver, &params.sigmas, params.piezo_sign)?;
+        let propagation = Propagation::for_quadrature(&q, &params.sigmas, params.piezo_sign)?;
         let mut table_problem = None;
         let tables = if params.tier == Tier::Exact {
             Tables::None
@@ -316,7 +315,7 @@ impl Estimator {
             view: View::None,
             series_nodes: Vec::new(),
             last: None,
-            last_shot: None,
+            last_displacement: f64::NAN,
             table_options,
             table_problem,
             propagation,
@@ -398,20 +397,15 @@ impl Estimator {
             return Ok(());
         }
         let q = self.quadrature.at_pressure(pressure)?;
-        // With sigmas the propagation needs the shooting at once; without,
-        // it is made when first asked for.
-        let moved = match &self.propagation {
-            Some(p) => {
-                let solver = self.solver().at_pressure(pressure)?;
-                Some((p.at_pressure(&solver)?, solver))
-            }
+        // The propagation moves with the quadrature (a rescaling, or the
+        // perturbed scenes' f = 0 spheres); the shooting is made when
+        // first asked for.
+        let propagation = match &self.propagation {
+            Some(p) => p.at_quadrature_pressure(&q)?,
             None => None,
         };
         self.shooting.moved();
-        if let Some((propagation, solver)) = moved {
-            self.propagation = propagation;
-            self.shooting = Shooting::new(solver);
-        }
+        self.propagation = propagation;
         self.k_linear = q.zero_force_geometry().k_eq29();
         self.zero = ZeroSummary::of(&q);
         self.quadrature = q;
@@ -784,19 +778,20 @@ impl Estimator {
         let p = self.propagation.as_ref()?;
         match e.tier {
             Tier::Exact => {
-                let (_, s) = self
-                    .last_shot
+                let s = self
+                    .last
                     .as_ref()
-                    .filter(|(x, _)| *x == e.displacement)?;
-                p.budget(self.shooting().ok()?, s)
+                    .filter(|_| self.last_displacement == e.displacement)?;
+                p.quadrature_budget(&self.quadrature, s)
             }
             _ => match self.table_lookup(e.displacement) {
                 Some((_, b)) => b,
                 None => {
-                    let from = self.last_shot.as_ref().map(|(_, s)| s);
-                    let solver = self.shooting().ok()?;
-                    let s = solver.solve_displacement(e.displacement, from).ok()?;
-                    p.budget(solver, &s)
+                    let q = &self.quadrature;
+                    let s = q
+                        .solve_displacement_from(e.displacement, self.last.as_ref())
+                        .ok()?;
+                    p.quadrature_budget(q, &s)
                 }
             },
         }
@@ -815,16 +810,13 @@ impl Estimator {
         {
             Ok(s) => {
                 let past = s.past_force_maximum;
-                // The uncertainty's derivatives are the shooting's (its
-                // linear response at the same state).
-                let budget = self.propagation.as_ref().and_then(|p| {
-                    let from = self.last_shot.as_ref().map(|(_, s)| s);
-                    let solver = self.shooting.at(pressure).ok()?;
-                    let shot = solver.solve_displacement(displacement, from).ok()?;
-                    let budget = p.budget(solver, &shot);
-                    self.last_shot = Some((displacement, shot));
-                    budget
-                });
+                // The uncertainty's derivatives are the quadrature's own
+                // linearization at this state (roulette/linear.rs): no
+                // other solve.
+                let budget = self
+                    .propagation
+                    .as_ref()
+                    .and_then(|p| p.quadrature_budget(&self.quadrature, &s));
                 let (force_uncertainty, uncertainty_note) =
                     self.uncertainty_of(s.force, budget.as_ref());
                 let e = Estimate {
@@ -854,6 +846,7 @@ impl Estimator {
                     },
                 };
                 self.last = Some(s);
+                self.last_displacement = displacement;
                 e
             }
             Err(err) => Estimate::invalid(

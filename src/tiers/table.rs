@@ -313,7 +313,8 @@ impl Table {
     }
 
     /// [`Table::build`], carrying at each node the derivatives of
-    /// `propagation` (made for `checker`).
+    /// `propagation` (made for `q`, [`Propagation::for_quadrature`]): the
+    /// quadrature's linearization at the node's own state.
     pub fn build_with(
         q: &Roulette,
         checker: &Solver,
@@ -603,10 +604,10 @@ impl Table {
             });
         }
         let nodes: Vec<Node> = nodes.drain(keep.0..keep.1).collect();
-        let checked: Vec<State> = checked
-            .drain(keep.0..keep.1)
-            .map(|s| s.expect("every kept node was checked"))
-            .collect();
+        debug_assert!(
+            checked[keep.0..keep.1].iter().all(Option::is_some),
+            "every kept node was checked"
+        );
         let midpoint_error: Vec<f64> = midpoint.drain(keep.0..keep.1 - 1).collect();
 
         let col =
@@ -615,9 +616,12 @@ impl Table {
         // linear propagation diverges there) keeps its force; its
         // uncertainty is NaN, not a refusal of the table.
         let uncertainty = match propagation {
-            Some(p) => checked
+            Some(p) => nodes
                 .iter()
-                .map(|s| p.cell_derivatives(checker, s).unwrap_or([f64::NAN; 10]))
+                .map(|n| {
+                    p.quadrature_cell_derivatives(q, &n.state)
+                        .unwrap_or([f64::NAN; 10])
+                })
                 .collect(),
             None => Vec::new(),
         };
@@ -912,7 +916,7 @@ impl TableJob {
     pub fn run(&self) -> Result<Table, ModelError> {
         let q = quadrature(&self.scene, self.pressure, self.solve_options)?;
         let solver = Solver::new(&self.scene, self.pressure, self.solve_options)?;
-        let propagation = Propagation::new(&solver, &self.sigmas, self.piezo_sign)?;
+        let propagation = Propagation::for_quadrature(&q, &self.sigmas, self.piezo_sign)?;
         Table::build_with(
             &q,
             &solver,
