@@ -15,12 +15,20 @@
 //! series spring and the piezo zero by the chain rule, [`Propagation::compose`]):
 //! - pipette, cell and contact radius, projection length, K_A, gamma (and the
 //!   pressure offset and the length scale where the shape does not scale):
-//!   the implicit function theorem on the shooting's closure at the solved
-//!   state ([`Solver::linear_response`]): df/dtheta = df/dtheta|_x - grad_x f
-//!   J^-1 dR/dtheta|_x, J the converged Jacobian, dR/dtheta|_x the change of
-//!   the residuals at the solved unknowns x = (R, l, p) (a central difference
-//!   of closed forms and, where the contact edge moves, of the meridian's
-//!   variational columns: no extra solve);
+//!   the implicit function theorem at the solved state, df/dtheta =
+//!   df/dtheta|_x - grad_x f J^-1 dG/dtheta|_x, J the Jacobian of the
+//!   solver's equations G in its unknowns x, dG/dtheta|_x a central
+//!   difference of G at the solved x with the perturbed scene (no extra
+//!   solve). The exact tier and the table take it on the quadrature
+//!   ([`Roulette::linear_response`], [`Propagation::for_quadrature`]): x =
+//!   (R, p), G = [F; D - D0 - dD] (the area residual and Eq. 3's extension),
+//!   J exact from the dual numbers, and for most inputs only the closure's
+//!   algebra moves (src/model/roulette/linear.rs says which). The
+//!   shooting's ([`Solver::linear_response`], [`Propagation::new`]): x =
+//!   (R, l, p), G its closure and the deflection target, J the converged
+//!   Jacobian, the residuals from closed forms and, where the contact edge
+//!   moves, the meridian's variational columns; kept as the independent
+//!   check (tests/uncertainty.rs compares the two and both with re-solves);
 //! - pressure offset (fixed area, no adhesion: the shape depends on f/dp
 //!   only, f = dp R0^2 phi(dD/R0), so df/d(dp) = f/dp at fixed dD, whatever
 //!   the reference pressure) and length scale (same scenes: d f/d ln(lambda)

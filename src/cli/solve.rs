@@ -73,9 +73,10 @@ pub fn run(args: SolveArgs) -> Result<()> {
             }
             let s = q.solve_force(f)?;
             // The uncertainty of the force at this state's displacement
-            // (its derivatives are the shooting's, at the same force).
-            let budget = match Propagation::new(&solver, &params.sigmas, params.piezo_sign)? {
-                Some(p) => p.budget(&solver, &solver.solve_force(f)?),
+            // (the quadrature's linearization at the state, as the exact
+            // tier takes it).
+            let budget = match Propagation::for_quadrature(&q, &params.sigmas, params.piezo_sign)? {
+                Some(p) => p.quadrature_budget(&q, &s),
                 None => None,
             };
             (Some(s), None, budget)
@@ -113,7 +114,7 @@ pub fn run(args: SolveArgs) -> Result<()> {
         .and_then(|e| e.uncertainty_note)
         .or_else(|| {
             let s = state.as_ref()?;
-            let p = Propagation::new(&solver, &params.sigmas, params.piezo_sign).ok()??;
+            let p = Propagation::for_quadrature(&q, &params.sigmas, params.piezo_sign).ok()??;
             p.near_limit(s.force, budget.as_ref()?.force_uncertainty)
         })
         .map(str::to_string);

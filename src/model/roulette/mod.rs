@@ -44,7 +44,9 @@
 //! (forward-mode dual numbers through the quadrature, the integration limits
 //! included), so the branch's tangent (-F_p, F_R) and every derivative along
 //! it (the stiffness `df/dD = (df/ds) / (dD/ds)`) come without finite
-//! differences.
+//! differences. The same Jacobian of (F, D) in (R, p) gives the force's
+//! derivatives in the scene's inputs at fixed dD by the implicit function
+//! theorem (`linear`, the calibration uncertainty).
 //!
 //! # Following the branch
 //!
