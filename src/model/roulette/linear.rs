@@ -27,8 +27,11 @@
 //! solver's units, the length scale in the perturbed scene's own (lengths
 //! and R0 scale together). There only the closure moves (Lp from Eq. 2,
 //! the areas of Eq. 1 and 16, f = 2 pi sigma c through the unit of force),
-//! a few operations on the solved state's integrals; a change of Rp, of a
-//! glued contact's radius or of the adhesion's Young-Dupre angle moves the
+//! a few operations on the solved state's integrals. A change of Rp (but
+//! with adhesion, where it moves the Young-Dupre angle through sigma) moves
+//! only the meridian's end at the pipette: the integrals gain the piece
+//! between the two ends, one Gauss-Kronrod panel. A change of a glued
+//! contact's radius or of the adhesion's Young-Dupre angle moves the whole
 //! meridian and costs one quadrature per side. The shooting's own
 //! linearization ([`crate::model::LinearResponse`], the same theorem on its
 //! three unknowns) is the independent check (tests/uncertainty.rs).
@@ -55,9 +58,21 @@ pub struct RoulettePerturbation {
     zero_extension: f64,
     /// Eq. 29 at its f = 0 state (N/m).
     k_eq29: f64,
-    /// The meridian at the held (R, p) is the solver's: only the closure
-    /// is evaluated anew ([`Model::close`]).
-    closure_only: bool,
+    /// How much of an evaluation at the held (R, p) is done anew.
+    reuse: Reuse,
+}
+
+/// What a perturbed scene shares with the solver's at the same (R, p).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Reuse {
+    /// The meridian: only the closure is evaluated ([`Model::close`]).
+    Meridian,
+    /// The meridian but for its end at the pipette, the solver's at this
+    /// Rp (in the held units): the integrals gain the piece between the
+    /// ends ([`Model::eval_moved_pipette`]).
+    Pipette(f64),
+    /// Nothing: a quadrature.
+    Nothing,
 }
 
 impl RoulettePerturbation {
@@ -71,10 +86,11 @@ impl RoulettePerturbation {
         self.k_eq29
     }
 
-    /// Whether an evaluation at a state needs no quadrature (the meridian
-    /// does not move with this change).
+    /// Whether an evaluation at a state needs no full quadrature (the
+    /// meridian does not move with this change, or only its end at the
+    /// pipette does).
     pub fn closure_only(&self) -> bool {
-        self.closure_only
+        self.reuse != Reuse::Nothing
     }
 
     /// The same perturbation at another suction pressure, for a scene whose
@@ -97,14 +113,24 @@ impl RoulettePerturbation {
 /// relative difference of 1e-14 moves a central difference of step 1e-4
 /// by 1e-10 of its value.
 fn same_meridian(a: &Model, b: &Model) -> bool {
-    let near = |x: f64, y: f64| (x - y).abs() <= 1e-14 * x.abs().max(y.abs());
+    same_edge(a, b) && near(a.rp, b.rp)
+}
+
+/// The same contact edge and meridian through it, wherever it ends: the
+/// same law and tolerance; with adhesion the same Rp too (the Young-Dupre
+/// angle depends on sigma, Eq. 12's tension, which depends on Rp).
+fn same_edge(a: &Model, b: &Model) -> bool {
     let law = match (a.law, b.law) {
         (Law::Fixed { rc: x }, Law::Fixed { rc: y }) => near(x, y),
         (Law::Free, Law::Free) => true,
-        (Law::Adhesion { gamma: x }, Law::Adhesion { gamma: y }) => near(x, y),
+        (Law::Adhesion { gamma: x }, Law::Adhesion { gamma: y }) => near(x, y) && near(a.rp, b.rp),
         _ => false,
     };
-    law && near(a.rp, b.rp) && a.tol == b.tol
+    law && a.tol == b.tol
+}
+
+fn near(x: f64, y: f64) -> bool {
+    (x - y).abs() <= 1e-14 * x.abs().max(y.abs())
 }
 
 /// The force at one solved state of the quadrature, linearized in the
@@ -133,15 +159,18 @@ impl Roulette {
         let tol = self.m.tol;
         // The solver's units first (every change but the length scale's
         // keeps Rp and Rc there), then the perturbed scene's own (the
-        // length scale's), else the solver's with a quadrature per state.
+        // length scale's), else the solver's: where only Rp moved, the
+        // piece between the two pipette ends, else a quadrature per state.
         let ours = Model::new(scene, pressure, self.length, tol);
         let theirs = Model::new(scene, pressure, other.length, tol);
-        let (m, length, closure_only) = if same_meridian(&self.m, &ours) {
-            (ours, self.length, true)
+        let (m, length, reuse) = if same_meridian(&self.m, &ours) {
+            (ours, self.length, Reuse::Meridian)
         } else if same_meridian(&self.m, &theirs) {
-            (theirs, other.length, true)
+            (theirs, other.length, Reuse::Meridian)
+        } else if same_edge(&self.m, &ours) {
+            (ours, self.length, Reuse::Pipette(self.m.rp))
         } else {
-            (ours, self.length, false)
+            (ours, self.length, Reuse::Nothing)
         };
         Ok(RoulettePerturbation {
             m,
@@ -149,7 +178,7 @@ impl Roulette {
             pressure,
             zero_extension: other.zero.d * other.length,
             k_eq29: other.zero_force_geometry().k_eq29(),
-            closure_only,
+            reuse,
         })
     }
 
@@ -221,14 +250,17 @@ impl RouletteResponse<'_> {
     /// `pert`'s scene at this state's (R, p), held in `pert`'s units.
     fn residual(&self, pert: &RoulettePerturbation) -> Option<(f64, [f64; 2])> {
         let e = self.e.as_ref()?;
-        let ev: Eval<f64> = if pert.closure_only {
-            pert.m.close(
+        let ev: Eval<f64> = match pert.reuse {
+            Reuse::Meridian => pert.m.close(
                 e.r.v,
                 (e.rc.v, e.sin_c.v, e.cos_c.v, e.c.v),
                 [e.s_free.v, e.d.v, e.a_free.v, e.v_free.v],
-            )
-        } else {
-            pert.m.eval(self.p, e.r.v).ok()?
+            ),
+            Reuse::Pipette(rp) => {
+                let base = e.map_value();
+                pert.m.eval_moved_pipette(&base, rp, self.p).ok()?
+            }
+            Reuse::Nothing => pert.m.eval(self.p, e.r.v).ok()?,
         };
         let (l, lq) = (pert.length, self.q.length);
         let area = ev.residual * (l / lq).powi(2);

@@ -140,6 +140,27 @@ pub(super) struct Eval<N> {
 }
 
 impl Eval<Dual> {
+    /// The values without their derivatives.
+    pub(super) fn map_value(&self) -> Eval<f64> {
+        Eval {
+            r: self.r.v,
+            sigma: self.sigma.v,
+            c: self.c.v,
+            rc: self.rc.v,
+            sin_c: self.sin_c.v,
+            cos_c: self.cos_c.v,
+            s_free: self.s_free.v,
+            d: self.d.v,
+            a_free: self.a_free.v,
+            v_free: self.v_free.v,
+            lp: self.lp.v,
+            area: self.area.v,
+            residual: self.residual.v,
+            force: self.force.v,
+            face: self.face.v,
+        }
+    }
+
     pub(super) fn map(self, g: impl Fn(Dual) -> Dual) -> Eval<Dual> {
         Eval {
             r: g(self.r),

@@ -183,6 +183,66 @@ impl Model {
 
     /// The free part at contact parameter p and curvature radius R.
     pub(super) fn eval<N: Num>(&self, p: N, r: N) -> Result<Eval<N>, Fail> {
+        let m = self.meridian(p, r)?;
+        let integrand = m.integrand();
+        let rv = r.v();
+        let scale = [rv, rv, rv * rv, rv * rv * rv];
+        let mut acc = [N::cst(0.0); 4];
+        let mut from = m.phi_c;
+        let mut budget = MAX_PANELS;
+        for knot in [0.0, PI] {
+            if from.v() < knot && knot < m.phi_p.v() {
+                let piece = (from, N::cst(knot));
+                integrate(&integrand, piece, self.tol, scale, &mut acc, &mut budget)?;
+                from = N::cst(knot);
+            }
+        }
+        let piece = (from, m.phi_p);
+        integrate(&integrand, piece, self.tol, scale, &mut acc, &mut budget)?;
+        let [s_free, d, a_sum, v_sum] = acc;
+        let a_free = r * a_sum * TAU; // Eq. 1, free part
+        let v_free = v_sum * PI; // Eq. 2, free part
+        Ok(self.close(r, m.edge, [s_free, d, a_free, v_free]))
+    }
+
+    /// [`Model::eval`] at (p, R) from `base`, the evaluation at the same
+    /// (p, R) of a model that differs from this one in Rp alone (`base_rp`)
+    /// and not by adhesion (where Rp moves the Young-Dupre angle through
+    /// sigma): the meridian (c, a, b, the contact edge) is the same, only
+    /// its end phi_p at rho = Rp moves, so the integrals gain the piece
+    /// between the two ends (one Gauss-Kronrod panel for a step of 1e-4)
+    /// and the closure is evaluated anew.
+    pub(super) fn eval_moved_pipette(
+        &self,
+        base: &Eval<f64>,
+        base_rp: f64,
+        p: f64,
+    ) -> Result<Eval<f64>, Fail> {
+        let m = self.meridian(p, base.r)?;
+        let base_end = m.end(base_rp);
+        let integrand = m.integrand();
+        let r = base.r;
+        let scale = [r, r, r * r, r * r * r];
+        let mut acc = [0.0; 4];
+        let mut budget = MAX_PANELS;
+        let piece = (base_end, m.phi_p);
+        integrate(&integrand, piece, self.tol, scale, &mut acc, &mut budget)?;
+        let [s, d, a, v] = acc;
+        Ok(self.close(
+            r,
+            m.edge,
+            [
+                base.s_free + s,
+                base.d + d,
+                base.a_free + r * a * TAU,
+                base.v_free + v * PI,
+            ],
+        ))
+    }
+
+    /// The meridian through the contact edge of parameter p at curvature
+    /// radius R: its turning radii and the phi of its two ends.
+    fn meridian<N: Num>(&self, p: N, r: N) -> Result<Meridian<N>, Fail> {
         let rp = self.rp;
         if !(r.v() > rp) {
             return Err(Fail::Radius);
@@ -204,11 +264,19 @@ impl Model {
         if !(rp > a.v() && rp < b.v() && inside(rc.v())) {
             return Err(Fail::Unreachable);
         }
-        // The pipette, reached with rho shrinking: phi_p in (pi, 2 pi).
-        let phi_p = -(N::cst(rp) - a).sqrt().atan2((b - rp).sqrt()) * 2.0 + TAU;
+        let mut m = Meridian {
+            r,
+            a,
+            b,
+            cr: c * r,
+            edge: (rc, sin_c, cos_c, c),
+            phi_c: N::cst(0.0),
+            phi_p: N::cst(0.0),
+        };
+        m.phi_p = m.end(rp);
         // The contact edge: cos phi = (a + b - 2 rho) / (b - a),
         // sin phi = 2 R rho cos psi / ((b - a) sqrt((rho + a)(rho + b))).
-        let phi_c = if rc.v() == 0.0 {
+        m.phi_c = if rc.v() == 0.0 {
             N::cst(0.0)
         } else {
             let y = rc * cos_c * r * 2.0 / ((rc + a) * (rc + b)).sqrt();
@@ -224,38 +292,10 @@ impl Model {
                 phi
             }
         };
-        if !(phi_c.v() < phi_p.v()) {
+        if !(m.phi_c.v() < m.phi_p.v()) {
             return Err(Fail::Unreachable);
         }
-        let cr = c * r;
-        let width = b - a;
-        let integrand = |phi: N| -> [N; 4] {
-            let s = (phi * 0.5).sin();
-            let rho = a + width * (s * s);
-            let w = ((rho + a) * (rho + b)).rsqrt();
-            let rho2 = rho * rho;
-            // R rho sin(psi) = rho^2 + c R (Eq. 11).
-            let lift = rho2 + cr;
-            [r * rho * w, lift * w, rho2 * w, rho2 * lift * w]
-        };
-        let rv = r.v();
-        let scale = [rv, rv, rv * rv, rv * rv * rv];
-        let mut acc = [N::cst(0.0); 4];
-        let mut from = phi_c;
-        let mut budget = MAX_PANELS;
-        for knot in [0.0, PI] {
-            if from.v() < knot && knot < phi_p.v() {
-                let piece = (from, N::cst(knot));
-                integrate(&integrand, piece, self.tol, scale, &mut acc, &mut budget)?;
-                from = N::cst(knot);
-            }
-        }
-        let piece = (from, phi_p);
-        integrate(&integrand, piece, self.tol, scale, &mut acc, &mut budget)?;
-        let [s_free, d, a_sum, v_sum] = acc;
-        let a_free = r * a_sum * TAU; // Eq. 1, free part
-        let v_free = v_sum * PI; // Eq. 2, free part
-        Ok(self.close(r, (rc, sin_c, cos_c, c), [s_free, d, a_free, v_free]))
+        Ok(m)
     }
 
     /// The closure of a meridian: from the contact edge (Rc, sin psi_c,
@@ -294,6 +334,42 @@ impl Model {
             force: sigma * c * TAU,
             // Eq. 11 at rho = Rp.
             face: r.recip() * rp + c / rp,
+        }
+    }
+}
+
+/// A Delaunay meridian between its contact edge and the pipette: R, the
+/// turning radii a <= rho <= b, c R, the edge (Rc, sin psi_c, cos psi_c,
+/// c) and the phi of both ends.
+struct Meridian<N> {
+    r: N,
+    a: N,
+    b: N,
+    cr: N,
+    edge: (N, N, N, N),
+    phi_c: N,
+    phi_p: N,
+}
+
+impl<N: Num> Meridian<N> {
+    /// The pipette's phi, reached with rho shrinking: phi_p in (pi, 2 pi)
+    /// where rho = `rp`.
+    fn end(&self, rp: f64) -> N {
+        let (a, b) = (self.a, self.b);
+        -(N::cst(rp) - a).sqrt().atan2((b - rp).sqrt()) * 2.0 + TAU
+    }
+
+    /// ds, dD, dA / (2 pi R) and dV / pi per dphi.
+    fn integrand(&self) -> impl Fn(N) -> [N; 4] + '_ {
+        let width = self.b - self.a;
+        move |phi: N| {
+            let s = (phi * 0.5).sin();
+            let rho = self.a + width * (s * s);
+            let w = ((rho + self.a) * (rho + self.b)).rsqrt();
+            let rho2 = rho * rho;
+            // R rho sin(psi) = rho^2 + c R (Eq. 11).
+            let lift = rho2 + self.cr;
+            [self.r * rho * w, lift * w, rho2 * w, rho2 * lift * w]
         }
     }
 }
