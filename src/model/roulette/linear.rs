@@ -268,3 +268,116 @@ impl RouletteResponse<'_> {
         Some((ev.force * pert.pressure * l * l, [area, target]))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::geometry::Cell;
+    use crate::model::Contact;
+
+    /// The shortcuts (the closure alone, the piece between two pipette
+    /// ends) against the full quadrature of the perturbed scene at the same
+    /// (R, p): force and G equal to the quadrature's error, for each input
+    /// a shortcut serves, on a glued and a free contact with K_A away from
+    /// the reference pressure, and the choice of shortcut itself (which
+    /// inputs move the meridian).
+    #[test]
+    fn shortcuts_equal_the_full_quadrature() {
+        let cell = Cell {
+            pipette_radius: 1.25e-6,
+            cell_radius: 3e-6,
+            contact_radius: 0.75e-6,
+            projection_length: 4e-6,
+        };
+        let dp = 245.0;
+        for (contact, x) in [(Contact::Fixed, 4e-7), (Contact::Free, -3e-7)] {
+            let scene = ModelScene {
+                cell,
+                contact,
+                reference_pressure: dp,
+                area_modulus: 0.5,
+                adhesion_energy: 0.0,
+                series_stiffness: 0.0,
+            };
+            let q = Roulette::new(&scene, 2.0 * dp).unwrap();
+            let state = q.solve_deflection(x).unwrap();
+            let response = q.linear_response(&state);
+            let lambda = 1.0 + 1e-4;
+            let scaled = move |s: &mut ModelScene| {
+                s.cell.pipette_radius *= lambda;
+                s.cell.cell_radius *= lambda;
+                s.cell.contact_radius *= lambda;
+                s.cell.projection_length *= lambda;
+            };
+            type Change = Box<dyn Fn(&mut ModelScene, &mut f64)>;
+            let changes: [(&str, Change, Reuse); 7] = [
+                (
+                    "Rp",
+                    Box::new(|s, _| s.cell.pipette_radius *= 1.0 + 1e-4),
+                    Reuse::Pipette(q.m.rp),
+                ),
+                (
+                    "R0",
+                    Box::new(|s, _| s.cell.cell_radius *= 1.0 + 1e-4),
+                    Reuse::Meridian,
+                ),
+                (
+                    "Rc0",
+                    Box::new(|s, _| s.cell.contact_radius *= 1.0 + 1e-4),
+                    match contact {
+                        Contact::Fixed => Reuse::Nothing,
+                        Contact::Free => Reuse::Meridian,
+                    },
+                ),
+                (
+                    "Lp0",
+                    Box::new(|s, _| s.cell.projection_length *= 1.0 + 1e-4),
+                    Reuse::Meridian,
+                ),
+                (
+                    "K_A",
+                    Box::new(|s, _| s.area_modulus *= 1.0 + 1e-4),
+                    Reuse::Meridian,
+                ),
+                (
+                    "pressure offset",
+                    Box::new(|s, p| {
+                        *p += 0.1;
+                        s.reference_pressure += 0.1;
+                    }),
+                    Reuse::Meridian,
+                ),
+                (
+                    "length scale",
+                    Box::new(move |s, _| scaled(s)),
+                    Reuse::Meridian,
+                ),
+            ];
+            for (name, change, reuse) in changes {
+                let (mut s, mut p) = (scene, 2.0 * dp);
+                change(&mut s, &mut p);
+                let pert = q.perturbation(&s, p).unwrap();
+                assert_eq!(pert.reuse, reuse, "{contact:?} {name}");
+                let full = RoulettePerturbation {
+                    reuse: Reuse::Nothing,
+                    ..pert.clone()
+                };
+                let (f, g) = response.residual(&pert).unwrap();
+                let (f_full, g_full) = response.residual(&full).unwrap();
+                let force_scale = state.force.abs();
+                assert!(
+                    (f - f_full).abs() <= 1e-11 * force_scale,
+                    "{contact:?} {name}: force {f:e} against {f_full:e}"
+                );
+                for i in 0..2 {
+                    assert!(
+                        (g[i] - g_full[i]).abs() <= 1e-11,
+                        "{contact:?} {name}: G[{i}] {:e} against {:e}",
+                        g[i],
+                        g_full[i]
+                    );
+                }
+            }
+        }
+    }
+}
