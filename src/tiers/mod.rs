@@ -186,9 +186,10 @@ pub struct Estimator {
     quadrature: Roulette,
     /// The shooting at the current pressure: the limits and stiffness
     /// report, and the check of every table node (the calibration
-    /// uncertainty's derivatives are the quadrature's). Moved to a new pressure when first asked for
-    /// there, not on the sample path: a K_A scene's shooting solves its
-    /// f = 0 state anew (tens of microseconds), the quadrature's is closed.
+    /// uncertainty's derivatives are the quadrature's). Moved to a new
+    /// pressure when first asked for there, not on the sample path: a K_A
+    /// scene's shooting solves its f = 0 state anew (tens of
+    /// microseconds), the quadrature's is closed.
     shooting: Shooting,
     /// k_eq29 at the current pressure.
     k_linear: f64,
@@ -406,6 +407,9 @@ impl Estimator {
         };
         self.shooting.moved();
         self.propagation = propagation;
+        // The last state stays a warm start, but no estimate's budget is
+        // read at it at the new pressure.
+        self.last_displacement = f64::NAN;
         self.k_linear = q.zero_force_geometry().k_eq29();
         self.zero = ZeroSummary::of(&q);
         self.quadrature = q;
