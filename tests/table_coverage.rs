@@ -9,7 +9,7 @@
 use bfp_force::model::roulette::Roulette;
 use bfp_force::model::{Contact, LimitKind, SolveOptions, Solver};
 use bfp_force::scene::{Params, Tier};
-use bfp_force::tiers::{displacement_domain, Estimator, Status};
+use bfp_force::tiers::{displacement_domain, Estimator, Status, TableOptions};
 
 /// Every tier that tabulates starts on `p` and answers across its whole
 /// displacement domain within its bound of the quadrature (the second
@@ -138,12 +138,14 @@ fn the_issue_scene_serves_its_push() {
     serves_the_whole_domain(&p, "issue 16");
 }
 
-/// An adhesive push with K_A and a soft cantilever in series: the table
-/// build cannot follow the push past about -7.06e-7 m of dD (the shape
-/// solve gives a NaN residual where the contact radius turns), while the
-/// exact tier has states on to the push's end. The push side keeps what it
-/// built, the exact tier serves the rest of it and says so; the pull side
-/// is whole. Before, the failure refused every deflection of the scene.
+/// An adhesive push with K_A and a soft cantilever in series. The
+/// shooting's continuation cannot follow this push past about -7.06e-7 m of
+/// dD (its shape solve gives a NaN residual where the contact radius
+/// turns); checked from each node's own shape it can, and the table covers
+/// the push whole. Where the check does fail (the test hook, at the same
+/// place), the push side keeps what it built, the exact tier serves the
+/// rest of it and says so, and the pull side is whole. Before, such a
+/// failure refused every deflection of the scene.
 #[test]
 fn a_push_the_build_cannot_follow_keeps_its_table_and_falls_back_past_it() {
     let p = Params {
@@ -160,9 +162,23 @@ fn a_push_the_build_cannot_follow_keeps_its_table_and_falls_back_past_it() {
         ..Params::default()
     };
     let q = Roulette::with_tolerance(&p.model_scene(), p.pressure, 1e-12).expect("quadrature");
+    let whole = Estimator::new(&Params {
+        tier: Tier::Table,
+        ..p.clone()
+    })
+    .expect("the table builds");
+    assert_eq!(whole.table().expect("a table").cut(), [None, None]);
+    let options = TableOptions {
+        uncheckable_past: Some(-7.06e-7),
+        ..TableOptions::default()
+    };
     for tier in [Tier::Table, Tier::Auto] {
-        let mut e = Estimator::new(&Params { tier, ..p.clone() })
-            .unwrap_or_else(|err| panic!("{tier}: refused: {err}"));
+        let mut e = Estimator::with_options(
+            &Params { tier, ..p.clone() },
+            options,
+            SolveOptions::default(),
+        )
+        .unwrap_or_else(|err| panic!("{tier}: refused: {err}"));
         let table = e.table().expect("a table").clone();
         let [push_cut, pull_cut] = table.cut();
         assert!(
@@ -180,7 +196,7 @@ fn a_push_the_build_cannot_follow_keeps_its_table_and_falls_back_past_it() {
         let (x_lo, x_hi) = displacement_domain(e.solver());
         // The table's own end in X, and the side's end.
         let k = p.series_stiffness;
-        let x_cut = lo + e.solver().solve_deflection(lo, None).unwrap().force / k;
+        let x_cut = lo + q.solve_deflection(lo).expect("the quadrature at the cut").force / k;
         let mut fell_back = 0;
         for u in [0.05, 0.3, 0.6, 0.9, 0.99, 0.999] {
             for x in [u * x_hi, u * x_lo] {

@@ -639,6 +639,80 @@ impl ShapeProblem {
         ])
     }
 
+    /// The shot solving `target` by chord steps with the Jacobian of `lin`
+    /// (a nearby solution's, `near`), on its mesh or one adapted at `guess`: for checking a
+    /// state found by other means, whose guess is within both methods'
+    /// errors of the solution, without a linearization (each costs about
+    /// fourteen shots). Returns the shot and the last contraction of the
+    /// residual (the Jacobian's staleness); fails where the steps stop
+    /// contracting before the residual floor (a full solve then decides).
+    pub fn solve_chord(
+        &self,
+        target: Target,
+        guess: [f64; 3],
+        tol: Tolerance,
+        near: &Solution,
+    ) -> Result<(Shot, f64), ShootError> {
+        const RESIDUAL_FLOOR: f64 = 1e-13;
+        const MESH_REACH: f64 = 0.02;
+        let lin = &near.linearization;
+        let mut evaluations = 0usize;
+        // The near solution's mesh where it was made close by, as `solve`
+        // keeps it; else one adapted here.
+        let mut adapted = Vec::new();
+        let (shot, mesh, origin) = if self.mesh_distance(guess, near.mesh_origin) <= MESH_REACH {
+            let shot = self.shoot(guess, tol, Mesh::Replay(&near.mesh), &mut evaluations);
+            (shot, &near.mesh, near.mesh_origin)
+        } else {
+            let shot = self.shoot(guess, tol, Mesh::Adaptive(&mut adapted), &mut evaluations);
+            (shot, &adapted, guess)
+        };
+        let mut shot = shot.ok_or(ShootError::BadGuess)?;
+        let mut x = guess;
+        let mut r = self.residual(&shot, target);
+        let mut contraction = 0.0;
+        for iteration in 1..=12 {
+            let norm = r.amax();
+            if norm < RESIDUAL_FLOOR {
+                return Ok((shot, contraction));
+            }
+            let inv =
+                self.jacobian(lin, &shot, target)
+                    .try_inverse()
+                    .ok_or(ShootError::Singular {
+                        iterations: iteration,
+                        residual: norm,
+                    })?;
+            let dx = -(inv * r);
+            x = [x[0] + dx[0], x[1] + dx[1], x[2] + dx[2]];
+            if self.mesh_distance(x, origin) > MESH_REACH {
+                return Err(ShootError::BadGuess);
+            }
+            shot = self
+                .shoot(x, tol, Mesh::Replay(mesh), &mut evaluations)
+                .ok_or(ShootError::BadGuess)?;
+            r = self.residual(&shot, target);
+            contraction = r.amax() / norm;
+            // The steps still to come sum to about c / (1 - c) times this
+            // one: done once that is a hundredth of the integrator's own
+            // tolerance (its error, about 100 tol, dwarfs it).
+            let remaining = dx.amax() * contraction / (1.0 - contraction).max(1e-3);
+            if dx.amax() < 1e-13 || (contraction < 0.5 && remaining < 0.01 * tol.rtol) {
+                return Ok((shot, contraction));
+            }
+            if contraction > 0.5 && r.amax() >= RESIDUAL_FLOOR {
+                return Err(ShootError::NoConvergence {
+                    iterations: iteration,
+                    residual: r.amax(),
+                });
+            }
+        }
+        Err(ShootError::NoConvergence {
+            iterations: 12,
+            residual: r.amax(),
+        })
+    }
+
     /// Chord Newton from `guess` to the solution for `target`.
     ///
     /// The Jacobian is refreshed only when convergence slows; with `warm`

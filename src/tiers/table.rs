@@ -65,6 +65,11 @@ pub struct TableOptions {
     /// before the cross-check (which must then refuse the table).
     #[doc(hidden)]
     pub corrupt_node: Option<usize>,
+    /// Test hook: the shooting cannot check the nodes past this dD (m;
+    /// below it when negative, above it when positive), as where it cannot
+    /// follow the branch: the side must stop short there.
+    #[doc(hidden)]
+    pub uncheckable_past: Option<f64>,
 }
 
 impl Default for TableOptions {
@@ -74,6 +79,7 @@ impl Default for TableOptions {
             initial_nodes: 32,
             max_nodes: 4000,
             corrupt_node: None,
+            uncheckable_past: None,
         }
     }
 }
@@ -518,7 +524,7 @@ impl Table {
                 off(a).total_cmp(&off(b))
             })
             .expect("at least two nodes");
-        let mut checked: Vec<Option<State>> = vec![None; nodes.len()];
+        let mut checked = vec![false; nodes.len()];
         let mut cross_check: f64 = 0.0;
         // The node furthest past what is allowed it, and its disagreement.
         let mut worst_excess: f64 = 0.0;
@@ -537,36 +543,74 @@ impl Table {
                 let mut prev = first.clone();
                 for i in order {
                     let node = &nodes[i].state;
-                    let off = |s: &State| (s.force - node.force).abs() / scale(node.force);
+                    let off = |f: f64| (f - node.force).abs() / scale(node.force);
                     let shape = ShapeGuess {
                         curvature_radius: node.curvature_radius,
                         free_arc_length: node.contour_length - node.contact_radius,
                         contact_radius: node.contact_radius,
                         contact_angle: node.contact_angle,
                     };
-                    let shot = if i == at_inner {
-                        Ok(prev.clone())
-                    } else if let Some(s) = checker
-                        .solve_deflection_from_shape(node.deflection, &shape, None)
-                        .ok()
-                        .filter(|s| off(s) <= options.target)
-                    {
-                        // Newton from the node's own shape: the shooting's
-                        // solution in a shot or two (the continuation
-                        // below decides where it leads elsewhere).
-                        Ok(s)
-                    } else {
-                        match solve_on_from(checker, &prev, node.deflection, 3) {
-                            // A warm start can land on another state near a
-                            // limit (a contact radius at Rp): the cold solve
-                            // decides before the methods are said to differ.
-                            Ok(s) if off(&s) <= options.target => Ok(s),
-                            warm => checker.solve_deflection(node.deflection, None).or(warm),
+                    // The shooting's own solution, found three ways, the
+                    // cheapest first: chord steps from the node's shape
+                    // with the last solved state's Jacobian (a few shots);
+                    // Newton from the shape (a linearization or more: also
+                    // the fresh Jacobian the chord steps go on with); the
+                    // continuation from the last node, then cold, which
+                    // decide where the shape leads elsewhere (a warm start
+                    // can land on another state near a limit, a contact
+                    // radius at Rp).
+                    let chord = (i != at_inner)
+                        .then(|| {
+                            checker.check_deflection_from_shape(node.deflection, &shape, &prev)
+                        })
+                        .and_then(Result::ok)
+                        .filter(|&(f, _)| off(f) <= options.target);
+                    let uncheckable = options
+                        .uncheckable_past
+                        .is_some_and(|d| node.deflection * d.signum() > d.abs());
+                    let shot = match chord {
+                        _ if i == at_inner => Ok(prev.force),
+                        _ if uncheckable => Err(ModelError::InvalidInput {
+                            quantity: "deflection",
+                            value: node.deflection,
+                            limit: "past the test hook's limit of the check".into(),
+                        }),
+                        Some((f, contraction)) => {
+                            if contraction > 0.3 {
+                                if let Ok(s) = checker.solve_deflection_from_shape(
+                                    node.deflection,
+                                    &shape,
+                                    Some(&prev),
+                                ) {
+                                    prev = s;
+                                }
+                            }
+                            Ok(f)
+                        }
+                        None => {
+                            let full = checker
+                                .solve_deflection_from_shape(node.deflection, &shape, Some(&prev))
+                                .ok()
+                                .filter(|s| off(s.force) <= options.target);
+                            let full = match full {
+                                Some(s) => Ok(s),
+                                None => match solve_on_from(checker, &prev, node.deflection, 3) {
+                                    Ok(s) if off(s.force) <= options.target => Ok(s),
+                                    warm => {
+                                        checker.solve_deflection(node.deflection, None).or(warm)
+                                    }
+                                },
+                            };
+                            full.map(|s| {
+                                let f = s.force;
+                                prev = s;
+                                f
+                            })
                         }
                     };
                     match shot {
-                        Ok(shot) => {
-                            let off = off(&shot);
+                        Ok(shot_force) => {
+                            let off = off(shot_force);
                             if off > cross_check {
                                 cross_check = off;
                             }
@@ -577,13 +621,12 @@ impl Table {
                             let allowed = options.target * scale(node.force)
                                 + exact_error_bound(checker, node.force, node.stiffness)
                                 + q.error_bound(node, k_linear);
-                            let excess = (shot.force - node.force).abs() / allowed;
+                            let excess = (shot_force - node.force).abs() / allowed;
                             if excess > worst_excess {
                                 worst_excess = excess;
                                 worst_at = (node.deflection, off);
                             }
-                            prev = shot.clone();
-                            checked[i] = Some(shot);
+                            checked[i] = true;
                         }
                         Err(e) => {
                             let why = format!(
@@ -624,7 +667,7 @@ impl Table {
         }
         let nodes: Vec<Node> = nodes.drain(keep.0..keep.1).collect();
         debug_assert!(
-            checked[keep.0..keep.1].iter().all(Option::is_some),
+            checked[keep.0..keep.1].iter().all(|&c| c),
             "every kept node was checked"
         );
         let midpoint_error: Vec<f64> = midpoint.drain(keep.0..keep.1 - 1).collect();

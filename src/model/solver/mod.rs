@@ -747,14 +747,8 @@ impl Solver {
         shape: &ShapeGuess,
         near: Option<&State>,
     ) -> Result<State, ModelError> {
-        let a = self.length;
-        let p = match self.problem.contact {
-            ContactLaw::Fixed { .. } => shape.contact_angle,
-            ContactLaw::Free => (shape.contact_radius / a).powi(2),
-            ContactLaw::Adhesion { .. } => shape.contact_radius / a,
-        };
-        let guess = [shape.curvature_radius / a, shape.free_arc_length / a, p];
-        let goal = self.zero.shot.extension + deflection / a;
+        let guess = self.shape_unknowns(shape);
+        let goal = self.zero.shot.extension + deflection / self.length;
         let fail = |e| no_convergence(format!("deflection {deflection:e} m from a shape"), e);
         let warm = near.map(|s| &s.solution);
         let sol = self
@@ -766,6 +760,54 @@ impl Solver {
         }
         self.check_domain(&sol, "deflection", deflection)?;
         Ok(self.state(&sol))
+    }
+
+    /// The shooting's force (N) at deflection dD (m) for the state of
+    /// shape `shape` (found by other means), by chord steps with the
+    /// Jacobian of `near` (a nearby solved state): a check of another
+    /// method's state at a few shots' cost and no linearization, with the
+    /// last contraction (how stale `near`'s Jacobian has become). Fails
+    /// where the steps do not converge or the meridian leaves the branch
+    /// (it turns past the face or its force and dD part signs); a caller
+    /// falls back on a full solve.
+    pub fn check_deflection_from_shape(
+        &self,
+        deflection: f64,
+        shape: &ShapeGuess,
+        near: &State,
+    ) -> Result<(f64, f64), ModelError> {
+        let a = self.length;
+        let goal = self.zero.shot.extension + deflection / a;
+        let (shot, contraction) = self
+            .problem
+            .solve_chord(
+                Target::Extension(goal),
+                self.shape_unknowns(shape),
+                self.tol,
+                &near.solution,
+            )
+            .map_err(|e| no_convergence(format!("deflection {deflection:e} m from a shape"), e))?;
+        let dd = shot.extension - self.zero.shot.extension;
+        let f = shot.force * self.lengthens_when_pulled();
+        let same_sign = !((f < 0.0 && dd > 1e-12) || (f > 0.0 && dd < -1e-12));
+        if !(shot.pipette_angle() < 1.5 * std::f64::consts::PI && same_sign) {
+            return Err(no_convergence(
+                format!("deflection {deflection:e} m from a shape: off the branch"),
+                ShootError::BadGuess,
+            ));
+        }
+        Ok((shot.force * self.force_unit(), contraction))
+    }
+
+    /// The shooting's unknowns (R, l, p) of a shape, in units of R0.
+    fn shape_unknowns(&self, shape: &ShapeGuess) -> [f64; 3] {
+        let a = self.length;
+        let p = match self.problem.contact {
+            ContactLaw::Fixed { .. } => shape.contact_angle,
+            ContactLaw::Free => (shape.contact_radius / a).powi(2),
+            ContactLaw::Adhesion { .. } => shape.contact_radius / a,
+        };
+        [shape.curvature_radius / a, shape.free_arc_length / a, p]
     }
 
     /// A nearby state to continue from, unless it is a free point contact
