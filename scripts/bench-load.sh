@@ -11,24 +11,36 @@
 #   {"check": "noisy_p99", "scene": ..., "rate": ..., "quiet_ms": ..., "noisy_ms": ..., "ok": ...}
 #
 # Usage: scripts/bench-load.sh [--seconds S] [--rates "1000 10000 20000"]
+#                              [--domain N] [--no-echo]
+#   --domain N   the ROS_DOMAIN_ID inside the namespace (default 91)
+#   --no-echo    skip the rclpy echo runs
+# BFP_BIN and BFP_NODE_BIN name other binaries (a before/after comparison);
+# by default the release build's, built first.
 # (needs the release build and scripts/setup-ros.sh's .venv)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=10
 rates="1000 10000 20000"
+domain=91
+echo_runs=1
+args=("$@")
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) seconds="$2"; shift 2 ;;
     --rates) rates="$2"; shift 2 ;;
+    --domain) domain="$2"; shift 2 ;;
+    --no-echo) echo_runs=0; shift ;;
     *) echo "bench-load.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
 if [ -z "${BFP_NETNS:-}" ]; then
-  exec scripts/netns-run.sh --domain 91 -- "$0" --seconds "$seconds" --rates "$rates"
+  exec scripts/netns-run.sh --domain "$domain" -- "$0" "${args[@]}"
 fi
-cargo build --release --quiet --bin bfp --bin bfp_force_node
-bfp=target/release/bfp
-node=target/release/bfp_force_node
+if [ -z "${BFP_BIN:-}${BFP_NODE_BIN:-}" ]; then
+  cargo build --release --quiet --bin bfp --bin bfp_force_node
+fi
+bfp=${BFP_BIN:-target/release/bfp}
+node=${BFP_NODE_BIN:-target/release/bfp_force_node}
 
 # Constant area (the paper's cell) and K_A (0.5 N/m), both glued, pulled.
 tmp=$(mktemp -d)
@@ -72,5 +84,7 @@ for rate in $rates; do
     echo "$noisy"
     noise_check "$quiet" "$noisy"
   done
-  run rclpy_echo launch_config/bfp_pull.yaml 0 "$rate"
+  if [ "$echo_runs" = 1 ]; then
+    run rclpy_echo launch_config/bfp_pull.yaml 0 "$rate"
+  fi
 done

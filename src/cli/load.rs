@@ -25,7 +25,7 @@ pub struct LoadArgs {
     /// Peak of the piezo triangle wave (m; negative pushes with piezo_sign +1)
     #[arg(long, default_value_t = -2e-7, allow_hyphen_values = true)]
     pub amplitude: f64,
-    /// Print one JSON object (sent, received, valid, rate_hz, p50_ms, p99_ms, max_ms)
+    /// Print one JSON object (sent, received, valid, rate_hz, p50_ms, p99_ms, max_ms, and the node's hop breakdown as `node`)
     #[arg(long)]
     pub json: bool,
 }
@@ -62,6 +62,23 @@ pub fn run(a: LoadArgs) -> Result<()> {
             report.p99_ms,
             report.max_ms
         );
+        match &report.node {
+            Some(h) => {
+                let f = |x: &load::Hop| format!("{:.0}/{:.0}/{:.0}", x.p50_us, x.p99_us, x.max_us);
+                println!(
+                    "node (us p50/p99/max, median of {} 1 s periods): queue {}, compute {}, publish {}, in the node {}; \
+                     remainder (transport both ways + receive) p50 {:.3} ms, p99 {:.3} ms",
+                    h.periods,
+                    f(&h.queue),
+                    f(&h.compute),
+                    f(&h.publish),
+                    f(&h.node),
+                    h.remainder_p50_ms,
+                    h.remainder_p99_ms
+                );
+            }
+            None => println!("node: no hop breakdown on /diagnostics (an older node?)"),
+        }
     }
     Ok(())
 }

@@ -16,6 +16,7 @@
 pub mod args;
 pub mod clock;
 pub mod events;
+pub mod hops;
 pub mod lifecycle;
 pub mod msgs;
 pub mod node;

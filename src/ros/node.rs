@@ -53,6 +53,7 @@ use tokio::sync::oneshot;
 use crate::record::RecordError;
 use crate::ros::args::{DiscoveryRange, Mapping, Names, RosEnv};
 use crate::ros::clock::{NodeClock, Observed};
+use crate::ros::hops;
 use crate::ros::lifecycle::{self, Lifecycle, Outcome, Primary, Step};
 use crate::ros::msgs::{
     ChangeStateRequest, ChangeStateResponse, Clock, ContactEvent, DiagnosticArray, EmptyRequest,
@@ -1028,7 +1029,11 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
         },
         true,
         |msg: &JointState| msg.header.stamp,
-        |msg, received_ns| Command::Piezo { msg, received_ns },
+        |msg, received_ns, taken_ns| Command::Piezo {
+            msg,
+            received_ns,
+            taken_ns,
+        },
     );
     let pressure_task = spawn_reader(
         sub_pressure,
@@ -1041,7 +1046,7 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
         },
         false,
         |msg: &FluidPressure| msg.header.stamp,
-        |msg, received_ns| Command::Pressure { msg, received_ns },
+        |msg, received_ns, _| Command::Pressure { msg, received_ns },
     );
     let clock_task = spawn_clock_reader(sub_clock, clock.clone(), gate.clone());
 
@@ -1319,7 +1324,7 @@ fn spawn_reader<M>(
     inputs: Inputs,
     per_sample: bool,
     stamp: fn(&M) -> crate::ros::msgs::Time,
-    command: fn(M, u64) -> Command,
+    command: fn(M, u64, u64) -> Command,
 ) -> tokio::task::JoinHandle<()>
 where
     M: RosMessage + serde::Serialize + serde::de::DeserializeOwned + 'static,
@@ -1330,6 +1335,7 @@ where
         while let Some(r) = messages.next().await {
             match r {
                 Ok((msg, _)) => {
+                    let taken_ns = hops::mono_ns();
                     let received_ns = now_ns();
                     if per_sample && !inputs.gate.active() {
                         continue;
@@ -1345,7 +1351,7 @@ where
                         };
                         rec.record(stream, log_ns, stamp(&msg), &msg);
                     }
-                    worker.send(command(msg, received_ns));
+                    worker.send(command(msg, received_ns, taken_ns));
                 }
                 Err(e) => {
                     errors += 1;

@@ -26,6 +26,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::oneshot;
 
 use crate::ros::clock::{NodeClock, Observed};
+use crate::ros::hops::{self, Hops, Summary, HOP_NAMES};
 use crate::ros::msgs::{
     ContactEvent, DiagnosticArray, DiagnosticStatus, FluidPressure, ForceEstimate, Header,
     JointState, KeyValue, Stiffness, Time, WrenchStamped,
@@ -60,6 +61,8 @@ pub enum Command {
     Piezo {
         msg: JointState,
         received_ns: u64,
+        /// When the reader task took it ([`hops::mono_ns`]).
+        taken_ns: u64,
     },
     Pressure {
         msg: FluidPressure,
@@ -84,15 +87,10 @@ pub enum Command {
     },
     /// The latest piezo sample's position, for `tare` (after the samples
     /// queued before this).
-    LatestPosition {
-        reply: Reply<f64>,
-    },
+    LatestPosition { reply: Reply<f64> },
     /// A `/clock` message under sim time (in order with the samples: the
     /// worker's 1 Hz period runs on it).
-    Clock {
-        observed: Observed,
-        ns: i64,
-    },
+    Clock { observed: Observed, ns: i64 },
     /// Handle what is queued before this, then stop.
     Shutdown,
 }
@@ -573,6 +571,10 @@ struct State<S: SampleOutlets> {
     latency_sum: u64,
     latency_max: u64,
     latency_last: (f64, f64),
+    /// Per piezo sample, this period: where its time in the node went.
+    hops: Hops,
+    hops_last: [Option<Summary>; 4],
+    hops_samples_last: u64,
     /// Model moves for a pressure change: count and time, this period.
     rebuilds: u64,
     rebuild_time: Duration,
@@ -640,6 +642,9 @@ impl<S: SampleOutlets> State<S> {
             latency_sum: 0,
             latency_max: 0,
             latency_last: (0.0, 0.0),
+            hops: Hops::default(),
+            hops_last: [None; 4],
+            hops_samples_last: 0,
             rebuilds: 0,
             rebuild_time: Duration::ZERO,
             rebuild_problem: None,
@@ -783,7 +788,11 @@ impl<S: SampleOutlets> State<S> {
 
     fn handle(&mut self, command: Command) {
         match command {
-            Command::Piezo { msg, received_ns } => self.on_piezo(msg, received_ns),
+            Command::Piezo {
+                msg,
+                received_ns,
+                taken_ns,
+            } => self.on_piezo(msg, received_ns, taken_ns),
             Command::Pressure { msg, received_ns } => self.on_pressure(msg, received_ns, true),
             Command::SetParams { params, reply } => {
                 let started = Instant::now();
@@ -870,7 +879,8 @@ impl<S: SampleOutlets> State<S> {
         }
     }
 
-    fn on_piezo(&mut self, msg: JointState, received_ns: u64) {
+    fn on_piezo(&mut self, msg: JointState, received_ns: u64, taken_ns: u64) {
+        let started_ns = hops::mono_ns();
         self.piezo_window += 1;
         let recording = self.recording.current();
         // A panic in the model would be a bug; it must not take the node
@@ -898,6 +908,7 @@ impl<S: SampleOutlets> State<S> {
                 }
             }
         };
+        let computed_ns = hops::mono_ns();
         let e = &out.estimate;
         if !e.valid {
             let limiter = if e.status == ForceEstimate::BAD_INPUT {
@@ -920,6 +931,11 @@ impl<S: SampleOutlets> State<S> {
         self.emit(&recording, Stream::Estimate, stamp, out.estimate, |o, m| {
             o.estimate(m)
         });
+        let published_ns = hops::mono_ns();
+        self.hops.queue.record_span(taken_ns, started_ns);
+        self.hops.compute.record_span(started_ns, computed_ns);
+        self.hops.publish.record_span(computed_ns, published_ns);
+        self.hops.node.record_span(taken_ns, published_ns);
         if let Some(w) = out.wrench {
             self.emit(&recording, Stream::Wrench, stamp, w, |o, m| o.wrench(m));
         }
@@ -1101,6 +1117,9 @@ impl<S: SampleOutlets> State<S> {
         };
         self.latency_sum = 0;
         self.latency_max = 0;
+        self.hops_last = self.hops.summaries();
+        self.hops_samples_last = self.hops.node.count();
+        self.hops.clear();
         let busy = self.rebuild_time.as_secs_f64() / secs;
         self.rebuild_problem = (busy > 0.5).then(|| {
             format!(
@@ -1158,6 +1177,21 @@ impl<S: SampleOutlets> State<S> {
                 "sample_latency_max_ms",
                 format!("{:.3}", self.latency_last.1),
             ),
+        ]);
+        // Where the last period's piezo samples spent their time in the
+        // node (us; 0 without samples: see hop_samples).
+        status
+            .values
+            .push(KeyValue::new("hop_samples", self.hops_samples_last));
+        for (name, summary) in HOP_NAMES.iter().zip(self.hops_last) {
+            let s = summary.unwrap_or_default();
+            status.values.extend([
+                KeyValue::new(format!("hop_{name}_us_p50"), s.p50),
+                KeyValue::new(format!("hop_{name}_us_p99"), s.p99),
+                KeyValue::new(format!("hop_{name}_us_max"), s.max),
+            ]);
+        }
+        status.values.extend([
             KeyValue::new("pressure_coalesced", self.pressure_coalesced),
             // Tables over pressure (K_A, adhesion): built off the sample
             // path in the last period, and in hand.

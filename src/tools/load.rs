@@ -20,7 +20,9 @@ use serde::Serialize;
 
 use crate::noise::Noise;
 use crate::ros::args::{DiscoveryRange, RosEnv};
-use crate::ros::msgs::{FluidPressure, ForceEstimate, Header, JointState, RosMessage, Time};
+use crate::ros::msgs::{
+    DiagnosticArray, FluidPressure, ForceEstimate, Header, JointState, RosMessage, Time,
+};
 use crate::ros::recording::INPUT_DEPTH;
 
 /// What `bfp load` does.
@@ -53,6 +55,98 @@ pub struct LoadReport {
     pub max_ms: f64,
     /// Pressure messages sent.
     pub pressures: u64,
+    /// The node's own breakdown (its `/diagnostics` hop keys), when it
+    /// reported one during the run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub node: Option<NodeHops>,
+}
+
+/// One hop's percentiles (us), over the run's full diagnostics periods:
+/// the median of the periods' p50 and of their p99, the largest max.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Hop {
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub max_us: f64,
+}
+
+/// The node's hops ([`crate::ros::hops`]), as it reported them on
+/// `/diagnostics` during the run, and what is left of the round trip.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct NodeHops {
+    /// Diagnostics periods used (those with at least half the samples of
+    /// the fullest one: the run's partial first and last are left out).
+    pub periods: usize,
+    /// Reader task took the sample -> the worker starts it.
+    pub queue: Hop,
+    /// The estimate computed.
+    pub compute: Hop,
+    /// The estimate's publish call.
+    pub publish: Hop,
+    /// Reader task took the sample -> the estimate's publish returned.
+    pub node: Hop,
+    /// The round trip's p50 and p99 less the node's (ms): the transport
+    /// both ways (DDS in the publisher and the node up to the reader task,
+    /// back to this process's receiver) and this process's receive. A
+    /// difference of percentiles, not a percentile of differences.
+    pub remainder_p50_ms: f64,
+    pub remainder_p99_ms: f64,
+}
+
+/// The hop keys of one `/diagnostics` status: (samples, the four hops in
+/// [`crate::ros::hops::HOP_NAMES`] order as (p50, p99, max) us), or None
+/// when it has none.
+fn hop_values(values: &[crate::ros::msgs::KeyValue]) -> Option<(u64, [[f64; 3]; 4])> {
+    let get = |k: &str| {
+        values
+            .iter()
+            .find(|kv| kv.key == k)
+            .map(|kv| kv.value.as_str())
+    };
+    let samples: u64 = get("hop_samples")?.parse().ok()?;
+    let mut hops = [[0.0; 3]; 4];
+    for (h, name) in hops.iter_mut().zip(crate::ros::hops::HOP_NAMES) {
+        for (v, q) in h.iter_mut().zip(["p50", "p99", "max"]) {
+            *v = get(&format!("hop_{name}_us_{q}"))?.parse().ok()?;
+        }
+    }
+    Some((samples, hops))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// The run's breakdown from the periods' hop values.
+fn node_hops(periods: &[(u64, [[f64; 3]; 4])], p50_ms: f64, p99_ms: f64) -> Option<NodeHops> {
+    let fullest = periods.iter().map(|p| p.0).max()?;
+    if fullest == 0 {
+        return None;
+    }
+    let full: Vec<_> = periods.iter().filter(|p| 2 * p.0 >= fullest).collect();
+    let hop = |i: usize| Hop {
+        p50_us: median(full.iter().map(|p| p.1[i][0]).collect()),
+        p99_us: median(full.iter().map(|p| p.1[i][1]).collect()),
+        max_us: full.iter().map(|p| p.1[i][2]).fold(0.0, f64::max),
+    };
+    let node = hop(3);
+    Some(NodeHops {
+        periods: full.len(),
+        queue: hop(0),
+        compute: hop(1),
+        publish: hop(2),
+        node,
+        remainder_p50_ms: p50_ms - node.p50_us * 1e-3,
+        remainder_p99_ms: p99_ms - node.p99_us * 1e-3,
+    })
 }
 
 fn dds(e: impl std::fmt::Debug) -> String {
@@ -138,6 +232,43 @@ async fn run_async(options: LoadOptions, env: RosEnv) -> Result<LoadReport, Stri
     let estimates = node
         .create_subscription::<ForceEstimate>(&t_estimate, Some(q.clone()))
         .map_err(dds)?;
+    // The node's /diagnostics (reliable, volatile, keep last 10, as it
+    // publishes them), for its hop breakdown.
+    let diag_qos = QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::DEFAULT,
+        })
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 });
+    let t_diag = node
+        .create_topic(
+            &Name::parse("/diagnostics").map_err(|e| e.to_string())?,
+            DiagnosticArray::message_type_name(),
+            &diag_qos,
+        )
+        .map_err(dds)?;
+    let diagnostics = node
+        .create_subscription::<DiagnosticArray>(&t_diag, Some(diag_qos))
+        .map_err(dds)?;
+    // (arrival, hop values) of every status with hop keys.
+    let periods = Arc::new(Mutex::new(Vec::<(Instant, (u64, [[f64; 3]; 4]))>::new()));
+    let diag_task = {
+        let periods = periods.clone();
+        tokio::spawn(async move {
+            let mut stream = std::pin::pin!(diagnostics.async_stream());
+            while let Some(r) = stream.next().await {
+                let Ok((d, _)) = r else { continue };
+                for st in &d.status {
+                    if let Some(h) = hop_values(&st.values) {
+                        periods
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .push((Instant::now(), h));
+                    }
+                }
+            }
+        })
+    };
 
     // Receipts: stamp (ns) -> latency, kept for the run's own stamps.
     let latencies = Arc::new(Mutex::new(Vec::<f64>::new()));
@@ -259,16 +390,72 @@ async fn run_async(options: LoadOptions, env: RosEnv) -> Result<LoadReport, Stri
         }
     }
     receiver.abort();
+    // The node's report of the last period that had samples of the run
+    // (diagnostics come once a second).
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    diag_task.abort();
     let mut l = latencies.lock().unwrap_or_else(|p| p.into_inner()).clone();
     l.sort_by(f64::total_cmp);
+    let (p50_ms, p99_ms) = (percentile(&l, 0.5), percentile(&l, 0.99));
+    // Statuses that arrived after the first full period of the run.
+    let in_run: Vec<_> = periods
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .iter()
+        .filter(|(t, _)| t.duration_since(start) > Duration::from_millis(1100))
+        .map(|(_, h)| *h)
+        .collect();
     Ok(LoadReport {
         sent,
         received: received.load(Ordering::Relaxed),
         valid: valid.load(Ordering::Relaxed),
         rate_hz: rate,
-        p50_ms: percentile(&l, 0.5),
-        p99_ms: percentile(&l, 0.99),
+        p50_ms,
+        p99_ms,
         max_ms: l.last().copied().unwrap_or(f64::NAN),
         pressures,
+        node: node_hops(&in_run, p50_ms, p99_ms),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_breakdown_leaves_out_partial_periods() {
+        let p = |n: u64, v: f64| (n, [[v, 2.0 * v, 4.0 * v]; 4]);
+        let h = node_hops(
+            &[p(100, 1000.0), p(10000, 10.0), p(9000, 30.0), p(9500, 20.0)],
+            1.0,
+            2.0,
+        )
+        .unwrap();
+        assert_eq!(h.periods, 3);
+        assert_eq!(
+            h.node,
+            Hop {
+                p50_us: 20.0,
+                p99_us: 40.0,
+                max_us: 120.0
+            }
+        );
+        assert!((h.remainder_p50_ms - 0.98).abs() < 1e-12);
+        assert!(node_hops(&[], 1.0, 1.0).is_none());
+        assert!(node_hops(&[p(0, 1.0)], 1.0, 1.0).is_none());
+    }
+
+    #[test]
+    fn hop_values_reads_the_keys_or_none() {
+        use crate::ros::msgs::KeyValue;
+        let mut kv = vec![KeyValue::new("hop_samples", 5)];
+        for name in crate::ros::hops::HOP_NAMES {
+            for (q, v) in [("p50", 1), ("p99", 2), ("max", 3)] {
+                kv.push(KeyValue::new(format!("hop_{name}_us_{q}"), v));
+            }
+        }
+        assert_eq!(hop_values(&kv), Some((5, [[1.0, 2.0, 3.0]; 4])));
+        kv.pop();
+        assert_eq!(hop_values(&kv), None);
+    }
 }

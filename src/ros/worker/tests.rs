@@ -122,6 +122,7 @@ fn samples_pressure_params_and_service() {
     s.send(Command::Piezo {
         msg: joint(1e-7),
         received_ns: 0,
+        taken_ns: hops::mono_ns(),
     });
     let e = wait(&rx, "estimate");
     assert!(e.starts_with("true|3|"), "{e}");
@@ -130,6 +131,7 @@ fn samples_pressure_params_and_service() {
     s.send(Command::Piezo {
         msg: JointState::default(),
         received_ns: 0,
+        taken_ns: hops::mono_ns(),
     });
     assert!(wait(&rx, "estimate").starts_with("false|5|"));
     // A pressure: the calibration follows.
@@ -144,6 +146,7 @@ fn samples_pressure_params_and_service() {
     s.send(Command::Piezo {
         msg: joint(1e-7),
         received_ns: 0,
+        taken_ns: hops::mono_ns(),
     });
     assert!(wait(&rx, "estimate").starts_with("true|0|"));
     // The service: a bad pressure is refused with a reason, 0 = latest.
@@ -237,6 +240,7 @@ fn sim_time_stamps_and_periods_follow_clock() {
         s.send(Command::Piezo {
             msg: joint(1e-7),
             received_ns: 0,
+            taken_ns: hops::mono_ns(),
         });
     }
     clock_at(&s, &clock, 5001);
