@@ -10,10 +10,19 @@
 # within 3 times the quiet one's plus 5 ms,
 #   {"check": "noisy_p99", "scene": ..., "rate": ..., "quiet_ms": ..., "noisy_ms": ..., "ok": ...}
 #
+# With --record, instead: the constant-area scene at 5 kHz (--rates sets
+# another rate) without and then with the node recording (`--record
+# FILE.mcap`, into a temporary folder), both lines as above with "record":
+# false/true, then the check that recording stays off the sample path, the
+# recording run's p99 within 1.3 times the plain one's,
+#   {"check": "record_p99", "rate": ..., "plain_ms": ..., "recording_ms": ...,
+#    "ratio": ..., "recording_mb": ..., "ok": ...}
+#
 # Usage: scripts/bench-load.sh [--seconds S] [--rates "1000 10000 20000"]
-#                              [--domain N] [--no-echo]
+#                              [--domain N] [--no-echo] [--record]
 #   --domain N   the ROS_DOMAIN_ID inside the namespace (default 91)
 #   --no-echo    skip the rclpy echo runs
+#   --record     the recording comparison (default rate 5000)
 # BFP_BIN and BFP_NODE_BIN name other binaries (a before/after comparison);
 # by default the release build's, built first.
 # (needs the release build and scripts/setup-ros.sh's .venv)
@@ -23,11 +32,14 @@ seconds=10
 rates="1000 10000 20000"
 domain=91
 echo_runs=1
+record=0
+rates_given=0
 args=("$@")
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) seconds="$2"; shift 2 ;;
-    --rates) rates="$2"; shift 2 ;;
+    --rates) rates="$2"; rates_given=1; shift 2 ;;
+    --record) record=1; shift ;;
     --domain) domain="$2"; shift 2 ;;
     --no-echo) echo_runs=0; shift ;;
     *) echo "bench-load.sh: unknown option $1" >&2; exit 2 ;;
@@ -47,10 +59,12 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 sed 's/^    area_modulus: .*/    area_modulus: 0.5/' launch_config/bfp_pull.yaml > "$tmp/ka.yaml"
 
-run() { # target scene-file noise rate
-  local target=$1 file=$2 noise=$3 rate=$4 pid
+run() { # target scene-file noise rate [recording-file]
+  local target=$1 file=$2 noise=$3 rate=$4 rec=${5:-} pid
+  local rec_args=()
+  [ -z "$rec" ] || rec_args=(--record "$rec")
   if [ "$target" = node ]; then
-    "$node" --params-file "$file" --ros-args -r __ns:=/load >"$tmp/node.log" 2>&1 &
+    "$node" --params-file "$file" "${rec_args[@]}" --ros-args -r __ns:=/load >"$tmp/node.log" 2>&1 &
   else
     .venv/bin/python tests/rclpy/bench_latency.py --echo-node /load >"$tmp/node.log" 2>&1 &
   fi
@@ -61,9 +75,33 @@ run() { # target scene-file noise rate
         --pressure-noise "$noise" --amplitude 1e-6 --json || echo '{"error": "bfp load failed"}')
   kill -INT "$pid" 2>/dev/null || true
   wait "$pid" 2>/dev/null || true
-  printf '{"target": "%s", "scene": "%s", "noise_pa": %s, "rate": %s, "load": %s}\n' \
-    "$target" "$(basename "$file" .yaml)" "$noise" "$rate" "$out"
+  local recorded=""
+  [ "$record" = 0 ] || recorded=", \"record\": $([ -n "$rec" ] && echo true || echo false)"
+  printf '{"target": "%s", "scene": "%s", "noise_pa": %s, "rate": %s%s, "load": %s}\n' \
+    "$target" "$(basename "$file" .yaml)" "$noise" "$rate" "$recorded" "$out"
 }
+
+if [ "$record" = 1 ]; then
+  [ "$rates_given" = 1 ] || rates=5000
+  for rate in $rates; do
+    plain=$(run node launch_config/bfp_pull.yaml 0 "$rate")
+    echo "$plain"
+    recorded=$(run node launch_config/bfp_pull.yaml 0 "$rate" "$tmp/rec.mcap")
+    echo "$recorded"
+    mb=$(du -m "$tmp/rec.mcap" 2>/dev/null | cut -f1 || echo null)
+    rm -f "$tmp/rec.mcap"
+    python3 - "$plain" "$recorded" "${mb:-null}" <<'PY'
+import json, sys
+p, r = (json.loads(a) for a in sys.argv[1:3])
+pp, rp = p["load"].get("p99_ms"), r["load"].get("p99_ms")
+ratio = rp / pp if pp and rp is not None else None
+print(json.dumps({"check": "record_p99", "rate": p["rate"], "plain_ms": pp, "recording_ms": rp,
+                  "ratio": ratio, "recording_mb": json.loads(sys.argv[3]),
+                  "ok": ratio is not None and ratio <= 1.3}))
+PY
+  done
+  exit 0
+fi
 
 noise_check() { # quiet-line noisy-line
   python3 - "$1" "$2" <<'PY'

@@ -33,7 +33,7 @@ use std::future::Future;
 use std::net::Ipv4Addr;
 use std::path::Path;
 use std::pin::Pin;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -275,27 +275,48 @@ pub fn start_recording(
 }
 
 /// What the input reader tasks hand their messages to: the worker while
-/// the node is configured, piezo samples only while it is active.
+/// the node is configured, piezo samples only while it is active. The
+/// readers keep their own copy of the worker's sender ([`CachedWorker`])
+/// and look at the mutex only when the generation moved (a configure or a
+/// cleanup): per message, one atomic load, no lock and no clone.
 #[derive(Clone, Default)]
 struct Gate(Arc<GateInner>);
 
 #[derive(Default)]
 struct GateInner {
     worker: std::sync::Mutex<Option<WorkerSender>>,
+    /// Bumped after every change of `worker`.
+    generation: AtomicU64,
     active: AtomicBool,
 }
 
+/// A reader task's copy of the gate's worker sender, and the generation it
+/// is of.
+#[derive(Default)]
+struct CachedWorker {
+    generation: u64,
+    sender: Option<WorkerSender>,
+}
+
 impl Gate {
-    fn worker(&self) -> Option<WorkerSender> {
-        self.0
-            .worker
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone()
+    /// The worker, through `cache` (refreshed when the generation moved).
+    fn worker<'c>(&self, cache: &'c mut CachedWorker) -> Option<&'c WorkerSender> {
+        let generation = self.0.generation.load(Ordering::Acquire);
+        if generation != cache.generation {
+            cache.sender = self
+                .0
+                .worker
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .clone();
+            cache.generation = generation;
+        }
+        cache.sender.as_ref()
     }
 
     fn set_worker(&self, w: Option<WorkerSender>) {
         *self.0.worker.lock().unwrap_or_else(|e| e.into_inner()) = w;
+        self.0.generation.fetch_add(1, Ordering::AcqRel);
     }
 
     fn active(&self) -> bool {
@@ -1332,6 +1353,7 @@ where
     tokio::spawn(async move {
         let mut messages = std::pin::pin!(sub.async_stream());
         let mut errors = 0u64;
+        let mut cache = CachedWorker::default();
         while let Some(r) = messages.next().await {
             match r {
                 Ok((msg, _)) => {
@@ -1340,7 +1362,7 @@ where
                     if per_sample && !inputs.gate.active() {
                         continue;
                     }
-                    let Some(worker) = inputs.gate.worker() else {
+                    let Some(worker) = inputs.gate.worker(&mut cache) else {
                         continue;
                     };
                     if let Some(rec) = inputs.recording.current() {
@@ -1373,6 +1395,7 @@ fn spawn_clock_reader(
 ) -> tokio::task::JoinHandle<()> {
     tokio::spawn(async move {
         let mut messages = std::pin::pin!(sub.async_stream());
+        let mut cache = CachedWorker::default();
         while let Some(r) = messages.next().await {
             match r {
                 Ok((msg, _)) => {
@@ -1381,7 +1404,7 @@ fn spawn_clock_reader(
                         tracing::info!("/clock: first time {:.3} s", msg.clock.to_secs_f64());
                     }
                     if clock.is_sim() {
-                        if let Some(w) = gate.worker() {
+                        if let Some(w) = gate.worker(&mut cache) {
                             w.send(Command::Clock {
                                 observed,
                                 ns: msg.clock.to_nanos(),

@@ -12,7 +12,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -193,21 +193,42 @@ impl NodeRecording {
     }
 }
 
-/// The recording in force, shared by the threads that record (the sample
-/// worker, the calibration thread) and the one that starts and stops it.
+/// The recording in force, shared by the threads that record (the reader
+/// tasks, the sample worker, the calibration thread) and the one that
+/// starts and stops it.
 #[derive(Clone, Default)]
-pub struct RecordingSlot(Arc<Mutex<Option<Arc<NodeRecording>>>>);
+pub struct RecordingSlot(Arc<SlotInner>);
+
+#[derive(Default)]
+struct SlotInner {
+    slot: Mutex<Option<Arc<NodeRecording>>>,
+    /// Whether `slot` holds one: without a recording, asking per message
+    /// costs one atomic load, not a lock.
+    on: AtomicBool,
+}
 
 impl RecordingSlot {
-    /// The current recording, if any (a cheap clone of an `Arc`).
+    /// The current recording, if any (a cheap clone of an `Arc`). Users
+    /// hold it only while they record one message:
+    /// [`finish`] waits for them to let go.
     pub fn current(&self) -> Option<Arc<NodeRecording>> {
-        self.0.lock().unwrap_or_else(|e| e.into_inner()).clone()
+        if !self.0.on.load(Ordering::Acquire) {
+            return None;
+        }
+        self.0
+            .slot
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
     }
 
     /// Puts `next` in force and returns the one it replaces.
     pub fn replace(&self, next: Option<NodeRecording>) -> Option<Arc<NodeRecording>> {
-        let mut slot = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        std::mem::replace(&mut *slot, next.map(Arc::new))
+        let mut slot = self.0.slot.lock().unwrap_or_else(|e| e.into_inner());
+        let on = next.is_some();
+        let old = std::mem::replace(&mut *slot, next.map(Arc::new));
+        self.0.on.store(on, Ordering::Release);
+        old
     }
 }
 

@@ -575,6 +575,9 @@ struct State<S: SampleOutlets> {
     hops: Hops,
     hops_last: [Option<Summary>; 4],
     hops_samples_last: u64,
+    /// The commands taken off the queue at once (kept: no allocation per
+    /// wake-up; at most [`MAX_BATCH`] long).
+    batch: Vec<Command>,
     /// Model moves for a pressure change: count and time, this period.
     rebuilds: u64,
     rebuild_time: Duration,
@@ -645,6 +648,7 @@ impl<S: SampleOutlets> State<S> {
             hops: Hops::default(),
             hops_last: [None; 4],
             hops_samples_last: 0,
+            batch: Vec::with_capacity(16),
             rebuilds: 0,
             rebuild_time: Duration::ZERO,
             rebuild_problem: None,
@@ -696,7 +700,7 @@ impl<S: SampleOutlets> State<S> {
             // samples queued before it keep the pressure in use, those after
             // it get the new one, and a backlog never costs more than one
             // rebuild.
-            let mut batch = Vec::with_capacity(16);
+            let mut batch = std::mem::take(&mut self.batch);
             batch.push(first);
             batch.extend(rx.try_iter().take(MAX_BATCH - 1));
             let depth = self.queued.fetch_sub(batch.len(), Ordering::Relaxed);
@@ -704,7 +708,7 @@ impl<S: SampleOutlets> State<S> {
             let last_pressure = batch
                 .iter()
                 .rposition(|c| matches!(c, Command::Pressure { .. }));
-            for (i, c) in batch.into_iter().enumerate() {
+            for (i, c) in batch.drain(..).enumerate() {
                 match c {
                     Command::Shutdown => stop = true,
                     Command::Pressure { msg, received_ns } => {
@@ -714,6 +718,7 @@ impl<S: SampleOutlets> State<S> {
                 }
                 self.periodic();
             }
+            self.batch = batch;
         }
         // Whatever is still queued behind Shutdown is handled too (nothing
         // the node received is dropped on the way out).

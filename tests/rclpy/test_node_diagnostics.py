@@ -137,3 +137,38 @@ def test_6_statuses_name_the_node(diag):
     mine = ours(col)
     assert mine, f"no status names {NAME}: {sorted({s['name'] for a in col.snapshot() for s in a})}"
     assert all(s["level"] in (OK, WARN, ERROR) for s in mine)
+
+
+HOPS = ("queue", "compute", "publish", "node")
+
+
+@pytest.mark.timeout(60)
+def test_7_hop_breakdown_keys_are_numeric_and_ordered(diag):
+    """The per-sample hop timing (src/ros/hops.rs): every status carries
+    hop_samples and hop_{queue,compute,publish,node}_us_{p50,p99,max}; in a
+    period with samples they are integers with p50 <= p99 <= max, and no
+    hop's p50 exceeds the in-node total's max. Values are not bounded here:
+    latencies are benchmark figures (scripts/bench-load.sh)."""
+    node, rig, col = diag
+    rig.set_pressure(nh.PRESSURE)
+    t = time.monotonic()
+    rig.send([1.0e-7] * 200, rate=400.0)
+
+    def with_samples(_):
+        return any(s["t"] >= t and int(s["values"].get("hop_samples", "0") or 0) > 0 for s in ours(col))
+    col.wait_for(with_samples, 10, "a status with hop_samples > 0")
+    statuses = [s for s in ours(col) if s["t"] >= t]
+    for s in statuses:
+        v = s["values"]
+        assert "hop_samples" in v, sorted(v)
+        for hop in HOPS:
+            for q in ("p50", "p99", "max"):
+                assert f"hop_{hop}_us_{q}" in v, (hop, q, sorted(v))
+    s = next(s for s in statuses if int(s["values"]["hop_samples"]) > 0)
+    v = {k: int(x) for k, x in s["values"].items() if k.startswith("hop_")}
+    assert 0 < v["hop_samples"] <= 200, v
+    for hop in HOPS:
+        p50, p99, mx = (v[f"hop_{hop}_us_{q}"] for q in ("p50", "p99", "max"))
+        assert 0 <= p50 <= p99 <= mx, (hop, v)
+        assert p50 <= v["hop_node_us_max"], (hop, v)
+    assert node.alive()
