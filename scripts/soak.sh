@@ -17,7 +17,8 @@
 #   --interval S   between two RSS samples (default 5)
 #   --warmup S     samples before this are left out of the summary (default 60)
 #   --record       the node records (--record FILE.mcap in a temporary folder)
-#   --series FILE  also write the series, "seconds rss_kb" per line
+#   --series FILE  also write the series, "seconds rss_kb anon_kb file_kb"
+#                  per line (VmRSS, RssAnon, RssFile)
 #   --domain N     ROS_DOMAIN_ID inside the namespace (default 96)
 # BFP_BIN and BFP_NODE_BIN name other binaries; by default the release
 # build's, built first. (needs scripts/setup-ros.sh's environment only for
@@ -80,7 +81,9 @@ load_pid=$!
 start=$(date +%s.%N)
 : >"$tmp/series"
 while kill -0 "$load_pid" 2>/dev/null; do
-  rss=$(awk '/^VmRSS:/ {print $2}' "/proc/$node_pid/status" 2>/dev/null || true)
+  # VmRSS, and its anonymous (heap, stacks) and file-backed (the binary's
+  # pages) parts.
+  rss=$(awk '/^(VmRSS|RssAnon|RssFile):/ {printf "%s ", $2}' "/proc/$node_pid/status" 2>/dev/null || true)
   [ -z "$rss" ] && break
   now=$(date +%s.%N)
   awk -v a="$now" -v b="$start" -v r="$rss" 'BEGIN { printf "%.3f %s\n", a - b, r }' >>"$tmp/series"
@@ -95,8 +98,10 @@ load=$(cat "$tmp/load.json" 2>/dev/null)
 python3 - "$tmp/series" "$warmup" "$rate" "$seconds" "$record" "$load" <<'PY'
 import json, sys
 path, warmup, rate, seconds, record, load = sys.argv[1:]
-pts = [tuple(map(float, l.split())) for l in open(path) if l.strip()]
+rows = [list(map(float, l.split())) for l in open(path) if len(l.split()) == 4]
+pts = [(r[0], r[1]) for r in rows]
 after = [(t, r) for t, r in pts if t >= float(warmup)]
+anon = [(r[0], r[2]) for r in rows if r[0] >= float(warmup)]
 
 def slope(p):
     """Least-squares KB per minute; None with fewer than 3 points."""
@@ -115,6 +120,8 @@ if after:
     out["rss_kb"] = {"start": rs[0], "end": rs[-1], "min": min(rs), "max": max(rs)}
     out["slope_kb_per_min"] = slope(after)
     out["slope_second_half_kb_per_min"] = slope(after[len(after) // 2:])
+    out["anon_kb"] = {"start": anon[0][1], "end": anon[-1][1], "max": max(a for _, a in anon)}
+    out["slope_anon_kb_per_min"] = slope(anon)
 out["rss_kb_before_warmup_end"] = pts[0][1] if pts else None
 out["load"] = json.loads(load)
 print(json.dumps(out))

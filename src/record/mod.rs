@@ -27,7 +27,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError, TrySendError};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -468,6 +468,9 @@ impl Sink {
     }
 }
 
+/// How long the writer thread sleeps when its queue is empty.
+const POLL_INTERVAL: Duration = Duration::from_millis(5);
+
 fn write_loop(
     path: PathBuf,
     writer: mcap::Writer<BufWriter<File>>,
@@ -489,11 +492,21 @@ fn write_loop(
     let mut last_flush = Instant::now();
     let mut unflushed = 0u64;
     loop {
-        let wait = options.flush_interval.saturating_sub(last_flush.elapsed());
-        let command = match rx.recv_timeout(wait) {
+        // The queue is polled, not waited on: a sender then never has to
+        // wake this thread (at 5 kHz that was 15 000 wake-ups a second,
+        // each a context switch beside the node's sample path on a small
+        // machine); it takes what came in the last few milliseconds at once.
+        let command = match rx.try_recv() {
             Ok(c) => Some(c),
-            Err(RecvTimeoutError::Timeout) => None,
-            Err(RecvTimeoutError::Disconnected) => Some(Command::Finish),
+            Err(TryRecvError::Disconnected) => Some(Command::Finish),
+            Err(TryRecvError::Empty) => {
+                let wait = options.flush_interval.saturating_sub(last_flush.elapsed());
+                let nap = wait.min(POLL_INTERVAL);
+                if !nap.is_zero() {
+                    std::thread::sleep(nap);
+                }
+                None
+            }
         };
         match command {
             Some(Command::Channel {
