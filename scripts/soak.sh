@@ -15,7 +15,8 @@
 #   --seconds S    how long `bfp load` publishes (default 3600)
 #   --rate HZ      piezo samples per second (default 5000)
 #   --interval S   between two RSS samples (default 5)
-#   --warmup S     samples before this are left out of the summary (default 60)
+#   --warmup S     samples before this are left out of the summary (default
+#                  180: the RSS reaches its high-water mark in 2-3 min)
 #   --record       the node records (--record FILE.mcap in a temporary folder)
 #   --series FILE  also write the series, "seconds rss_kb anon_kb file_kb"
 #                  per line (VmRSS, RssAnon, RssFile)
@@ -28,7 +29,7 @@ cd "$(dirname "$0")/.."
 seconds=3600
 rate=5000
 interval=5
-warmup=60
+warmup=180
 record=0
 series=""
 domain=96
