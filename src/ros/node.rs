@@ -1417,3 +1417,37 @@ fn spawn_clock_reader(
         }
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shutdown_reaches(w: &WorkerSender, rx: &std::sync::mpsc::Receiver<Command>) -> bool {
+        w.send(Command::Shutdown) && matches!(rx.try_recv(), Ok(Command::Shutdown))
+    }
+
+    #[test]
+    fn a_reader_follows_the_gates_worker_through_its_cache() {
+        let gate = Gate::default();
+        let mut cache = CachedWorker::default();
+        assert!(gate.worker(&mut cache).is_none());
+        let (a, rx_a) = WorkerSender::detached();
+        gate.set_worker(Some(a));
+        assert!(shutdown_reaches(gate.worker(&mut cache).unwrap(), &rx_a));
+        // Cached: the same sender again, without a new generation.
+        let generation = cache.generation;
+        assert!(shutdown_reaches(gate.worker(&mut cache).unwrap(), &rx_a));
+        assert_eq!(cache.generation, generation);
+        // A cleanup: the reader sees no worker at its next message.
+        gate.set_worker(None);
+        assert!(gate.worker(&mut cache).is_none());
+        // A new configure: the new worker, not the old one.
+        let (b, rx_b) = WorkerSender::detached();
+        gate.set_worker(Some(b));
+        assert!(shutdown_reaches(gate.worker(&mut cache).unwrap(), &rx_b));
+        assert!(rx_a.try_recv().is_err());
+        // A second reader's cache is its own.
+        let mut other = CachedWorker::default();
+        assert!(shutdown_reaches(gate.worker(&mut other).unwrap(), &rx_b));
+    }
+}

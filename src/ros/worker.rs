@@ -103,6 +103,15 @@ pub struct WorkerSender {
 }
 
 impl WorkerSender {
+    /// A sender and the receiving end of its queue, without a worker (tests
+    /// of what hands commands over).
+    #[cfg(test)]
+    pub(crate) fn detached() -> (WorkerSender, Receiver<Command>) {
+        let (tx, rx) = mpsc::channel();
+        let queued = Arc::new(AtomicUsize::new(0));
+        (WorkerSender { tx, queued }, rx)
+    }
+
     /// Queues `cmd`; false when the worker has stopped.
     pub fn send(&self, cmd: Command) -> bool {
         self.queued.fetch_add(1, Ordering::Relaxed);
