@@ -33,7 +33,7 @@ use std::future::Future;
 use std::net::Ipv4Addr;
 use std::path::Path;
 use std::pin::Pin;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -53,6 +53,7 @@ use tokio::sync::oneshot;
 use crate::record::RecordError;
 use crate::ros::args::{DiscoveryRange, Mapping, Names, RosEnv};
 use crate::ros::clock::{NodeClock, Observed};
+use crate::ros::hops;
 use crate::ros::lifecycle::{self, Lifecycle, Outcome, Primary, Step};
 use crate::ros::msgs::{
     ChangeStateRequest, ChangeStateResponse, Clock, ContactEvent, DiagnosticArray, EmptyRequest,
@@ -274,27 +275,48 @@ pub fn start_recording(
 }
 
 /// What the input reader tasks hand their messages to: the worker while
-/// the node is configured, piezo samples only while it is active.
+/// the node is configured, piezo samples only while it is active. The
+/// readers keep their own copy of the worker's sender ([`CachedWorker`])
+/// and look at the mutex only when the generation moved (a configure or a
+/// cleanup): per message, one atomic load, no lock and no clone.
 #[derive(Clone, Default)]
 struct Gate(Arc<GateInner>);
 
 #[derive(Default)]
 struct GateInner {
     worker: std::sync::Mutex<Option<WorkerSender>>,
+    /// Bumped after every change of `worker`.
+    generation: AtomicU64,
     active: AtomicBool,
 }
 
+/// A reader task's copy of the gate's worker sender, and the generation it
+/// is of.
+#[derive(Default)]
+struct CachedWorker {
+    generation: u64,
+    sender: Option<WorkerSender>,
+}
+
 impl Gate {
-    fn worker(&self) -> Option<WorkerSender> {
-        self.0
-            .worker
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone()
+    /// The worker, through `cache` (refreshed when the generation moved).
+    fn worker<'c>(&self, cache: &'c mut CachedWorker) -> Option<&'c WorkerSender> {
+        let generation = self.0.generation.load(Ordering::Acquire);
+        if generation != cache.generation {
+            cache.sender = self
+                .0
+                .worker
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .clone();
+            cache.generation = generation;
+        }
+        cache.sender.as_ref()
     }
 
     fn set_worker(&self, w: Option<WorkerSender>) {
         *self.0.worker.lock().unwrap_or_else(|e| e.into_inner()) = w;
+        self.0.generation.fetch_add(1, Ordering::AcqRel);
     }
 
     fn active(&self) -> bool {
@@ -1028,7 +1050,11 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
         },
         true,
         |msg: &JointState| msg.header.stamp,
-        |msg, received_ns| Command::Piezo { msg, received_ns },
+        |msg, received_ns, taken_ns| Command::Piezo {
+            msg,
+            received_ns,
+            taken_ns,
+        },
     );
     let pressure_task = spawn_reader(
         sub_pressure,
@@ -1041,7 +1067,7 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
         },
         false,
         |msg: &FluidPressure| msg.header.stamp,
-        |msg, received_ns| Command::Pressure { msg, received_ns },
+        |msg, received_ns, _| Command::Pressure { msg, received_ns },
     );
     let clock_task = spawn_clock_reader(sub_clock, clock.clone(), gate.clone());
 
@@ -1319,7 +1345,7 @@ fn spawn_reader<M>(
     inputs: Inputs,
     per_sample: bool,
     stamp: fn(&M) -> crate::ros::msgs::Time,
-    command: fn(M, u64) -> Command,
+    command: fn(M, u64, u64) -> Command,
 ) -> tokio::task::JoinHandle<()>
 where
     M: RosMessage + serde::Serialize + serde::de::DeserializeOwned + 'static,
@@ -1327,14 +1353,16 @@ where
     tokio::spawn(async move {
         let mut messages = std::pin::pin!(sub.async_stream());
         let mut errors = 0u64;
+        let mut cache = CachedWorker::default();
         while let Some(r) = messages.next().await {
             match r {
                 Ok((msg, _)) => {
+                    let taken_ns = hops::mono_ns();
                     let received_ns = now_ns();
                     if per_sample && !inputs.gate.active() {
                         continue;
                     }
-                    let Some(worker) = inputs.gate.worker() else {
+                    let Some(worker) = inputs.gate.worker(&mut cache) else {
                         continue;
                     };
                     if let Some(rec) = inputs.recording.current() {
@@ -1345,7 +1373,7 @@ where
                         };
                         rec.record(stream, log_ns, stamp(&msg), &msg);
                     }
-                    worker.send(command(msg, received_ns));
+                    worker.send(command(msg, received_ns, taken_ns));
                 }
                 Err(e) => {
                     errors += 1;
@@ -1367,6 +1395,7 @@ fn spawn_clock_reader(
 ) -> tokio::task::JoinHandle<()> {
     tokio::spawn(async move {
         let mut messages = std::pin::pin!(sub.async_stream());
+        let mut cache = CachedWorker::default();
         while let Some(r) = messages.next().await {
             match r {
                 Ok((msg, _)) => {
@@ -1375,7 +1404,7 @@ fn spawn_clock_reader(
                         tracing::info!("/clock: first time {:.3} s", msg.clock.to_secs_f64());
                     }
                     if clock.is_sim() {
-                        if let Some(w) = gate.worker() {
+                        if let Some(w) = gate.worker(&mut cache) {
                             w.send(Command::Clock {
                                 observed,
                                 ns: msg.clock.to_nanos(),
@@ -1387,4 +1416,38 @@ fn spawn_clock_reader(
             }
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shutdown_reaches(w: &WorkerSender, rx: &std::sync::mpsc::Receiver<Command>) -> bool {
+        w.send(Command::Shutdown) && matches!(rx.try_recv(), Ok(Command::Shutdown))
+    }
+
+    #[test]
+    fn a_reader_follows_the_gates_worker_through_its_cache() {
+        let gate = Gate::default();
+        let mut cache = CachedWorker::default();
+        assert!(gate.worker(&mut cache).is_none());
+        let (a, rx_a) = WorkerSender::detached();
+        gate.set_worker(Some(a));
+        assert!(shutdown_reaches(gate.worker(&mut cache).unwrap(), &rx_a));
+        // Cached: the same sender again, without a new generation.
+        let generation = cache.generation;
+        assert!(shutdown_reaches(gate.worker(&mut cache).unwrap(), &rx_a));
+        assert_eq!(cache.generation, generation);
+        // A cleanup: the reader sees no worker at its next message.
+        gate.set_worker(None);
+        assert!(gate.worker(&mut cache).is_none());
+        // A new configure: the new worker, not the old one.
+        let (b, rx_b) = WorkerSender::detached();
+        gate.set_worker(Some(b));
+        assert!(shutdown_reaches(gate.worker(&mut cache).unwrap(), &rx_b));
+        assert!(rx_a.try_recv().is_err());
+        // A second reader's cache is its own.
+        let mut other = CachedWorker::default();
+        assert!(shutdown_reaches(gate.worker(&mut other).unwrap(), &rx_b));
+    }
 }
