@@ -196,7 +196,11 @@ fn a_push_the_build_cannot_follow_keeps_its_table_and_falls_back_past_it() {
         let (x_lo, x_hi) = displacement_domain(e.solver());
         // The table's own end in X, and the side's end.
         let k = p.series_stiffness;
-        let x_cut = lo + q.solve_deflection(lo).expect("the quadrature at the cut").force / k;
+        let x_cut = lo
+            + q.solve_deflection(lo)
+                .expect("the quadrature at the cut")
+                .force
+                / k;
         let mut fell_back = 0;
         for u in [0.05, 0.3, 0.6, 0.9, 0.99, 0.999] {
             for x in [u * x_hi, u * x_lo] {
