@@ -478,6 +478,9 @@ fn write_loop(
     options: RecorderOptions,
     dropped: Arc<AtomicU64>,
 ) -> Result<RecordSummary, RecordError> {
+    if !options.block_when_full {
+        idle_priority();
+    }
     let mut sink = Sink {
         summary: RecordSummary {
             path: path.clone(),
@@ -664,5 +667,27 @@ impl Bag {
             .get(SCENE_METADATA)
             .and_then(|m| m.get(SCENE_PARAMS_KEY))
             .map(String::as_str)
+    }
+}
+
+/// Puts the calling thread (the writer of a live recording) under
+/// SCHED_IDLE: its compression of a chunk (milliseconds of zstd) waits for
+/// a core the sample path leaves idle, and the queue in front of it
+/// (`capacity` messages, seconds at the node's rates) absorbs the wait. A
+/// writer that must not fall behind (offline, `block_when_full`) keeps its
+/// priority.
+fn idle_priority() {
+    #[cfg(target_os = "linux")]
+    {
+        let param = libc::sched_param { sched_priority: 0 };
+        // SAFETY: `param` outlives the call; pid 0 is the calling thread
+        // (scheduling policy is per thread on Linux).
+        let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) };
+        if rc != 0 {
+            tracing::debug!(
+                "could not lower the recorder's priority: {}",
+                std::io::Error::last_os_error()
+            );
+        }
     }
 }
