@@ -251,8 +251,9 @@ fn table_contact_radius_and_geometry_follow_the_exact_solve() {
     assert!(worst < 5e-6, "table geometry off by {worst:e} relative");
 }
 
-/// Between two tables over pressure, with a cantilever in series, every
-/// sample of a ramp is answered by the tables: X = dD + f/k holds for the
+/// At the build pressure and between two tables over pressure, with a
+/// cantilever in series, every sample of a ramp is answered by the tables:
+/// X = dD + f/k holds for the
 /// deflection found, and the force meets its bound against the shooting at
 /// that pressure (the other exact method).
 #[test]
@@ -265,6 +266,18 @@ fn between_two_tables_a_series_spring_answers_every_sample_of_a_ramp() {
         ..Params::default()
     };
     let mut e = Estimator::new(&p).expect("estimator");
+    // At the build pressure (one table) first.
+    let (lo, _) = bfp_force::tiers::displacement_domain(e.solver());
+    for i in 1..=300 {
+        let x = 0.97 * lo * i as f64 / 300.0;
+        let est = e.estimate(x);
+        assert_eq!(est.tier, Tier::Table, "X = {x:e}: {}", est.message);
+        let closure = est.deflection + est.force / p.series_stiffness;
+        assert!(
+            (closure - x).abs() <= 1e-12 * x.abs(),
+            "one table, X = {x:e}: dD + f/k = {closure:e}"
+        );
+    }
     // Tables at p, 1.03 p and where the gap between them is split; then a
     // pressure that none of them was built at.
     for factor in [1.03, 1.012, 1.006] {
