@@ -43,8 +43,8 @@ mutations=(
   "lifecycle-failure-succeeds|src/ros/lifecycle.rs|Outcome::Failure => 1,|Outcome::Failure => 0,|--lib lifecycle::"
   "piezo-sign-range-no-step|src/ros/params.rs|\"piezo_sign\" => \(-1\.0, 1\.0, 2\.0\),|\"piezo_sign\" => (-1.0, 1.0, 0.0),|--lib params::"
   "quadrature-closure-no-ift|src/model/roulette/linear.rs|Some\(\(\(fp - fm\) - w\[0\] \* dg\[0\] - w\[1\] \* dg\[1\]\) / \(2\.0 \* step\)\)|Some((fp - fm) / (2.0 * step))|--test uncertainty closure_derivatives"
-  "table-piece-cubic-term|src/tiers/lookup.rs|-2\.0 \* dy \+ m0 \+ m1\]|-2.0 * dy + m0 + 0.9 * m1]|--test tiers"
-  "series-newton-loose|src/tiers/lookup.rs|if left \* piece\.h <= 1e-13 \*|if left * piece.h <= 1e-3 *|--test tiers"
+  "table-piece-cubic-term|src/tiers/lookup.rs|-2\.0 \* dy \+ m0 \+ m1\]|-2.0 * dy + m0 + 0.9 * m1]|--test tiers between_two"
+  "series-newton-loose|src/tiers/lookup.rs|if left \* piece\.h <= 1e-13 \*|if left * piece.h <= 1e-3 *|--test tiers between_two"
   "mc-projection-length-draw|src/uncertainty.rs|q\.projection_length \+= at\(Input::ProjectionLength\);|q.projection_length += 2.0 * at(Input::ProjectionLength);|--test uncertainty monte_carlo"
 )
 
