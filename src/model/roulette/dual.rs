@@ -22,6 +22,8 @@ pub(super) trait Num:
     fn v(self) -> f64;
     fn sqrt(self) -> Self;
     fn sin(self) -> Self;
+    /// sin(self), given sin and cos of its value (found some cheaper way).
+    fn sin_from(self, sin: f64, cos: f64) -> Self;
     fn cos(self) -> Self;
     fn atan2(self, x: Self) -> Self;
     fn recip(self) -> Self;
@@ -41,6 +43,9 @@ impl Num for f64 {
     }
     fn sin(self) -> Self {
         f64::sin(self)
+    }
+    fn sin_from(self, sin: f64, _cos: f64) -> Self {
+        sin
     }
     fn cos(self) -> Self {
         f64::cos(self)
@@ -148,6 +153,9 @@ impl Num for Dual {
     fn sin(self) -> Self {
         let (s, c) = self.v.sin_cos();
         self.chain(s, c)
+    }
+    fn sin_from(self, sin: f64, cos: f64) -> Self {
+        self.chain(sin, cos)
     }
     fn cos(self) -> Self {
         let (s, c) = self.v.sin_cos();

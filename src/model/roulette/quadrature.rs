@@ -44,20 +44,23 @@ const GK_GAUSS: [f64; 4] = [
     0.417_959_183_673_469_387_755_102_040_816_327,
 ];
 
-/// One 15-point Kronrod panel on [x0, x1] of `f(x) dx` (before scaling by
-/// the half-width) and the magnitude of its difference to the 7-point Gauss
-/// result.
+/// One 15-point Kronrod panel on [x0, x1] of `f(sin(phi / 2)) dphi`
+/// (before scaling by the half-width) and the magnitude of its difference
+/// to the 7-point Gauss result. The integrand sees phi only through
+/// sin(phi / 2): at the nodes mid -+ half x that is sin(mid/2) cos(half x/2)
+/// -+ cos(mid/2) sin(half x/2), eight sine-cosine pairs a panel where the
+/// fifteen nodes would take fifteen (they were a third of a solve's time).
 fn gk15<N: Num, F: Fn(N) -> [N; 4]>(f: &F, x0: N, x1: N) -> ([N; 4], [f64; 4]) {
     let half = (x1 - x0) * 0.5;
     let mid = (x0 + x1) * 0.5;
+    let (sm, cm) = (0.5 * mid.v()).sin_cos();
     let mut k = [N::cst(0.0); 4];
     let mut g = [0.0; 4];
     for (j, (&x, &wk)) in GK_NODES.iter().zip(GK_KRONROD.iter()).enumerate() {
-        let pts: &[N] = if j == 7 {
-            &[mid]
-        } else {
-            &[mid - half * x, mid + half * x]
-        };
+        let (sh, ch) = (0.5 * half.v() * x).sin_cos();
+        let lower = ((mid - half * x) * 0.5).sin_from(sm * ch - cm * sh, cm * ch + sm * sh);
+        let upper = ((mid + half * x) * 0.5).sin_from(sm * ch + cm * sh, cm * ch - sm * sh);
+        let pts: &[N] = if j == 7 { &[upper] } else { &[lower, upper] };
         for &u in pts {
             let y = f(u);
             for i in 0..4 {
@@ -76,7 +79,7 @@ fn gk15<N: Num, F: Fn(N) -> [N; 4]>(f: &F, x0: N, x1: N) -> ([N; 4], [f64; 4]) {
     (k, err)
 }
 
-/// Adaptive Gauss-Kronrod of `f` over [x0, x1], added to `acc`. A panel is
+/// Adaptive Gauss-Kronrod of `f` (of sin(phi / 2)) over phi in [x0, x1], added to `acc`. A panel is
 /// accepted when every component's 7/15-point difference is below
 /// `tol * scale[i] * width / (2 pi)`, otherwise bisected (depth-first, no
 /// allocation). Each panel spends one of `budget`; an empty budget is
@@ -359,11 +362,11 @@ impl<N: Num> Meridian<N> {
         -(N::cst(rp) - a).sqrt().atan2((b - rp).sqrt()) * 2.0 + TAU
     }
 
-    /// ds, dD, dA / (2 pi R) and dV / pi per dphi.
+    /// ds, dD, dA / (2 pi R) and dV / pi per dphi, as functions of
+    /// s = sin(phi / 2).
     fn integrand(&self) -> impl Fn(N) -> [N; 4] + '_ {
         let width = self.b - self.a;
-        move |phi: N| {
-            let s = (phi * 0.5).sin();
+        move |s: N| {
             let rho = self.a + width * (s * s);
             let w = ((rho + self.a) * (rho + self.b)).rsqrt();
             let rho2 = rho * rho;
