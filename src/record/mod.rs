@@ -479,7 +479,9 @@ fn write_loop(
     dropped: Arc<AtomicU64>,
 ) -> Result<RecordSummary, RecordError> {
     if !options.block_when_full {
-        idle_priority();
+        // A live recording: its chunks' compression waits for an idle core,
+        // the queue in front absorbs the wait (offline writers block instead).
+        background_priority();
     }
     let mut sink = Sink {
         summary: RecordSummary {
@@ -670,13 +672,16 @@ impl Bag {
     }
 }
 
-/// Puts the calling thread (the writer of a live recording) under
-/// SCHED_IDLE: its compression of a chunk (milliseconds of zstd) waits for
-/// a core the sample path leaves idle, and the queue in front of it
-/// (`capacity` messages, seconds at the node's rates) absorbs the wait. A
-/// writer that must not fall behind (offline, `block_when_full`) keeps its
-/// priority.
-fn idle_priority() {
+/// Puts the calling thread under SCHED_IDLE: the node's table builder,
+/// calibration and live recording writer (whose zstd workers inherit it). The
+/// first two do tens of milliseconds of work at a time; at normal priority
+/// (and at nice 19 too: the EEVDF scheduler lets a running task finish its
+/// slice, about 3 ms, before a woken one preempts it) each burst holds the
+/// sample path's threads off the CPU on a 2-core machine. Measured with `bfp
+/// load` at 1 kHz: a 1 Hz stiffness report under a noisy pressure doubled the
+/// p99 latency. A SCHED_IDLE thread is preempted at once by any normal one
+/// and still gets the idle time, which is most of it.
+pub fn background_priority() {
     #[cfg(target_os = "linux")]
     {
         let param = libc::sched_param { sched_priority: 0 };
@@ -685,7 +690,8 @@ fn idle_priority() {
         let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) };
         if rc != 0 {
             tracing::debug!(
-                "could not lower the recorder's priority: {}",
+                "could not lower the priority of {:?}: {}",
+                std::thread::current().name(),
                 std::io::Error::last_os_error()
             );
         }

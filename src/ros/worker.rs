@@ -21,6 +21,8 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
+
+use crate::record::background_priority;
 use std::time::{Duration, Instant};
 
 use tokio::sync::oneshot;
@@ -232,31 +234,6 @@ impl Drop for Worker {
 }
 
 // ------------------------------------------------------------------ background threads
-
-/// Puts the calling thread under SCHED_IDLE. The table builder and the
-/// calibration do tens of milliseconds of work at a time; at normal priority
-/// (and at nice 19 too: the EEVDF scheduler lets a running task finish its
-/// slice, about 3 ms, before a woken one preempts it) each burst holds the
-/// sample path's threads off the CPU on a 2-core machine. Measured with `bfp
-/// load` at 1 kHz: a 1 Hz stiffness report under a noisy pressure doubled the
-/// p99 latency. A SCHED_IDLE thread is preempted at once by any normal one
-/// and still gets the idle time, which is most of it.
-fn background_priority() {
-    #[cfg(target_os = "linux")]
-    {
-        let param = libc::sched_param { sched_priority: 0 };
-        // SAFETY: `param` outlives the call; pid 0 is the calling thread
-        // (scheduling policy is per thread on Linux).
-        let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) };
-        if rc != 0 {
-            tracing::debug!(
-                "could not lower the priority of {:?}: {}",
-                std::thread::current().name(),
-                std::io::Error::last_os_error()
-            );
-        }
-    }
-}
 
 // ------------------------------------------------------------------ table builder thread
 
