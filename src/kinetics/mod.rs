@@ -396,10 +396,20 @@ pub(crate) fn resample_indices(n: usize, seed: u64) -> Vec<usize> {
         .collect()
 }
 
-/// Groups of `values` (sorted indices into them) for a binned view: the
-/// clusters the values form when the experiment set a few levels (gaps
-/// wider than a twentieth of the range and ten mean spacings), else
-/// `max_bins` or fewer bins of equal count, at least `min_per_bin` each.
+/// Groups of `values` (indices into them, ascending by value) for a binned
+/// view; equal values are never split between groups. In order of
+/// preference:
+///
+/// 1. few distinct values (at most `max_bins`, each at least
+///    `min(min_per_bin, 3)` times): one group per value;
+/// 2. clusters, the levels an experiment set (clamp forces, pulling
+///    speeds): the k - 1 widest gaps, each wider than twice the standard
+///    deviation of the cluster on either side, every cluster with at
+///    least `min(min_per_bin, 3)` members; the largest such k <= `max_bins`;
+/// 3. else `max_bins` or fewer groups of near-equal count (at least
+///    `min_per_bin` each where there are enough), filled with whole runs
+///    of equal values: a run larger than a group's share is a group of
+///    its own, and the rest share the remaining groups.
 pub(crate) fn groups(values: &[f64], max_bins: usize, min_per_bin: usize) -> Vec<Vec<usize>> {
     let mut idx: Vec<usize> = (0..values.len()).collect();
     idx.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
@@ -407,33 +417,105 @@ pub(crate) fn groups(values: &[f64], max_bins: usize, min_per_bin: usize) -> Vec
     if n == 0 {
         return Vec::new();
     }
-    let range = values[idx[n - 1]] - values[idx[0]];
-    if n > 1 && range > 0.0 {
-        let mut gaps: Vec<f64> = idx
-            .windows(2)
-            .map(|w| values[w[1]] - values[w[0]])
-            .collect();
-        gaps.sort_by(f64::total_cmp);
-        let typical_gap = gaps[gaps.len() / 2];
-        let mut clusters = vec![vec![idx[0]]];
-        for w in idx.windows(2) {
-            let gap = values[w[1]] - values[w[0]];
-            if gap > 0.05 * range && gap > 10.0 * typical_gap {
-                clusters.push(Vec::new());
-            }
-            clusters.last_mut().expect("one cluster").push(w[1]);
-        }
-        if clusters.len() >= 2
-            && clusters.len() <= max_bins
-            && clusters.iter().all(|c| c.len() >= min_per_bin.min(3))
-        {
-            return clusters;
+    let max_bins = max_bins.max(1);
+    let least = min_per_bin.clamp(1, 3);
+    let v = |k: usize| values[idx[k]];
+    // Runs of equal values: [start, end) into idx.
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for k in 0..n {
+        match runs.last_mut() {
+            Some(r) if v(k) == v(r.0) => r.1 = k + 1,
+            _ => runs.push((k, k + 1)),
         }
     }
-    let nb = (n / min_per_bin.max(1)).clamp(1, max_bins.max(1));
-    (0..nb)
-        .map(|b| idx[b * n / nb..(b + 1) * n / nb].to_vec())
-        .collect()
+    let cut = |bounds: &[usize]| -> Vec<Vec<usize>> {
+        bounds
+            .windows(2)
+            .map(|w| idx[w[0]..w[1]].to_vec())
+            .collect()
+    };
+    if runs.len() <= max_bins && runs.iter().all(|r| r.1 - r.0 >= least) {
+        let mut b: Vec<usize> = runs.iter().map(|r| r.0).collect();
+        b.push(n);
+        return cut(&b);
+    }
+    if let Some(b) = clusters(&v, n, &runs, max_bins, least) {
+        return cut(&b);
+    }
+    let nb = (n / min_per_bin.max(1)).clamp(1, max_bins);
+    let mut bounds = vec![0];
+    let (mut start, mut left) = (0, nb);
+    for r in &runs {
+        // Close the group before or after this run, whichever lands
+        // nearer its share.
+        let share = (n - start) as f64 / left as f64;
+        let (before, after) = ((r.0 - start) as f64, (r.1 - start) as f64);
+        if left > 1 && after >= share {
+            let at = if before > 0.0 && share - before < after - share {
+                r.0
+            } else {
+                r.1
+            };
+            bounds.push(at);
+            start = at;
+            left -= 1;
+            if at == r.0 && left > 1 && (r.1 - start) as f64 >= (n - start) as f64 / left as f64 {
+                bounds.push(r.1);
+                start = r.1;
+                left -= 1;
+            }
+        }
+    }
+    if *bounds.last().expect("0 is in") != n {
+        bounds.push(n);
+    }
+    // A last group far below its share joins the one before.
+    let k = bounds.len();
+    if k > 2 && (n - bounds[k - 2]) * 2 < n / nb {
+        bounds.remove(k - 2);
+    }
+    cut(&bounds)
+}
+
+/// The cluster boundaries of [`groups`] (positions into the sorted
+/// values, 0 and n included), or None if the values form no clear clusters.
+fn clusters(
+    v: &impl Fn(usize) -> f64,
+    n: usize,
+    runs: &[(usize, usize)],
+    max_bins: usize,
+    least: usize,
+) -> Option<Vec<usize>> {
+    if runs.len() < 2 || max_bins < 2 {
+        return None;
+    }
+    // Gaps between runs, widest first: (width, position of the run after).
+    let mut gaps: Vec<(f64, usize)> = runs
+        .windows(2)
+        .map(|w| (v(w[1].0) - v(w[0].0), w[1].0))
+        .collect();
+    gaps.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let sd = |a: usize, b: usize| -> f64 {
+        let m = (a..b).map(v).sum::<f64>() / (b - a) as f64;
+        ((a..b).map(|k| (v(k) - m).powi(2)).sum::<f64>() / (b - a) as f64).sqrt()
+    };
+    for k in (2..=max_bins.min(gaps.len() + 1)).rev() {
+        let mut b: Vec<usize> = gaps[..k - 1].iter().map(|g| g.1).collect();
+        b.push(0);
+        b.push(n);
+        b.sort_unstable();
+        if b.windows(2).any(|w| w[1] - w[0] < least) {
+            continue;
+        }
+        let clear = (1..b.len() - 1).all(|j| {
+            let gap = v(b[j]) - v(b[j] - 1);
+            gap > 2.0 * sd(b[j - 1], b[j]).max(sd(b[j], b[j + 1]))
+        });
+        if clear {
+            return Some(b);
+        }
+    }
+    None
 }
 
 /// The whole analysis of a pooled set of events.
@@ -610,6 +692,25 @@ pub fn analyze(events: &[Event], opts: &Options) -> Result<Report, KineticsError
 mod tests {
     use super::*;
 
+    /// Every group's values, and whether no value is in two groups.
+    fn spans(values: &[f64], g: &[Vec<usize>]) -> Vec<(f64, f64, usize)> {
+        let mut seen: Vec<usize> = g.iter().flatten().copied().collect();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..values.len()).collect::<Vec<_>>(), "a partition");
+        let s: Vec<(f64, f64, usize)> = g
+            .iter()
+            .map(|c| {
+                let lo = c.iter().map(|&i| values[i]).fold(f64::MAX, f64::min);
+                let hi = c.iter().map(|&i| values[i]).fold(f64::MIN, f64::max);
+                (lo, hi, c.len())
+            })
+            .collect();
+        for w in s.windows(2) {
+            assert!(w[0].1 < w[1].0, "ordered, no value split: {s:?}");
+        }
+        s
+    }
+
     #[test]
     fn groups_find_set_levels_and_else_split_evenly() {
         let levels: Vec<f64> = (0..30)
@@ -618,14 +719,81 @@ mod tests {
         let g = groups(&levels, 8, 5);
         assert_eq!(g.len(), 3);
         assert!(g.iter().all(|c| c.len() == 10));
+        spans(&levels, &g);
+        // Evenly spread values: no clusters, equal counts.
         let spread: Vec<f64> = (0..100).map(|i| (i as f64 * 0.37).sin()).collect();
         let g = groups(&spread, 8, 20);
         assert_eq!(g.len(), 5);
-        assert_eq!(g.iter().map(Vec::len).sum::<usize>(), 100);
-        // Sorted across bins.
-        let hi0 = g[0].iter().map(|&i| spread[i]).fold(f64::MIN, f64::max);
-        let lo1 = g[1].iter().map(|&i| spread[i]).fold(f64::MAX, f64::min);
-        assert!(hi0 <= lo1);
+        assert!(spans(&spread, &g).iter().all(|s| s.2 == 20));
+        let uniform: Vec<f64> = (0..301).map(|i| ((i * 7919) % 301) as f64).collect();
+        let g = groups(&uniform, 10, 10);
+        assert_eq!(g.len(), 10);
+        assert!(spans(&uniform, &g).iter().all(|s| s.2 == 30 || s.2 == 31));
+    }
+
+    #[test]
+    fn groups_keep_ties_together() {
+        // 92 events at zero force and 209 spread over 5..40 pN: the zeros
+        // are one group, the rest share the other nine evenly.
+        let mut f = vec![0.0; 92];
+        f.extend((0..209).map(|i| 5.0 + 35.0 * ((i * 37) % 209) as f64 / 208.0));
+        let g = groups(&f, 10, 10);
+        let s = spans(&f, &g);
+        assert_eq!(s[0], (0.0, 0.0, 92), "{s:?}");
+        assert_eq!(s.len(), 10, "{s:?}");
+        assert!(s[1..].iter().all(|x| x.2 == 23 || x.2 == 24), "{s:?}");
+        // Ties inside the spread part: never split, counts near equal.
+        let t: Vec<f64> = (0..200).map(|i| (i / 7) as f64).collect();
+        let s = spans(&t, &groups(&t, 10, 10));
+        assert_eq!(s.len(), 10);
+        assert!(s.iter().all(|x| (14..=28).contains(&x.2)), "{s:?}");
+        // Few distinct forces: one group each, however unequal.
+        let few: Vec<f64> = (0..60)
+            .map(|i| {
+                if i < 50 {
+                    0.0
+                } else if i < 55 {
+                    10e-12
+                } else {
+                    20e-12
+                }
+            })
+            .collect();
+        let s = spans(&few, &groups(&few, 10, 10));
+        assert_eq!(s.iter().map(|x| x.2).collect::<Vec<_>>(), vec![50, 5, 5]);
+    }
+
+    #[test]
+    fn groups_find_four_pulling_speeds_in_the_loading_rates() {
+        // ln of rates at 0.5, 1, 2, 4 um/s with +-10 % per event: four
+        // clusters ln 2 apart, each as wide as a third of the gap.
+        let mut rng = crate::noise::Noise::new(5);
+        let ln_r: Vec<f64> = (0..240)
+            .map(|i| {
+                (1e-10 * [1.0, 2.0, 4.0, 8.0][i % 4] * (1.0 + 0.1 * (2.0 * rng.uniform() - 1.0)))
+                    .ln()
+            })
+            .collect();
+        let g = groups(&ln_r, 6, 40);
+        let s = spans(&ln_r, &g);
+        assert_eq!(
+            s.iter().map(|x| x.2).collect::<Vec<_>>(),
+            vec![60; 4],
+            "{s:?}"
+        );
+        // Unequal clusters are still clusters.
+        let lop: Vec<f64> = ln_r
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % 4 != 0 || *i < 40)
+            .map(|(_, v)| *v)
+            .collect();
+        let s = spans(&lop, &groups(&lop, 6, 40));
+        assert_eq!(
+            s.iter().map(|x| x.2).collect::<Vec<_>>(),
+            vec![10, 60, 60, 60],
+            "{s:?}"
+        );
     }
 
     #[test]
