@@ -753,11 +753,11 @@ fn each_input_gets_its_window_and_says_why() {
     ]);
     assert_eq!(rc, 0, "{err}");
     assert!(
-        table.contains("window t_min 0.0 s for 1 input(s): not a bfp analyze --events file"),
+        table.contains("window t_min 0 s for 1 input(s): not a bfp analyze --events file"),
         "{table}"
     );
     assert!(
-        table.contains("window t_min 0.02 s for 1 input(s): a bfp analyze --events file"),
+        table.contains("window t_min 0.02000 s for 1 input(s): a bfp analyze --events file"),
         "{table}"
     );
 }

@@ -35,6 +35,11 @@ pub struct KineticsArgs {
     /// profile likelihood
     #[arg(long, value_name = "N")]
     pub bootstrap: Option<usize>,
+    /// Goodness-of-fit p-values by a parametric bootstrap of N simulated
+    /// data sets per model, each refitted, instead of the asymptotic ones
+    /// (which take the fitted parameters as known, and so come out large)
+    #[arg(long, value_name = "N")]
+    pub gof_bootstrap: Option<usize>,
     /// The observable window's lower end for the lifetimes of event files
     /// (s; the detector's event_clamp_min_duration), for every event file.
     /// Without it a file's own `min_lifetime` column is used, else a file of
@@ -294,6 +299,7 @@ pub fn run(args: KineticsArgs) -> Result<()> {
     let opts = Options {
         temperature: args.temperature,
         bootstrap: args.bootstrap.unwrap_or(0),
+        gof_bootstrap: args.gof_bootstrap.unwrap_or(0),
     };
     let (inputs, skipped, report) = pool.install(|| -> Result<_> {
         let (inputs, skipped) = read_all(&files, &fmt, args.min_lifetime, &bar)?;
@@ -330,18 +336,155 @@ pub fn run(args: KineticsArgs) -> Result<()> {
     Ok(())
 }
 
-fn ci(e: Option<&kinetics::Estimate>, scale: f64) -> String {
+/// A number to four significant digits: plain from 0.001 to 9999, else
+/// in engineering notation (1.000e-10 prints 100.0e-12, not 0.0000).
+pub fn eng(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !v.is_finite() {
+        return match v {
+            v if v.is_nan() => "NaN".into(),
+            v if v > 0.0 => "inf".into(),
+            _ => "-inf".into(),
+        };
+    }
+    // Decimals that leave four significant digits of m.
+    let decimals = |m: f64| (3 - m.abs().log10().floor() as i32).max(0) as usize;
+    let a = v.abs();
+    if (1e-3..1e4).contains(&a) {
+        let d = decimals(v);
+        return format!("{v:.d$}");
+    }
+    let mut e = (a.log10().floor() as i32).div_euclid(3) * 3;
+    let mut m = v / 10f64.powi(e);
+    let mut d = decimals(m);
+    if format!("{:.d$}", m.abs()).starts_with("1000") {
+        // Rounded up to the next power of a thousand: 1.000 of it.
+        e += 3;
+        m /= 1000.0;
+        d = 3;
+    }
+    format!("{m:.d$}e{e}")
+}
+
+/// "value [lo .. hi]" in `scale` units: an end the data do not bound is
+/// `inf` above, and below `-inf` for a signed parameter (else its lower
+/// end is 0, a positive parameter's bound).
+fn ci(e: Option<&kinetics::Estimate>, scale: f64, signed: bool) -> String {
     match e {
         None => "-".into(),
         Some(e) => {
-            let end = |v: Option<f64>| v.map_or("inf".to_string(), |v| format!("{:.4}", v * scale));
-            format!(
-                "{:.4} [{} .. {}]",
-                e.value * scale,
-                end(e.ci95.0),
-                end(e.ci95.1)
-            )
+            let lo = e.ci95.0.map_or(
+                if signed {
+                    "-inf".to_string()
+                } else {
+                    "0".to_string()
+                },
+                |v| eng(v * scale),
+            );
+            let hi = e.ci95.1.map_or("inf".to_string(), |v| eng(v * scale));
+            format!("{} [{lo} .. {hi}]", eng(e.value * scale))
         }
+    }
+}
+
+/// The lines under a fitted model: its goodness of fit, parameters at a
+/// bound, and those weakly identified.
+fn print_fit_notes(f: &kinetics::Fit) {
+    let pad = " ".repeat(19);
+    if let Some(g) = &f.gof {
+        let what = if g.method.starts_with("kolmogorov") {
+            "KS D"
+        } else {
+            "chi-square"
+        };
+        let way = match (g.resamples, g.dof) {
+            (Some(n), _) => format!("parametric bootstrap, {n} sets"),
+            (None, Some(d)) => format!("{d} dof, asymptotic"),
+            (None, None) => "asymptotic, conservative".into(),
+        };
+        println!(
+            "{pad}goodness of fit: {what} {}, p {} ({way}){}",
+            eng(g.statistic),
+            eng(g.p_value),
+            if g.p_value < 0.05 {
+                ": rejected at 5 %"
+            } else {
+                ""
+            }
+        );
+    }
+    if !f.at_bound.is_empty() {
+        println!(
+            "{pad}at the search range's bound: {}",
+            f.at_bound.join(", ")
+        );
+    }
+    let mut weak: Vec<(&str, Vec<&str>)> = Vec::new();
+    for w in &f.weakly_identified {
+        if w.reason.starts_with("at the search") {
+            continue;
+        }
+        match weak.iter_mut().find(|(p, _)| *p == w.parameter) {
+            Some((_, r)) => r.push(&w.reason),
+            None => weak.push((w.parameter, vec![&w.reason])),
+        }
+    }
+    if !weak.is_empty() {
+        let parts: Vec<String> = weak
+            .iter()
+            .map(|(p, r)| format!("{p} ({})", r.join("; ")))
+            .collect();
+        println!("{pad}weakly identified: {}", parts.join(", "));
+    }
+}
+
+/// Unit and scale of a parameter for the table.
+fn unit(model: &str, name: &str, kt: f64) -> (&'static str, f64) {
+    match name {
+        "barrier" => ("kT", 1.0 / kt),
+        "m_k" => ("1/um^2", 1e-12),
+        n if n.starts_with('x') => ("nm", 1e9),
+        _ if model == "adhesion" || name.starts_with('k') => ("1/s", 1.0),
+        _ => ("", 1.0),
+    }
+}
+
+fn print_model(label: &str, m: &kinetics::ModelResult, kt: f64) {
+    match m {
+        kinetics::ModelResult::LeftOut { reason } => println!("  {label:<17} left out: {reason}"),
+        kinetics::ModelResult::Fitted(f) => {
+            let parts: Vec<String> = f
+                .parameters
+                .iter()
+                .map(|p| {
+                    let (u, scale) = unit(f.model, p.name, kt);
+                    let signed = f.model == "two_state" && p.name.starts_with('x');
+                    format!("{} {} {u}", p.name, ci(Some(p), scale, signed))
+                })
+                .collect();
+            println!(
+                "  {label:<17} {}, lnL {} (density in {}), AIC {}",
+                parts.join(", "),
+                eng(f.log_likelihood),
+                f.density_unit,
+                eng(f.aic)
+            );
+            print_fit_notes(f);
+        }
+    }
+}
+
+/// The window's lower end as a reader wants it: one value or a few.
+fn window_text(v: &Value) -> String {
+    match v {
+        Value::Array(a) => a
+            .iter()
+            .map(|x| eng(x.as_f64().unwrap_or(f64::NAN)))
+            .collect::<Vec<_>>()
+            .join(", "),
+        x => eng(x.as_f64().unwrap_or(f64::NAN)),
     }
 }
 
@@ -359,137 +502,113 @@ fn print_table(r: &Report, inputs: &[Input]) {
             kinetics::IntervalMethod::Wald => "95 % Wald".to_string(),
         }
     );
-    println!("rupture-force spectrum: {} ramp ruptures", r.dfs.n);
-    for (name, m) in [
-        ("bell", &r.dfs.bell),
-        ("dhs_cusp", &r.dfs.dhs_cusp),
-        ("dhs_linear_cubic", &r.dfs.dhs_linear_cubic),
-    ] {
-        match m {
-            kinetics::ModelResult::LeftOut { reason } => {
-                println!("  {name:<17} left out: {reason}")
-            }
-            kinetics::ModelResult::Fitted(f) => println!(
-                "  {name:<17} x_beta {} nm, k_off {} 1/s{}, lnL {:.2}, AIC {:.2}",
-                ci(f.get("x_beta"), 1e9),
-                ci(f.get("k_off"), 1.0),
-                f.get("barrier")
-                    .map(|_| format!(", barrier {} kT", ci(f.get("barrier"), 1.0 / kt)))
-                    .unwrap_or_default(),
-                f.log_likelihood,
-                f.aic
+    let excluded_from = |part: &str| r.excluded.iter().any(|x| x.part == part);
+    if r.dfs.n == 0 && !excluded_from("dfs") {
+        println!("rupture-force spectrum: no ramp ruptures");
+    } else {
+        println!("rupture-force spectrum: {} ramp ruptures", r.dfs.n);
+        for (name, m) in [
+            ("bell", &r.dfs.bell),
+            ("dhs_cusp", &r.dfs.dhs_cusp),
+            ("dhs_linear_cubic", &r.dfs.dhs_linear_cubic),
+        ] {
+            print_model(name, m, kt);
+        }
+        println!("  best (AIC)        {}", r.dfs.best.unwrap_or("-"));
+        match &r.dfs.classic {
+            Some(c) => println!(
+                "  classic view      {} rate bins, F* = {} pN + {} pN ln(r / 1 N/s): x_beta {} nm, k_off {} 1/s",
+                c.bins.len(),
+                eng(c.intercept * 1e12),
+                eng(c.slope * 1e12),
+                eng(c.x_beta * 1e9),
+                eng(c.k_off)
+            ),
+            None => println!(
+                "  classic view      left out: {}",
+                r.dfs.classic_left_out.as_deref().unwrap_or("-")
             ),
         }
     }
-    println!("  best (AIC)        {}", r.dfs.best.unwrap_or("-"));
-    match &r.dfs.classic {
-        Some(c) => println!(
-            "  classic view      {} rate bins, F* = {:.2} pN + {:.3} pN ln(r / 1 N/s): x_beta {:.4} nm, k_off {:.4} 1/s",
-            c.bins.len(),
-            c.intercept * 1e12,
-            c.slope * 1e12,
-            c.x_beta * 1e9,
-            c.k_off
-        ),
-        None => println!(
-            "  classic view      left out: {}",
-            r.dfs.classic_left_out.as_deref().unwrap_or("-")
-        ),
-    }
-    println!(
-        "force-clamp lifetimes: {} (window t >= {} s)",
-        r.clamp.n, r.clamp.min_lifetime
-    );
-    // Each window once, with how many inputs got it and why: a folder of
-    // many files stays a few lines.
-    let mut said: Vec<(String, String, usize)> = Vec::new();
-    for i in inputs {
-        let w = windows(&i.events).to_string();
-        match said
-            .iter_mut()
-            .find(|(a, b, _)| *a == w && *b == i.window.reason)
-        {
-            Some(s) => s.2 += 1,
-            None => said.push((w, i.window.reason.clone(), 1)),
-        }
-    }
-    for (w, why, n) in &said {
-        println!("  window t_min {w} s for {n} input(s): {why}");
-    }
-    for b in &r.clamp.bins {
+    if r.clamp.n == 0 && !excluded_from("clamp") {
+        println!("force-clamp lifetimes: none");
+    } else {
         println!(
-            "  {:>8.2} pN  n {:>4}  1/k {:.4} s [{:.4} .. {:.4}]",
-            b.force * 1e12,
-            b.n,
-            b.lifetime_mean,
-            b.lifetime_ci95[0],
-            b.lifetime_ci95[1]
-        );
-    }
-    for (name, m) in [
-        ("slip", &r.clamp.slip),
-        ("catch_slip", &r.clamp.catch_slip),
-        ("two_state", &r.clamp.two_state),
-    ] {
-        match m {
-            kinetics::ModelResult::LeftOut { reason } => {
-                println!("  {name:<11} left out: {reason}")
+            "force-clamp lifetimes: {} (window t >= {} s)",
+            r.clamp.n,
+            if r.clamp.n == 0 {
+                "-".to_string()
+            } else {
+                window_text(&r.clamp.min_lifetime)
             }
-            kinetics::ModelResult::Fitted(f) => {
-                let parts: Vec<String> = f
-                    .parameters
-                    .iter()
-                    .map(|p| {
-                        let nm = p.name.starts_with('x');
-                        format!(
-                            "{} {}{}",
-                            p.name,
-                            ci(Some(p), if nm { 1e9 } else { 1.0 }),
-                            if nm { " nm" } else { " 1/s" }
-                        )
-                    })
-                    .collect();
-                println!(
-                    "  {name:<11} {}, lnL {:.2}, AIC {:.2}",
-                    parts.join(", "),
-                    f.log_likelihood,
-                    f.aic
-                );
-                if !f.at_bound.is_empty() {
-                    println!(
-                        "  {:<11} at the search range's bound: {}",
-                        "",
-                        f.at_bound.join(", ")
-                    );
-                }
+        );
+        // Each window once, with how many inputs got it and why: a folder
+        // of many files stays a few lines.
+        let mut said: Vec<(String, String, usize)> = Vec::new();
+        for i in inputs {
+            let w = window_text(&windows(&i.events));
+            match said
+                .iter_mut()
+                .find(|(a, b, _)| *a == w && *b == i.window.reason)
+            {
+                Some(s) => s.2 += 1,
+                None => said.push((w, i.window.reason.clone(), 1)),
             }
         }
+        for (w, why, n) in &said {
+            println!("  window t_min {w} s for {n} input(s): {why}");
+        }
+        for b in &r.clamp.bins {
+            println!(
+                "  {:>9} pN  n {:>4}  1/k {} s [{} .. {}]",
+                eng(b.force * 1e12),
+                b.n,
+                eng(b.lifetime_mean),
+                eng(b.lifetime_ci95[0]),
+                eng(b.lifetime_ci95[1])
+            );
+        }
+        for (name, m) in [
+            ("slip", &r.clamp.slip),
+            ("catch_slip", &r.clamp.catch_slip),
+            ("two_state", &r.clamp.two_state),
+        ] {
+            print_model(name, m, kt);
+        }
+        println!("  best (AIC)        {}", r.clamp.best.unwrap_or("-"));
+        if let Some(scan) = &r.clamp.window_scan {
+            print_scan(scan);
+        }
     }
-    println!("  best (AIC)  {}", r.clamp.best.unwrap_or("-"));
-    if let Some(scan) = &r.clamp.window_scan {
-        print_scan(scan);
-    }
-    println!(
-        "adhesion frequency: {} cycles, {} bonds",
-        r.adhesion.n, r.adhesion.bonds
-    );
-    for b in &r.adhesion.bins {
+    if r.adhesion.n == 0 && !excluded_from("adhesion") {
+        println!("adhesion frequency: no contact cycles with a duration");
+    } else {
         println!(
-            "  t_c {:>8.3} s  n {:>4}  P {:.3} [{:.3} .. {:.3}]",
-            b.contact_duration, b.n, b.frequency, b.ci95[0], b.ci95[1]
+            "adhesion frequency: {} cycles, {} bonds",
+            r.adhesion.n, r.adhesion.bonds
         );
+        for b in &r.adhesion.bins {
+            println!(
+                "  t_c {:>9} s  n {:>4}  P {:.3} [{:.3} .. {:.3}]",
+                eng(b.contact_duration),
+                b.n,
+                b.frequency,
+                b.ci95[0],
+                b.ci95[1]
+            );
+        }
+        print_model("fit", &r.adhesion.fit, kt);
     }
-    match &r.adhesion.fit {
-        kinetics::ModelResult::LeftOut { reason } => println!("  fit left out: {reason}"),
-        kinetics::ModelResult::Fitted(f) => println!(
-            "  fit m_k {} 1/um^2, k_off {} 1/s, lnL {:.2}",
-            ci(f.get("m_k"), 1e-12),
-            ci(f.get("k_off"), 1.0),
-            f.log_likelihood
-        ),
+    if !r.excluded_counts.is_empty() {
+        let parts: Vec<String> = r
+            .excluded_counts
+            .iter()
+            .map(|c| format!("{} {} ({})", c.part, c.events, c.kind))
+            .collect();
+        println!("excluded: {} (--json lists each)", parts.join(", "));
     }
-    if !r.excluded.is_empty() {
-        println!("excluded: {} (see --json for each)", r.excluded.len());
+    for n in &r.notes {
+        println!("note: {n}");
     }
 }
 
@@ -507,23 +626,51 @@ fn print_scan(scan: &[kinetics::clamp::ScanRow]) {
                     let p: Vec<String> = parameters
                         .iter()
                         .map(|(k, v)| {
-                            if k.starts_with("x_") {
-                                format!("{k} {:.4} nm", v * 1e9)
+                            if k.starts_with('x') {
+                                format!("{k} {} nm", eng(v * 1e9))
                             } else {
-                                format!("{k} {v:.4} 1/s")
+                                format!("{k} {} 1/s", eng(*v))
                             }
                         })
                         .collect();
-                    format!("{name} {} AIC {aic:.2}", p.join(" "))
+                    format!("{name} {} AIC {}", p.join(" "), eng(*aic))
                 }
             })
             .collect();
         println!(
-            "    t_min {:.4} s  n {:>4}  {}  best {}",
-            row.min_lifetime,
+            "    t_min {} s  n {:>4}  {}  best {}",
+            eng(row.min_lifetime),
             row.n,
             parts.join("; "),
             row.best.unwrap_or("-")
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::eng;
+
+    #[test]
+    fn numbers_print_in_four_digits_plain_or_engineering() {
+        let cases = [
+            (0.0, "0"),
+            (0.4123456, "0.4123"),
+            (12.345, "12.35"),
+            (-3.0, "-3.000"),
+            (1234.5, "1234"),
+            (0.001, "0.001000"),
+            (1e-10, "100.0e-12"),
+            (2.5e-4, "250.0e-6"),
+            (6.6e11, "660.0e9"),
+            (12345.0, "12.35e3"),
+            (-4.2e-9, "-4.200e-9"),
+            (9.99999e-7, "1.000e-6"),
+            (f64::INFINITY, "inf"),
+            (f64::NEG_INFINITY, "-inf"),
+        ];
+        for (v, want) in cases {
+            assert_eq!(eng(v), want, "{v:e}");
+        }
     }
 }

@@ -13,7 +13,8 @@
 
 use serde::Serialize;
 
-use super::{boxed, too_few, Model, ModelResult, Options};
+use super::gof::{self, Gof};
+use super::{boxed, too_few, Fit, Model, ModelResult, Options};
 use crate::events::{wilson_interval, Z95};
 
 /// One cycle: bond or not, contact duration (s), contact area (m^2).
@@ -76,8 +77,7 @@ pub struct AdhesionReport {
 /// Bins by contact duration (the durations the experiment set, else equal
 /// counts; grouped in ln t).
 pub fn bins(trials: &[Trial]) -> Vec<DurationBin> {
-    let ln_t: Vec<f64> = trials.iter().map(|c| c.contact_duration.ln()).collect();
-    super::groups(&ln_t, 10, 20)
+    duration_groups(trials)
         .into_iter()
         .map(|g| {
             let n = g.len();
@@ -94,6 +94,64 @@ pub fn bins(trials: &[Trial]) -> Vec<DurationBin> {
             }
         })
         .collect()
+}
+
+/// Pearson's chi-square of bonds seen against expected in the bins of
+/// [`bins`]: sum over bins of (O - E)^2 / V, E and V the sums of p and
+/// p (1 - p) of the bin's trials (each at its own area and duration).
+pub fn chi_square(trials: &[Trial], groups: &[Vec<usize>], m_k: f64, k_off: f64) -> f64 {
+    groups
+        .iter()
+        .map(|g| {
+            let (mut o, mut e, mut v) = (0.0, 0.0, 0.0);
+            for &i in g {
+                let c = &trials[i];
+                let p = probability(c.contact_area, c.contact_duration, m_k, k_off);
+                o += c.bond as u8 as f64;
+                e += p;
+                v += p * (1.0 - p);
+            }
+            if v > 0.0 {
+                (o - e).powi(2) / v
+            } else {
+                0.0
+            }
+        })
+        .sum()
+}
+
+fn duration_groups(trials: &[Trial]) -> Vec<Vec<usize>> {
+    let ln_t: Vec<f64> = trials.iter().map(|c| c.contact_duration.ln()).collect();
+    super::groups(&ln_t, 10, 20)
+}
+
+/// The binned chi-square test of the fit (bins - 2 degrees of freedom;
+/// None with fewer than three bins); a parametric bootstrap of
+/// `resamples` sets when nonzero (each trial a Bernoulli draw at its p).
+pub fn goodness(trials: &[Trial], fit: &Fit, resamples: usize) -> Option<Gof> {
+    let groups = duration_groups(trials);
+    if groups.len() < 3 {
+        return None;
+    }
+    let (m, k) = si(&fit.theta);
+    let g = Gof::chi_square(chi_square(trials, &groups, m, k), groups.len() - 2);
+    if resamples == 0 {
+        return Some(g);
+    }
+    let (pv, n) = gof::parametric_bootstrap(g.statistic, resamples, |i| {
+        let mut rng = crate::noise::Noise::new(gof::seed(0xad4, i));
+        let sim: Vec<Trial> = trials
+            .iter()
+            .map(|c| Trial {
+                bond: rng.uniform() < probability(c.contact_area, c.contact_duration, m, k),
+                ..*c
+            })
+            .collect();
+        let (theta, _) = model(&sim).maximum_from(&fit.theta)?;
+        let (ms, ks) = si(&theta);
+        Some(chi_square(&sim, &groups, ms, ks))
+    });
+    Some(g.bootstrapped(pv, n))
 }
 
 /// theta = [ln(m_k um^2), ln(k_off s)].
@@ -130,6 +188,7 @@ fn model(trials: &[Trial]) -> Model<'_> {
         }),
         starts: starts(trials),
         n: trials.len(),
+        density_unit: "1",
     }
 }
 
@@ -163,6 +222,13 @@ pub fn fit(trials: &[Trial], opts: &Options) -> AdhesionReport {
             let best = model(&d).maximum().map(|p| p.0);
             best
         })
+    };
+    let fit = match fit {
+        ModelResult::Fitted(mut f) => {
+            f.gof = goodness(trials, &f, opts.gof_bootstrap);
+            ModelResult::Fitted(f)
+        }
+        left_out => left_out,
     };
     AdhesionReport {
         n: trials.len(),

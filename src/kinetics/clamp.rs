@@ -18,7 +18,8 @@
 use serde::Serialize;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-use super::{boxed, too_few, Model, ModelResult, Options};
+use super::gof::{self, Gof};
+use super::{boxed, too_few, Fit, Model, ModelResult, Options};
 
 /// One clamp event: force (N), lifetime (s), its window's lower end (s).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -237,6 +238,56 @@ impl ClampReport {
             Bond::CatchSlip => &self.catch_slip,
         }
     }
+
+    /// A model by its JSON name.
+    pub fn by_name(&self, name: &str) -> &ModelResult {
+        match name {
+            "slip" => &self.slip,
+            "catch_slip" => &self.catch_slip,
+            _ => &self.two_state,
+        }
+    }
+}
+
+/// Each lifetime's probability integral transform under a one-exponential
+/// model (SI parameters): its distribution in the window,
+/// 1 - e^{-k(F) (t - t_min)}.
+pub fn pit(bond: Bond, data: &[Lifetime], p: &[f64], kt: f64) -> Vec<f64> {
+    data.iter()
+        .map(|d| -(-rate(bond, d.force, p, kt) * (d.lifetime - d.min_lifetime)).exp_m1())
+        .collect()
+}
+
+/// Lifetimes at the same forces and windows drawn from the model:
+/// t_min + E / k(F), E exponential of mean 1 (memorylessness).
+pub fn simulate(bond: Bond, data: &[Lifetime], p: &[f64], kt: f64, seed: u64) -> Vec<Lifetime> {
+    let mut rng = crate::noise::Noise::new(seed);
+    data.iter()
+        .map(|d| Lifetime {
+            lifetime: d.min_lifetime - (1.0 - rng.uniform()).ln() / rate(bond, d.force, p, kt),
+            ..*d
+        })
+        .collect()
+}
+
+/// The KS test of a fitted one-exponential model on the PIT of its
+/// lifetimes; a parametric bootstrap of `resamples` sets when nonzero.
+pub fn goodness(bond: Bond, data: &[Lifetime], fit: &Fit, kt: f64, resamples: usize) -> Gof {
+    let p = si(bond, &fit.theta);
+    let g = Gof::ks(&pit(bond, data, &p, kt));
+    if resamples == 0 {
+        return g;
+    }
+    let part = match bond {
+        Bond::Slip => 0x51,
+        Bond::CatchSlip => 0xca,
+    };
+    let (pv, n) = gof::parametric_bootstrap(g.statistic, resamples, |i| {
+        let sim = simulate(bond, data, &p, kt, gof::seed(part, i));
+        let (theta, _) = model(bond, &sim, kt).maximum_from(&fit.theta)?;
+        Some(gof::ks_statistic(&pit(bond, &sim, &si(bond, &theta), kt)))
+    });
+    g.bootstrapped(pv, n)
 }
 
 /// The exact 95 % interval of an exponential's mean from n lifetimes with
@@ -358,6 +409,7 @@ fn model<'a>(bond: Bond, data: &'a [Lifetime], kt: f64) -> Model<'a> {
         }),
         starts: starts(bond, data, kt),
         n: data.len(),
+        density_unit: "1/s",
     }
 }
 
@@ -382,14 +434,20 @@ pub fn fit_one(bond: Bond, data: &[Lifetime], opts: &Options) -> ModelResult {
 /// Bins, both models and `best`, over clamp events already checked
 /// (finite force, lifetime >= its window's lower end).
 pub fn fit(data: &[Lifetime], opts: &Options) -> ClampReport {
+    let kt = opts.kt_pn_nm() * 1e-21;
+    let b = opts.gof_bootstrap;
+    let one = |bond: Bond| {
+        super::with_gof(fit_one(bond, data, opts), |f| {
+            goodness(bond, data, f, kt, b)
+        })
+    };
     let ((slip, catch_slip), two_state) = rayon::join(
+        || rayon::join(|| one(Bond::Slip), || one(Bond::CatchSlip)),
         || {
-            rayon::join(
-                || fit_one(Bond::Slip, data, opts),
-                || fit_one(Bond::CatchSlip, data, opts),
-            )
+            super::with_gof(super::two_state::fit(data, kt), |f| {
+                super::two_state::goodness(data, f, kt, b)
+            })
         },
-        || super::two_state::fit(data, opts.kt_pn_nm() * 1e-21),
     );
     let best = super::best(&[
         ("slip", &slip),

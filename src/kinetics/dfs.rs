@@ -29,7 +29,8 @@
 
 use serde::Serialize;
 
-use super::{boxed, too_few, Model, ModelResult, Options, PENALTY};
+use super::gof::{self, Gof};
+use super::{boxed, too_few, Fit, Model, ModelResult, Options, PENALTY};
 
 /// The models of the spectrum, by their JSON names.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -196,6 +197,15 @@ impl DfsReport {
             Shape::Bell => &self.bell,
             Shape::Cusp => &self.dhs_cusp,
             Shape::LinearCubic => &self.dhs_linear_cubic,
+        }
+    }
+
+    /// A model by its JSON name.
+    pub fn by_name(&self, name: &str) -> &ModelResult {
+        match name {
+            "bell" => &self.bell,
+            "dhs_cusp" => &self.dhs_cusp,
+            _ => &self.dhs_linear_cubic,
         }
     }
 }
@@ -459,7 +469,79 @@ fn model<'a>(shape: Shape, ruptures: &'a [(f64, f64)], kt: f64, bell: Option<&[f
         },
         starts: starts(shape, ruptures, kt_j, bell),
         n: ruptures.len(),
+        density_unit: "1/N",
     }
+}
+
+/// Each rupture's probability integral transform under the model (SI
+/// parameters): 1 - e^{-H(F)} at its own loading rate.
+pub fn pit(
+    shape: Shape,
+    ruptures: &[(f64, f64)],
+    x: f64,
+    k0: f64,
+    barrier: f64,
+    kt: f64,
+) -> Vec<f64> {
+    ruptures
+        .iter()
+        .map(|&(f, r)| -(-integrated_hazard(shape, f, r, x, k0, barrier, kt)).exp_m1())
+        .collect()
+}
+
+/// A rupture force at loading rate `r` (N/s) drawn from the model:
+/// H(F) = E, E exponential of mean 1, solved in closed form:
+/// e^{g(F)} = 1 + E x r / (k0 kT), g = F x / kT (Bell) or
+/// beta dG [1 - (1 - nu F x / dG)^(1/nu)] (DHS). Where E exceeds the
+/// hazard at the critical force the barrier is gone and the bond breaks
+/// there (just below it, where the density is finite).
+pub fn sample(shape: Shape, r: f64, x: f64, k0: f64, barrier: f64, kt: f64, e: f64) -> f64 {
+    let g = (e * x * r / (k0 * kt)).ln_1p();
+    let nu = shape.nu();
+    if nu == 1.0 {
+        return g * kt / x;
+    }
+    let a = g * kt / barrier;
+    let fc = barrier / (nu * x);
+    if !(a < 1.0) {
+        return fc * (1.0 - 1e-12);
+    }
+    (-(nu * (-a).ln_1p()).exp_m1() * fc).min(fc * (1.0 - 1e-12))
+}
+
+/// The KS test of a fitted spectrum model on the PIT of its ruptures; a
+/// parametric bootstrap of `resamples` sets when nonzero.
+pub fn goodness(
+    shape: Shape,
+    ruptures: &[(f64, f64)],
+    fit: &Fit,
+    kt: f64,
+    resamples: usize,
+) -> Gof {
+    let (x, k0, barrier) = si(shape, &fit.theta, kt);
+    let g = Gof::ks(&pit(shape, ruptures, x, k0, barrier, kt));
+    if resamples == 0 {
+        return g;
+    }
+    let part = match shape {
+        Shape::Bell => 0xdf1,
+        Shape::Cusp => 0xdf2,
+        Shape::LinearCubic => 0xdf3,
+    };
+    let (pv, n) = gof::parametric_bootstrap(g.statistic, resamples, |i| {
+        let mut rng = crate::noise::Noise::new(gof::seed(part, i));
+        let sim: Vec<(f64, f64)> = ruptures
+            .iter()
+            .map(|&(_, r)| {
+                let e = -(1.0 - rng.uniform()).ln();
+                (sample(shape, r, x, k0, barrier, kt, e), r)
+            })
+            .collect();
+        let (theta, _) = model(shape, &sim, kt, None).maximum_from(&fit.theta)?;
+        let (xs, ks, bs) = si(shape, &theta, kt);
+        Some(gof::ks_statistic(&pit(shape, &sim, xs, ks, bs, kt)))
+    });
+    g.bootstrapped(pv, n)
 }
 
 /// One model of the spectrum; DHS starts from `bell` (Bell's log-parameters) when given.
@@ -475,10 +557,13 @@ pub fn fit_model(
     }
     let kt = opts.kt_pn_nm() * 1e-21;
     let m = model(shape, ruptures, kt, bell);
+    let with_gof = |r: ModelResult| {
+        super::with_gof(r, |f| goodness(shape, ruptures, f, kt, opts.gof_bootstrap))
+    };
     if opts.bootstrap == 0 {
-        return m.fit();
+        return with_gof(m.fit());
     }
-    super::bootstrap_fit(&m, opts.bootstrap, |i| {
+    with_gof(super::bootstrap_fit(&m, opts.bootstrap, |i| {
         let idx = super::resample_indices(ruptures.len(), 0xdf5 + i as u64);
         let data: Vec<(f64, f64)> = idx.iter().map(|&j| ruptures[j]).collect();
         let b = if shape == Shape::Bell {
@@ -488,7 +573,7 @@ pub fn fit_model(
         };
         let best = model(shape, &data, kt, b.as_deref()).maximum().map(|p| p.0);
         best
-    })
+    }))
 }
 
 /// All three fits, `best`, and the classic view, over (force N, rate N/s)

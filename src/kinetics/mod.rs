@@ -33,6 +33,7 @@
 pub mod adhesion;
 pub mod clamp;
 pub mod dfs;
+pub mod gof;
 pub mod optim;
 pub mod two_state;
 
@@ -102,6 +103,9 @@ pub struct Options {
     /// Intervals by percentile bootstrap with this many resamples instead
     /// of the profile likelihood (0: profile likelihood).
     pub bootstrap: usize,
+    /// Goodness-of-fit p-values by a parametric bootstrap of this many
+    /// simulated data sets, each refitted (0: the asymptotic p-value).
+    pub gof_bootstrap: usize,
 }
 
 impl Default for Options {
@@ -109,6 +113,7 @@ impl Default for Options {
         Options {
             temperature: DEFAULT_TEMPERATURE,
             bootstrap: 0,
+            gof_bootstrap: 0,
         }
     }
 }
@@ -128,6 +133,10 @@ pub enum KineticsError {
     Temperature(f64),
     #[error("bootstrap needs at least 20 resamples for a 95 % interval, got {0}")]
     Bootstrap(usize),
+    #[error(
+        "a goodness-of-fit bootstrap needs at least 19 resamples for a p-value of 5 %, got {0}"
+    )]
+    GofBootstrap(usize),
 }
 
 /// How an interval was found.
@@ -169,6 +178,72 @@ pub struct Fit {
     /// Parameters whose estimate sits at the search range's bound (their
     /// interval is open on that side).
     pub at_bound: Vec<&'static str>,
+    /// Parameters the data hardly determine, and why.
+    pub weakly_identified: Vec<Weak>,
+    /// Whether the model describes the data ([`gof`]).
+    pub gof: Option<gof::Gof>,
+    /// The unit of the density whose log the log-likelihood sums ("1/s"
+    /// for lifetimes, "1/N" for rupture forces, "1" for the adhesion
+    /// trials' probabilities): lnL and AIC change with it, differences
+    /// between models of one part do not.
+    pub density_unit: &'static str,
+}
+
+/// A parameter the data hardly determine.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Weak {
+    pub parameter: &'static str,
+    /// "upper end open", "lower end open", "at the search range's bound",
+    /// or "ridge with NAME (correlation R)".
+    pub reason: String,
+}
+
+/// |correlation| of two log-parameters above which the likelihood is a
+/// ridge along them: only a combination of the two is determined.
+pub const RIDGE_CORRELATION: f64 = 0.99;
+
+/// The weakly identified parameters of a maximum: ends the interval
+/// search left open (`open[j]`: lower, upper), parameters at the search
+/// range's bound, and pairs whose correlation exceeds
+/// [`RIDGE_CORRELATION`] (`corr`: the parameters its rows are, and the
+/// correlation matrix of the log-parameters at the maximum).
+pub(crate) fn weakness(
+    names: &[&'static str],
+    open: &[(bool, bool)],
+    at_bound: &[&'static str],
+    corr: Option<(&[usize], nalgebra::DMatrix<f64>)>,
+) -> Vec<Weak> {
+    let mut out = Vec::new();
+    let mut say = |j: usize, reason: String| {
+        out.push(Weak {
+            parameter: names[j],
+            reason,
+        })
+    };
+    for (j, name) in names.iter().enumerate() {
+        if at_bound.contains(name) {
+            say(j, "at the search range's bound".into());
+        }
+        if open[j].0 {
+            say(j, "lower end open".into());
+        }
+        if open[j].1 {
+            say(j, "upper end open".into());
+        }
+    }
+    if let Some((rows, c)) = corr {
+        for (a, &i) in rows.iter().enumerate() {
+            for (b, &k) in rows.iter().enumerate() {
+                if i != k && c[(a, b)].abs() > RIDGE_CORRELATION {
+                    say(
+                        i,
+                        format!("ridge with {} (correlation {:+.3})", names[k], c[(a, b)]),
+                    );
+                }
+            }
+        }
+    }
+    out
 }
 
 impl Fit {
@@ -216,12 +291,23 @@ impl Serialize for ModelResult {
                 m.serialize_entry("log_likelihood", &f.log_likelihood)?;
                 m.serialize_entry("aic", &f.aic)?;
                 m.serialize_entry("n", &f.n)?;
+                m.serialize_entry("density_unit", &f.density_unit)?;
                 m.serialize_entry("interval", &f.interval)?;
                 m.serialize_entry("at_bound", &f.at_bound)?;
+                m.serialize_entry("weakly_identified", &f.weakly_identified)?;
+                m.serialize_entry("gof", &f.gof)?;
                 m.end()
             }
         }
     }
+}
+
+/// Sets `gof` of a fitted model.
+pub(crate) fn with_gof(mut r: ModelResult, g: impl FnOnce(&Fit) -> gof::Gof) -> ModelResult {
+    if let ModelResult::Fitted(f) = &mut r {
+        f.gof = Some(g(f));
+    }
+    r
 }
 
 /// The fitted model with the lowest AIC, by name.
@@ -241,7 +327,38 @@ pub struct Exclusion {
     pub event: usize,
     /// "dfs", "clamp" or "adhesion".
     pub part: &'static str,
+    /// The reason with this event's values.
     pub reason: String,
+    /// The reason without them, the same for every event left out so:
+    /// what exclusions are counted by.
+    pub kind: &'static str,
+}
+
+/// How many events each part left out for each kind of reason.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ExclusionCount {
+    pub part: &'static str,
+    pub kind: &'static str,
+    pub events: usize,
+}
+
+/// The exclusions counted by (part, kind), in order of first appearance.
+pub fn count_exclusions(excluded: &[Exclusion]) -> Vec<ExclusionCount> {
+    let mut out: Vec<ExclusionCount> = Vec::new();
+    for x in excluded {
+        match out
+            .iter_mut()
+            .find(|c| c.part == x.part && c.kind == x.kind)
+        {
+            Some(c) => c.events += 1,
+            None => out.push(ExclusionCount {
+                part: x.part,
+                kind: x.kind,
+                events: 1,
+            }),
+        }
+    }
+    out
 }
 
 /// A model's description for the generic fit: parameter names, the factor
@@ -258,6 +375,8 @@ pub(crate) struct Model<'a> {
     pub objective: Objective<'a>,
     pub starts: Vec<Vec<f64>>,
     pub n: usize,
+    /// [`Fit::density_unit`].
+    pub density_unit: &'static str,
 }
 
 /// The objective's guard: the search box and NaN.
@@ -304,6 +423,14 @@ impl Model<'_> {
         };
         let f = |t: &[f64]| (self.objective)(t);
         let ends = optim::profile_intervals(&f, &theta, lmax);
+        let at_bound = self.at_bound(&theta);
+        let open: Vec<(bool, bool)> = ends
+            .iter()
+            .map(|e| (e.0.is_none(), e.1.is_none()))
+            .collect();
+        let all: Vec<usize> = (0..theta.len()).collect();
+        let corr = optim::correlations(&f, &theta).map(|c| (all.as_slice(), c));
+        let weakly_identified = weakness(self.names, &open, &at_bound, corr);
         let parameters = self
             .names
             .iter()
@@ -325,8 +452,28 @@ impl Model<'_> {
             aic: 2.0 * theta.len() as f64 - 2.0 * lmax,
             interval: IntervalMethod::ProfileLikelihood,
             theta,
-            at_bound: Vec::new(),
+            at_bound,
+            weakly_identified,
+            gof: None,
+            density_unit: self.density_unit,
         })
+    }
+
+    /// Parameters within e^0.5 of the search box's edge.
+    fn at_bound(&self, theta: &[f64]) -> Vec<&'static str> {
+        theta
+            .iter()
+            .zip(self.names)
+            .filter(|(t, _)| t.abs() > LOG_BOX - 0.5)
+            .map(|(_, n)| *n)
+            .collect()
+    }
+
+    /// The maximum started from `theta` alone (a refit of data simulated
+    /// from a fit, whose maximum lies near it).
+    pub fn maximum_from(&self, theta: &[f64]) -> Option<(Vec<f64>, f64)> {
+        let f = |t: &[f64]| (self.objective)(t);
+        optim::maximize(&f, &[theta.to_vec()]).filter(|(_, v)| *v > PENALTY * 0.5)
     }
 }
 
@@ -345,6 +492,26 @@ pub(crate) fn bootstrap_fit(
         };
     };
     let draws: Vec<Vec<f64>> = (0..resamples).into_par_iter().filter_map(&refit).collect();
+    let f = |t: &[f64]| (model.objective)(t);
+    let at_bound = model.at_bound(&theta);
+    let open: Vec<(bool, bool)> = (0..theta.len())
+        .map(|j| {
+            // A percentile end at the search box is no end.
+            let mut v: Vec<f64> = draws.iter().map(|d| d[j]).collect();
+            v.sort_by(f64::total_cmp);
+            let q = |p: f64| {
+                v.get(((v.len().max(1) - 1) as f64 * p).round() as usize)
+                    .copied()
+            };
+            (
+                q(0.025).is_none_or(|t| t < -(LOG_BOX - 0.5)),
+                q(0.975).is_none_or(|t| t > LOG_BOX - 0.5),
+            )
+        })
+        .collect();
+    let all: Vec<usize> = (0..theta.len()).collect();
+    let corr = optim::correlations(&f, &theta).map(|c| (all.as_slice(), c));
+    let weakly_identified = weakness(model.names, &open, &at_bound, corr);
     let parameters = model
         .names
         .iter()
@@ -376,7 +543,10 @@ pub(crate) fn bootstrap_fit(
             resamples: draws.len(),
         },
         theta,
-        at_bound: Vec::new(),
+        at_bound,
+        weakly_identified,
+        gof: None,
+        density_unit: model.density_unit,
     })
 }
 
@@ -531,6 +701,11 @@ pub struct Report {
     pub adhesion: adhesion::AdhesionReport,
     /// Events left out of a part, with the reason.
     pub excluded: Vec<Exclusion>,
+    /// Those counted by part and kind of reason.
+    pub excluded_counts: Vec<ExclusionCount>,
+    /// What a reader must not miss: a best model that its goodness of fit
+    /// rejects at 5 %.
+    pub notes: Vec<String>,
 }
 
 /// (rupture force, loading rate) of the ramps, the clamp lifetimes, the
@@ -544,43 +719,48 @@ pub type Partition = (
 
 /// The events each part fits, and those left out. A ramp rupture (a bond
 /// with a rupture force and no clamp) goes to the spectrum, a clamp event
-/// to the lifetimes, every cycle with a duration and a contact radius to
-/// the adhesion frequency.
+/// to the lifetimes, every cycle with a contact duration and a contact
+/// radius to the adhesion frequency. An event is left out of a part only
+/// if it has that part's values and they are wrong: a cycle without a
+/// contact duration (a file of lifetimes only) is no adhesion trial, and
+/// no exclusion either.
 pub fn partition(events: &[Event]) -> Partition {
     let (mut ruptures, mut lifetimes, mut trials, mut excluded) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut out = |event: usize, part: &'static str, reason: String| {
+    let mut out = |event: usize, part: &'static str, kind: &'static str, reason: String| {
         excluded.push(Exclusion {
             event,
             part,
             reason,
+            kind,
         })
     };
     for (i, e) in events.iter().enumerate() {
-        if e.contact_duration.is_finite() && e.contact_duration > 0.0 {
-            if e.contact_radius.is_finite() && e.contact_radius > 0.0 {
-                trials.push(adhesion::Trial {
-                    bond: e.bond,
-                    contact_duration: e.contact_duration,
-                    contact_area: std::f64::consts::PI * e.contact_radius * e.contact_radius,
-                });
-            } else {
-                out(
-                    i,
-                    "adhesion",
-                    format!(
-                        "contact radius {:e} m is not a positive number",
-                        e.contact_radius
-                    ),
-                );
-            }
+        if e.contact_duration.is_nan() {
+        } else if !(e.contact_duration.is_finite() && e.contact_duration > 0.0) {
+            out(
+                i,
+                "adhesion",
+                "contact duration not a positive number",
+                format!(
+                    "contact duration {} s is not a positive number",
+                    e.contact_duration
+                ),
+            );
+        } else if e.contact_radius.is_finite() && e.contact_radius > 0.0 {
+            trials.push(adhesion::Trial {
+                bond: e.bond,
+                contact_duration: e.contact_duration,
+                contact_area: std::f64::consts::PI * e.contact_radius * e.contact_radius,
+            });
         } else {
             out(
                 i,
                 "adhesion",
+                "contact radius not a positive number",
                 format!(
-                    "contact duration {} s is not a positive number",
-                    e.contact_duration
+                    "contact radius {:e} m is not a positive number",
+                    e.contact_radius
                 ),
             );
         }
@@ -590,20 +770,28 @@ pub fn partition(events: &[Event]) -> Partition {
                 out(
                     i,
                     "clamp",
+                    "a lifetime without a clamp force",
                     format!("a lifetime ({} s) without a clamp force", e.lifetime),
                 );
             } else if !e.bond {
-                out(i, "clamp", "a clamp force on a cycle without a bond".into());
+                out(
+                    i,
+                    "clamp",
+                    "a clamp force on a cycle without a bond",
+                    "a clamp force on a cycle without a bond".into(),
+                );
             } else if !(e.lifetime > 0.0) {
                 out(
                     i,
                     "clamp",
+                    "a clamp force without a lifetime",
                     format!("clamp force without a lifetime (lifetime {})", e.lifetime),
                 );
             } else if !(e.min_lifetime >= 0.0) {
                 out(
                     i,
                     "clamp",
+                    "the window's lower end not a number >= 0",
                     format!(
                         "observable window's lower end {} is not a number >= 0",
                         e.min_lifetime
@@ -613,6 +801,7 @@ pub fn partition(events: &[Event]) -> Partition {
                 out(
                     i,
                     "clamp",
+                    "lifetime below the window's lower end",
                     format!(
                         "lifetime {} s below the observable window's lower end {} s",
                         e.lifetime, e.min_lifetime
@@ -630,6 +819,7 @@ pub fn partition(events: &[Event]) -> Partition {
                 out(
                     i,
                     "dfs",
+                    "loading rate not a positive number",
                     format!(
                         "loading rate {:e} N/s is not a positive number",
                         e.loading_rate
@@ -639,6 +829,7 @@ pub fn partition(events: &[Event]) -> Partition {
                 out(
                     i,
                     "dfs",
+                    "rupture force not positive",
                     format!("rupture force {:e} N is not positive", e.rupture_force),
                 );
             } else {
@@ -657,6 +848,9 @@ pub fn analyze(events: &[Event], opts: &Options) -> Result<Report, KineticsError
     }
     if opts.bootstrap != 0 && opts.bootstrap < 20 {
         return Err(KineticsError::Bootstrap(opts.bootstrap));
+    }
+    if opts.gof_bootstrap != 0 && opts.gof_bootstrap < 19 {
+        return Err(KineticsError::GofBootstrap(opts.gof_bootstrap));
     }
     if events.is_empty() {
         return Err(KineticsError::NoEvents);
@@ -681,11 +875,48 @@ pub fn analyze(events: &[Event], opts: &Options) -> Result<Report, KineticsError
                 resamples: opts.bootstrap,
             }
         },
+        notes: notes(&dfs, &clamp, &adhesion),
         dfs,
         clamp,
         adhesion,
+        excluded_counts: count_exclusions(&excluded),
         excluded,
     })
+}
+
+/// A note for each part whose best model (the adhesion fit: its only
+/// one) its goodness of fit rejects at 5 %.
+fn notes(
+    dfs: &dfs::DfsReport,
+    clamp: &clamp::ClampReport,
+    adhesion: &adhesion::AdhesionReport,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    let parts = [
+        (
+            "the rupture-force spectrum",
+            dfs.best.map(|b| (b, dfs.by_name(b))),
+        ),
+        (
+            "the clamp lifetimes",
+            clamp.best.map(|b| (b, clamp.by_name(b))),
+        ),
+        ("the adhesion frequency", Some(("adhesion", &adhesion.fit))),
+    ];
+    for (part, best) in parts {
+        let Some((name, Some(fit))) = best.map(|(n, r)| (n, r.fit())) else {
+            continue;
+        };
+        if let Some(g) = &fit.gof {
+            if g.p_value < 0.05 {
+                out.push(format!(
+                    "{part}: the best model, {name}, is rejected by its goodness of fit ({}, p = {:.2e}): no model fitted here describes these data",
+                    g.method, g.p_value
+                ));
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -808,6 +1039,9 @@ mod tests {
                 interval: IntervalMethod::ProfileLikelihood,
                 theta: vec![],
                 at_bound: vec![],
+                weakly_identified: vec![],
+                gof: None,
+                density_unit: "1",
             })
         };
         let (a, b) = (fit(10.0), fit(8.0));

@@ -208,6 +208,53 @@ pub fn profile_intervals(
         .collect()
 }
 
+/// The observed information -d2 lnL / d theta2 at `theta`, by central
+/// differences of step 1e-3 (in log-parameter: a relative step).
+pub fn information(lnl: &impl Fn(&[f64]) -> f64, theta: &[f64]) -> nalgebra::DMatrix<f64> {
+    let n = theta.len();
+    let h = 1e-3;
+    let f0 = lnl(theta);
+    let at = |di: &[(usize, f64)]| {
+        let mut t = theta.to_vec();
+        for &(i, d) in di {
+            t[i] += d;
+        }
+        lnl(&t)
+    };
+    let mut out = nalgebra::DMatrix::zeros(n, n);
+    for i in 0..n {
+        out[(i, i)] = -(at(&[(i, h)]) - 2.0 * f0 + at(&[(i, -h)])) / (h * h);
+        for j in 0..i {
+            let v = -(at(&[(i, h), (j, h)]) - at(&[(i, h), (j, -h)]) - at(&[(i, -h), (j, h)])
+                + at(&[(i, -h), (j, -h)]))
+                / (4.0 * h * h);
+            out[(i, j)] = v;
+            out[(j, i)] = v;
+        }
+    }
+    out
+}
+
+/// The inverse of a positive-definite matrix (Cholesky), or None.
+pub fn inverse_pd(a: nalgebra::DMatrix<f64>) -> Option<nalgebra::DMatrix<f64>> {
+    Some(a.cholesky()?.inverse())
+}
+
+/// The correlations of the log-parameters at a maximum, from the inverse
+/// of the observed information; None where it is not positive definite
+/// (no curvature in some direction) or not finite.
+pub fn correlations(lnl: &impl Fn(&[f64]) -> f64, theta: &[f64]) -> Option<nalgebra::DMatrix<f64>> {
+    let info = information(lnl, theta);
+    if info.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let cov = inverse_pd(info)?;
+    let n = theta.len();
+    Some(nalgebra::DMatrix::from_fn(n, n, |i, j| {
+        cov[(i, j)] / (cov[(i, i)] * cov[(j, j)]).sqrt()
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -242,6 +289,20 @@ mod tests {
         let (lo, hi) = (iv[1].0.unwrap(), iv[1].1.unwrap());
         assert!((lo - (-2.0 - z * s2)).abs() < 1e-4, "{lo}");
         assert!((hi - (-2.0 + z * s2)).abs() < 1e-4, "{hi}");
+    }
+
+    #[test]
+    fn correlations_of_a_gaussian_are_its_own() {
+        let (s1, s2, r) = (0.3, 0.7, -0.6);
+        let f = |p: &[f64]| {
+            let (a, b) = (p[0] / s1, p[1] / s2);
+            -0.5 * (a * a - 2.0 * r * a * b + b * b) / (1.0 - r * r)
+        };
+        let c = correlations(&f, &[0.0, 0.0]).unwrap();
+        assert!((c[(0, 1)] - r).abs() < 1e-6 && (c[(1, 0)] - r).abs() < 1e-6);
+        assert!((c[(0, 0)] - 1.0).abs() < 1e-12);
+        // Flat along one direction: no inverse.
+        assert!(correlations(&|p: &[f64]| -p[0] * p[0], &[0.0, 0.0]).is_none());
     }
 
     #[test]

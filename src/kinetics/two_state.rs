@@ -266,46 +266,6 @@ pub fn at_bound(theta: &[f64]) -> Vec<&'static str> {
         .collect()
 }
 
-/// Symmetric inverse of a positive-definite matrix by Cholesky; None if
-/// not positive definite.
-fn inverse_pd(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
-    let n = a.len();
-    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| a[i][j]);
-    let c = m.cholesky()?;
-    let inv = c.inverse();
-    Some(
-        (0..n)
-            .map(|i| (0..n).map(|j| inv[(i, j)]).collect())
-            .collect(),
-    )
-}
-
-/// Observed information -d2 lnL / d theta2 by central differences.
-fn information(f: &impl Fn(&[f64]) -> f64, theta: &[f64]) -> nalgebra::DMatrix<f64> {
-    let n = theta.len();
-    let h = 1e-3;
-    let f0 = f(theta);
-    let at = |di: &[(usize, f64)]| {
-        let mut t = theta.to_vec();
-        for &(i, d) in di {
-            t[i] += d;
-        }
-        f(&t)
-    };
-    let mut out = nalgebra::DMatrix::zeros(n, n);
-    for i in 0..n {
-        out[(i, i)] = -(at(&[(i, h)]) - 2.0 * f0 + at(&[(i, -h)])) / (h * h);
-        for j in 0..i {
-            let v = -(at(&[(i, h), (j, h)]) - at(&[(i, h), (j, -h)]) - at(&[(i, -h), (j, h)])
-                + at(&[(i, -h), (j, -h)]))
-                / (4.0 * h * h);
-            out[(i, j)] = v;
-            out[(j, i)] = v;
-        }
-    }
-    out
-}
-
 /// Fit with Wald intervals in theta (`None` ends where the information
 /// does not bound the parameter: a singular information, a parameter at
 /// its bound, or an interval beyond the search range).
@@ -325,21 +285,24 @@ pub fn fit(data: &[super::clamp::Lifetime], kt: f64) -> ModelResult {
     let free: Vec<usize> = (0..8)
         .filter(|j| !bound.contains(&PARAMETERS[*j]))
         .collect();
-    let info = information(&f, &theta);
-    let sub: Vec<Vec<f64>> = free
-        .iter()
-        .map(|&i| free.iter().map(|&j| info[(i, j)]).collect())
-        .collect();
-    let cov_free = inverse_pd(&sub);
+    let info = super::optim::information(&f, &theta);
+    let sub = nalgebra::DMatrix::from_fn(free.len(), free.len(), |a, b| info[(free[a], free[b])]);
+    let cov_free = super::optim::inverse_pd(sub);
     let var = |j: usize| -> f64 {
         match (&cov_free, free.iter().position(|&i| i == j)) {
-            (Some(c), Some(k)) => c[k][k],
+            (Some(c), Some(k)) => c[(k, k)],
             _ => f64::NAN,
         }
     };
     let z = super::optim::CHI2_1_95.sqrt();
     let p = si(&theta);
-    let parameters = PARAMETERS
+    let corr = cov_free.as_ref().map(|c| {
+        let m = nalgebra::DMatrix::from_fn(free.len(), free.len(), |a, b| {
+            c[(a, b)] / (c[(a, a)] * c[(b, b)]).sqrt()
+        });
+        (free.as_slice(), m)
+    });
+    let parameters: Vec<Estimate> = PARAMETERS
         .iter()
         .enumerate()
         .map(|(j, name)| {
@@ -362,6 +325,10 @@ pub fn fit(data: &[super::clamp::Lifetime], kt: f64) -> ModelResult {
             }
         })
         .collect();
+    let open: Vec<(bool, bool)> = parameters
+        .iter()
+        .map(|e| (e.ci95.0.is_none(), e.ci95.1.is_none()))
+        .collect();
     ModelResult::Fitted(Fit {
         model: "two_state",
         n: data.len(),
@@ -370,6 +337,86 @@ pub fn fit(data: &[super::clamp::Lifetime], kt: f64) -> ModelResult {
         aic: 16.0 - 2.0 * lmax,
         interval: IntervalMethod::Wald,
         theta,
+        weakly_identified: super::weakness(&PARAMETERS, &open, &bound, corr),
         at_bound: bound,
+        gof: None,
+        density_unit: "1/s",
     })
+}
+
+/// Each lifetime's probability integral transform under SI parameters:
+/// 1 - S(t) / S(t_min).
+pub fn pit(data: &[super::clamp::Lifetime], p: &[f64], kt: f64) -> Vec<f64> {
+    data.iter()
+        .map(|d| {
+            let w = ln_propagate(d.force, p, kt, d.min_lifetime, [1.0, 1.0]);
+            -(ln_propagate(d.force, p, kt, d.lifetime, [1.0, 1.0]) - w).exp_m1()
+        })
+        .collect()
+}
+
+/// One lifetime at force F drawn from the chain (the bond formed in the
+/// zero-force equilibrium, jumps by their rates until it dissociates),
+/// conditional on t >= t_min by drawing again; None if 10^4 draws all
+/// fell short (S(t_min) below about 1e-3).
+pub fn sample(
+    f: f64,
+    p: &[f64],
+    kt: f64,
+    t_min: f64,
+    rng: &mut crate::noise::Noise,
+) -> Option<f64> {
+    let [k1, k2, a12, a21] = rates(f, p, kt);
+    let q1 = p1(p);
+    for _ in 0..10_000 {
+        let mut in1 = rng.uniform() < q1;
+        let mut t = 0.0;
+        loop {
+            let (out, jump) = if in1 { (k1, a12) } else { (k2, a21) };
+            let total = out + jump;
+            if !(total > 0.0) {
+                return None;
+            }
+            t -= (1.0 - rng.uniform()).ln() / total;
+            if rng.uniform() * total < out {
+                break;
+            }
+            in1 = !in1;
+        }
+        if t >= t_min {
+            return Some(t);
+        }
+    }
+    None
+}
+
+/// The KS test of a fitted two-state model on the PIT of its lifetimes; a
+/// parametric bootstrap of `resamples` sets when nonzero, each refitted
+/// by Nelder-Mead from the fit's own maximum.
+pub fn goodness(
+    data: &[super::clamp::Lifetime],
+    fit: &Fit,
+    kt: f64,
+    resamples: usize,
+) -> super::gof::Gof {
+    use super::gof;
+    let p = si(&fit.theta);
+    let g = gof::Gof::ks(&pit(data, &p, kt));
+    if resamples == 0 {
+        return g;
+    }
+    let (pv, n) = gof::parametric_bootstrap(g.statistic, resamples, |i| {
+        let mut rng = crate::noise::Noise::new(gof::seed(0x25, i));
+        let sim: Vec<super::clamp::Lifetime> = data
+            .iter()
+            .map(|d| {
+                sample(d.force, &p, kt, d.min_lifetime, &mut rng)
+                    .map(|t| super::clamp::Lifetime { lifetime: t, ..*d })
+            })
+            .collect::<Option<_>>()?;
+        let f = |t: &[f64]| objective(&sim, kt, t);
+        let (theta, v) = super::optim::nelder_mead(&f, &fit.theta, 0.3);
+        (v > PENALTY * 0.5).then(|| gof::ks_statistic(&pit(&sim, &si(&theta), kt)))
+    });
+    g.bootstrapped(pv, n)
 }
