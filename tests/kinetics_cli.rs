@@ -800,16 +800,28 @@ fn the_window_scan_refits_every_model_from_no_window_to_the_median_lifetime() {
         assert!(n <= last);
         last = n;
         let aic = |m: &str| number(&row[m]["aic"]);
-        let best = if aic("slip") <= aic("catch_slip") {
-            "slip"
-        } else {
-            "catch_slip"
-        };
+        let best = ["slip", "catch_slip", "two_state"]
+            .into_iter()
+            .min_by(|a, b| aic(a).total_cmp(&aic(b)))
+            .unwrap();
         assert_eq!(row["best"], best, "{row}");
         for k in ["k_catch", "x_catch", "k_slip", "x_slip"] {
             assert!(row["catch_slip"][k].is_number(), "{row}");
         }
+        for k in ["k10", "x10", "k20", "x20", "k12", "x12", "k21", "x21"] {
+            assert!(row["two_state"][k].is_number(), "{row}");
+        }
+        // The two-state chain holds the slip bond (no transitions, one
+        // state): its maximum is at least slip's, or the search failed.
+        let lnl = |m: &str| number(&row[m]["log_likelihood"]);
+        assert!(lnl("two_state") >= lnl("slip") - 0.05, "{row}");
     }
+    // The full two-state fit is a start of the scan's first row, whose
+    // data it is: the row is at least as high.
+    assert!(
+        number(&scan[0]["two_state"]["log_likelihood"])
+            >= number(&j["clamp"]["two_state"]["log_likelihood"]) - 1e-9
+    );
     assert!(last < rows.len());
     // At t_min = 0 the scan is the plain fit.
     for model in ["slip", "catch_slip"] {

@@ -312,10 +312,12 @@ pub fn run(args: KineticsArgs) -> Result<()> {
             .collect();
         let mut report = kinetics::analyze(&events, &opts)?;
         if args.window_scan {
+            let warm = report.clamp.two_state.fit().map(|f| f.theta.clone());
             report.clamp.window_scan = Some(kinetics::clamp::window_scan(
                 &report.clamp.data,
                 &opts,
                 WINDOW_SCAN_STEPS,
+                warm.as_deref(),
             ));
         }
         Ok((inputs, skipped, report))

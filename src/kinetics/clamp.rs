@@ -93,8 +93,7 @@ pub struct ClampReport {
     pub bins: Vec<ForceBin>,
     pub slip: ModelResult,
     pub catch_slip: ModelResult,
-    /// The two-state catch bond ([`super::two_state`]); not in the window
-    /// scan (eight-parameter fits at every step would dominate its cost).
+    /// The two-state catch bond ([`super::two_state`]).
     pub two_state: ModelResult,
     pub best: Option<&'static str>,
     /// Every model refitted against the window's lower end, when asked
@@ -162,7 +161,15 @@ impl Serialize for ScanRow {
 /// Where the answer moves with t_min, the short lifetimes disagree with
 /// the model (or the window is wrong); a single exponential per force
 /// would not move. Maxima only (no intervals): the scan is for the eye.
-pub fn window_scan(data: &[Lifetime], opts: &Options, steps: usize) -> Vec<ScanRow> {
+/// The two-state model at each step from the 3 best of its seeded starts
+/// and from `two_state` (the full fit's maximum, when there is one):
+/// eight-parameter fits from all 8 at every step would dominate the cost.
+pub fn window_scan(
+    data: &[Lifetime],
+    opts: &Options,
+    steps: usize,
+    two_state: Option<&[f64]>,
+) -> Vec<ScanRow> {
     use rayon::prelude::*;
     if data.is_empty() {
         return Vec::new();
@@ -188,7 +195,7 @@ pub fn window_scan(data: &[Lifetime], opts: &Options, steps: usize) -> Vec<ScanR
                     ..*d
                 })
                 .collect();
-            let models: Vec<(&'static str, ScanFit)> = [Bond::Slip, Bond::CatchSlip]
+            let mut models: Vec<(&'static str, ScanFit)> = [Bond::Slip, Bond::CatchSlip]
                 .into_iter()
                 .map(|bond| {
                     let k = bond.parameters().len();
@@ -213,6 +220,24 @@ pub fn window_scan(data: &[Lifetime], opts: &Options, steps: usize) -> Vec<ScanR
                     (bond.name(), fit)
                 })
                 .collect();
+            let two = match too_few(cut.len(), 8, "clamp lifetimes") {
+                Some(ModelResult::LeftOut { reason }) => ScanFit::LeftOut(reason),
+                _ => match super::two_state::maximum_from(&cut, kt, two_state, 3) {
+                    None => {
+                        ScanFit::LeftOut("no parameters give the data a finite likelihood".into())
+                    }
+                    Some((theta, lnl)) => ScanFit::Fitted {
+                        parameters: super::two_state::PARAMETERS
+                            .iter()
+                            .copied()
+                            .zip(super::two_state::si(&theta))
+                            .collect(),
+                        log_likelihood: lnl,
+                        aic: 16.0 - 2.0 * lnl,
+                    },
+                },
+            };
+            models.push(("two_state", two));
             let best = models
                 .iter()
                 .filter_map(|(name, f)| match f {

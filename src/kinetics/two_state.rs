@@ -225,6 +225,17 @@ fn starts(data: &[super::clamp::Lifetime], count: usize) -> Vec<Vec<f64>> {
 
 /// The maximum: (theta, lnL), labelled k10 >= k20.
 pub fn maximum(data: &[super::clamp::Lifetime], kt: f64) -> Option<(Vec<f64>, f64)> {
+    maximum_from(data, kt, None, 8)
+}
+
+/// The maximum from the `refine` best of the seeded starts, and from
+/// `warm` (a nearby data set's maximum) if given.
+pub fn maximum_from(
+    data: &[super::clamp::Lifetime],
+    kt: f64,
+    warm: Option<&[f64]>,
+    refine: usize,
+) -> Option<(Vec<f64>, f64)> {
     use rayon::prelude::*;
     let f = |t: &[f64]| objective(data, kt, t);
     let mut ranked: Vec<(f64, Vec<f64>)> = starts(data, 200)
@@ -233,7 +244,10 @@ pub fn maximum(data: &[super::clamp::Lifetime], kt: f64) -> Option<(Vec<f64>, f6
         .filter(|(v, _)| v.is_finite() && *v > PENALTY * 0.5)
         .collect();
     ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
-    ranked.truncate(8);
+    ranked.truncate(refine);
+    if let Some(w) = warm {
+        ranked.push((f(w), w.to_vec()));
+    }
     let (theta, v) = ranked
         .par_iter()
         .map(|(_, s)| super::optim::nelder_mead(&f, s, 0.7))

@@ -338,7 +338,7 @@ fn window_scan_panels(r: &Report) -> Vec<Panel> {
     let mut rates = Vec::new();
     for (k, (model, param)) in names.iter().enumerate() {
         let color = PALETTE[k % PALETTE.len()];
-        if param.starts_with("x_") {
+        if param.starts_with('x') {
             distances.push(series(
                 format!("{model} {param}"),
                 color,
