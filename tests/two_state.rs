@@ -251,6 +251,71 @@ fn fit_recovers_a_two_state_bond_and_aic_picks_it() {
     }
     // The fit's likelihood is at least the truth's (a maximum).
     assert!(f.log_likelihood >= two_state::log_likelihood(&data, &TRUTH, KT) - 1e-6);
+    // Goodness of fit: the two-state model describes its own data; the
+    // slip bond, whose lifetime only falls with force, does not.
+    let (g2, gs) = (
+        f.gof.as_ref().unwrap(),
+        fitted(&r.slip).gof.as_ref().unwrap(),
+    );
+    eprintln!("gof two_state {g2:?}, slip {gs:?}");
+    assert!(g2.p_value > 0.05, "{g2:?}");
+    assert!(gs.p_value < 1e-4, "{gs:?}");
+    // Its PIT, written here from the master equation: 1 - S(t)/S(t_min).
+    let u: Vec<f64> = data
+        .iter()
+        .map(|d| {
+            let s = |t: f64| {
+                let [a, b] = master_equation(&two_state::si(&f.theta), d.force, t);
+                a + b
+            };
+            1.0 - s(d.lifetime) / s(d.min_lifetime)
+        })
+        .collect();
+    // Counted here in quarters of [0, 1] at each of the seven forces (80
+    // lifetimes each: 20 expected a quarter).
+    let mut x2 = 0.0;
+    for &force in &FORCES {
+        let mut q = [0.0f64; 4];
+        for (d, u) in data.iter().zip(&u) {
+            if d.force == force {
+                q[((u * 4.0) as usize).min(3)] += 1.0;
+            }
+        }
+        x2 += q.iter().map(|o| (o - 20.0).powi(2) / 20.0).sum::<f64>();
+    }
+    assert!((x2 - g2.statistic).abs() < 1e-9, "{x2} vs {}", g2.statistic);
+    assert_eq!(g2.dof, Some(7 * 3 - 8));
+    // The bootstrap's p-value: refitted sets of the same design.
+    let b = two_state::goodness(&data, f, KT, 19);
+    assert_eq!(b.resamples, Some(19), "{b:?}");
+    assert!(b.method.ends_with("_bootstrap") && b.statistic == g2.statistic);
+    assert!(b.p_value > 0.05 && b.p_value <= 1.0, "{b:?}");
+}
+
+#[test]
+fn wald_intervals_cover_the_truth_over_repeats() {
+    // 20 data sets of 560 lifetimes. Wald intervals are approximate at
+    // this size: measured 148 of 160 (92.5 %) over all eight parameters,
+    // the worst 16 of 20 (k20, the slow state's rate). Checked: all
+    // parameters together at least 90 %, each at least 15 of 20 (for one
+    // parameter at a true 95 %, 14 or fewer is < 0.3 % likely), and not
+    // every interval holding (too wide to miss would pass the rest).
+    let repeats = 20;
+    let mut held = [0usize; 8];
+    for seed in 0..repeats {
+        let data = events(500 + seed, &TRUTH, &FORCES, 80, 0.005);
+        let r = two_state::fit(&data, KT);
+        let f = fitted(&r);
+        for (j, e) in f.parameters.iter().enumerate() {
+            let inside = e.ci95.0.is_none_or(|lo| lo <= TRUTH[j])
+                && e.ci95.1.is_none_or(|hi| TRUTH[j] <= hi);
+            held[j] += inside as usize;
+        }
+    }
+    eprintln!("two_state Wald coverage over {repeats}: {held:?}");
+    assert!(held.iter().all(|&h| h >= 15), "{held:?}");
+    assert!(held.iter().sum::<usize>() >= 144, "{held:?}");
+    assert!(held.iter().any(|&h| h < repeats as usize), "{held:?}");
 }
 
 #[test]

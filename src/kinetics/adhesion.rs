@@ -134,7 +134,11 @@ pub fn goodness(trials: &[Trial], fit: &Fit, resamples: usize) -> Option<Gof> {
         return None;
     }
     let (m, k) = si(&fit.theta);
-    let g = Gof::chi_square(chi_square(trials, &groups, m, k), groups.len() - 2);
+    let g = Gof::chi_square(
+        chi_square(trials, &groups, m, k),
+        groups.len() - 2,
+        "chi_square_bins",
+    );
     if resamples == 0 {
         return Some(g);
     }

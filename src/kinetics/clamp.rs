@@ -295,11 +295,28 @@ pub fn simulate(bond: Bond, data: &[Lifetime], p: &[f64], kt: f64, seed: u64) ->
         .collect()
 }
 
-/// The KS test of a fitted one-exponential model on the PIT of its
-/// lifetimes; a parametric bootstrap of `resamples` sets when nonzero.
+/// The clamp-force groups of [`bins`].
+pub fn force_groups(data: &[Lifetime]) -> Vec<Vec<usize>> {
+    let forces: Vec<f64> = data.iter().map(|d| d.force).collect();
+    super::groups(&forces, 10, 10)
+}
+
+/// The goodness of fit of a clamp model with `k` parameters from the PIT
+/// of its lifetimes ([`gof::pit_chi_square`] in the force bins), the
+/// degrees of freedom the cells' less the parameters (at least 1).
+pub fn pit_test(u: &[f64], groups: &[Vec<usize>], k: usize) -> Gof {
+    let (x2, free) = gof::pit_chi_square(u, groups);
+    Gof::chi_square(x2, free.saturating_sub(k).max(1), "chi_square_pit_by_force")
+}
+
+/// The test of a fitted one-exponential model on the PIT of its
+/// lifetimes ([`pit_test`]); a parametric bootstrap of `resamples` sets
+/// when nonzero.
 pub fn goodness(bond: Bond, data: &[Lifetime], fit: &Fit, kt: f64, resamples: usize) -> Gof {
     let p = si(bond, &fit.theta);
-    let g = Gof::ks(&pit(bond, data, &p, kt));
+    let groups = force_groups(data);
+    let k = bond.parameters().len();
+    let g = pit_test(&pit(bond, data, &p, kt), &groups, k);
     if resamples == 0 {
         return g;
     }
@@ -310,7 +327,7 @@ pub fn goodness(bond: Bond, data: &[Lifetime], fit: &Fit, kt: f64, resamples: us
     let (pv, n) = gof::parametric_bootstrap(g.statistic, resamples, |i| {
         let sim = simulate(bond, data, &p, kt, gof::seed(part, i));
         let (theta, _) = model(bond, &sim, kt).maximum_from(&fit.theta)?;
-        Some(gof::ks_statistic(&pit(bond, &sim, &si(bond, &theta), kt)))
+        Some(pit_test(&pit(bond, &sim, &si(bond, &theta), kt), &groups, k).statistic)
     });
     g.bootstrapped(pv, n)
 }
@@ -327,8 +344,7 @@ pub fn exponential_mean_interval(n: usize, tau_hat: f64) -> [f64; 2] {
 
 /// Bins by clamp force (the levels the experiment set, else equal counts).
 pub fn bins(data: &[Lifetime]) -> Vec<ForceBin> {
-    let forces: Vec<f64> = data.iter().map(|d| d.force).collect();
-    super::groups(&forces, 10, 10)
+    force_groups(data)
         .into_iter()
         .map(|g| {
             let n = g.len();

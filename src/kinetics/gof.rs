@@ -4,8 +4,15 @@
 //! - Lifetimes and rupture forces: each event's probability integral
 //!   transform (PIT) u = F(x) under the fit, F the model's distribution of
 //!   that event (its clamp force and window, its loading rate), is uniform
-//!   on [0, 1] if the model is right; the Kolmogorov-Smirnov statistic D
-//!   measures how far the u are from uniform.
+//!   on [0, 1] if the model is right.
+//!   - Rupture forces: the Kolmogorov-Smirnov distance D of the u from
+//!     uniform.
+//!   - Lifetimes: a wrong force dependence pushes the u of some forces up
+//!     and of others down, and pooled they can look uniform (a slip fit
+//!     of a catch bond passed the pooled KS test at p = 0.06). So the u
+//!     are counted in 2 to 4 equal cells of [0, 1] within each clamp-force
+//!     bin, and Pearson's chi-square of those counts is the statistic
+//!     ([`pit_chi_square`]).
 //! - Adhesion trials (each a yes or no): Pearson's chi-square of bonds
 //!   seen against expected in the contact-duration bins, each bin's
 //!   variance the sum of p (1 - p) of its trials.
@@ -53,12 +60,12 @@ impl Gof {
     }
 
     /// Pearson's chi-square, asymptotic p with `dof` degrees of freedom.
-    pub fn chi_square(x2: f64, dof: usize) -> Gof {
+    pub fn chi_square(x2: f64, dof: usize, method: &str) -> Gof {
         let p = ChiSquared::new(dof as f64).map_or(f64::NAN, |c| c.sf(x2));
         Gof {
             statistic: x2,
             p_value: p,
-            method: "chi_square_bins".into(),
+            method: method.into(),
             resamples: None,
             dof: Some(dof),
         }
@@ -73,6 +80,29 @@ impl Gof {
             ..self
         }
     }
+}
+
+/// Pearson's chi-square of PIT values `u` counted in equal cells of
+/// [0, 1] within each group (`groups`: indices into `u`), a group of n
+/// events in n / 5 cells (at least 2, at most 4: five or more expected in
+/// each where the group has 20). Returns (X^2, the sum over groups of
+/// cells - 1).
+pub fn pit_chi_square(u: &[f64], groups: &[Vec<usize>]) -> (f64, usize) {
+    let (mut x2, mut free) = (0.0, 0);
+    for g in groups {
+        let cells = (g.len() / 5).clamp(2, 4);
+        let mut count = [0usize; 4];
+        for &i in g {
+            count[((u[i] * cells as f64) as usize).min(cells - 1)] += 1;
+        }
+        let e = g.len() as f64 / cells as f64;
+        x2 += count[..cells]
+            .iter()
+            .map(|&o| (o as f64 - e).powi(2) / e)
+            .sum::<f64>();
+        free += cells - 1;
+    }
+    (x2, free)
 }
 
 /// The Kolmogorov-Smirnov distance of values from the uniform on [0, 1].

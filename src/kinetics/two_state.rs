@@ -404,9 +404,10 @@ pub fn sample(
     None
 }
 
-/// The KS test of a fitted two-state model on the PIT of its lifetimes; a
-/// parametric bootstrap of `resamples` sets when nonzero, each refitted
-/// by Nelder-Mead from the fit's own maximum.
+/// The test of a fitted two-state model on the PIT of its lifetimes
+/// ([`super::clamp::pit_test`]); a parametric bootstrap of `resamples`
+/// sets when nonzero, each refitted by Nelder-Mead from the fit's own
+/// maximum.
 pub fn goodness(
     data: &[super::clamp::Lifetime],
     fit: &Fit,
@@ -415,7 +416,8 @@ pub fn goodness(
 ) -> super::gof::Gof {
     use super::gof;
     let p = si(&fit.theta);
-    let g = gof::Gof::ks(&pit(data, &p, kt));
+    let groups = super::clamp::force_groups(data);
+    let g = super::clamp::pit_test(&pit(data, &p, kt), &groups, 8);
     if resamples == 0 {
         return g;
     }
@@ -430,7 +432,8 @@ pub fn goodness(
             .collect::<Option<_>>()?;
         let f = |t: &[f64]| objective(&sim, kt, t);
         let (theta, v) = super::optim::nelder_mead(&f, &fit.theta, 0.3);
-        (v > PENALTY * 0.5).then(|| gof::ks_statistic(&pit(&sim, &si(&theta), kt)))
+        (v > PENALTY * 0.5)
+            .then(|| super::clamp::pit_test(&pit(&sim, &si(&theta), kt), &groups, 8).statistic)
     });
     g.bootstrapped(pv, n)
 }
