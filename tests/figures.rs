@@ -291,17 +291,22 @@ fn problems(path: &Path) -> Vec<String> {
         }
     }
     // Legends: the start-anchored texts level with a panel, right of its
-    // vertical axis (tick labels are anchored at their end or middle).
-    for p in &svg.panels {
+    // vertical axis and of no other panel's nearer (tick labels are
+    // anchored at their end or middle).
+    let level = |t: &Text, p: &PanelBox| t.bbox[1] >= p.y0 - 2.0 && t.bbox[3] <= p.y1 + 2.0;
+    let owner = |t: &Text| {
+        svg.panels
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| level(t, p) && t.bbox[0] > p.x0)
+            .max_by(|a, b| a.1.x0.total_cmp(&b.1.x0))
+            .map(|(i, _)| i)
+    };
+    for (k, p) in svg.panels.iter().enumerate() {
         let entries: Vec<&Text> = svg
             .texts
             .iter()
-            .filter(|t| {
-                t.start_anchored
-                    && t.bbox[0] > p.x0
-                    && t.bbox[1] >= p.y0 - 2.0
-                    && t.bbox[3] <= p.y1 + 2.0
-            })
+            .filter(|t| t.start_anchored && owner(t) == Some(k))
             .collect();
         for (i, a) in entries.iter().enumerate() {
             if entries[..i].iter().any(|b| b.s == a.s) {
@@ -616,10 +621,12 @@ fn fit_stiffness_figure_of_nine_lab_curves_has_one_legend_entry_per_suction() {
     assert_readable(&svg);
     assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
     let t = texts(&svg);
-    // Three suctions: three data entries and one model entry.
+    // Three suctions: one entry each in the data's legend and in the
+    // residuals', one for the model.
     for p in ["196.1 Pa", "294.2 Pa", "392.3 Pa"] {
-        assert_eq!(t.iter().filter(|s| s.contains(p)).count(), 1, "{p}: {t:?}");
+        assert_eq!(t.iter().filter(|s| s.contains(p)).count(), 2, "{p}: {t:?}");
     }
+    assert_eq!(t.iter().filter(|s| s.contains("model")).count(), 1, "{t:?}");
     assert_eq!(panel_count(&svg), 2);
 }
 

@@ -1,131 +1,149 @@
-//! The paper's Fig. 4B redrawn from a fit: every curve's force k delta
-//! against the cell's compression u - delta, the model's curve at each
-//! suction over them, and the deflection residuals beneath.
+//! The paper's Fig. 4B redrawn from a fit (`bfp fit-stiffness --plot`): the
+//! curves' force k delta against the cell's compression u - delta as points,
+//! one colour per suction (curves whose suctions agree within 1 % are one
+//! suction), the exact model at each suction as a line over them, and
+//! beneath, the deflection residuals as points with the zero line and the
+//! band of +-1 residual standard deviation. Points are thinned for drawing
+//! (at most 700 per suction and panel); the fit used them all.
 
 use std::path::Path;
 
 use anyhow::Result;
 use plotters::style::RGBColor;
 
-use super::{draw as draw_panels, Panel, Series};
+use super::{thin, Axis, Figure, Layer, Mark, Panel, GREY, PALETTE};
 use crate::fit::{CellCurve, Curve, Fit};
 
-const COLORS: [RGBColor; 6] = [
-    RGBColor(200, 30, 30),
-    RGBColor(30, 90, 200),
-    RGBColor(0, 130, 60),
-    RGBColor(150, 60, 160),
-    RGBColor(220, 130, 0),
-    RGBColor(0, 150, 160),
-];
+const DRAWN_PER_SUCTION: usize = 700;
+
+/// The suctions of `curves`: groups of curve indices whose pressures agree
+/// within 1 %, in order of pressure.
+fn suctions(curves: &[Curve]) -> Vec<Vec<usize>> {
+    let mut order: Vec<usize> = (0..curves.len()).collect();
+    order.sort_by(|&a, &b| curves[a].pressure.total_cmp(&curves[b].pressure));
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for i in order {
+        match groups.last_mut() {
+            Some(g) if curves[i].pressure <= curves[g[0]].pressure * 1.01 => g.push(i),
+            _ => groups.push(vec![i]),
+        }
+    }
+    groups
+}
 
 /// Draws the figure of `fit` over `curves` (`cells[i]` the cell's curve of
 /// `curves[i]`) into `path` (.svg or .png).
 pub fn draw(path: &Path, fit: &Fit, curves: &[Curve], cells: &[&CellCurve]) -> Result<()> {
     let k = fit.series_stiffness;
-    // One colour per suction, in order of appearance.
-    let mut pressures: Vec<f64> = Vec::new();
-    for c in curves {
-        if !pressures.contains(&c.pressure) {
-            pressures.push(c.pressure);
-        }
-    }
-    let color_of =
-        |p: f64| COLORS[pressures.iter().position(|&q| q == p).unwrap_or(0) % COLORS.len()];
+    let sigma = fit.residual_variance.sqrt() * 1e9;
     let mut data = Vec::new();
+    let mut models = Vec::new();
     let mut residuals = Vec::new();
-    let mut reach = vec![0.0f64; pressures.len()];
-    for ((curve, cell), cf) in curves.iter().zip(cells).zip(&fit.curves) {
-        let mut order: Vec<usize> = (0..curve.piezo.len()).collect();
-        order.sort_by(|&a, &b| curve.piezo[a].total_cmp(&curve.piezo[b]));
-        let mut pts = Vec::new();
-        let mut res = Vec::new();
-        for i in order {
-            let u = curve.piezo[i] - cf.piezo_contact;
-            if u <= 0.0 {
-                continue;
-            }
-            let d = curve.deflection[i];
-            let compression = u - d;
-            pts.push((compression * 1e9, k * d * 1e12));
-            if let Ok(model) = cell.series(u, k) {
-                res.push((compression * 1e9, (d - model.deflection) * 1e9));
+    let (mut c_lo, mut c_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (g, members) in suctions(curves).iter().enumerate() {
+        let color = PALETTE[g % PALETTE.len()];
+        let mean = members.iter().map(|&i| curves[i].pressure).sum::<f64>() / members.len() as f64;
+        let label = format!(
+            "{mean:.1} Pa ({} curve{})",
+            members.len(),
+            if members.len() == 1 { "" } else { "s" }
+        );
+        let (mut pts, mut res) = (Vec::new(), Vec::new());
+        let mut reach = 0.0f64;
+        for &i in members {
+            let (curve, cell, cf) = (&curves[i], cells[i], &fit.curves[i]);
+            for (&x, &d) in curve.piezo.iter().zip(&curve.deflection) {
+                let u = x - cf.piezo_contact;
+                if u <= 0.0 {
+                    continue;
+                }
+                let compression = u - d;
+                pts.push((compression * 1e9, k * d * 1e12));
+                reach = reach.max(compression);
+                if let Ok(model) = cell.series(u, k) {
+                    res.push((compression * 1e9, (d - model.deflection) * 1e9));
+                }
             }
         }
-        let slot = pressures
-            .iter()
-            .position(|&q| q == curve.pressure)
-            .unwrap_or(0);
-        reach[slot] = pts.iter().map(|p| p.0).fold(reach[slot], f64::max);
-        // One legend entry per suction: its first curve's.
-        let first = curves
-            .iter()
-            .position(|c| c.pressure == curve.pressure)
-            .is_some_and(|j| std::ptr::eq(&curves[j], curve));
-        let label = if first {
-            let n = curves
-                .iter()
-                .filter(|c| c.pressure == curve.pressure)
-                .count();
-            format!("{:.1} Pa, {n} curve(s)", curve.pressure)
-        } else {
-            String::new()
-        };
-        data.push(Series {
+        for p in &res {
+            c_lo = c_lo.min(p.0);
+            c_hi = c_hi.max(p.0);
+        }
+        data.push(Layer::new(
+            label.clone(),
+            color,
+            Mark::Points {
+                points: thin(&pts, DRAWN_PER_SUCTION),
+                radius: 2,
+                opacity: 0.55,
+            },
+        ));
+        residuals.push(Layer::new(
             label,
-            color: color_of(curve.pressure),
-            dashed: false,
-            points: pts,
-        });
-        residuals.push(Series {
-            label: String::new(),
-            color: color_of(curve.pressure),
-            dashed: false,
-            points: res,
-        });
-    }
-    for (slot, &p) in pressures.iter().enumerate() {
-        let cell = curves
-            .iter()
-            .zip(cells)
-            .find(|(c, _)| c.pressure == p)
-            .map(|(_, m)| *m)
-            .expect("every suction has a curve");
-        let lo = cell.range().0;
-        let to = (reach[slot] * 1e-9).min(-lo);
-        let points = (0..=200)
+            color,
+            Mark::Points {
+                points: thin(&res, DRAWN_PER_SUCTION),
+                radius: 2,
+                opacity: 0.55,
+            },
+        ));
+        // The model at this suction (its first curve's cell).
+        let cell = cells[members[0]];
+        let to = reach.min(-cell.range().0);
+        let line: Vec<(f64, f64)> = (0..=200)
             .filter_map(|i| {
                 let c = to * f64::from(i) / 200.0;
                 cell.force(-c).map(|(f, _)| (c * 1e9, -f * 1e12))
             })
             .collect();
-        data.push(Series {
-            label: format!("model at {p:.1} Pa"),
-            color: RGBColor(0, 0, 0),
-            dashed: true,
-            points,
-        });
+        models.push(Layer::line(
+            if g == 0 { "exact model, fitted k" } else { "" },
+            RGBColor(0, 0, 0),
+            line,
+        ));
     }
+    let mut residual_layers = Vec::new();
+    if c_lo < c_hi && sigma.is_finite() {
+        residual_layers.push(Layer::new(
+            format!("+-1 sigma ({sigma:.2} nm)"),
+            GREY,
+            Mark::Band(vec![[c_lo, -sigma, sigma], [c_hi, -sigma, sigma]]),
+        ));
+        residual_layers.push(Layer::line(
+            "zero",
+            RGBColor(0, 0, 0),
+            vec![(c_lo, 0.0), (c_hi, 0.0)],
+        ));
+    }
+    residual_layers.extend(residuals);
+    data.extend(models);
     let title = format!(
-        "Fig. 4B as a fit: k = {:.3} pN/nm, 95 % [{:.3}, {:.3}]",
+        "Fig. 4B as a fit: k = {:.3} pN/nm, 95 % [{:.3}, {:.3}], {} curves, {} points",
         k * 1e3,
         fit.series_stiffness_ci95[0] * 1e3,
-        fit.series_stiffness_ci95[1] * 1e3
+        fit.series_stiffness_ci95[1] * 1e3,
+        curves.len(),
+        fit.points
     );
-    draw_panels(
+    super::draw(
         path,
-        &title,
-        &[
-            Panel {
-                x_label: "cell compression u - delta [nm]".into(),
-                y_label: "force k delta [pN]".into(),
-                series: data,
-            },
-            Panel {
-                x_label: "cell compression u - delta [nm]".into(),
-                y_label: "deflection residual [nm]".into(),
-                series: residuals,
-            },
-        ],
+        &Figure {
+            title,
+            columns: 1,
+            panels: vec![
+                Panel {
+                    title: String::new(),
+                    x: Axis::linear("cell compression u - delta [nm]"),
+                    y: Axis::linear("force k delta [pN]"),
+                    layers: data,
+                },
+                Panel {
+                    title: String::new(),
+                    x: Axis::linear("cell compression u - delta [nm]"),
+                    y: Axis::linear("deflection residual [nm]"),
+                    layers: residual_layers,
+                },
+            ],
+        },
     )
 }

@@ -1,44 +1,46 @@
-//! The figures of `bfp kinetics --plot`: rupture-force histograms per
-//! loading-rate bin with the fitted densities (each bin's density is the
-//! mean of the model's density over the bin's own loading rates), the
-//! most-probable force against ln(rate) with the classic line and the
-//! Bell fit's, mean lifetime against clamp force with both models, and the
-//! adhesion frequency against contact time with the fit; with a window
-//! scan, every clamp model's distances and rates against t_min.
+//! The figure of `bfp kinetics --plot`, a panel for each part the report
+//! has data for (issue 27's style: data as points, intervals as bars,
+//! models as lines):
+//!
+//! - one panel per loading-rate bin of the spectrum: its rupture forces as
+//!   a histogram (a density, 1/pN) with each fitted model's density, mixed
+//!   over the bin's own loading rates;
+//! - the most-probable force of each rate bin against the loading rate
+//!   (log), with the classic line and Bell's MLE;
+//! - clamp lifetimes against force: every event a faint point, each force
+//!   bin's mean lifetime with its exact 95 % interval as an error bar at
+//!   the bin's mean force, each fitted model's mean lifetime as a line
+//!   (lifetimes on a log axis where they span decades);
+//! - survival per force bin: the events' empirical survival of t - t_min
+//!   as steps and every fitted model's survival at the bin's mean force as
+//!   lines (at most five bins, spread over the forces);
+//! - adhesion frequency per contact duration with its Wilson interval as
+//!   an error bar, and the fitted curve at the mean contact area;
+//! - with a window scan, every clamp model's distances and rates against
+//!   the window's lower end t_min.
 
 use std::path::Path;
 
 use anyhow::{bail, Result};
 use plotters::style::RGBColor;
 
-use crate::kinetics::{adhesion, clamp, dfs, two_state, ModelResult, Report, BOLTZMANN};
-use crate::plot::{self, Panel, Series};
+use crate::kinetics::clamp::{self, Bond, ForceBin, Lifetime};
+use crate::kinetics::{adhesion, dfs, two_state, ModelResult, Report, BOLTZMANN};
+use crate::plot::{self, Axis, Figure, Layer, Mark, Panel, GREY, PALETTE};
 
-const PALETTE: [RGBColor; 6] = [
-    RGBColor(30, 90, 200),
-    RGBColor(200, 60, 30),
-    RGBColor(20, 150, 70),
-    RGBColor(150, 40, 160),
-    RGBColor(200, 140, 0),
-    RGBColor(60, 60, 60),
-];
-const GREY: RGBColor = RGBColor(150, 150, 150);
-
-fn series(
-    label: impl Into<String>,
-    color: RGBColor,
-    dashed: bool,
-    points: Vec<(f64, f64)>,
-) -> Series {
-    Series {
-        label: label.into(),
-        color,
-        dashed,
-        points,
+/// One colour per model, the same in every panel.
+fn model_color(name: &str) -> RGBColor {
+    match name {
+        "bell" | "slip" => RGBColor(200, 50, 30),
+        "dhs_cusp" | "catch_slip" => RGBColor(20, 140, 60),
+        "dhs_linear_cubic" | "two_state" => RGBColor(150, 50, 170),
+        _ => RGBColor(90, 90, 90),
     }
 }
 
-/// The best DFS model's density mixed over `rates`, at force f (1/pN).
+const DATA: RGBColor = RGBColor(30, 90, 200);
+
+/// A DFS model's density mixed over `rates`, at force f (1/pN).
 fn mixed_density(r: &Report, shape: dfs::Shape, f: f64, rates: &[f64]) -> f64 {
     let Some(fit) = r.dfs.model(shape).fit() else {
         return f64::NAN;
@@ -58,61 +60,70 @@ fn mixed_density(r: &Report, shape: dfs::Shape, f: f64, rates: &[f64]) -> f64 {
         * 1e-12
 }
 
-fn spectra(r: &Report) -> Option<Panel> {
+fn spectra(r: &Report) -> Vec<Panel> {
     let rup = &r.dfs.ruptures;
     if rup.is_empty() {
-        return None;
+        return Vec::new();
     }
     let groups: Vec<Vec<usize>> = match &r.dfs.classic {
         Some(c) => c.bins.iter().map(|b| b.members.clone()).collect(),
         None => vec![(0..rup.len()).collect()],
     };
     let fmax = rup.iter().map(|p| p.0).fold(0.0, f64::max) * 1.1;
-    let best = match r.dfs.best {
-        Some("dhs_cusp") => Some(dfs::Shape::Cusp),
-        Some("dhs_linear_cubic") => Some(dfs::Shape::LinearCubic),
-        Some(_) => Some(dfs::Shape::Bell),
-        None => None,
-    };
-    let mut out = Vec::new();
-    for (k, g) in groups.iter().enumerate() {
-        let color = PALETTE[k % PALETTE.len()];
-        let rates: Vec<f64> = g.iter().map(|&i| rup[i].1).collect();
-        let geo = (rates.iter().map(|v| v.ln()).sum::<f64>() / rates.len() as f64).exp();
-        // The histogram as a step line, normalised to a density (1/pN).
-        let bins = ((g.len() as f64).sqrt().ceil() as usize).clamp(5, 30);
-        let w = fmax / bins as f64;
-        let mut counts = vec![0usize; bins];
-        for &i in g {
-            counts[((rup[i].0 / w) as usize).min(bins - 1)] += 1;
-        }
-        let mut pts = Vec::new();
-        for (b, &c) in counts.iter().enumerate() {
-            let d = c as f64 / (g.len() as f64 * w * 1e12);
-            pts.push((b as f64 * w * 1e12, d));
-            pts.push(((b + 1) as f64 * w * 1e12, d));
-        }
-        out.push(series(
-            format!("{:.0} pN/s (n {})", geo * 1e12, g.len()),
-            color,
-            false,
-            pts,
-        ));
-        if let Some(shape) = best {
-            let curve: Vec<(f64, f64)> = (0..=200)
-                .map(|i| {
-                    let f = fmax * i as f64 / 200.0;
-                    (f * 1e12, mixed_density(r, shape, f, &rates))
+    let many = groups.len() > 1;
+    groups
+        .iter()
+        .enumerate()
+        .filter(|(_, g)| !g.is_empty())
+        .map(|(k, g)| {
+            let rates: Vec<f64> = g.iter().map(|&i| rup[i].1).collect();
+            let geo = (rates.iter().map(|v| v.ln()).sum::<f64>() / rates.len() as f64).exp();
+            let bins = ((g.len() as f64).sqrt().ceil() as usize).clamp(5, 30);
+            let w = fmax / bins as f64;
+            let mut counts = vec![0usize; bins];
+            for &i in g {
+                counts[((rup[i].0 / w) as usize).min(bins - 1)] += 1;
+            }
+            let bars: Vec<[f64; 3]> = counts
+                .iter()
+                .enumerate()
+                .map(|(b, &c)| {
+                    [
+                        b as f64 * w * 1e12,
+                        (b + 1) as f64 * w * 1e12,
+                        c as f64 / (g.len() as f64 * w * 1e12),
+                    ]
                 })
                 .collect();
-            out.push(series(format!("{} fit", shape.name()), color, true, curve));
-        }
-    }
-    Some(Panel {
-        x_label: "rupture force [pN]".into(),
-        y_label: "density [1/pN]".into(),
-        series: out,
-    })
+            let mut layers = vec![Layer::new(
+                format!("ruptures (n {})", g.len()),
+                DATA,
+                Mark::Bars(bars),
+            )];
+            for shape in dfs::Shape::ALL {
+                if r.dfs.model(shape).fit().is_none() {
+                    continue;
+                }
+                let curve: Vec<(f64, f64)> = (0..=200)
+                    .map(|i| {
+                        let f = fmax * i as f64 / 200.0;
+                        (f * 1e12, mixed_density(r, shape, f, &rates))
+                    })
+                    .collect();
+                layers.push(Layer::line(shape.name(), model_color(shape.name()), curve));
+            }
+            Panel {
+                title: if many {
+                    format!("rate bin {}: {:.0} pN/s", k + 1, geo * 1e12)
+                } else {
+                    format!("all ruptures: {:.0} pN/s (geometric mean)", geo * 1e12)
+                },
+                x: Axis::linear("rupture force [pN]"),
+                y: Axis::linear("density [1/pN]"),
+                layers,
+            }
+        })
+        .collect()
 }
 
 fn most_probable(r: &Report) -> Option<Panel> {
@@ -120,116 +131,256 @@ fn most_probable(r: &Report) -> Option<Panel> {
     let kt = BOLTZMANN * r.temperature;
     let lo = c.bins.first()?.ln_rate - 0.3;
     let hi = c.bins.last()?.ln_rate + 0.3;
-    let mut s = vec![
-        series(
+    let rate = |lr: f64| lr.exp() * 1e12;
+    let mut layers = vec![
+        Layer::new(
             "most-probable force per rate bin",
-            PALETTE[0],
-            false,
-            c.bins
-                .iter()
-                .map(|b| (b.ln_rate, b.most_probable_force * 1e12))
-                .collect(),
+            DATA,
+            Mark::Points {
+                points: c
+                    .bins
+                    .iter()
+                    .map(|b| (b.rate * 1e12, b.most_probable_force * 1e12))
+                    .collect(),
+                radius: 5,
+                opacity: 1.0,
+            },
         ),
-        series(
+        Layer::dashed(
             format!("classic line: x_beta {:.3} nm", c.x_beta * 1e9),
-            PALETTE[1],
-            true,
+            GREY,
             vec![
-                (lo, (c.intercept + c.slope * lo) * 1e12),
-                (hi, (c.intercept + c.slope * hi) * 1e12),
+                (rate(lo), (c.intercept + c.slope * lo) * 1e12),
+                (rate(hi), (c.intercept + c.slope * hi) * 1e12),
             ],
         ),
     ];
     if let Some(f) = r.dfs.bell.fit() {
         // Bell's mode F* = (kT/x) ln(r x / (k0 kT)).
         let (x, k0) = (f.value("x_beta"), f.value("k_off"));
-        let line = |lr: f64| (lr, kt / x * (lr.exp() * x / (k0 * kt)).ln() * 1e12);
-        s.push(series(
+        let line = |lr: f64| (rate(lr), kt / x * (lr.exp() * x / (k0 * kt)).ln() * 1e12);
+        layers.push(Layer::line(
             format!("Bell MLE: x_beta {:.3} nm", x * 1e9),
-            PALETTE[2],
-            true,
+            model_color("bell"),
             vec![line(lo), line(hi)],
         ));
     }
     Some(Panel {
-        x_label: "ln(loading rate / (1 N/s))".into(),
-        y_label: "most-probable rupture force [pN]".into(),
-        series: s,
+        title: "most-probable rupture force".into(),
+        x: Axis::log("loading rate [pN/s]"),
+        y: Axis::linear("most-probable force [pN]"),
+        layers,
     })
 }
 
+/// The clamp models fitted: (name, the model's rate at force f, SI), with
+/// the two-state bond's survival for its survival lines.
+struct ClampModels {
+    slip_like: Vec<(Bond, Vec<f64>)>,
+    two_state: Option<Vec<f64>>,
+}
+
+fn clamp_models(r: &Report) -> ClampModels {
+    let params = |m: &ModelResult| {
+        m.fit()
+            .map(|f| f.parameters.iter().map(|e| e.value).collect::<Vec<f64>>())
+    };
+    ClampModels {
+        slip_like: [Bond::Slip, Bond::CatchSlip]
+            .into_iter()
+            .filter_map(|b| params(r.clamp.model(b)).map(|p| (b, p)))
+            .collect(),
+        two_state: params(&r.clamp.two_state),
+    }
+}
+
 fn lifetimes(r: &Report) -> Option<Panel> {
-    let bins = &r.clamp.bins;
-    if bins.is_empty() {
+    let data = &r.clamp.data;
+    if data.is_empty() {
         return None;
     }
     let kt = BOLTZMANN * r.temperature;
-    let (f0, f1) = r.clamp.data.iter().fold((f64::MAX, f64::MIN), |(a, b), d| {
+    let (f0, f1) = data.iter().fold((f64::MAX, f64::MIN), |(a, b), d| {
         (a.min(d.force), b.max(d.force))
     });
-    let mut s = vec![
-        series(
-            "mean lifetime 1/k per force bin",
-            PALETTE[0],
-            false,
-            bins.iter()
-                .map(|b| (b.force * 1e12, b.lifetime_mean))
+    let mut layers = vec![Layer::new(
+        format!("event (n {})", data.len()),
+        GREY,
+        Mark::Points {
+            points: data
+                .iter()
+                .map(|d| (d.force * 1e12, d.lifetime))
                 .collect(),
-        ),
-        series(
-            "exact 95 % interval",
-            GREY,
-            true,
-            bins.iter()
-                .map(|b| (b.force * 1e12, b.lifetime_ci95[0]))
-                .collect(),
-        ),
-        series(
-            "",
-            GREY,
-            true,
-            bins.iter()
-                .map(|b| (b.force * 1e12, b.lifetime_ci95[1]))
-                .collect(),
-        ),
-    ];
-    for (k, bond) in [clamp::Bond::Slip, clamp::Bond::CatchSlip]
-        .into_iter()
-        .enumerate()
-    {
-        if let ModelResult::Fitted(f) = r.clamp.model(bond) {
-            let p: Vec<f64> = f.parameters.iter().map(|e| e.value).collect();
-            s.push(series(
-                format!("{} (AIC {:.1})", bond.name(), f.aic),
-                PALETTE[1 + k],
-                false,
-                (0..=100)
-                    .map(|i| {
-                        let ff = f0 + (f1 - f0) * i as f64 / 100.0;
-                        (ff * 1e12, 1.0 / clamp::rate(bond, ff, &p, kt))
+            radius: 3,
+            opacity: 0.45,
+        },
+    )];
+    let bins = &r.clamp.bins;
+    if !bins.is_empty() {
+        layers.push(Layer::new(
+            "bin: mean 1/k, exact 95 %",
+            DATA,
+            Mark::ErrorBars(
+                bins.iter()
+                    .map(|b| {
+                        [
+                            b.force * 1e12,
+                            b.lifetime_mean,
+                            b.lifetime_ci95[0],
+                            b.lifetime_ci95[1],
+                        ]
                     })
                     .collect(),
-            ));
-        }
+            ),
+        ));
     }
-    if let ModelResult::Fitted(f) = &r.clamp.two_state {
-        let p: Vec<f64> = f.parameters.iter().map(|e| e.value).collect();
-        s.push(series(
-            format!("two_state (AIC {:.1})", f.aic),
-            PALETTE[3],
-            false,
-            (0..=100)
-                .map(|i| {
-                    let ff = f0 + (f1 - f0) * i as f64 / 100.0;
-                    (ff * 1e12, two_state::mean_lifetime(ff, &p, kt))
-                })
+    let forces: Vec<f64> = (0..=120)
+        .map(|i| f0 + (f1 - f0) * i as f64 / 120.0)
+        .collect();
+    let models = clamp_models(r);
+    for (bond, p) in &models.slip_like {
+        layers.push(Layer::line(
+            bond.name(),
+            model_color(bond.name()),
+            forces
+                .iter()
+                .map(|&f| (f * 1e12, 1.0 / clamp::rate(*bond, f, p, kt)))
+                .collect(),
+        ));
+    }
+    if let Some(p) = &models.two_state {
+        layers.push(Layer::line(
+            "two_state",
+            model_color("two_state"),
+            forces
+                .iter()
+                .map(|&f| (f * 1e12, two_state::mean_lifetime(f, p, kt)))
                 .collect(),
         ));
     }
     Some(Panel {
-        x_label: "clamp force [pN]".into(),
-        y_label: "mean lifetime [s]".into(),
-        series: s,
+        title: "clamp lifetimes".into(),
+        x: Axis::linear("clamp force [pN]"),
+        y: Axis::log("lifetime [s]"),
+        layers,
+    })
+}
+
+/// Each bin's events: the bins partition the events sorted by force in
+/// order (equal-count bins, ties kept together); when their counts do not
+/// add up to the events, each event goes to the bin of the nearest mean
+/// force.
+fn bin_members<'a>(bins: &[ForceBin], data: &'a [Lifetime]) -> Vec<Vec<&'a Lifetime>> {
+    let mut sorted: Vec<&Lifetime> = data.iter().collect();
+    sorted.sort_by(|a, b| a.force.total_cmp(&b.force));
+    if bins.iter().map(|b| b.n).sum::<usize>() == sorted.len() {
+        let mut out = Vec::new();
+        let mut at = 0;
+        for b in bins {
+            out.push(sorted[at..at + b.n].to_vec());
+            at += b.n;
+        }
+        return out;
+    }
+    let mut out = vec![Vec::new(); bins.len()];
+    for d in sorted {
+        let nearest = bins
+            .iter()
+            .enumerate()
+            .min_by(|a, b| {
+                (a.1.force - d.force)
+                    .abs()
+                    .total_cmp(&(b.1.force - d.force).abs())
+            })
+            .map(|(i, _)| i);
+        if let Some(i) = nearest {
+            out[i].push(d);
+        }
+    }
+    out
+}
+
+fn survival(r: &Report) -> Option<Panel> {
+    let bins = &r.clamp.bins;
+    if bins.is_empty() || r.clamp.data.is_empty() {
+        return None;
+    }
+    let kt = BOLTZMANN * r.temperature;
+    let members = bin_members(bins, &r.clamp.data);
+    // At most five bins, spread over the forces.
+    let shown: Vec<usize> = if bins.len() <= 5 {
+        (0..bins.len()).collect()
+    } else {
+        let mut v: Vec<usize> = (0..5)
+            .map(|i| (i as f64 * (bins.len() - 1) as f64 / 4.0).round() as usize)
+            .collect();
+        v.dedup();
+        v
+    };
+    let models = clamp_models(r);
+    let mut layers = Vec::new();
+    let mut model_layers = Vec::new();
+    for (k, &b) in shown.iter().enumerate() {
+        let ev = &members[b];
+        if ev.is_empty() {
+            continue;
+        }
+        let color = PALETTE[k % PALETTE.len()];
+        let mut t: Vec<f64> = ev.iter().map(|d| d.lifetime - d.min_lifetime).collect();
+        t.sort_by(f64::total_cmp);
+        let n = t.len() as f64;
+        let mut steps = vec![(0.0, 1.0)];
+        for (i, &ti) in t.iter().enumerate() {
+            steps.push((ti, 1.0 - i as f64 / n));
+            steps.push((ti, 1.0 - (i + 1) as f64 / n));
+        }
+        layers.push(Layer::line(
+            format!("{:.1} pN (n {}): events", bins[b].force * 1e12, ev.len()),
+            color,
+            steps,
+        ));
+        let f = bins[b].force;
+        let t_max = t.last().copied().unwrap_or(1.0);
+        let t_min = ev[0].min_lifetime;
+        let grid: Vec<f64> = (0..=100).map(|i| t_max * i as f64 / 100.0).collect();
+        for (bond, p) in &models.slip_like {
+            let k_f = clamp::rate(*bond, f, p, kt);
+            model_layers.push(Layer::new(
+                bond.name(),
+                model_color(bond.name()),
+                Mark::Line {
+                    points: grid.iter().map(|&s| (s, (-k_f * s).exp())).collect(),
+                    dashed: true,
+                    width: 1,
+                },
+            ));
+        }
+        if let Some(p) = &models.two_state {
+            let s0 = two_state::survival(f, p, kt, t_min);
+            model_layers.push(Layer::new(
+                "two_state",
+                model_color("two_state"),
+                Mark::Line {
+                    points: grid
+                        .iter()
+                        .map(|&s| (s, two_state::survival(f, p, kt, t_min + s) / s0))
+                        .collect(),
+                    dashed: true,
+                    width: 1,
+                },
+            ));
+        }
+    }
+    layers.extend(model_layers);
+    Some(Panel {
+        title: if shown.len() < bins.len() {
+            format!("survival: {} of {} force bins", shown.len(), bins.len())
+        } else {
+            "survival per force bin".into()
+        },
+        x: Axis::linear("lifetime past the window t - t_min [s]"),
+        y: Axis::log("surviving fraction [1]"),
+        layers,
     })
 }
 
@@ -238,70 +389,50 @@ fn adhesion_panel(r: &Report) -> Option<Panel> {
     if bins.is_empty() {
         return None;
     }
-    let mut s = vec![
-        series(
-            "adhesion frequency",
-            PALETTE[0],
-            false,
+    let mut layers = vec![Layer::new(
+        format!("frequency, Wilson 95 % (n {})", r.adhesion.n),
+        DATA,
+        Mark::ErrorBars(
             bins.iter()
-                .map(|b| (b.contact_duration, b.frequency))
+                .map(|b| [b.contact_duration, b.frequency, b.ci95[0], b.ci95[1]])
                 .collect(),
         ),
-        series(
-            "Wilson 95 %",
-            GREY,
-            true,
-            bins.iter()
-                .map(|b| (b.contact_duration, b.ci95[0]))
-                .collect(),
-        ),
-        series(
-            "",
-            GREY,
-            true,
-            bins.iter()
-                .map(|b| (b.contact_duration, b.ci95[1]))
-                .collect(),
-        ),
-    ];
+    )];
     if let Some(f) = r.adhesion.fit.fit() {
-        let area = r
-            .adhesion
-            .trials
-            .iter()
-            .map(|t| t.contact_area)
-            .sum::<f64>()
-            / r.adhesion.trials.len() as f64;
+        let trials = &r.adhesion.trials;
+        let area = trials.iter().map(|t| t.contact_area).sum::<f64>() / trials.len() as f64;
         let t1 = bins.iter().map(|b| b.contact_duration).fold(0.0, f64::max) * 1.1;
-        s.push(series(
-            format!(
-                "fit at the mean area: m_k {:.3} 1/um^2, k_off {:.3} 1/s",
-                f.value("m_k") * 1e-12,
-                f.value("k_off")
-            ),
-            PALETTE[1],
-            false,
-            (0..=100)
-                .map(|i| {
-                    let t = t1 * i as f64 / 100.0;
-                    (
-                        t,
-                        adhesion::probability(area, t, f.value("m_k"), f.value("k_off")),
-                    )
-                })
-                .collect(),
-        ));
+        let curve: Vec<(f64, f64)> = (0..=100)
+            .map(|i| {
+                let t = t1 * i as f64 / 100.0;
+                (
+                    t,
+                    adhesion::probability(area, t, f.value("m_k"), f.value("k_off")),
+                )
+            })
+            .collect();
+        if curve.iter().all(|p| p.1.is_finite()) {
+            layers.push(Layer::line(
+                format!(
+                    "fit: m_k {:.3} 1/um^2, k_off {:.3} 1/s",
+                    f.value("m_k") * 1e-12,
+                    f.value("k_off")
+                ),
+                model_color("bell"),
+                curve,
+            ));
+        }
     }
     Some(Panel {
-        x_label: "contact duration [s]".into(),
-        y_label: "adhesion frequency".into(),
-        series: s,
+        title: "adhesion frequency".into(),
+        x: Axis::linear("contact duration [s]"),
+        y: Axis::linear("adhesion frequency [1]"),
+        layers,
     })
 }
 
-/// The window scan: each clamp model's distances (nm) and, on a log scale
-/// since they span decades, its rates against t_min; a model left out at a
-/// t_min has no point there.
+/// The window scan: each clamp model's distances (nm) and rates (log)
+/// against t_min; a model left out at a t_min has no point there.
 fn window_scan_panels(r: &Report) -> Vec<Panel> {
     let Some(scan) = r.clamp.window_scan.as_ref().filter(|s| !s.is_empty()) else {
         return Vec::new();
@@ -318,7 +449,7 @@ fn window_scan_panels(r: &Report) -> Vec<Panel> {
             }
         }
     }
-    let points = |model: &str, param: &str, f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
+    let points = |model: &str, param: &str, scale: f64| -> Vec<(f64, f64)> {
         scan.iter()
             .filter_map(|row| {
                 row.models
@@ -328,74 +459,94 @@ fn window_scan_panels(r: &Report) -> Vec<Panel> {
                         clamp::ScanFit::Fitted { parameters, .. } => parameters
                             .iter()
                             .find(|(p, _)| *p == param)
-                            .map(|(_, v)| (row.min_lifetime, f(*v))),
+                            .map(|(_, v)| (row.min_lifetime, v * scale)),
                         clamp::ScanFit::LeftOut(_) => None,
                     })
             })
             .collect()
     };
-    let mut distances = Vec::new();
-    let mut rates = Vec::new();
+    let (mut distances, mut rates) = (Vec::new(), Vec::new());
     for (k, (model, param)) in names.iter().enumerate() {
         let color = PALETTE[k % PALETTE.len()];
-        if param.starts_with("x_") {
-            distances.push(series(
-                format!("{model} {param}"),
-                color,
-                false,
-                points(model, param, &|v| v * 1e9),
-            ));
+        let label = format!("{model} {param}");
+        let (target, pts) = if param.starts_with("x_") {
+            (&mut distances, points(model, param, 1e9))
         } else {
-            // A rate at its bound 0 has no logarithm: that t_min has no point.
-            rates.push(series(
-                format!("{model} {param}"),
-                color,
-                false,
-                points(model, param, &|v| {
-                    if v > 0.0 {
-                        v.log10()
-                    } else {
-                        f64::NAN
-                    }
-                }),
-            ));
-        }
+            (&mut rates, points(model, param, 1.0))
+        };
+        target.push(Layer::line(label.clone(), color, pts.clone()));
+        target.push(Layer::new(
+            label,
+            color,
+            Mark::Points {
+                points: pts,
+                radius: 4,
+                opacity: 1.0,
+            },
+        ));
     }
     vec![
         Panel {
-            x_label: "window's lower end t_min [s]".into(),
-            y_label: "distance [nm]".into(),
-            series: distances,
+            title: "window scan: distances".into(),
+            x: Axis::linear("window's lower end t_min [s]"),
+            y: Axis::linear("distance [nm]"),
+            layers: distances,
         },
         Panel {
-            x_label: "window's lower end t_min [s]".into(),
-            y_label: "log10 rate [log10(1/s)]".into(),
-            series: rates,
+            title: "window scan: rates".into(),
+            x: Axis::linear("window's lower end t_min [s]"),
+            y: Axis::log("rate [1/s]"),
+            layers: rates,
         },
     ]
 }
 
-/// Every panel the report has data for, stacked, into `path` (.svg/.png).
+/// Every panel the report has data for, on a grid of two columns, into
+/// `path` (.svg/.png).
 pub fn draw(path: &Path, report: &Report) -> Result<()> {
-    let panels: Vec<Panel> = [
-        spectra(report),
-        most_probable(report),
-        lifetimes(report),
-        adhesion_panel(report),
-    ]
-    .into_iter()
-    .flatten()
-    .chain(window_scan_panels(report))
-    .collect();
+    let mut panels = spectra(report);
+    panels.extend(most_probable(report));
+    panels.extend(lifetimes(report));
+    panels.extend(survival(report));
+    panels.extend(adhesion_panel(report));
+    panels.extend(window_scan_panels(report));
+    panels.retain(Panel::has_data);
     if panels.is_empty() {
         bail!("nothing to plot: no ruptures, clamps or cycles");
     }
+    let mut parts = Vec::new();
+    if report.dfs.n > 0 {
+        parts.push(format!("{} ruptures", report.dfs.n));
+    }
+    if report.clamp.n > 0 {
+        parts.push(format!("{} clamp lifetimes", report.clamp.n));
+    }
+    if report.adhesion.n > 0 {
+        parts.push(format!("{} adhesion cycles", report.adhesion.n));
+    }
+    let mut best = Vec::new();
+    if let Some(b) = report.dfs.best {
+        best.push(format!("spectrum {b}"));
+    }
+    if let Some(b) = report.clamp.best {
+        best.push(format!("clamp {b}"));
+    }
+    let best = if best.is_empty() {
+        String::new()
+    } else {
+        format!("; best by AIC: {}", best.join(", "))
+    };
     plot::draw(
         path,
-        &format!(
-            "kinetics from {} events, T = {} K",
-            report.events, report.temperature
-        ),
-        &panels,
+        &Figure {
+            title: format!(
+                "kinetics from {} events at T = {} K: {}{best}",
+                report.events,
+                report.temperature,
+                parts.join(", ")
+            ),
+            columns: 2,
+            panels,
+        },
     )
 }
