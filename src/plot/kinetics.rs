@@ -40,6 +40,15 @@ fn model_color(name: &str) -> RGBColor {
 
 const DATA: RGBColor = RGBColor(30, 90, 200);
 
+/// Each clamp model's dash pattern (on, off px) in the survival panel.
+fn pattern(name: &str) -> (u32, u32) {
+    match name {
+        "slip" => (3, 4),
+        "catch_slip" => (10, 5),
+        _ => (18, 4),
+    }
+}
+
 /// A DFS model's density mixed over `rates`, at force f (1/pN).
 fn mixed_density(r: &Report, shape: dfs::Shape, f: f64, rates: &[f64]) -> f64 {
     let Some(fit) = r.dfs.model(shape).fit() else {
@@ -335,7 +344,7 @@ fn survival(r: &Report) -> Option<Panel> {
             steps.push((ti, 1.0 - (i + 1) as f64 / n));
         }
         layers.push(Layer::line(
-            format!("{:.1} pN (n {}): events", bins[b].force * 1e12, ev.len()),
+            format!("{:.1} pN (n {})", bins[b].force * 1e12, ev.len()),
             color,
             steps,
         ));
@@ -343,33 +352,55 @@ fn survival(r: &Report) -> Option<Panel> {
         let t_max = t.last().copied().unwrap_or(1.0);
         let t_min = ev[0].min_lifetime;
         let grid: Vec<f64> = (0..=100).map(|i| t_max * i as f64 / 100.0).collect();
+        // Each model in the bin's colour, in a pattern of its own.
         for (bond, p) in &models.slip_like {
             let k_f = clamp::rate(*bond, f, p, kt);
+            let (on, off) = pattern(bond.name());
             model_layers.push(Layer::new(
-                bond.name(),
-                model_color(bond.name()),
-                Mark::Line {
+                "",
+                color,
+                Mark::Pattern {
                     points: grid.iter().map(|&s| (s, (-k_f * s).exp())).collect(),
-                    dashed: true,
-                    width: 1,
+                    on,
+                    off,
                 },
             ));
         }
         if let Some(p) = &models.two_state {
             let s0 = two_state::survival(f, p, kt, t_min);
+            let (on, off) = pattern("two_state");
             model_layers.push(Layer::new(
-                "two_state",
-                model_color("two_state"),
-                Mark::Line {
+                "",
+                color,
+                Mark::Pattern {
                     points: grid
                         .iter()
                         .map(|&s| (s, two_state::survival(f, p, kt, t_min + s) / s0))
                         .collect(),
-                    dashed: true,
-                    width: 1,
+                    on,
+                    off,
                 },
             ));
         }
+    }
+    // The models' patterns in the legend, in black.
+    let names: Vec<&str> = models
+        .slip_like
+        .iter()
+        .map(|(b, _)| b.name())
+        .chain(models.two_state.as_ref().map(|_| "two_state"))
+        .collect();
+    for name in names {
+        let (on, off) = pattern(name);
+        layers.push(Layer::new(
+            format!("{name} at the bin's force"),
+            RGBColor(0, 0, 0),
+            Mark::Pattern {
+                points: Vec::new(),
+                on,
+                off,
+            },
+        ));
     }
     layers.extend(model_layers);
     Some(Panel {

@@ -95,6 +95,13 @@ pub enum Mark {
         dashed: bool,
         width: u32,
     },
+    /// A line dashed `on` px, `off` px (one model of several drawn in one
+    /// colour: each its own pattern).
+    Pattern {
+        points: Vec<(f64, f64)>,
+        on: u32,
+        off: u32,
+    },
     /// Data: filled circles of `radius` px at `opacity`.
     Points {
         points: Vec<(f64, f64)>,
@@ -189,7 +196,10 @@ pub struct Figure {
 fn extent(mark: &Mark) -> (Vec<f64>, Vec<f64>) {
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
     match mark {
-        Mark::Line { points, .. } | Mark::Points { points, .. } | Mark::Crosses(points) => {
+        Mark::Line { points, .. }
+        | Mark::Pattern { points, .. }
+        | Mark::Points { points, .. }
+        | Mark::Crosses(points) => {
             for &(x, y) in points {
                 xs.push(x);
                 ys.push(y);
@@ -364,6 +374,15 @@ fn nice_step(lo: f64, hi: f64, n: usize) -> f64 {
         .unwrap_or(10.0 * p)
 }
 
+/// A log axis over two decades or more is labelled at whole decades.
+fn decades(scale: &Scale, step: f64) -> f64 {
+    if scale.log && scale.hi - scale.lo >= 2.0 {
+        step.max(1.0).round()
+    } else {
+        step
+    }
+}
+
 /// The legend's entries: the first layer of each label.
 fn legend(panel: &Panel) -> Vec<&Layer> {
     let mut out: Vec<&Layer> = Vec::new();
@@ -502,13 +521,35 @@ where
     let (_, body) = root.split_vertically(title_h);
     let rows = panels.len().div_ceil(columns);
     let cells = body.split_evenly((rows, columns));
-    for (cell, panel) in cells.iter().zip(panels) {
-        render_panel(cell, panel)?;
+    // One legend width per column, so that the axes of a column line up.
+    let mut widths = vec![0u32; columns];
+    for (i, p) in panels.iter().enumerate() {
+        widths[i % columns] = widths[i % columns].max(legend_width(p));
+    }
+    for (i, (cell, panel)) in cells.iter().zip(panels).enumerate() {
+        render_panel(cell, panel, widths[i % columns])?;
     }
     Ok(())
 }
 
-fn render_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) -> Result<()>
+/// The width of a panel's legend column (px).
+fn legend_width(panel: &Panel) -> u32 {
+    let entries = legend(panel);
+    if entries.is_empty() {
+        return 12;
+    }
+    let widest = entries
+        .iter()
+        .map(|l| text_width(&l.label, LEGEND_FONT))
+        .fold(0.0, f64::max);
+    (widest + 48.0) as u32
+}
+
+fn render_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    legend_w: u32,
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -528,20 +569,11 @@ where
     };
     // The legend's column, right of the axes.
     let entries = legend(panel);
-    let legend_w = entries
-        .iter()
-        .map(|l| text_width(&l.label, LEGEND_FONT))
-        .fold(0.0, f64::max);
-    let legend_w = if entries.is_empty() {
-        12
-    } else {
-        (legend_w + 48.0) as u32
-    };
     let (w, h) = area.dim_in_pixel();
     let (chart_area, legend_area) = area.split_horizontally(w.saturating_sub(legend_w).max(200));
     // Ticks: as many as fit without touching.
     let y_step_n = ((h as f64 - 90.0) / (TICK_FONT / 1.24 * 2.2)).clamp(2.0, 10.0) as usize;
-    let y_step = nice_step(sy.lo, sy.hi, y_step_n);
+    let y_step = decades(&sy, nice_step(sy.lo, sy.hi, y_step_n));
     let y_labels: Vec<String> = [sy.lo, sy.hi, 0.5 * (sy.lo + sy.hi)]
         .iter()
         .map(|&v| tick_label((v / y_step).round() * y_step, &sy, y_step))
@@ -554,7 +586,7 @@ where
     let plot_w = chart_area.dim_in_pixel().0 as f64 - y_area as f64 - 20.0;
     let mut x_step_n = 10usize;
     let x_step = loop {
-        let step = nice_step(sx.lo, sx.hi, x_step_n);
+        let step = decades(&sx, nice_step(sx.lo, sx.hi, x_step_n));
         let widest = [sx.lo, sx.hi, 0.5 * (sx.lo + sx.hi), sx.lo + step]
             .iter()
             .map(|&v| text_width(&tick_label((v / step).round() * step, &sx, step), TICK_FONT))
@@ -649,6 +681,17 @@ where
                     ShapeStyle::from(&c).stroke_width(*width),
                 ))
                 .map_err(err)?;
+            }
+        }
+        Mark::Pattern { on, off, .. } => {
+            let mut a = 0;
+            while a < 24 {
+                area.draw(&PathElement::new(
+                    vec![(x + a, y), (x + (a + *on as i32).min(24), y)],
+                    ShapeStyle::from(&c).stroke_width(2),
+                ))
+                .map_err(err)?;
+                a += (*on + *off) as i32;
             }
         }
         Mark::Points { opacity, .. } => {
@@ -755,6 +798,14 @@ where
                         .draw_series(LineSeries::new(run, style))
                         .map_err(err)?;
                 }
+            }
+        }
+        Mark::Pattern { points, on, off } => {
+            let style = ShapeStyle::from(&c).stroke_width(2);
+            for run in runs(points, sx, sy) {
+                chart
+                    .draw_series(DashedLineSeries::new(run, *on, *off, style))
+                    .map_err(err)?;
             }
         }
         Mark::Points {
