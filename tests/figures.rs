@@ -7,7 +7,7 @@
 //! adhesion-only and no-rupture event sets, each made here from code.
 //!
 //! `BFP_FIGURES_BIN=/path/to/bfp` runs the same checks against another
-//! build (the figures before the issue fail them: see docs/testing.md).
+//! build (the figures before issue 27 fail them: docs/testing.md).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

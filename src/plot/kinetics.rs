@@ -216,10 +216,7 @@ fn lifetimes(r: &Report) -> Option<Panel> {
         format!("event (n {})", data.len()),
         GREY,
         Mark::Points {
-            points: data
-                .iter()
-                .map(|d| (d.force * 1e12, d.lifetime))
-                .collect(),
+            points: data.iter().map(|d| (d.force * 1e12, d.lifetime)).collect(),
             radius: 3,
             opacity: 0.45,
         },
@@ -258,12 +255,19 @@ fn lifetimes(r: &Report) -> Option<Panel> {
         ));
     }
     if let Some(p) = &models.two_state {
+        // The bins hold the mean of t - t_min: the two-state bond's mean
+        // lifetime past the window, not from t = 0 (its fast state may be
+        // gone by t_min).
+        let t_min = data
+            .iter()
+            .map(|d| d.min_lifetime)
+            .fold(f64::INFINITY, f64::min);
         layers.push(Layer::line(
             "two_state",
             model_color("two_state"),
             forces
                 .iter()
-                .map(|&f| (f * 1e12, two_state::mean_lifetime(f, p, kt)))
+                .map(|&f| (f * 1e12, mean_past(f, p, kt, t_min)))
                 .collect(),
         ));
     }
@@ -273,6 +277,39 @@ fn lifetimes(r: &Report) -> Option<Panel> {
         y: Axis::log("lifetime [s]"),
         layers,
     })
+}
+
+/// The two-state bond's mean lifetime past t_min, the integral of
+/// S(t) / S(t_min) over t > t_min (trapezoids on a grid growing 2 % a
+/// step from 1 us, until the survival is below 1e-9).
+fn mean_past(f: f64, p: &[f64], kt: f64, t_min: f64) -> f64 {
+    let t_min = if t_min.is_finite() {
+        t_min.max(0.0)
+    } else {
+        0.0
+    };
+    if t_min == 0.0 {
+        return two_state::mean_lifetime(f, p, kt);
+    }
+    let s0 = two_state::survival(f, p, kt, t_min);
+    if !(s0 > 0.0 && s0.is_finite()) {
+        return f64::NAN;
+    }
+    let (mut t, mut dt, mut sum, mut prev) = (0.0, 1e-6, 0.0, 1.0);
+    for _ in 0..5000 {
+        let next = two_state::survival(f, p, kt, t_min + t + dt) / s0;
+        if !next.is_finite() {
+            return f64::NAN;
+        }
+        sum += 0.5 * (prev + next) * dt;
+        t += dt;
+        prev = next;
+        if prev < 1e-9 {
+            return sum;
+        }
+        dt *= 1.02;
+    }
+    f64::NAN
 }
 
 /// Each bin's events: the bins partition the events sorted by force in

@@ -341,7 +341,10 @@ fn tick_label(v: f64, scale: &Scale, step: f64) -> String {
         }
         let decimals = (-(step.log10().floor())).clamp(0.0, 6.0) as usize;
         let s = format!("{v:.decimals$}");
-        if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+        if s.trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+        {
             "0".into()
         } else {
             s
@@ -467,7 +470,11 @@ pub fn draw(path: &Path, fig: &Figure) -> Result<()> {
     let cell_h: u32 = 400;
     let width = cell_w * columns as u32;
     let lines = title_lines(&fig.title, width as f64);
-    let title_h: u32 = 14 + lines.iter().map(|(_, f)| (f / 1.24 * 1.35) as u32).sum::<u32>();
+    let title_h: u32 = 14
+        + lines
+            .iter()
+            .map(|(_, f)| (f / 1.24 * 1.35) as u32)
+            .sum::<u32>();
     let size = (width, title_h + cell_h * rows as u32);
     let ext = path
         .extension()
@@ -554,10 +561,7 @@ where
     DB::ErrorType: 'static,
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing the plot: {e:?}");
-    let bars = panel
-        .layers
-        .iter()
-        .any(|l| matches!(l.mark, Mark::Bars(_)));
+    let bars = panel.layers.iter().any(|l| matches!(l.mark, Mark::Bars(_)));
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
     for l in &panel.layers {
         let (x, y) = extent(&l.mark);
