@@ -257,7 +257,9 @@ fn inside(p: &PanelBox, (x, y): (f64, f64)) -> bool {
 }
 
 fn is_data(m: &Mark) -> bool {
-    !m.faint_grid && !(m.black && m.points.len() == 2 && m.kind == "polyline")
+    // An axis or a tick is a black two-point polyline.
+    let axis = m.black && m.points.len() == 2 && m.kind == "polyline";
+    !(m.faint_grid || axis)
 }
 
 /// Everything a reader would trip over in the figure at `path`.

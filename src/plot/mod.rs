@@ -1002,8 +1002,10 @@ pub fn envelope(trace: &[(f64, f64)], columns: usize) -> Vec<(f64, f64)> {
     let t1 = finite.last().map(|p| p.0).unwrap_or(1.0);
     let width = ((t1 - t0) / columns as f64).max(1e-12);
     let mut out: Vec<(f64, f64)> = Vec::with_capacity(2 * columns + 2);
-    let mut column: Option<(usize, (f64, f64), (f64, f64))> = None;
-    let flush = |c: (usize, (f64, f64), (f64, f64)), out: &mut Vec<(f64, f64)>| {
+    // (column, its lowest point, its highest point)
+    type Column = (usize, (f64, f64), (f64, f64));
+    let mut column: Option<Column> = None;
+    let flush = |c: Column, out: &mut Vec<(f64, f64)>| {
         let (_, lo, hi) = c;
         if lo.0 <= hi.0 {
             out.extend([lo, hi]);
