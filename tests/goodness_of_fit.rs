@@ -315,3 +315,47 @@ fn adhesion_chi_square_rejects_a_frequency_that_falls_with_contact_time() {
         g.statistic
     );
 }
+
+#[test]
+fn clamp_bins_keep_tied_forces_together() {
+    // A lab's catch bond: 92 zero-force lifetimes and 209 at forces from
+    // 5 to 40 pN. The zeros are one bin (not two "0.00 pN" bins), the
+    // rest share the other bins evenly, and no force is in two bins.
+    let mut rng = Noise::new(9);
+    let mut data: Vec<Lifetime> = (0..92)
+        .map(|_| Lifetime {
+            force: 0.0,
+            lifetime: -rng.uniform().ln(),
+            min_lifetime: 0.0,
+        })
+        .collect();
+    data.extend((0..209).map(|_| Lifetime {
+        force: (5.0 + 35.0 * rng.uniform()) * PN,
+        lifetime: -rng.uniform().ln(),
+        min_lifetime: 0.0,
+    }));
+    let r = clamp::fit(&data, &Options::default());
+    let b = &r.bins;
+    assert_eq!((b[0].force, b[0].n), (0.0, 92), "{b:?}");
+    assert!(b.len() >= 5, "{}", b.len());
+    let rest: Vec<usize> = b[1..].iter().map(|x| x.n).collect();
+    assert!(
+        rest.iter().max().unwrap() - rest.iter().min().unwrap() <= 1,
+        "{rest:?}"
+    );
+    assert_eq!(b.iter().map(|x| x.n).sum::<usize>(), data.len());
+    // Each bin's mean lifetime is its events' mean, written here.
+    let groups = clamp::force_groups(&data);
+    for (bin, g) in b.iter().zip(&groups) {
+        let mean = g.iter().map(|&i| data[i].lifetime).sum::<f64>() / g.len() as f64;
+        assert!((bin.lifetime_mean - mean).abs() < 1e-12);
+        let (lo, hi) = g.iter().fold((f64::MAX, f64::MIN), |(a, c), &i| {
+            (a.min(data[i].force), c.max(data[i].force))
+        });
+        for other in groups.iter().filter(|o| *o != g) {
+            assert!(other
+                .iter()
+                .all(|&i| data[i].force < lo || data[i].force > hi));
+        }
+    }
+}
