@@ -229,7 +229,7 @@ pub fn fit(trials: &[Trial], opts: &Options) -> AdhesionReport {
     };
     let fit = match fit {
         ModelResult::Fitted(mut f) => {
-            f.gof = goodness(trials, &f, opts.gof_bootstrap);
+            f.gof = goodness(trials, &f, opts.gof_bootstrap).map(Box::new);
             ModelResult::Fitted(f)
         }
         left_out => left_out,

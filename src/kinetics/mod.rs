@@ -181,7 +181,7 @@ pub struct Fit {
     /// Parameters the data hardly determine, and why.
     pub weakly_identified: Vec<Weak>,
     /// Whether the model describes the data ([`gof`]).
-    pub gof: Option<gof::Gof>,
+    pub gof: Option<Box<gof::Gof>>,
     /// The unit of the density whose log the log-likelihood sums ("1/s"
     /// for lifetimes, "1/N" for rupture forces, "1" for the adhesion
     /// trials' probabilities): lnL and AIC change with it, differences
@@ -305,7 +305,7 @@ impl Serialize for ModelResult {
 /// Sets `gof` of a fitted model.
 pub(crate) fn with_gof(mut r: ModelResult, g: impl FnOnce(&Fit) -> gof::Gof) -> ModelResult {
     if let ModelResult::Fitted(f) = &mut r {
-        f.gof = Some(g(f));
+        f.gof = Some(Box::new(g(f)));
     }
     r
 }
