@@ -184,7 +184,9 @@ fn analyze_events_equals_the_live_events_from_the_recording_and_a_reanalysis() {
         && e.clamp_force_uncertainty.is_nan()));
     // The JSON text itself (serde_json's default parser does not round
     // every float exactly; its writer does).
-    let records: Vec<EventRecord> = live.iter().map(EventRecord::of).collect();
+    // Each row ends with the window the recording's detector used.
+    let window = params.events.clamp_min_duration;
+    let records: Vec<EventRecord> = live.iter().map(|e| EventRecord::of(e, window)).collect();
     let want = serde_json::to_string_pretty(&records).unwrap();
     // From the recorded estimates (the default).
     let b = bag.to_str().unwrap();

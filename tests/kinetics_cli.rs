@@ -49,7 +49,7 @@ fn synthetic(seed: u64) -> Vec<serde_json::Value> {
             "rupture_force": n(f), "rupture_force_error": n(if f.is_finite() { 1e-15 } else { f64::NAN }),
             "loading_rate": n(r), "loading_rate_error": n(f64::NAN), "clamp_force": n(fc),
             "clamp_force_error": n(f64::NAN), "lifetime": n(life), "noise": 1e-12,
-            "baseline": 0.0, "samples": 100, "invalid_samples": 0,
+            "baseline": 0.0, "samples": 100, "invalid_samples": 0, "min_lifetime": 0.02,
         })
     };
     for i in 0..150 {
@@ -712,6 +712,21 @@ fn each_input_gets_its_window_and_says_why() {
         .as_str()
         .unwrap()
         .contains("bfp analyze --events"));
+    // bfp analyze --events now writes the window it found the events with
+    // as a last column: that is the file's window.
+    let stated = d.join("stated.json");
+    let mut with_window = bfp_rows(&seen);
+    for r in &mut with_window {
+        r["min_lifetime"] = serde_json::json!(0.03);
+    }
+    write_json(&stated, &with_window);
+    let j = run(&[&stated], &[]);
+    assert_eq!(j["clamp"]["min_lifetime"], 0.03);
+    assert_eq!(j["clamp"]["n"], seen.iter().filter(|r| r.1 >= 0.03).count());
+    assert!(j["inputs"][0]["window"]
+        .as_str()
+        .unwrap()
+        .contains("min_lifetime column"));
     // Pooled, each keeps its own; the clamp part lists both.
     let j = run(&[&lab, &own], &[]);
     assert_eq!(j["clamp"]["min_lifetime"], serde_json::json!([0.0, 0.02]));

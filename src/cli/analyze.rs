@@ -233,7 +233,7 @@ fn analyze_events(
         analyze::write_bag(path, bag, params, topics, &samples)?;
     }
     if let Some(path) = &a.csv {
-        events::write_csv(path, &report.events)?;
+        events::write_csv(path, &report.events, params.events.clamp_min_duration)?;
     }
     if let Some(path) = &a.plot {
         let trace: Vec<(f64, f64)> = if report.source == events::Source::Recorded {
@@ -263,7 +263,10 @@ fn analyze_events(
     if a.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&events::records(&report.events))?
+            serde_json::to_string_pretty(&events::records(
+                &report.events,
+                params.events.clamp_min_duration
+            ))?
         );
         eprintln!(
             "bfp analyze: {} events from {source}; {} of {} recorded live events identical",
@@ -406,16 +409,21 @@ fn run_batch(a: &AnalyzeArgs, files: &[PathBuf]) -> Result<()> {
     if a.events {
         let reports: Vec<_> = outcomes
             .iter()
-            .map(|o| o.events.as_ref().expect("events asked for"))
+            .map(|o| {
+                (
+                    o.events.as_ref().expect("events asked for"),
+                    o.params.events.clamp_min_duration,
+                )
+            })
             .collect();
         if let Some(path) = &a.csv {
             use std::io::Write;
             let io = |e: std::io::Error| anyhow::anyhow!("{}: {e}", path.display());
             let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
             writeln!(w, "recording,{}", EVENT_COLUMNS.join(",")).map_err(io)?;
-            for (name, r) in names.iter().zip(&reports) {
+            for (name, (r, window)) in names.iter().zip(&reports) {
                 for e in &r.events {
-                    writeln!(w, "{name},{}", EventRecord::of(e).csv_row()).map_err(io)?;
+                    writeln!(w, "{name},{}", EventRecord::of(e, *window).csv_row()).map_err(io)?;
                 }
             }
             w.flush().map_err(io)?;
@@ -424,10 +432,10 @@ fn run_batch(a: &AnalyzeArgs, files: &[PathBuf]) -> Result<()> {
             let rows: Vec<_> = names
                 .iter()
                 .zip(&reports)
-                .flat_map(|(name, r)| {
+                .flat_map(|(name, (r, window))| {
                     r.events.iter().map(move |e| Named {
                         recording: name,
-                        row: EventRecord::of(e),
+                        row: EventRecord::of(e, *window),
                     })
                 })
                 .collect();
@@ -444,7 +452,7 @@ fn run_batch(a: &AnalyzeArgs, files: &[PathBuf]) -> Result<()> {
             "cycles", "bonds", "clamps", "ruptures", "P_a", "median pN", "source"
         );
         let (mut cycles, mut bonds) = (0, 0);
-        for (name, r) in names.iter().zip(&reports) {
+        for (name, (r, _)) in names.iter().zip(&reports) {
             let s = &r.summary;
             cycles += s.cycles;
             bonds += s.bonds;

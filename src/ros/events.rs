@@ -151,7 +151,8 @@ pub fn stamp_seconds(t: Time) -> f64 {
 
 /// One event as `bfp analyze --events` writes it (JSON object, CSV row):
 /// the message's fields by name, stamps in seconds (`stamp` is the header's),
-/// NaN (JSON null) where a value does not apply.
+/// NaN (JSON null) where a value does not apply; and, last, the window its
+/// lifetime was seen in (`min_lifetime`), which `bfp kinetics` reads.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EventRecord {
     pub stamp: f64,
@@ -178,6 +179,10 @@ pub struct EventRecord {
     pub baseline: f64,
     pub samples: u32,
     pub invalid_samples: u32,
+    /// The detector's `event_clamp_min_duration` the event was found with
+    /// (s): the lower end of the observable window of clamp lifetimes. Not
+    /// a message field: the recording's parameter.
+    pub min_lifetime: f64,
 }
 
 /// The columns of [`EventRecord`], in order.
@@ -206,10 +211,13 @@ pub const EVENT_COLUMNS: &[&str] = &[
     "baseline",
     "samples",
     "invalid_samples",
+    "min_lifetime",
 ];
 
 impl EventRecord {
-    pub fn of(m: &ContactEvent) -> EventRecord {
+    /// `m` found with the detector's `event_clamp_min_duration` =
+    /// `min_lifetime` (s).
+    pub fn of(m: &ContactEvent, min_lifetime: f64) -> EventRecord {
         EventRecord {
             stamp: stamp_seconds(m.header.stamp),
             cycle: m.cycle,
@@ -235,6 +243,7 @@ impl EventRecord {
             baseline: m.baseline,
             samples: m.samples,
             invalid_samples: m.invalid_samples,
+            min_lifetime,
         }
     }
 
@@ -280,6 +289,7 @@ impl EventRecord {
             x(self.baseline),
             self.samples.to_string(),
             self.invalid_samples.to_string(),
+            x(self.min_lifetime),
         ]
         .join(",")
     }
@@ -297,9 +307,12 @@ mod tests {
             .iter()
             .map(|f| f.name)
             .collect();
-        // Every message field but the header is a column; `stamp` is the header's.
+        // Every message field but the header is a column; `stamp` is the
+        // header's, and the last column the recording's window.
         assert_eq!(EVENT_COLUMNS[0], "stamp");
-        assert_eq!(&EVENT_COLUMNS[1..], &fields[1..]);
+        let n = EVENT_COLUMNS.len();
+        assert_eq!(&EVENT_COLUMNS[1..n - 1], &fields[1..]);
+        assert_eq!(EVENT_COLUMNS[n - 1], "min_lifetime");
         let m = ContactEvent {
             header: Header::new(
                 Time {
@@ -312,7 +325,7 @@ mod tests {
             rupture_force: f64::NAN,
             ..Default::default()
         };
-        let r = EventRecord::of(&m);
+        let r = EventRecord::of(&m, 0.02);
         assert_eq!(r.stamp, 5.5);
         assert!(r.rupture_stamp.is_nan());
         let json = serde_json::to_value(&r).unwrap();

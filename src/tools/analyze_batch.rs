@@ -308,8 +308,11 @@ pub fn bench(dir: &Path, recordings: usize, cycles: usize) -> Result<BatchBench,
             summary.seconds = 0.0;
             summary.seconds_per_million_samples = 0.0;
             fingerprint.push_str(
-                &serde_json::to_string(&(analyze_events::records(&report.events), summary))
-                    .expect("serialisable"),
+                &serde_json::to_string(&(
+                    analyze_events::records(&report.events, o.params.events.clamp_min_duration),
+                    summary,
+                ))
+                .expect("serialisable"),
             );
         }
         Ok((seconds, cores_used, fingerprint, events))

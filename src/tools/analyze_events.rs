@@ -176,19 +176,27 @@ pub fn from_reanalysis(
     })
 }
 
-/// The events as CSV (the columns of [`EVENT_COLUMNS`]; stamps in s).
-pub fn write_csv(path: &Path, events: &[ContactEvent]) -> Result<(), AnalyzeError> {
+/// The events as CSV (the columns of [`EVENT_COLUMNS`]; stamps in s),
+/// found with clamp window `min_lifetime` (s).
+pub fn write_csv(
+    path: &Path,
+    events: &[ContactEvent],
+    min_lifetime: f64,
+) -> Result<(), AnalyzeError> {
     use std::io::Write;
     let io = |e: std::io::Error| AnalyzeError::Input(format!("{}: {e}", path.display()));
     let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
     writeln!(w, "{}", EVENT_COLUMNS.join(",")).map_err(io)?;
     for e in events {
-        writeln!(w, "{}", EventRecord::of(e).csv_row()).map_err(io)?;
+        writeln!(w, "{}", EventRecord::of(e, min_lifetime).csv_row()).map_err(io)?;
     }
     w.flush().map_err(io)
 }
 
-/// The events as JSON rows.
-pub fn records(events: &[ContactEvent]) -> Vec<EventRecord> {
-    events.iter().map(EventRecord::of).collect()
+/// The events as JSON rows, found with clamp window `min_lifetime` (s).
+pub fn records(events: &[ContactEvent], min_lifetime: f64) -> Vec<EventRecord> {
+    events
+        .iter()
+        .map(|e| EventRecord::of(e, min_lifetime))
+        .collect()
 }

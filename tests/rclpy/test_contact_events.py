@@ -185,10 +185,15 @@ def test_rupture_forces_loading_rates_and_lifetimes_against_the_truth(run):
 
 
 def analyze_events(run, *extra):
+    """The rows of `bfp analyze --events --json`, each without its last key,
+    `min_lifetime` (not a message field: the recording's
+    event_clamp_min_duration, checked here to be the node's 0.02 s)."""
     r = subprocess.run([str(run["bfp"]), "analyze", str(run["bag"]), "--events", "--json", *map(str, extra)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    return json.loads(r.stdout), r.stderr
+    rows = json.loads(r.stdout)
+    assert {row.pop("min_lifetime") for row in rows} == {0.02}, rows[:1]
+    return rows, r.stderr
 
 
 @pytest.mark.timeout(240)
