@@ -124,6 +124,8 @@ fn a_wrong_model_is_rejected_and_the_best_one_if_rejected_gets_a_note() {
         "{:?}",
         r.notes
     );
+    // No ramps in the file: the spectrum is empty, said in one line.
+    assert_eq!(r.dfs.n, 0);
     // No contact durations in the file: no adhesion trials, and no
     // adhesion exclusions either.
     assert_eq!(r.adhesion.n, 0);

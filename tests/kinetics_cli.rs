@@ -935,3 +935,100 @@ fn a_contact_area_for_every_cycle_stands_for_a_radius_column() {
     assert_eq!(rc, 2);
     assert!(err.contains("contact_radius (or --contact-area)"), "{err}");
 }
+
+#[test]
+fn the_table_reads_as_a_person_expects() {
+    let d = dir("table");
+    let map = [
+        "--column",
+        "clamp_force=F",
+        "--column",
+        "lifetime=t",
+        "--unit",
+        "force=pN",
+    ];
+    // Lifetimes that grow with force, 1e10 s at 5 pN: the slip fit's
+    // x_beta sits at its bound 0, k_off is about 1e-10 1/s.
+    let mut rng = Noise::new(3);
+    let rows: Vec<(f64, f64)> = (0..60)
+        .map(|i| {
+            let f = [5.0, 10.0, 15.0][i % 3];
+            (f, -rng.uniform().ln() * 1e10 * f / 5.0)
+        })
+        .collect();
+    let p = d.join("slow.csv");
+    write_lab(&p, &rows);
+    let mut args = vec!["kinetics", p.to_str().unwrap()];
+    args.extend_from_slice(&map);
+    let (rc, table, err) = bfp(&args);
+    assert_eq!(rc, 0, "{err}");
+    // Parts without data are one line each; no empty window list.
+    assert!(
+        table.contains("rupture-force spectrum: no ramp ruptures"),
+        "{table}"
+    );
+    assert!(table.contains("adhesion frequency: no contact cycles with a duration"));
+    assert!(
+        !table.contains("[]") && !table.contains("0.0000 "),
+        "{table}"
+    );
+    let slip = table
+        .lines()
+        .find(|l| l.trim_start().starts_with("slip "))
+        .unwrap();
+    // k_off in engineering notation, not 0.0000; x_beta at its bound said.
+    assert!(slip.contains("k_off ") && slip.contains("e-12 ["), "{slip}");
+    assert!(slip.contains("(density in 1/s)"), "{slip}");
+    assert!(
+        table.contains("at the search range's bound: x_beta"),
+        "{table}"
+    );
+    args.push("--json");
+    let (_, out, _) = bfp(&args);
+    let j = parse(&out);
+    assert_eq!(
+        j["clamp"]["slip"]["at_bound"],
+        serde_json::json!(["x_beta"])
+    );
+    let k = number(&j["clamp"]["slip"]["k_off"]);
+    assert!(k > 1e-11 && k < 1e-9, "{k}");
+    assert_eq!(j["dfs"]["n"], 0);
+    // Lifetimes below a window are counted by reason, in one line.
+    let short = slip_lifetimes(5, &[10.0, 20.0], 40);
+    let p = d.join("short.csv");
+    write_lab(&p, &short);
+    let below = short.iter().filter(|r| r.1 < 0.2).count();
+    assert!(below > 3);
+    let mut args = vec!["kinetics", p.to_str().unwrap(), "--min-lifetime", "0.2"];
+    args.extend_from_slice(&map);
+    let (rc, table, err) = bfp(&args);
+    assert_eq!(rc, 0, "{err}");
+    let line = table.lines().find(|l| l.starts_with("excluded:")).unwrap();
+    assert_eq!(
+        line,
+        format!(
+            "excluded: clamp {below} (lifetime below the window's lower end) (--json lists each)"
+        )
+    );
+    // A ramp-only file: no clamp events, its window 0 (not an empty list).
+    let p = d.join("ramps.csv");
+    let mut s = String::from("F [pN],rate [pN/s]\n");
+    for i in 0..30 {
+        s.push_str(&format!("{},{}\n", 20.0 + i as f64 * 0.5, 300.0));
+    }
+    std::fs::write(&p, s).unwrap();
+    let (rc, out, err) = bfp(&[
+        "kinetics",
+        p.to_str().unwrap(),
+        "--column",
+        "rupture_force=F",
+        "--column",
+        "loading_rate=rate",
+        "--json",
+    ]);
+    assert_eq!(rc, 0, "{err}");
+    let j = parse(&out);
+    assert_eq!(j["clamp"]["min_lifetime"], 0.0);
+    assert_eq!(j["clamp"]["n"], 0);
+    assert_eq!(j["dfs"]["n"], 30);
+}

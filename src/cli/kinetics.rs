@@ -356,7 +356,12 @@ pub fn eng(v: f64) -> String {
     let a = v.abs();
     if (1e-3..1e4).contains(&a) {
         let d = decimals(v);
-        return format!("{v:.d$}");
+        let text = format!("{v:.d$}");
+        // Rounded up past a power of ten (9.9999 -> 10.000): one digit fewer.
+        return match text.parse::<f64>() {
+            Ok(r) if r.abs() < 1e4 && decimals(r) < d => format!("{v:.*}", decimals(r)),
+            _ => text,
+        };
     }
     let mut e = (a.log10().floor() as i32).div_euclid(3) * 3;
     let mut m = v / 10f64.powi(e);
@@ -668,6 +673,8 @@ mod tests {
             (12345.0, "12.35e3"),
             (-4.2e-9, "-4.200e-9"),
             (9.99999e-7, "1.000e-6"),
+            (9.99999, "10.00"),
+            (0.099_999_9, "0.1000"),
             (f64::INFINITY, "inf"),
             (f64::NEG_INFINITY, "-inf"),
         ];

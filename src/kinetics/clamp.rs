@@ -498,7 +498,9 @@ pub fn fit(data: &[Lifetime], opts: &Options) -> ClampReport {
     let mut windows: Vec<f64> = data.iter().map(|d| d.min_lifetime).collect();
     windows.sort_by(f64::total_cmp);
     windows.dedup();
+    // No clamp events: no window (0), not an empty list.
     let min_lifetime = match windows.as_slice() {
+        [] => serde_json::json!(0.0),
         [one] => serde_json::json!(one),
         many => serde_json::json!(many),
     };

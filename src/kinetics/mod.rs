@@ -422,8 +422,16 @@ impl Model<'_> {
             };
         };
         let f = |t: &[f64]| (self.objective)(t);
-        let ends = optim::profile_intervals(&f, &theta, lmax);
-        let at_bound = self.at_bound(&theta);
+        // An end at the search box's edge is where the box stopped the
+        // profile, not the data: open.
+        let ends: Vec<(Option<f64>, Option<f64>)> = optim::profile_intervals(&f, &theta, lmax)
+            .into_iter()
+            .map(|(lo, hi)| {
+                let inside = |e: Option<f64>| e.filter(|t| t.abs() < LOG_BOX - 1.0);
+                (inside(lo), inside(hi))
+            })
+            .collect();
+        let at_bound = self.at_bound(&f, &theta, lmax);
         let open: Vec<(bool, bool)> = ends
             .iter()
             .map(|e| (e.0.is_none(), e.1.is_none()))
@@ -459,13 +467,22 @@ impl Model<'_> {
         })
     }
 
-    /// Parameters within e^0.5 of the search box's edge.
-    fn at_bound(&self, theta: &[f64]) -> Vec<&'static str> {
-        theta
-            .iter()
-            .zip(self.names)
-            .filter(|(t, _)| t.abs() > LOG_BOX - 0.5)
-            .map(|(_, n)| *n)
+    /// Parameters at the search box's edge: within e^0.5 of it, or on a
+    /// plateau that reaches it (moving the parameter alone to the edge
+    /// costs less than 0.01 in lnL: a slip x_beta the data push towards 0
+    /// stops wherever its effect is lost in the last digits, e.g. 1e-9
+    /// nm, and is 0 in effect).
+    fn at_bound(&self, f: &impl Fn(&[f64]) -> f64, theta: &[f64], lmax: f64) -> Vec<&'static str> {
+        (0..theta.len())
+            .filter(|&j| {
+                theta[j].abs() > LOG_BOX - 0.5
+                    || [-1.0, 1.0].iter().any(|side| {
+                        let mut t = theta.to_vec();
+                        t[j] = side * (LOG_BOX - 0.5);
+                        lmax - f(&t) < 0.01
+                    })
+            })
+            .map(|j| self.names[j])
             .collect()
     }
 
@@ -493,7 +510,7 @@ pub(crate) fn bootstrap_fit(
     };
     let draws: Vec<Vec<f64>> = (0..resamples).into_par_iter().filter_map(&refit).collect();
     let f = |t: &[f64]| (model.objective)(t);
-    let at_bound = model.at_bound(&theta);
+    let at_bound = model.at_bound(&f, &theta, lmax);
     let open: Vec<(bool, bool)> = (0..theta.len())
         .map(|j| {
             // A percentile end at the search box is no end.
