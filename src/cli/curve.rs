@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 use super::{load, SceneArgs};
 use crate::curve::{self, CurvePoint, Sweep};
+use crate::model::Solver;
 use crate::plot;
 
 /// Arguments of `bfp curve`.
@@ -47,13 +48,7 @@ pub fn run(args: CurveArgs) -> Result<()> {
         plot,
     } = args;
     let (params, solver) = load(&scene)?;
-    let report = solver.stiffness_report()?;
-    let sweep = match (from, to, deflection_to) {
-        (Some(from), Some(to), None) => Sweep::Force { from, to },
-        (None, None, Some(to)) => Sweep::Displacement { to },
-        _ => curve::default_sweep(&solver),
-    };
-    let rows = curve::sweep(&solver, &report, sweep, points)?;
+    let rows = rows(&solver, from, to, deflection_to, points)?;
     if let Some(path) = &plot {
         plot::curve::draw(path, &params, &solver, &rows)?;
         eprintln!("bfp: wrote {}", path.display());
@@ -66,6 +61,25 @@ pub fn run(args: CurveArgs) -> Result<()> {
         print_curve(&rows);
     }
     Ok(())
+}
+
+/// The rows of `bfp curve` (its JSON is these, serialised): a force sweep
+/// `from`..`to` (N), a sweep of the measured deflection from 0 to
+/// `deflection_to` (m), or, given neither, the scene's default sweep.
+pub fn rows(
+    solver: &Solver,
+    from: Option<f64>,
+    to: Option<f64>,
+    deflection_to: Option<f64>,
+    points: usize,
+) -> Result<Vec<CurvePoint>> {
+    let report = solver.stiffness_report()?;
+    let sweep = match (from, to, deflection_to) {
+        (Some(from), Some(to), None) => Sweep::Force { from, to },
+        (None, None, Some(to)) => Sweep::Displacement { to },
+        _ => curve::default_sweep(solver),
+    };
+    Ok(curve::sweep(solver, &report, sweep, points)?)
 }
 
 const CSV_HEADER: &str = "force,deflection,displacement,extension,curvature_radius,contour_length,projection_length,tension,contact_radius,contact_angle,stiffness,past_force_maximum,force_eq29,force_eq30,force_evans";

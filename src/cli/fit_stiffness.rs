@@ -58,7 +58,41 @@ struct LeftOut {
     reason: String,
 }
 
+/// `bfp fit-stiffness`: the fit, its figure, and the table or JSON.
 pub fn run(args: FitStiffnessArgs) -> Result<()> {
+    let outcome = fit(&args)?;
+    if let Some(path) = &args.plot {
+        crate::plot::fit::draw(
+            path,
+            &outcome.result,
+            &outcome.curves,
+            &fit::cells_for(&outcome.curves, &outcome.cells),
+        )?;
+        eprintln!("bfp: wrote {}", path.display());
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&outcome.json()?)?);
+    } else {
+        print_fit(&outcome.result, outcome.k_tip, outcome.calibration.as_ref());
+    }
+    Ok(())
+}
+
+/// What `bfp fit-stiffness` found: the fit, k at the tip, the calibration
+/// interval, the curves left out, and the curves and cells it was made of
+/// (for the figure).
+pub struct Outcome {
+    pub result: Fit,
+    pub k_tip: Option<f64>,
+    pub calibration: Option<(Vec<fit::Sensitivity>, [f64; 2])>,
+    left_out: Vec<LeftOut>,
+    pub curves: Vec<Curve>,
+    pub cells: Vec<fit::CellCurve>,
+}
+
+/// The fit of `bfp fit-stiffness` (`args.plot` and `args.json` aside:
+/// [`run`] draws and prints).
+pub fn fit(args: &FitStiffnessArgs) -> Result<Outcome> {
     if !(args.table_target.is_finite() && args.table_target > 0.0 && args.table_target < 1e-3) {
         bail!("--table-target {} must be in (0, 1e-3)", args.table_target);
     }
@@ -146,36 +180,42 @@ pub fn run(args: FitStiffnessArgs) -> Result<()> {
         let ci = fit::calibration_interval(&result, &s);
         Some((s, ci))
     };
-    if let Some(path) = &args.plot {
-        crate::plot::fit::draw(path, &result, &curves, &fit::cells_for(&curves, &cells))?;
-        eprintln!("bfp: wrote {}", path.display());
-    }
-    if args.json {
-        let mut v = serde_json::to_value(&result)?;
+    Ok(Outcome {
+        result,
+        k_tip,
+        calibration,
+        left_out,
+        curves,
+        cells,
+    })
+}
+
+impl Outcome {
+    /// The JSON of `bfp fit-stiffness --json` (SI units).
+    pub fn json(&self) -> Result<serde_json::Value> {
+        let mut v = serde_json::to_value(&self.result)?;
         let o = v.as_object_mut().expect("a fit is an object");
         o.insert(
             "series_stiffness_ci95_method".into(),
             json!("profile likelihood"),
         );
-        if let Some(k) = k_tip {
+        if let Some(k) = self.k_tip {
             o.insert("k_tip".into(), json!(k));
         }
-        if let Some((s, ci)) = &calibration {
+        if let Some((s, ci)) = &self.calibration {
             o.insert("series_stiffness_calibration_ci95".into(), json!(ci));
             o.insert("calibration".into(), serde_json::to_value(s)?);
         }
         o.insert(
             "left_out".into(),
-            json!(left_out
+            json!(self
+                .left_out
                 .iter()
                 .map(|l| json!({"curve": l.curve, "reason": l.reason}))
                 .collect::<Vec<_>>()),
         );
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        print_fit(&result, k_tip, calibration.as_ref());
+        Ok(v)
     }
-    Ok(())
 }
 
 fn print_fit(

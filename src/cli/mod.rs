@@ -49,21 +49,36 @@ pub struct SceneArgs {
 /// The scene (the paper's example cell without `--params`) and its solver at
 /// the scene's (or `--pressure`'s) suction.
 pub fn load(scene: &SceneArgs) -> Result<(Params, Solver)> {
-    let mut params = match &scene.params {
+    let params = match &scene.params {
         Some(path) => Params::load(path, Reader::Cli)?,
         None => Params::default(),
     };
-    if let Some(p) = scene.pressure {
+    at_pressure(params, scene.pressure, scene.tolerance)
+}
+
+/// A scene at `pressure` (Pa; None: its own `pressure`) and its solver at
+/// integrator tolerance `tolerance`: what [`load`] makes of a params file,
+/// for scenes made otherwise (the Python package's `Scene`).
+pub fn at_pressure(
+    params: Params,
+    pressure: Option<f64>,
+    tolerance: f64,
+) -> Result<(Params, Solver)> {
+    let params = with_pressure(params, pressure)?;
+    let solver = Solver::new(
+        &params.model_scene(),
+        params.pressure,
+        SolveOptions { tolerance },
+    )?;
+    Ok((params, solver))
+}
+
+/// `params` with `pressure` (Pa) set, if given, as `--pressure` sets it.
+pub fn with_pressure(mut params: Params, pressure: Option<f64>) -> Result<Params> {
+    if let Some(p) = pressure {
         params
             .set("pressure", crate::scene::ParamValue::Double(p))
             .context("--pressure")?;
     }
-    let solver = Solver::new(
-        &params.model_scene(),
-        params.pressure,
-        SolveOptions {
-            tolerance: scene.tolerance,
-        },
-    )?;
-    Ok((params, solver))
+    Ok(params)
 }

@@ -5,12 +5,14 @@ use anyhow::{bail, Result};
 use clap::Args;
 use serde_json::json;
 
+use serde_json::Value;
+
 use super::{load, SceneArgs};
 use crate::model::roulette::{Roulette, RouletteState};
-use crate::model::SolveOptions;
-use crate::scene::{Tier, CMH2O};
+use crate::model::{SolveOptions, Solver};
+use crate::scene::{Params, Tier, CMH2O};
 use crate::tiers::{Estimate, Estimator};
-use crate::uncertainty::Propagation;
+use crate::uncertainty::{Budget, MonteCarlo, Propagation};
 
 /// Arguments of `bfp solve`.
 #[derive(Args)]
@@ -53,8 +55,62 @@ pub fn run(args: SolveArgs) -> Result<()> {
         monte_carlo,
         seed,
     } = args;
-    let monte_carlo = monte_carlo.map(|n| (n, seed));
-    let (mut params, solver) = load(&scene)?;
+    let (params, solver) = load(&scene)?;
+    let solution = solve(
+        params,
+        &solver,
+        &Request {
+            force,
+            deflection,
+            tier,
+            monte_carlo: monte_carlo.map(|n| (n, seed)),
+            tolerance: scene.tolerance,
+        },
+    )?;
+    if scene.json {
+        println!("{}", serde_json::to_string_pretty(&solution.json()?)?);
+    } else {
+        solution.print();
+    }
+    Ok(())
+}
+
+/// What `bfp solve` is asked: exactly one of a force and a measured
+/// deflection, the tier for a deflection (None: the scene's `tier`),
+/// `--monte-carlo N` with its seed, the integrator tolerance.
+#[derive(Clone, Debug)]
+pub struct Request {
+    pub force: Option<f64>,
+    pub deflection: Option<f64>,
+    pub tier: Option<Tier>,
+    pub monte_carlo: Option<(usize, u64)>,
+    pub tolerance: f64,
+}
+
+/// What `bfp solve` found: printed as a table ([`Solution::print`]) or as
+/// JSON ([`Solution::json`]); the Python package's `Scene.solve` returns
+/// the same JSON.
+pub struct Solution {
+    state: Option<RouletteState>,
+    estimate: Option<Estimate>,
+    budget: Option<Budget>,
+    note: Option<String>,
+    mc: Option<MonteCarlo>,
+    q: Roulette,
+    pressure: f64,
+    series: bool,
+}
+
+/// Solves a `bfp solve` request on the scene `params` at `solver`'s
+/// pressure (made by [`super::load`] or [`super::at_pressure`]).
+pub fn solve(mut params: Params, solver: &Solver, request: &Request) -> Result<Solution> {
+    let Request {
+        force,
+        deflection,
+        tier,
+        monte_carlo,
+        tolerance,
+    } = *request;
     if monte_carlo.is_some() && !params.sigmas.any() {
         bail!("--monte-carlo draws the inputs from their *_sigma: the scene sets none");
     }
@@ -62,9 +118,7 @@ pub fn run(args: SolveArgs) -> Result<()> {
     let q = crate::tiers::quadrature(
         solver.scene(),
         solver.pressure(),
-        SolveOptions {
-            tolerance: scene.tolerance,
-        },
+        SolveOptions { tolerance },
     )?;
     let (state, estimate, budget) = match (force, deflection) {
         (Some(f), None) => {
@@ -85,13 +139,8 @@ pub fn run(args: SolveArgs) -> Result<()> {
             if let Some(t) = tier {
                 params.tier = t;
             }
-            let mut estimator = Estimator::with_options(
-                &params,
-                Default::default(),
-                SolveOptions {
-                    tolerance: scene.tolerance,
-                },
-            )?;
+            let mut estimator =
+                Estimator::with_options(&params, Default::default(), SolveOptions { tolerance })?;
             let e = estimator.estimate(x);
             if !e.valid {
                 bail!("{}", e.message);
@@ -125,9 +174,7 @@ pub fn run(args: SolveArgs) -> Result<()> {
                 x,
                 n,
                 seed,
-                SolveOptions {
-                    tolerance: scene.tolerance,
-                },
+                SolveOptions { tolerance },
             );
             if let (Some(b), None) = (&budget, &note) {
                 note = crate::uncertainty::disagreement(&mc, force_now, b.force_uncertainty);
@@ -136,8 +183,32 @@ pub fn run(args: SolveArgs) -> Result<()> {
         }
         _ => None,
     };
-    if scene.json {
-        let mut v = match (&state, &estimate) {
+    Ok(Solution {
+        state,
+        estimate,
+        budget,
+        note,
+        mc,
+        q,
+        pressure: solver.pressure(),
+        series,
+    })
+}
+
+impl Solution {
+    /// The JSON of `bfp solve --json` (SI units).
+    pub fn json(&self) -> Result<Value> {
+        let Solution {
+            state,
+            estimate,
+            budget,
+            note,
+            mc,
+            q,
+            pressure,
+            ..
+        } = self;
+        let mut v = match (state, estimate) {
             (Some(s), _) => serde_json::to_value(s)?,
             (None, Some(e)) => json!({
                 "force": e.force,
@@ -152,11 +223,11 @@ pub fn run(args: SolveArgs) -> Result<()> {
             }),
             (None, None) => unreachable!("a solve gives a state or an estimate"),
         };
-        let (tier, bound, force_error, status) = match &estimate {
+        let (tier, bound, force_error, status) = match estimate {
             Some(e) => (e.tier, e.relative_error_bound(), e.error_bound, e.status),
             None => {
                 let s = state.as_ref().expect("a force solve gives a state");
-                let e = exact_bound(&q, s);
+                let e = exact_bound(q, s);
                 let rel = if s.force != 0.0 {
                     e / s.force.abs()
                 } else {
@@ -166,7 +237,7 @@ pub fn run(args: SolveArgs) -> Result<()> {
             }
         };
         let o = v.as_object_mut().expect("an object");
-        o.insert("pressure".into(), json!(solver.pressure()));
+        o.insert("pressure".into(), json!(pressure));
         o.insert("tier".into(), json!(tier));
         // serde_json writes a non-finite number as null: say so in words.
         o.insert(
@@ -183,23 +254,36 @@ pub fn run(args: SolveArgs) -> Result<()> {
             budget.as_ref(),
             note.as_deref(),
         ));
-        if let Some(mc) = &mc {
-            if let serde_json::Value::Object(m) = serde_json::to_value(mc)? {
+        if let Some(mc) = mc {
+            if let Value::Object(m) = serde_json::to_value(mc)? {
                 o.extend(m);
             }
         }
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        match (&state, &estimate) {
-            (Some(s), _) => print_state(s, solver.pressure(), series),
-            (None, Some(e)) => print_estimate(e, series),
+        Ok(v)
+    }
+
+    /// The table of `bfp solve` without `--json`.
+    pub fn print(&self) {
+        let Solution {
+            state,
+            estimate,
+            budget,
+            note,
+            mc,
+            q,
+            pressure,
+            series,
+        } = self;
+        match (state, estimate) {
+            (Some(s), _) => print_state(s, *pressure, *series),
+            (None, Some(e)) => print_estimate(e, *series),
             (None, None) => {}
         }
-        let (tier, force_error) = match &estimate {
+        let (tier, force_error) = match estimate {
             Some(e) => (e.tier, e.error_bound),
             None => {
                 let s = state.as_ref().expect("a force solve gives a state");
-                (Tier::Exact, exact_bound(&q, s))
+                (Tier::Exact, exact_bound(q, s))
             }
         };
         println!(
@@ -207,13 +291,18 @@ pub fn run(args: SolveArgs) -> Result<()> {
             tier.as_str(),
             force_error * 1e12
         );
-        if let Some(b) = &budget {
+        let force_now = state
+            .as_ref()
+            .map(|s| s.force)
+            .or(estimate.as_ref().map(|e| e.force))
+            .unwrap_or(f64::NAN);
+        if let Some(b) = budget {
             println!(
                 "calibration sigma_f {}",
                 super::uncertainty::line(force_now, b, 1e12, "pN")
             );
         }
-        if let Some(mc) = &mc {
+        if let Some(mc) = mc {
             println!(
                 "Monte Carlo ({} draws) mean {:.4} pN, std {:.4} pN, 95 % in [{:.4}, {:.4}] pN; refused {}, no state {}",
                 mc.mc_draws,
@@ -225,11 +314,10 @@ pub fn run(args: SolveArgs) -> Result<()> {
                 mc.mc_no_state
             );
         }
-        if let Some(note) = &note {
+        if let Some(note) = note {
             println!("{note}");
         }
     }
-    Ok(())
 }
 
 /// The exact tier's bound for a force solve: the one the estimator gives.

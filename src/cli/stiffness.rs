@@ -6,7 +6,7 @@ use clap::Args;
 
 use super::{load, SceneArgs};
 use crate::model::{Solver, StiffnessReport};
-use crate::scene::CMH2O;
+use crate::scene::{Params, CMH2O};
 use crate::uncertainty::Propagation;
 
 /// Arguments of `bfp stiffness`.
@@ -20,16 +20,24 @@ pub struct StiffnessArgs {
 pub fn run(args: StiffnessArgs) -> Result<()> {
     let scene = args.scene;
     let (params, solver) = load(&scene)?;
-    let mut report = solver.stiffness_report()?;
-    if let Some(p) = Propagation::new(&solver, &params.sigmas, params.piezo_sign)? {
-        p.fill_stiffness(&mut report);
-    }
+    let report = report(&params, &solver)?;
     if scene.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_report(&report, &solver);
     }
     Ok(())
+}
+
+/// The stiffness report of `bfp stiffness` (its JSON is this, serialised):
+/// the solver's, with k_eq29's calibration uncertainty where the scene
+/// sets `*_sigma` keys.
+pub fn report(params: &Params, solver: &Solver) -> Result<StiffnessReport> {
+    let mut report = solver.stiffness_report()?;
+    if let Some(p) = Propagation::new(solver, &params.sigmas, params.piezo_sign)? {
+        p.fill_stiffness(&mut report);
+    }
+    Ok(report)
 }
 
 fn print_report(r: &StiffnessReport, solver: &Solver) {

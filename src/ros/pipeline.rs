@@ -10,7 +10,7 @@ use crate::ros::msgs::{
     Stiffness, WrenchStamped,
 };
 use crate::scene::Params;
-use crate::tiers::{Estimate, Estimator, Status};
+use crate::tiers::{guard_finite, Estimate, Estimator, Status};
 use crate::uncertainty::Propagation;
 
 /// What a pressure message did.
@@ -675,23 +675,6 @@ fn model_params(params: &Params, pressure: f64) -> Params {
     p.reference_pressure = params.reference_pressure();
     p.pressure = pressure;
     p
-}
-
-/// Never a non-finite number marked valid, whatever a tier returned.
-fn guard_finite(mut e: Estimate) -> Estimate {
-    if e.valid && !(e.force.is_finite() && e.deflection.is_finite()) {
-        e.valid = false;
-        e.status = Status::NoSolution;
-        e.message = format!(
-            "the {} tier returned a non-finite result (force {} N, deflection {} m){}{}",
-            e.tier,
-            e.force,
-            e.deflection,
-            if e.message.is_empty() { "" } else { "; " },
-            e.message
-        );
-    }
-    e
 }
 
 /// The ForceEstimate message of an estimate, stamped with the input's header

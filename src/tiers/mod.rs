@@ -29,9 +29,9 @@ mod table;
 use slices::*;
 pub use table::{quadrature, table_range, Table, TableJob, TableOptions, TableValue};
 
-/// Why an estimate is what it is; the numbers match ForceEstimate.msg.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "SCREAMING_SNAKE_CASE")]
+/// Why an estimate is what it is; the numbers match ForceEstimate.msg, the
+/// names ([`Status::as_str`]) its constants.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
 pub enum Status {
     Ok = 0,
@@ -45,6 +45,42 @@ pub enum Status {
     NoSolution = 4,
     /// The input itself is unusable (NaN, infinite).
     BadInput = 5,
+}
+
+impl Status {
+    /// Every status, in the order of its number.
+    pub const ALL: [Status; 6] = [
+        Status::Ok,
+        Status::PastForceMaximum,
+        Status::TierFallback,
+        Status::NoPressureYet,
+        Status::NoSolution,
+        Status::BadInput,
+    ];
+
+    /// The name of ForceEstimate.msg's constant, as `bfp solve --json`
+    /// writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Ok => "OK",
+            Status::PastForceMaximum => "PAST_FORCE_MAXIMUM",
+            Status::TierFallback => "TIER_FALLBACK",
+            Status::NoPressureYet => "NO_PRESSURE_YET",
+            Status::NoSolution => "NO_SOLUTION",
+            Status::BadInput => "BAD_INPUT",
+        }
+    }
+
+    /// The status of ForceEstimate.msg's number `code`, if there is one.
+    pub fn from_code(code: u8) -> Option<Status> {
+        Status::ALL.get(usize::from(code)).copied()
+    }
+}
+
+impl Serialize for Status {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.as_str())
+    }
 }
 
 /// One force estimate (SI).
@@ -128,6 +164,25 @@ impl Estimate {
     }
 }
 
+/// Never a non-finite number marked valid, whatever a tier returned: what
+/// the node publishes of every estimate, and what the Python package's
+/// `Scene.forces` returns.
+pub fn guard_finite(mut e: Estimate) -> Estimate {
+    if e.valid && !(e.force.is_finite() && e.deflection.is_finite()) {
+        e.valid = false;
+        e.status = Status::NoSolution;
+        e.message = format!(
+            "the {} tier returned a non-finite result (force {} N, deflection {} m){}{}",
+            e.tier,
+            e.force,
+            e.deflection,
+            if e.message.is_empty() { "" } else { "; " },
+            e.message
+        );
+    }
+    e
+}
+
 /// Error of the exact solve per unit of integrator tolerance: relative to
 /// the force, and the deflection's own resolution in units of R0 (D - D0 is
 /// a difference of two solved extensions), which the local stiffness turns
@@ -181,6 +236,7 @@ pub fn displacement_domain(solver: &Solver) -> (f64, f64) {
 /// that; where they cannot, the exact tier answers until
 /// [`Estimator::wanted_table`]'s job has run (off the sample path in the
 /// node) and [`Estimator::add_table`] took its result.
+#[derive(Clone)]
 pub struct Estimator {
     params: Params,
     /// The exact tier's solver (the quadrature) at the current pressure.
@@ -217,6 +273,7 @@ pub struct Estimator {
 
 /// The shooting made at some pressure, and at the current one once asked
 /// for.
+#[derive(Clone)]
 struct Shooting {
     made: Solver,
     now: std::sync::OnceLock<Result<Solver, ModelError>>,
@@ -910,5 +967,21 @@ impl Estimator {
                 err.to_string(),
             ),
         }
+    }
+}
+
+#[cfg(test)]
+mod status_tests {
+    use super::Status;
+
+    #[test]
+    fn every_status_has_its_number_and_its_json_name() {
+        for (i, s) in Status::ALL.iter().enumerate() {
+            assert_eq!(*s as usize, i);
+            assert_eq!(Status::from_code(i as u8), Some(*s));
+            assert_eq!(serde_json::to_value(s).unwrap(), s.as_str());
+        }
+        assert_eq!(Status::from_code(6), None);
+        assert_eq!(Status::PastForceMaximum.as_str(), "PAST_FORCE_MAXIMUM");
     }
 }
