@@ -89,8 +89,8 @@ def binaries():
 
 
 @pytest.fixture(scope="session")
-def reference(binaries):
-    return nh.Reference(binaries["bfp"])
+def reference():
+    return nh.Reference()
 
 
 @pytest.fixture(scope="session")

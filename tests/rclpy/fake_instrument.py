@@ -20,9 +20,10 @@ biomembrane force probe, with known truth. The schedule is drawn in force
 retract at a loading rate through 0; with probability --bond-probability a
 bond then loads at that rate until it ruptures, or up to a clamp force,
 held until it ruptures), then turned into the bead deflection the node's
-own model maps to that force: `bfp curve --params FILE --from F1 --to F2
---json` is run once (the scene the node reads, at the first pressure step)
-and interpolated, and the position is piezo_zero + piezo_sign x that
+own model maps to that force: the exact curve from F1 to F2 is computed
+once by the `bfp_force` Python package (`Scene.curve`, the rows of `bfp
+curve --params FILE --from F1 --to F2 --json`; the scene the node reads, at
+the first pressure step) and interpolated, and the position is piezo_zero + piezo_sign x that
 deflection (the scene's values), plus Gaussian tracking noise
 (--tracking-noise, m). Rupture forces follow the Bell model of a slip
 bond, k(f) = k0 exp(f / f_b) (--bell k0,f_b): loaded at rate r from f = 0
@@ -42,8 +43,8 @@ for --cycles-per-pressure approach/retract cycles). Each cycle rests at the
 start (--rest-time), approaches at --approach-speed until the push force
 reaches --max-force, and retracts to the start; the cell touches at
 --contacts (m from the start, cycled). The deflection is the exact model's:
-`bfp curve --params SCENE --pressure P --from -F --to 0 --json` with the
-scene's series_stiffness set to k (rows of force f and measured
+`bfp_force`'s `Scene.curve` (`bfp curve --params SCENE --pressure P --from
+-F --to 0 --json`) with the scene's series_stiffness set to k (rows of force f and measured
 displacement X = dD + f/k, X = -u with u the piezo travel past the contact),
 interpolated at X = -u; delta = -f/k, plus Gaussian noise
 (--deflection-noise). The piezo position is piezo_zero - piezo_sign x travel
@@ -340,31 +341,26 @@ def _bond_end(pieces, tz: float) -> float:
 
 
 class ForceToPosition:
-    """Scheduled force -> piezo/position of the node's scene: `bfp curve
-    --json` at `pressure` from f_lo to f_hi (N), linearly interpolated in
-    force (the points 0.2 pN apart or closer: the interpolation error is
-    below 1e-5 pN), then piezo_zero + piezo_sign x displacement."""
+    """Scheduled force -> piezo/position of the node's scene: the exact
+    curve at `pressure` from f_lo to f_hi (N; `bfp_force`'s `Scene.curve`,
+    what `bfp curve --json` prints), linearly interpolated in force (the
+    points 0.2 pN apart or closer: the interpolation error is below
+    1e-5 pN), then piezo_zero + piezo_sign x displacement."""
 
-    def __init__(self, bfp: str, params: str, f_lo: float, f_hi: float, pressure: Optional[float] = None,
+    def __init__(self, params: str, f_lo: float, f_hi: float, pressure: Optional[float] = None,
                  points: Optional[int] = None):
-        import subprocess
-        import yaml
+        import bfp_force
 
-        doc = yaml.safe_load(open(params))
-        (entry,) = list(doc.values())[:1]
-        rp = entry.get("ros__parameters", {})
-        self.zero = float(rp.get("piezo_zero", 0.0))
-        self.sign = float(rp.get("piezo_sign", 1.0))
+        scene = bfp_force.Scene.from_params_file(params)
+        keys = scene.to_dict()
+        self.zero = keys["piezo_zero"]
+        self.sign = keys["piezo_sign"]
         n = points or max(50, int(math.ceil((f_hi - f_lo) / 0.2e-12)) + 1)
-        cmd = [bfp, "curve", "--params", params, f"--from={f_lo!r}", f"--to={f_hi!r}",
-               "--points", str(n), "--json"]
-        if pressure is not None:
-            cmd.append(f"--pressure={pressure!r}")
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-        if r.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)}: {r.stderr.strip() or r.stdout.strip()} "
-                               "(BFP mode needs a scene that pushes and pulls, e.g. a fixed contact)")
-        rows = json.loads(r.stdout)
+        try:
+            rows = scene.curve(force_from=f_lo, force_to=f_hi, points=n, pressure=pressure)
+        except ValueError as e:
+            raise RuntimeError(f"{params}: the curve from {f_lo!r} N to {f_hi!r} N: {e} "
+                               "(BFP mode needs a scene that pushes and pulls, e.g. a fixed contact)") from e
         self.forces = [row["force"] for row in rows]
         self.displacements = [row["displacement"] for row in rows]
 
@@ -380,7 +376,7 @@ class ForceToPosition:
         return self.zero + self.sign * self.displacement(f)
 
 
-def bfp_positions(cfg: BfpSettings, bfp: str, params: str, tracking_noise: float,
+def bfp_positions(cfg: BfpSettings, params: str, tracking_noise: float,
                   pressure: Optional[float] = None, start_s: float = 1.7e9):
     """(positions, truths, forces, stamps) of a BFP run: the schedule in
     force, turned into piezo positions by the scene's model, plus Gaussian
@@ -388,7 +384,7 @@ def bfp_positions(cfg: BfpSettings, bfp: str, params: str, tracking_noise: float
     import random
 
     forces, truths, stamps = bfp_schedule(cfg, start_s)
-    conv = ForceToPosition(bfp, params, min(forces) - 2e-12, max(max(forces), 0.0) + 2e-12, pressure)
+    conv = ForceToPosition(params, min(forces) - 2e-12, max(max(forces), 0.0) + 2e-12, pressure)
     noise = random.Random(cfg.seed + 1)
     positions = [conv.position(f) + (noise.gauss(0.0, tracking_noise) if tracking_noise > 0 else 0.0)
                  for f in forces]
@@ -414,33 +410,22 @@ class CantileverSettings:
 
 class SeriesCurve:
     """delta(u) of the cell and a cantilever of stiffness k in series at one
-    suction, from `bfp curve --json` on the scene with series_stiffness = k
-    (a force sweep from -1.05 max_force to 0, points 0.2 pN apart or closer):
-    rows of force f and X = dD + f/k, interpolated linearly in X at X = -u."""
+    suction, from the exact curve of the scene with series_stiffness = k
+    (`bfp_force`'s `Scene.curve`, what `bfp curve --json` prints; a force
+    sweep from -1.05 max_force to 0, points 0.2 pN apart or closer): rows of
+    force f and X = dD + f/k, interpolated linearly in X at X = -u."""
 
-    def __init__(self, bfp: str, params: str, k: float, pressure: float, max_force: float):
-        import subprocess
-        import tempfile
+    def __init__(self, params: str, k: float, pressure: float, max_force: float):
+        import bfp_force
 
-        import yaml
-
-        doc = yaml.safe_load(open(params))
-        key = list(doc)[0]
-        doc[key]["ros__parameters"]["series_stiffness"] = float(k)
-        with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
-            yaml.safe_dump(doc, f)
-            scene = f.name
         n = max(200, int(math.ceil(1.05 * max_force / 0.2e-12)) + 1)
-        cmd = [bfp, "curve", "--params", scene, f"--pressure={pressure!r}", f"--from={-1.05 * max_force!r}",
-               "--to=0", "--points", str(n), "--json"]
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-        import os
-
-        os.unlink(scene)
-        if r.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)}: {r.stderr.strip() or r.stdout.strip()} "
-                               "(cantilever mode needs a scene that pushes: free contact)")
-        rows = sorted(json.loads(r.stdout), key=lambda row: row["displacement"])
+        try:
+            scene = bfp_force.Scene.from_params_file(params, series_stiffness=float(k))
+            rows = scene.curve(force_from=-1.05 * max_force, force_to=0.0, points=n, pressure=pressure)
+        except ValueError as e:
+            raise RuntimeError(f"{params}: the curve with series_stiffness {k!r} N/m at {pressure!r} Pa: {e} "
+                               "(cantilever mode needs a scene that pushes: free contact)") from e
+        rows = sorted(rows, key=lambda row: row["displacement"])
         self.k = k
         self.xs = [row["displacement"] for row in rows]
         self.fs = [row["force"] for row in rows]
@@ -468,14 +453,14 @@ class SeriesCurve:
         return -(fs[i - 1] + t * (fs[i] - fs[i - 1])) / self.k
 
 
-def cantilever_run(cfg: CantileverSettings, bfp: str, params: str):
+def cantilever_run(cfg: CantileverSettings, params: str):
     """(travel, deflection, pressure, curve) per sample and the truth of a
     Fig. 4 run: travel z (m from the start, towards the cantilever),
     deflection with noise, suction, and the cycle number of an approach
     sample (0 while resting or retracting)."""
     import random
 
-    curves = {p: SeriesCurve(bfp, params, cfg.stiffness, p, cfg.max_force) for p in dict.fromkeys(cfg.pressures)}
+    curves = {p: SeriesCurve(params, cfg.stiffness, p, cfg.max_force) for p in dict.fromkeys(cfg.pressures)}
     rng = random.Random(cfg.seed)
     dz = cfg.approach_speed / cfg.rate
     rest = max(1, int(round(cfg.rest_time * cfg.rate)))
@@ -786,7 +771,6 @@ def parse_args(argv=None):
     b.add_argument("--tracking-noise", type=float, default=1e-9, help="Gaussian noise on the position (m)")
     b.add_argument("--seed", type=int, default=1, help="random seed of the schedule (noise: seed + 1)")
     b.add_argument("--params", default=None, help="the node's params file (default: launch_config/bfp_pull.yaml)")
-    b.add_argument("--bfp", default=None, help="the bfp binary (default: target/release/bfp of this checkout)")
     b.add_argument("--speed", type=float, default=1.0,
                    help="publish this many times faster than --rate (the stamps stay 1 / rate apart)")
     b.add_argument("--truth", default=None, help="write the truth of every cycle (JSON) to this file")
@@ -865,9 +849,8 @@ def bfp_run(args):
         rupture_force=args.rupture_force, min_rupture_force=args.min_rupture_force,
         lifetime_range=args.lifetime_range, seed=args.seed)
     params = args.params or os.path.join(root, "launch_config", "bfp_pull.yaml")
-    bfp = args.bfp or os.path.join(root, "target", "release", "bfp")
     pressure = args.pressure_steps[0] if args.pressure_steps else None
-    positions, truths, _forces, _stamps = bfp_positions(cfg, bfp, params, args.tracking_noise,
+    positions, truths, _forces, _stamps = bfp_positions(cfg, params, args.tracking_noise,
                                                         pressure=pressure, start_s=args.stamp_start)
     return positions, truths
 
@@ -881,12 +864,11 @@ def cantilever_main(args) -> dict:
 
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     params = args.params or os.path.join(root, "launch_config", "push_cantilever.yaml")
-    bfp = args.bfp or os.path.join(root, "target", "release", "bfp")
     cfg = CantileverSettings(
         stiffness=args.stiffness, pressures=args.pressure_steps, cycles_per_pressure=args.cycles_per_pressure,
         contacts=args.contacts, max_force=args.max_force, approach_speed=args.approach_speed,
         rest_time=args.rest_time, rate=args.rate, noise=args.deflection_noise, seed=args.seed)
-    z, d, pr, cyc, truth = cantilever_run(cfg, bfp, params)
+    z, d, pr, cyc, truth = cantilever_run(cfg, params)
     rp = list(yaml.safe_load(open(params)).values())[0]["ros__parameters"]
     zero, sign = float(rp.get("piezo_zero", 0.0)), float(rp.get("piezo_sign", 1.0))
     # The node's displacement sign x (position - zero) is -travel (a push).

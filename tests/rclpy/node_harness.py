@@ -1,7 +1,7 @@
 """Harness for the bfp_force_node tests and benchmark: building and starting
 the node, an rclpy peer (its own context and domain, spun on a thread),
 collectors that wait on conditions with deadlines, and the `bfp solve`
-reference. conftest.py wraps these in fixtures; bench_latency.py uses them
+reference (from the `bfp_force` Python package). conftest.py wraps these in fixtures; bench_latency.py uses them
 directly. Nothing here sleeps for luck: every wait has a condition and a
 deadline, and a missed deadline raises with what was seen so far.
 """
@@ -375,30 +375,39 @@ class Peer:
 # ------------------------------------------------------------------ the reference
 class Reference:
     """`bfp solve --tier exact --json` for given params file, deflection and
-    pressure, cached and run on a small thread pool."""
+    pressure, from the `bfp_force` Python package (`Scene.solve`: the same
+    Rust code and the same JSON as the CLI, without a process per answer),
+    cached and run on a small thread pool (the package releases the GIL).
+    A deflection without a solution gives what the CLI would: `error`, `_rc`
+    2 and `_stderr` its line; a solution `_rc` 0."""
 
-    def __init__(self, bfp: Optional[Path] = None):
-        self.bfp = bfp or BFP_BIN
+    def __init__(self):
         self._cache: Dict[tuple, dict] = {}
+        self._scenes: Dict[str, object] = {}
+
+    def scene(self, params: Path):
+        """The `bfp_force.Scene` of a params file (read once)."""
+        import bfp_force
+
+        key = str(params)
+        if key not in self._scenes:
+            self._scenes[key] = bfp_force.Scene.from_params_file(key)
+        return self._scenes[key]
 
     def _run(self, params: Path, deflection: float, pressure: Optional[float]) -> dict:
-        cmd = [str(self.bfp), "solve", "--params", str(params), f"--deflection={deflection!r}",
-               "--tier", "exact", "--json"]
-        if pressure is not None:
-            cmd.append(f"--pressure={pressure!r}")
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
-        out = r.stdout.strip()
         try:
-            d = json.loads(out) if out else {}
-        except json.JSONDecodeError:
-            d = {}
-        d["_rc"] = r.returncode
-        d["_stderr"] = r.stderr.strip()
+            d = self.scene(params).solve(deflection=deflection, tier="exact", pressure=pressure)
+        except ValueError as e:
+            return {"error": str(e), "_rc": 2, "_stderr": f"bfp: {e}"}
+        d["_rc"] = 0
+        d["_stderr"] = ""
         return d
 
     def solve_many(self, params: Path, deflections: Sequence[float], pressure: Optional[float] = None) -> List[dict]:
         keys = [(str(params), float(x), pressure) for x in deflections]
         todo = sorted({k for k in keys if k not in self._cache})
+        for k in todo:
+            self.scene(Path(k[0]))  # read each file once, before the threads
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
             for k, d in zip(todo, pool.map(lambda k: self._run(Path(k[0]), k[1], k[2]), todo)):
                 self._cache[k] = d
@@ -411,11 +420,10 @@ class Reference:
         """`bfp solve --force F --json` (the state at a given force), cached."""
         key = ("force", str(params), float(force))
         if key not in self._cache:
-            cmd = [str(self.bfp), "solve", "--params", str(params), f"--force={force!r}", "--json"]
-            r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
-            if r.returncode != 0:
-                raise HarnessError(f"{' '.join(cmd)}: {r.stderr.strip()}")
-            self._cache[key] = json.loads(r.stdout)
+            try:
+                self._cache[key] = self.scene(params).solve(force=force)
+            except ValueError as e:
+                raise HarnessError(f"{params}: the state at force {force!r} N: {e}") from e
         return self._cache[key]
 
 

@@ -82,7 +82,7 @@ def run(module_starter, peer, tmp_path_factory, scenes, binaries):
     peer.wait_matched(subscriptions=[est, ev, diag])
     nh.probe(peer, NS, [est])
     peer.destroy(est)  # the node's own counters say it took every sample
-    p = module_starter.instrument(*RUN, "--params", scenes["bfp_pull"], "--bfp", binaries["bfp"],
+    p = module_starter.instrument(*RUN, "--params", scenes["bfp_pull"],
                                   "--truth", truth_file, namespace=NS)
     out, err = p.communicate(timeout=150)
     assert p.returncode == 0, f"fake instrument: rc {p.returncode}\n{out}\n{err}\nnode:\n{node.output()}"

@@ -1,14 +1,13 @@
 """The fake instrument's BFP cycle mode (the contact-event tests' input):
 its schedule says what its truth says, its Bell bonds have the Bell
 model's rupture forces and lifetimes, and its force -> position conversion
-is the node's own model (`bfp solve --deflection` maps the positions back
-to the scheduled forces). No DDS."""
-import json
+is the node's own model (`bfp_force`'s `Scene.solve`, which is `bfp solve
+--deflection`, maps the positions back to the scheduled forces). No DDS."""
 import math
 import random
 import statistics
-import subprocess
 
+import bfp_force
 import pytest
 
 import fake_instrument as fi
@@ -70,18 +69,15 @@ def test_bell_bonds_break_as_the_bell_model_says():
 
 
 @pytest.mark.timeout(120)
-def test_positions_are_the_nodes_own_deflections_for_the_forces(binaries, scenes):
-    conv = fi.ForceToPosition(str(binaries["bfp"]), str(scenes["bfp_pull"]), -25e-12, 45e-12)
+def test_positions_are_the_nodes_own_deflections_for_the_forces(scenes):
+    conv = fi.ForceToPosition(str(scenes["bfp_pull"]), -25e-12, 45e-12)
+    scene = bfp_force.Scene.from_params_file(str(scenes["bfp_pull"]))
     for f in (-20e-12, -3.3e-12, 0.0, 7.7e-12, 25e-12, 41e-12):
         x = conv.position(f)
-        r = subprocess.run([str(binaries["bfp"]), "solve", "--params", str(scenes["bfp_pull"]),
-                            f"--deflection={x!r}", "--tier", "exact", "--json"],
-                           capture_output=True, text=True, timeout=60)
-        assert r.returncode == 0, r.stderr
-        assert json.loads(r.stdout)["force"] == pytest.approx(f, abs=1e-5 * PN)
+        assert scene.solve(deflection=x, tier="exact")["force"] == pytest.approx(f, abs=1e-5 * PN)
     # A scene that cannot pull is refused with a reason.
     with pytest.raises(RuntimeError, match="pushes and pulls"):
-        fi.ForceToPosition(str(binaries["bfp"]), str(scenes["push_cantilever"]), -2e-11, 2e-11)
+        fi.ForceToPosition(str(scenes["push_cantilever"]), -2e-11, 2e-11)
 
 
 def test_command_line_refuses_bad_bfp_settings(start_instrument):

@@ -25,7 +25,7 @@ def test_the_fit_of_a_recording_finds_k_and_every_contact_point(start_node, star
     truth_file = tmp_path / "truth.json"
     node = start_node(scene, "--record", str(bag), namespace=NS)
     p = start_instrument(
-        "--wave", "cantilever", "--params", scene, "--bfp", binaries["bfp"], "--stiffness", K,
+        "--wave", "cantilever", "--params", scene, "--stiffness", K,
         "--rate", 1000, "--speed", 2, "--pressure-steps", ",".join(map(repr, PRESSURES)),
         "--deflection-noise", 0.3e-9, "--truth", truth_file, "--wait-subscribers", 1, "--linger", 2,
         "--quiet", namespace=NS)

@@ -4,11 +4,10 @@ against `bfp stiffness` at the latest measured and at requested pressures
 topic at start (transient local: a subscriber that comes late still gets
 it), republished when dp moves beyond pressure_tolerance and when the service
 is called, and not when dp stays within it."""
-import json
 import math
-import subprocess
 import time
 
+import bfp_force
 import pytest
 
 import node_harness as nh
@@ -18,12 +17,9 @@ FIELDS = ("pressure", "k_eq29", "k_eq30", "k_evans", "tension", "cell_radius", "
           "linear_range", "force_maximum")
 
 
-def bfp_stiffness(bfp, params, pressure=None):
-    cmd = [str(bfp), "stiffness", "--params", str(params), "--json"]
-    if pressure is not None:
-        cmd.append(f"--pressure={pressure!r}")
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=True)
-    d = json.loads(r.stdout)
+def bfp_stiffness(params, pressure=None):
+    """`bfp stiffness --params FILE [--pressure P] --json`, from `bfp_force`."""
+    d = bfp_force.Scene.from_params_file(str(params)).stiffness(pressure=pressure)
     d.setdefault("force_maximum", math.nan)  # a scene without one: NaN on the wire
     return d
 
@@ -55,13 +51,13 @@ def stiffness_collector(peer, ns):
 
 
 @pytest.mark.timeout(90)
-def test_service_and_topic_on_the_pull_scene(start_node, peer, binaries, scenes):
+def test_service_and_topic_on_the_pull_scene(start_node, peer, scenes):
     import fake_instrument as fi
 
     params = scenes["bfp_pull"]
     ns = "/svc_pull"
     start_node(params, namespace=ns)
-    base = bfp_stiffness(binaries["bfp"], params)
+    base = bfp_stiffness(params)
 
     # Late subscriber: the node published its calibration at start, before
     # this subscription existed; transient local hands it over anyway.
@@ -85,7 +81,7 @@ def test_service_and_topic_on_the_pull_scene(start_node, peer, binaries, scenes)
     n = len(topic)
     r2 = call(peer, ns, 2 * nh.PRESSURE)
     assert r2["success"], r2["message"]
-    assert_calibration(r2, bfp_stiffness(binaries["bfp"], params, 2 * nh.PRESSURE), "service, 2 dp")
+    assert_calibration(r2, bfp_stiffness(params, 2 * nh.PRESSURE), "service, 2 dp")
     for k in ("k_eq29", "k_eq30", "k_evans", "tension", "force_maximum"):
         assert r2[k] == pytest.approx(2 * r[k], rel=1e-6), k
     for k in ("cell_radius", "projection_length", "linear_range"):
@@ -99,7 +95,7 @@ def test_service_and_topic_on_the_pull_scene(start_node, peer, binaries, scenes)
     n = len(topic)
     inst.publish_pressure(300.0)
     items = topic.wait_count(n + 1, 10)
-    assert_calibration(items[-1], bfp_stiffness(binaries["bfp"], params, 300.0), "topic after dp = 300")
+    assert_calibration(items[-1], bfp_stiffness(params, 300.0), "topic after dp = 300")
     r3 = call(peer, ns, 0.0)
     assert r3["success"] and r3["pressure"] == 300.0
     assert r3["k_eq29"] == pytest.approx(r["k_eq29"] * 300.0 / nh.PRESSURE, rel=1e-6)
@@ -120,16 +116,16 @@ def test_service_and_topic_on_the_pull_scene(start_node, peer, binaries, scenes)
 
 
 @pytest.mark.timeout(60)
-def test_area_modulus_scene_recomputes_the_geometry_with_pressure(start_node, peer, binaries, scenes):
+def test_area_modulus_scene_recomputes_the_geometry_with_pressure(start_node, peer, scenes):
     params = scenes["push_cantilever"]
     ns = "/svc_push"
     start_node(params, namespace=ns)
     r = call(peer, ns, 0.0)
     assert r["success"], r["message"]
-    assert_calibration(r, bfp_stiffness(binaries["bfp"], params), "K_A scene at dp")
+    assert_calibration(r, bfp_stiffness(params), "K_A scene at dp")
     r2 = call(peer, ns, 2 * nh.PRESSURE)
     assert r2["success"], r2["message"]
-    assert_calibration(r2, bfp_stiffness(binaries["bfp"], params, 2 * nh.PRESSURE), "K_A scene at 2 dp")
+    assert_calibration(r2, bfp_stiffness(params, 2 * nh.PRESSURE), "K_A scene at 2 dp")
     # With K_A the area stretches with dp: not a plain proportion any more.
     assert r2["k_eq29"] / r["k_eq29"] != pytest.approx(2.0, rel=1e-6)
     assert r2["projection_length"] != pytest.approx(r["projection_length"], rel=1e-6)

@@ -10,11 +10,10 @@ exceeds a tenth of the uncertainty (the linear tier far out) or where the
 linear propagation is not to be trusted (near the force maximum), OK
 otherwise. The pull scene (fixed contact) and the cantilever push (free
 contact, K_A, series spring, piezo_sign -1: every input has a sigma)."""
-import json
 import math
-import subprocess
 import time
 
+import bfp_force
 import pytest
 
 import node_harness as nh
@@ -30,20 +29,14 @@ SIGMAS = dict(pipette_radius_sigma=1.0e-7, cell_radius_sigma=1.0e-7, contact_rad
 PUSH_SIGMAS = dict(SIGMAS, area_modulus_sigma=0.05, series_stiffness_sigma=2.0e-4)
 
 
-def solve(bfp, params, x, tier):
-    cmd = [str(bfp), "solve", "--params", str(params), f"--deflection={x!r}", "--tier", tier, "--json"]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, f"{' '.join(cmd)}: {r.stderr}"
-    return json.loads(r.stdout)
+def solve(params, x, tier):
+    """`bfp solve --params FILE --deflection X --tier T --json`, from `bfp_force`."""
+    return bfp_force.Scene.from_params_file(str(params)).solve(deflection=x, tier=tier)
 
 
-def stiffness(bfp, params, pressure=None):
-    cmd = [str(bfp), "stiffness", "--params", str(params), "--json"]
-    if pressure is not None:
-        cmd.append(f"--pressure={pressure!r}")
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, f"{' '.join(cmd)}: {r.stderr}"
-    return json.loads(r.stdout)
+def stiffness(params, pressure=None):
+    """`bfp stiffness --params FILE [--pressure P] --json`, from `bfp_force`."""
+    return bfp_force.Scene.from_params_file(str(params)).stiffness(pressure=pressure)
 
 
 def status_record(m):
@@ -89,7 +82,7 @@ def runs(module_starter, peer, tmp_path_factory):
         r.close()
 
 
-def check_against_bfp_solve(bfp, run, xs, positions, tiers_seen):
+def check_against_bfp_solve(run, xs, positions, tiers_seen):
     estimates = run.rig.send(positions, rate=100)
     problems = []
     for x, e in zip(xs, estimates):
@@ -97,8 +90,8 @@ def check_against_bfp_solve(bfp, run, xs, positions, tiers_seen):
         u = e["force_uncertainty"]
         assert math.isfinite(u) and u > 0, (x, e)
         tiers_seen.add(e["tier"])
-        same = solve(bfp, run.params, x, e["tier"])
-        exact = same if e["tier"] == "exact" else solve(bfp, run.params, x, "exact")
+        same = solve(run.params, x, e["tier"])
+        exact = same if e["tier"] == "exact" else solve(run.params, x, "exact")
         # The CLI says the same force first (else the comparison means nothing).
         if not math.isclose(e["force"], same["force"], rel_tol=1e-6, abs_tol=1e-18):
             problems.append(f"X = {x:.4e}: force {e['force']!r} vs bfp solve --tier {e['tier']} {same['force']!r}")
@@ -115,11 +108,11 @@ def check_against_bfp_solve(bfp, run, xs, positions, tiers_seen):
 
 @pytest.mark.timeout(180)
 @pytest.mark.parametrize("key", ["pull_exact", "pull_auto"])
-def test_pull_force_uncertainty_equals_bfp_solve(runs, binaries, key):
+def test_pull_force_uncertainty_equals_bfp_solve(runs, key):
     run = runs(key)
     xs = [-2.5e-7, 1.0e-7, 6.0e-7, 1.2e-6, 2.0e-6]
     seen = set()
-    estimates, problems = check_against_bfp_solve(binaries["bfp"], run, xs, xs, seen)
+    estimates, problems = check_against_bfp_solve(run, xs, xs, seen)
     assert problems == [], "\n".join(problems)
     if key == "pull_exact":
         assert seen == {"exact"}
@@ -130,24 +123,23 @@ def test_pull_force_uncertainty_equals_bfp_solve(runs, binaries, key):
 
 
 @pytest.mark.timeout(240)
-def test_cantilever_push_force_uncertainty_equals_bfp_solve(runs, binaries):
+def test_cantilever_push_force_uncertainty_equals_bfp_solve(runs):
     run = runs("push_auto")
     xs = [-1.0e-7, -4.0e-7, -8.0e-7]
     # piezo_sign -1, piezo_zero 0: X = -(position).
     seen = set()
-    _, problems = check_against_bfp_solve(binaries["bfp"], run, xs, [-x for x in xs], seen)
+    _, problems = check_against_bfp_solve(run, xs, [-x for x in xs], seen)
     assert problems == [], "\n".join(problems)
 
 
 @pytest.mark.timeout(180)
 @pytest.mark.parametrize("key", ["pull_auto", "push_auto"])
-def test_k_eq29_uncertainty_on_the_topic_and_from_the_service_equals_bfp_stiffness(runs, peer, binaries, key):
+def test_k_eq29_uncertainty_on_the_topic_and_from_the_service_equals_bfp_stiffness(runs, peer, key):
     from bfp_interfaces.msg import Stiffness
     from bfp_interfaces.srv import RecomputeStiffness
 
     run = runs(key)
-    bfp = binaries["bfp"]
-    want = stiffness(bfp, run.params)["k_eq29_uncertainty"]
+    want = stiffness(run.params)["k_eq29_uncertainty"]
     assert want is not None and want > 0
     topic = peer.collect(Stiffness, f"{run.ns}/stiffness", qos=nh.reliable_qos(10, transient_local=True),
                          keep=lambda m: (m.pressure, m.k_eq29, m.k_eq29_uncertainty))
@@ -156,7 +148,7 @@ def test_k_eq29_uncertainty_on_the_topic_and_from_the_service_equals_bfp_stiffne
         (_, k, uk) = [i for i in items if i[0] == nh.PRESSURE][-1]
         assert uk == pytest.approx(want, rel=1e-6), (uk, want)
         assert uk < k
-        for pressure, want_p in ((0.0, want), (2 * nh.PRESSURE, stiffness(bfp, run.params, 2 * nh.PRESSURE))):
+        for pressure, want_p in ((0.0, want), (2 * nh.PRESSURE, stiffness(run.params, 2 * nh.PRESSURE))):
             r = peer.call(RecomputeStiffness, f"{run.ns}/recompute_stiffness",
                           RecomputeStiffness.Request(pressure=pressure), 20)
             assert r.success, r.message
