@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Runs every test of bfp_force on a fresh machine: installs what the tests
 # need (Debian packages, the Rust build, a Python venv with the pinned ROS 2
-# wheels and the bfp_interfaces package built into it), then runs the Rust
-# tests and the real rclpy tests, the latter inside a private network
+# wheels and the bfp_interfaces package built into it, the Python package
+# bfp_force built and installed into it), then runs the Rust tests, the
+# Python package's tests and the real rclpy tests, the latter inside a private network
 # namespace with only loopback. Idempotent: a second run reuses the venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,6 +26,8 @@ fi
 say "format and lints"
 cargo fmt --all -- --check
 cargo clippy --release --all-targets -- -D warnings
+# The Python package's extension crate (a workspace member: python/).
+cargo clippy --release -p bfp_force_py -- -D warnings
 
 say "Rust build and tests"
 cargo build --release --all-targets
@@ -38,6 +41,11 @@ if [ -d tests/rclpy ]; then
   cargo build --release --bin bfp_force_node --bin bfp
   say "ROS 2 venv and interface package"
   scripts/setup-ros.sh --quiet
+  # Into the same venv: the rclpy tests take their expected forces from it.
+  say "Python package bfp_force (python/) into the venv"
+  scripts/setup-python.sh --quiet
+  say "Python package tests"
+  BFP_BIN_DIR=target/release .venv/bin/python -m pytest tests/python -q -p no:cacheprovider
   say "rclpy tests (private network namespace)"
   scripts/netns-run.sh -- .venv/bin/python -m pytest tests/rclpy -q -p no:cacheprovider
 fi

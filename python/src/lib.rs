@@ -744,7 +744,7 @@ fn event_value(v: &Bound<'_, PyAny>) -> PyResult<Value> {
     if v.is_none() {
         return Ok(Value::Null);
     }
-    if v.is_instance_of::<PyBool>() || v.get_type().name()?.to_string() == "bool_" {
+    if v.is_instance_of::<PyBool>() || v.get_type().name()? == "bool_" {
         return Ok(Value::Bool(v.is_truthy()?));
     }
     if v.is_instance_of::<PyInt>() {
@@ -811,14 +811,15 @@ fn kinetics<'py>(
             let table = json_table(label, &text)?;
             let found = read_events(label, &table, &Format::default(), min_lifetime)?;
             let events: Vec<Event> = found.events;
-            let report = analyze(
-                &events,
-                &Options {
-                    temperature,
-                    bootstrap,
-                    ..Options::default()
-                },
-            )?;
+            // `..Options::default()`: fields added to the options keep
+            // their defaults here (the CLI's without their flags).
+            #[allow(clippy::needless_update)]
+            let options = Options {
+                temperature,
+                bootstrap,
+                ..Options::default()
+            };
+            let report = analyze(&events, &options)?;
             Ok(serde_json::to_value(&report)?)
         })
         .map_err(value_error)?;
