@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use anyhow::{anyhow, bail, Context};
-use numpy::{PyArray1, PyFixedUnicode, PyReadonlyArray1};
+use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
@@ -91,18 +91,32 @@ fn tolerance() -> f64 {
     SolveOptions::default().tolerance
 }
 
-/// Longest status name (`PAST_FORCE_MAXIMUM`): the width of the `status`
-/// array's strings.
-const STATUS_WIDTH: usize = 18;
-/// Longest tier name.
-const TIER_WIDTH: usize = 6;
+/// The tiers by number (an estimate's `tier` column is its index here).
+const TIERS: [Tier; 4] = [Tier::Linear, Tier::Table, Tier::Exact, Tier::Auto];
 
-fn fixed<const N: usize>(s: &str) -> PyFixedUnicode<N> {
-    let mut out = [0u32; N];
-    for (slot, c) in out.iter_mut().zip(s.chars()) {
-        *slot = c as u32;
+/// Room for `n` values, in memory the kernel may back with huge pages:
+/// a column of 10^6 samples is 8 MB, and faulting it in 4 KiB pages (2000
+/// faults, each a VM exit on a KVM guest) cost more than the tier's own
+/// work, and serialised two threads on the page-fault path.
+fn column_vec<T>(n: usize) -> Vec<T> {
+    let v: Vec<T> = Vec::with_capacity(n);
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = n * std::mem::size_of::<T>();
+        if bytes >= 2 * HUGE {
+            let start = (v.as_ptr() as usize).next_multiple_of(HUGE);
+            let end = (v.as_ptr() as usize + bytes) & !(HUGE - 1);
+            if end > start {
+                // SAFETY: the range lies inside the Vec's own allocation;
+                // MADV_HUGEPAGE changes how it is backed, never its contents.
+                unsafe {
+                    libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
+                }
+            }
+        }
     }
-    PyFixedUnicode(out)
+    v
 }
 
 /// The columns of `Scene.forces`, one entry per sample, as ForceEstimate
@@ -120,33 +134,35 @@ struct Columns {
     force_error: Vec<f64>,
     force_uncertainty: Vec<f64>,
     valid: Vec<bool>,
-    status: Vec<PyFixedUnicode<STATUS_WIDTH>>,
-    tier: Vec<PyFixedUnicode<TIER_WIDTH>>,
+    /// `Status as u8` (its index in [`Status::ALL`]).
+    status: Vec<u8>,
+    /// The index in [`TIERS`].
+    tier: Vec<u8>,
 }
 
 impl Columns {
     fn with_capacity(n: usize) -> Columns {
         Columns {
-            force: Vec::with_capacity(n),
-            deflection: Vec::with_capacity(n),
-            contact_radius: Vec::with_capacity(n),
-            stiffness: Vec::with_capacity(n),
-            tension: Vec::with_capacity(n),
-            curvature_radius: Vec::with_capacity(n),
-            projection_length: Vec::with_capacity(n),
-            error_bound: Vec::with_capacity(n),
-            force_error: Vec::with_capacity(n),
-            force_uncertainty: Vec::with_capacity(n),
-            valid: Vec::with_capacity(n),
-            status: Vec::with_capacity(n),
-            tier: Vec::with_capacity(n),
+            force: column_vec(n),
+            deflection: column_vec(n),
+            contact_radius: column_vec(n),
+            stiffness: column_vec(n),
+            tension: column_vec(n),
+            curvature_radius: column_vec(n),
+            projection_length: column_vec(n),
+            error_bound: column_vec(n),
+            force_error: column_vec(n),
+            force_uncertainty: column_vec(n),
+            valid: column_vec(n),
+            status: column_vec(n),
+            tier: column_vec(n),
         }
     }
 
     /// One estimate, its fields as `estimate_message` (src/ros/pipeline.rs)
     /// puts them into a ForceEstimate: `error_bound` relative,
     /// `force_error` absolute.
-    fn push(&mut self, e: &Estimate, names: &Names) {
+    fn push(&mut self, e: &Estimate) {
         self.force.push(e.force);
         self.deflection.push(e.deflection);
         self.contact_radius.push(e.contact_radius);
@@ -158,8 +174,9 @@ impl Columns {
         self.force_error.push(e.error_bound);
         self.force_uncertainty.push(e.force_uncertainty);
         self.valid.push(e.valid);
-        self.status.push(names.status[e.status as usize]);
-        self.tier.push(names.tier(e.tier));
+        self.status.push(e.status as u8);
+        self.tier
+            .push(TIERS.iter().position(|t| *t == e.tier).unwrap_or(3) as u8);
     }
 
     fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
@@ -179,33 +196,25 @@ impl Columns {
             d.set_item(key, PyArray1::from_vec(py, v))?;
         }
         d.set_item("valid", PyArray1::from_vec(py, self.valid))?;
-        d.set_item("status", PyArray1::from_vec(py, self.status))?;
-        d.set_item("tier", PyArray1::from_vec(py, self.tier))?;
+        // The names as str objects, by numpy's take on the codes: an
+        // object array (8 bytes a sample, every entry one of a few strings).
+        let np = py.import("numpy")?;
+        let names = |list: Vec<&str>| -> PyResult<Bound<'_, PyAny>> {
+            let kwargs = PyDict::new(py);
+            kwargs.set_item("dtype", "object")?;
+            np.call_method("array", (PyList::new(py, list)?,), Some(&kwargs))
+        };
+        let status_names = names(Status::ALL.iter().map(|s| s.as_str()).collect())?;
+        let tier_names = names(TIERS.iter().map(|t| t.as_str()).collect())?;
+        d.set_item(
+            "status",
+            status_names.call_method1("take", (PyArray1::from_vec(py, self.status),))?,
+        )?;
+        d.set_item(
+            "tier",
+            tier_names.call_method1("take", (PyArray1::from_vec(py, self.tier),))?,
+        )?;
         Ok(d)
-    }
-}
-
-/// The status and tier names as numpy's fixed-width strings, made once.
-struct Names {
-    status: Vec<PyFixedUnicode<STATUS_WIDTH>>,
-    tiers: [(Tier, PyFixedUnicode<TIER_WIDTH>); 4],
-}
-
-impl Names {
-    fn new() -> Names {
-        Names {
-            status: Status::ALL.iter().map(|s| fixed(s.as_str())).collect(),
-            tiers: [Tier::Linear, Tier::Table, Tier::Exact, Tier::Auto]
-                .map(|t| (t, fixed(t.as_str()))),
-        }
-    }
-
-    fn tier(&self, t: Tier) -> PyFixedUnicode<TIER_WIDTH> {
-        self.tiers
-            .iter()
-            .find(|(x, _)| *x == t)
-            .map(|(_, n)| *n)
-            .unwrap_or_else(|| fixed(t.as_str()))
     }
 }
 
@@ -265,10 +274,9 @@ impl Scene {
 
     fn forces_of(&self, xs: &[f64], tier: Tier, pressure: Option<f64>) -> anyhow::Result<Columns> {
         let mut estimator = self.estimator(tier, pressure)?;
-        let names = Names::new();
         let mut out = Columns::with_capacity(xs.len());
         for &x in xs {
-            out.push(&guard_finite(estimator.estimate(x)), &names);
+            out.push(&guard_finite(estimator.estimate(x)));
         }
         Ok(out)
     }
