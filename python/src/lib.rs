@@ -752,7 +752,9 @@ fn event_value(v: &Bound<'_, PyAny>) -> PyResult<Value> {
     if v.is_none() {
         return Ok(Value::Null);
     }
-    if v.is_instance_of::<PyBool>() || v.get_type().name()? == "bool_" {
+    // numpy's bool (`bool` in numpy 2, `bool_` before) is no Python bool.
+    let type_name = v.get_type().name()?;
+    if v.is_instance_of::<PyBool>() || type_name == "bool_" || type_name == "bool" {
         return Ok(Value::Bool(v.is_truthy()?));
     }
     if v.is_instance_of::<PyInt>() {

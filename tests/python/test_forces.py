@@ -96,7 +96,7 @@ def test_arrays_of_every_size(cli, params_file):
     big = scene.forces(xs, tier="table")
     assert all(len(v) == n for v in big.values())
     assert big["valid"].all() and (big["tier"] == "table").all()
-    assert big["status"].dtype.kind == "U" and set(np.unique(big["status"])) <= {"OK", "PAST_FORCE_MAXIMUM"}
+    assert big["status"].dtype == object and set(np.unique(big["status"])) <= {"OK", "PAST_FORCE_MAXIMUM"}
     # Table lookups carry no state: any sample of the million equals itself
     # alone, and so the CLI's answer.
     picks = [0, 1, 123_457, 500_000, 999_999]

@@ -145,7 +145,11 @@ def test_kinetics_of_dicts_and_a_dataframe_equals_bfp_kinetics(cli, tmp_path):
     assert bfp_force.kinetics(rows, temperature=310.0, min_lifetime=0.05) == report_only(
         cli.json("kinetics", path, "--temperature", 310.0, "--min-lifetime", 0.05))
     pd = pytest.importorskip("pandas")
-    assert bfp_force.kinetics(pd.DataFrame(rows)) == want
+    df = pd.DataFrame(rows)
+    assert bfp_force.kinetics(df) == want
+    # numpy scalars (a bool column's np.bool_, float64) read as Python's do.
+    numpy_rows = [{k: (np.bool_(v) if isinstance(v, bool) else np.float64(v)) for k, v in r.items()} for r in rows]
+    assert bfp_force.kinetics(numpy_rows) == want
 
 
 def test_kinetics_of_a_recordings_events(cli, recording, tmp_path):

@@ -2,7 +2,7 @@
 network namespace of scripts/netns-run.sh).
 
 - `binaries`: builds bfp_force_node and bfp once per session (release).
-- `reference`: `bfp solve --json`, cached.
+- `reference`: `bfp solve --json` (from the `bfp_force` Python package), cached.
 - `peer`: an rclpy node in a context of its own, on the module's domain
   (each test module sets DOMAIN = <its own ROS_DOMAIN_ID>).
 - `start_node` / `module_node`: start bfp_force_node with a params file,
