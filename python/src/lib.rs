@@ -487,10 +487,11 @@ impl Scene {
         let array: PyReadonlyArray1<'py, f64> = array.extract()?;
         // A copy: another thread may write to the caller's array while the
         // GIL is released.
-        let xs: Vec<f64> = array
+        let given = array
             .as_slice()
-            .map_err(|e| PyValueError::new_err(e.to_string()))?
-            .to_vec();
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let mut xs: Vec<f64> = column_vec(given.len());
+        xs.extend_from_slice(given);
         drop(array);
         let columns = py
             .detach(|| self.forces_of(&xs, tier, pressure))
