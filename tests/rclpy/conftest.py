@@ -29,6 +29,12 @@ sys.path.insert(0, str(HERE))
 
 import node_harness as nh  # noqa: E402
 
+try:
+    import bfp_force  # noqa: E402,F401
+except ImportError as e:
+    raise ImportError(f"{e}: the rclpy tests take their expected forces from the bfp_force Python package; "
+                      "install it into .venv with scripts/setup-python.sh") from e
+
 DEFAULT_TIMEOUT = 120.0
 
 
