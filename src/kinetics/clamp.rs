@@ -18,7 +18,8 @@
 use serde::Serialize;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-use super::{boxed, too_few, Model, ModelResult, Options};
+use super::gof::{self, Gof};
+use super::{boxed, too_few, Fit, Model, ModelResult, Options};
 
 /// One clamp event: force (N), lifetime (s), its window's lower end (s).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -92,8 +93,7 @@ pub struct ClampReport {
     pub bins: Vec<ForceBin>,
     pub slip: ModelResult,
     pub catch_slip: ModelResult,
-    /// The two-state catch bond ([`super::two_state`]); not in the window
-    /// scan (eight-parameter fits at every step would dominate its cost).
+    /// The two-state catch bond ([`super::two_state`]).
     pub two_state: ModelResult,
     pub best: Option<&'static str>,
     /// Every model refitted against the window's lower end, when asked
@@ -161,7 +161,15 @@ impl Serialize for ScanRow {
 /// Where the answer moves with t_min, the short lifetimes disagree with
 /// the model (or the window is wrong); a single exponential per force
 /// would not move. Maxima only (no intervals): the scan is for the eye.
-pub fn window_scan(data: &[Lifetime], opts: &Options, steps: usize) -> Vec<ScanRow> {
+/// The two-state model at each step from the 3 best of its seeded starts
+/// and from `two_state` (the full fit's maximum, when there is one):
+/// eight-parameter fits from all 8 at every step would dominate the cost.
+pub fn window_scan(
+    data: &[Lifetime],
+    opts: &Options,
+    steps: usize,
+    two_state: Option<&[f64]>,
+) -> Vec<ScanRow> {
     use rayon::prelude::*;
     if data.is_empty() {
         return Vec::new();
@@ -187,7 +195,7 @@ pub fn window_scan(data: &[Lifetime], opts: &Options, steps: usize) -> Vec<ScanR
                     ..*d
                 })
                 .collect();
-            let models: Vec<(&'static str, ScanFit)> = [Bond::Slip, Bond::CatchSlip]
+            let mut models: Vec<(&'static str, ScanFit)> = [Bond::Slip, Bond::CatchSlip]
                 .into_iter()
                 .map(|bond| {
                     let k = bond.parameters().len();
@@ -212,6 +220,24 @@ pub fn window_scan(data: &[Lifetime], opts: &Options, steps: usize) -> Vec<ScanR
                     (bond.name(), fit)
                 })
                 .collect();
+            let two = match too_few(cut.len(), 8, "clamp lifetimes") {
+                Some(ModelResult::LeftOut { reason }) => ScanFit::LeftOut(reason),
+                _ => match super::two_state::maximum_from(&cut, kt, two_state, 3) {
+                    None => {
+                        ScanFit::LeftOut("no parameters give the data a finite likelihood".into())
+                    }
+                    Some((theta, lnl)) => ScanFit::Fitted {
+                        parameters: super::two_state::PARAMETERS
+                            .iter()
+                            .copied()
+                            .zip(super::two_state::si(&theta))
+                            .collect(),
+                        log_likelihood: lnl,
+                        aic: 16.0 - 2.0 * lnl,
+                    },
+                },
+            };
+            models.push(("two_state", two));
             let best = models
                 .iter()
                 .filter_map(|(name, f)| match f {
@@ -237,6 +263,73 @@ impl ClampReport {
             Bond::CatchSlip => &self.catch_slip,
         }
     }
+
+    /// A model by its JSON name.
+    pub fn by_name(&self, name: &str) -> &ModelResult {
+        match name {
+            "slip" => &self.slip,
+            "catch_slip" => &self.catch_slip,
+            _ => &self.two_state,
+        }
+    }
+}
+
+/// Each lifetime's probability integral transform under a one-exponential
+/// model (SI parameters): its distribution in the window,
+/// 1 - e^{-k(F) (t - t_min)}.
+pub fn pit(bond: Bond, data: &[Lifetime], p: &[f64], kt: f64) -> Vec<f64> {
+    data.iter()
+        .map(|d| -(-rate(bond, d.force, p, kt) * (d.lifetime - d.min_lifetime)).exp_m1())
+        .collect()
+}
+
+/// Lifetimes at the same forces and windows drawn from the model:
+/// t_min + E / k(F), E exponential of mean 1 (memorylessness).
+pub fn simulate(bond: Bond, data: &[Lifetime], p: &[f64], kt: f64, seed: u64) -> Vec<Lifetime> {
+    let mut rng = crate::noise::Noise::new(seed);
+    data.iter()
+        .map(|d| Lifetime {
+            lifetime: d.min_lifetime - (1.0 - rng.uniform()).ln() / rate(bond, d.force, p, kt),
+            ..*d
+        })
+        .collect()
+}
+
+/// The clamp-force groups of [`bins`].
+pub fn force_groups(data: &[Lifetime]) -> Vec<Vec<usize>> {
+    let forces: Vec<f64> = data.iter().map(|d| d.force).collect();
+    super::groups(&forces, 10, 10)
+}
+
+/// The goodness of fit of a clamp model with `k` parameters from the PIT
+/// of its lifetimes ([`gof::pit_chi_square`] in the force bins), the
+/// degrees of freedom the cells' less the parameters (at least 1).
+pub fn pit_test(u: &[f64], groups: &[Vec<usize>], k: usize) -> Gof {
+    let (x2, free) = gof::pit_chi_square(u, groups);
+    Gof::chi_square(x2, free.saturating_sub(k).max(1), "chi_square_pit_by_force")
+}
+
+/// The test of a fitted one-exponential model on the PIT of its
+/// lifetimes ([`pit_test`]); a parametric bootstrap of `resamples` sets
+/// when nonzero.
+pub fn goodness(bond: Bond, data: &[Lifetime], fit: &Fit, kt: f64, resamples: usize) -> Gof {
+    let p = si(bond, &fit.theta);
+    let groups = force_groups(data);
+    let k = bond.parameters().len();
+    let g = pit_test(&pit(bond, data, &p, kt), &groups, k);
+    if resamples == 0 {
+        return g;
+    }
+    let part = match bond {
+        Bond::Slip => 0x51,
+        Bond::CatchSlip => 0xca,
+    };
+    let (pv, n) = gof::parametric_bootstrap(g.statistic, resamples, |i| {
+        let sim = simulate(bond, data, &p, kt, gof::seed(part, i));
+        let (theta, _) = model(bond, &sim, kt).maximum_from(&fit.theta)?;
+        Some(pit_test(&pit(bond, &sim, &si(bond, &theta), kt), &groups, k).statistic)
+    });
+    g.bootstrapped(pv, n)
 }
 
 /// The exact 95 % interval of an exponential's mean from n lifetimes with
@@ -251,8 +344,7 @@ pub fn exponential_mean_interval(n: usize, tau_hat: f64) -> [f64; 2] {
 
 /// Bins by clamp force (the levels the experiment set, else equal counts).
 pub fn bins(data: &[Lifetime]) -> Vec<ForceBin> {
-    let forces: Vec<f64> = data.iter().map(|d| d.force).collect();
-    super::groups(&forces, 10, 10)
+    force_groups(data)
         .into_iter()
         .map(|g| {
             let n = g.len();
@@ -358,6 +450,7 @@ fn model<'a>(bond: Bond, data: &'a [Lifetime], kt: f64) -> Model<'a> {
         }),
         starts: starts(bond, data, kt),
         n: data.len(),
+        density_unit: "1/s",
     }
 }
 
@@ -382,14 +475,20 @@ pub fn fit_one(bond: Bond, data: &[Lifetime], opts: &Options) -> ModelResult {
 /// Bins, both models and `best`, over clamp events already checked
 /// (finite force, lifetime >= its window's lower end).
 pub fn fit(data: &[Lifetime], opts: &Options) -> ClampReport {
+    let kt = opts.kt_pn_nm() * 1e-21;
+    let b = opts.gof_bootstrap;
+    let one = |bond: Bond| {
+        super::with_gof(fit_one(bond, data, opts), |f| {
+            goodness(bond, data, f, kt, b)
+        })
+    };
     let ((slip, catch_slip), two_state) = rayon::join(
+        || rayon::join(|| one(Bond::Slip), || one(Bond::CatchSlip)),
         || {
-            rayon::join(
-                || fit_one(Bond::Slip, data, opts),
-                || fit_one(Bond::CatchSlip, data, opts),
-            )
+            super::with_gof(super::two_state::fit(data, kt), |f| {
+                super::two_state::goodness(data, f, kt, b)
+            })
         },
-        || super::two_state::fit(data, opts.kt_pn_nm() * 1e-21),
     );
     let best = super::best(&[
         ("slip", &slip),
