@@ -2,7 +2,7 @@
 network namespace of scripts/netns-run.sh).
 
 - `binaries`: builds bfp_force_node and bfp once per session (release).
-- `reference`: `bfp solve --json`, cached.
+- `reference`: `bfp solve --json` (from the `bfp_force` Python package), cached.
 - `peer`: an rclpy node in a context of its own, on the module's domain
   (each test module sets DOMAIN = <its own ROS_DOMAIN_ID>).
 - `start_node` / `module_node`: start bfp_force_node with a params file,
@@ -28,6 +28,12 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import node_harness as nh  # noqa: E402
+
+try:
+    import bfp_force  # noqa: E402,F401
+except ImportError as e:
+    raise ImportError(f"{e}: the rclpy tests take their expected forces from the bfp_force Python package; "
+                      "install it into .venv with scripts/setup-python.sh") from e
 
 DEFAULT_TIMEOUT = 120.0
 
@@ -89,8 +95,8 @@ def binaries():
 
 
 @pytest.fixture(scope="session")
-def reference(binaries):
-    return nh.Reference(binaries["bfp"])
+def reference():
+    return nh.Reference()
 
 
 @pytest.fixture(scope="session")
