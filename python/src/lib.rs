@@ -570,7 +570,10 @@ fn analyze<'py>(
             let outcome = analyze_one(&file, &request)?;
             Ok(if events {
                 let report = outcome.events.context("events asked for")?;
-                serde_json::to_value(bfp_force::tools::analyze_events::records(&report.events))?
+                serde_json::to_value(bfp_force::tools::analyze_events::records(
+                    &report.events,
+                    outcome.params.events.clamp_min_duration,
+                ))?
             } else {
                 serde_json::to_value(outcome.summary.context("a re-analysis")?)?
             })
