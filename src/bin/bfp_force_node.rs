@@ -61,7 +61,7 @@ fn main() -> ExitCode {
         Ok(l) => l,
         Err(e) => return fail(USAGE_EXIT, e),
     };
-    let config = match NodeConfig::new(names, env, loaded) {
+    let config = match NodeConfig::new(names, env, loaded, parsed.enclave.as_deref()) {
         Ok(c) => c,
         Err(e) => return fail(USAGE_EXIT, e),
     };
@@ -90,6 +90,7 @@ fn main() -> ExitCode {
         namespace: config.names.namespace.clone(),
         topics: config.topics.clone(),
         params: config.params.clone(),
+        security: config.security.clone(),
     });
     let result = runtime.block_on(async {
         // The demo instrument publishes into the node's inputs from a DDS

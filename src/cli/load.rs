@@ -28,6 +28,9 @@ pub struct LoadArgs {
     /// Print one JSON object (sent, received, valid, rate_hz, p50_ms, p99_ms, max_ms, and the node's hop breakdown as `node`)
     #[arg(long)]
     pub json: bool,
+    /// DDS-Security enclave (with ROS_SECURITY_ENABLE=true; default /bfp_load; ROS_SECURITY_ENCLAVE_OVERRIDE wins)
+    #[arg(long, value_name = "/NAME")]
+    pub enclave: Option<String>,
 }
 
 /// Publishes piezo samples and pressure at the node for `--seconds`, then
@@ -44,6 +47,7 @@ pub fn run(a: LoadArgs) -> Result<()> {
             pressure: a.pressure,
             pressure_noise: a.pressure_noise,
             amplitude: a.amplitude,
+            enclave: a.enclave.clone(),
         },
         &env,
     )

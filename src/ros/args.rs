@@ -71,6 +71,8 @@ pub struct NodeArgs {
     pub log_level: Option<String>,
     /// `--demo`: run a simulated instrument beside the node.
     pub demo: bool,
+    /// `-e`/`--enclave /NAME` (DDS-Security; default: the fully qualified name).
+    pub enclave: Option<String>,
 }
 
 /// The outcome of parsing the command line.
@@ -110,6 +112,8 @@ ROS arguments (after --ros-args):
                        to the node called NODE
   -p, --param N:=V     set parameter N (a YAML value), after the params files
   --log-level LEVEL    log level (error, warn, info, debug, trace); RUST_LOG wins
+  -e, --enclave /NAME  the DDS-Security enclave (default: the node's fully
+                       qualified name; ROS_SECURITY_ENCLAVE_OVERRIDE wins)
 
 Topics (relative to the namespace): subscribes piezo/position (sensor_msgs/JointState)
 and pipette/pressure (sensor_msgs/FluidPressure, suction = fluid_pressure -
@@ -120,7 +124,9 @@ transient local) and /diagnostics; serves recompute_stiffness and tare
 
 Environment: ROS_DOMAIN_ID (default 0), RMW_IMPLEMENTATION (service mapping;
 default rmw_fastrtps_cpp), ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (DDS on
-127.0.0.1 only), RUST_LOG (log filter).
+127.0.0.1 only), RUST_LOG (log filter). DDS-Security (a build with the
+`security` feature): ROS_SECURITY_ENABLE=true, ROS_SECURITY_KEYSTORE,
+ROS_SECURITY_ENCLAVE_OVERRIDE, ROS_SECURITY_STRATEGY (Enforce | Permissive).
 ";
 
 /// Parses the arguments after the program name.
@@ -179,9 +185,8 @@ where
                     out.overrides.push((name.to_string(), v.to_string()));
                 }
                 "--log-level" => out.log_level = Some(take(&mut i)?),
-                "-e"
-                | "--enclave"
-                | "--enable-rosout-logs"
+                "-e" | "--enclave" => out.enclave = Some(take(&mut i)?),
+                "--enable-rosout-logs"
                 | "--disable-rosout-logs"
                 | "--enable-stdout-logs"
                 | "--disable-stdout-logs"
@@ -191,13 +196,13 @@ where
                 | "--log-file-name" => {
                     return Err(usage(format!(
                         "ROS argument {flag} is not supported by bfp_force_node \
-                         (supported: --params-file, -r/--remap, -p/--param, --log-level)"
+                         (supported: --params-file, -r/--remap, -p/--param, --log-level, -e/--enclave)"
                     )))
                 }
                 other => {
                     return Err(usage(format!(
                         "unknown ROS argument {other:?} (supported: --params-file, \
-                         -r/--remap, -p/--param, --log-level)"
+                         -r/--remap, -p/--param, --log-level, -e/--enclave)"
                     )))
                 }
             }
@@ -298,6 +303,8 @@ pub struct RosEnv {
     pub rmw: String,
     pub mapping: Mapping,
     pub discovery: DiscoveryRange,
+    /// The `ROS_SECURITY_*` variables (see [`super::security`]).
+    pub security: super::security::SecurityEnv,
     /// Things worth a warning (unknown RMW, ignored variables).
     pub warnings: Vec<String>,
 }
@@ -400,11 +407,13 @@ pub fn ros_env(get: impl Fn(&str) -> Option<String>) -> Result<RosEnv, UsageErro
              feature); peers of another distribution may not interoperate"
         )),
     }
+    let security = super::security::SecurityEnv::read(&get, &mut warnings);
     Ok(RosEnv {
         domain_id,
         rmw,
         mapping,
         discovery,
+        security,
         warnings,
     })
 }
@@ -593,7 +602,7 @@ mod tests {
             vec!["--ros-args", "-p", "novalue"],
             vec!["--ros-args", "-r", "from_only"],
             vec!["--params-file"],
-            vec!["--ros-args", "--enclave", "/x"],
+            vec!["--ros-args", "--enclave"],
         ] {
             let e = parse(bad.iter().copied()).unwrap_err();
             assert!(!e.0.is_empty(), "{bad:?}");

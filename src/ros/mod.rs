@@ -11,6 +11,7 @@
 //! - [`params`]: parameter loading and the parameter services' answers;
 //! - [`recording`]: the node side of MCAP recording;
 //! - [`worker`]: the sample worker and calibration threads;
+//! - [`security`]: DDS-Security: the `ROS_SECURITY_*` variables, enclaves;
 //! - [`node`]: the DDS wiring (topics, services, signals).
 
 pub mod args;
@@ -23,4 +24,5 @@ pub mod node;
 pub mod params;
 pub mod pipeline;
 pub mod recording;
+pub mod security;
 pub mod worker;

@@ -30,7 +30,6 @@
 //! reliable, keep last 100.
 
 use std::future::Future;
-use std::net::Ipv4Addr;
 use std::path::Path;
 use std::pin::Pin;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -46,12 +45,11 @@ use ros2_client::{
     Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, Server,
     ServiceMapping, ServiceTypeName,
 };
-use rustdds::DomainParticipantBuilder;
 use tokio::signal::unix::{signal, SignalKind};
 use tokio::sync::oneshot;
 
 use crate::record::RecordError;
-use crate::ros::args::{DiscoveryRange, Mapping, Names, RosEnv};
+use crate::ros::args::{Mapping, Names, RosEnv};
 use crate::ros::clock::{NodeClock, Observed};
 use crate::ros::hops;
 use crate::ros::lifecycle::{self, Lifecycle, Outcome, Primary, Step};
@@ -65,6 +63,7 @@ use crate::ros::msgs::{
 };
 use crate::ros::params::{self, Changes, ParamView, AUTOSTART, USE_SIM_TIME};
 use crate::ros::pipeline::Pipeline;
+use crate::ros::security::{self, Security};
 use crate::ros::recording::{
     self, now_ns, NodeRecording, RecordingSlot, Stream, TopicNames, DIAGNOSTICS_DEPTH,
     EVENTS_DEPTH, INPUT_DEPTH, OUTPUT_DEPTH, SENSOR_DATA_DEPTH,
@@ -90,11 +89,21 @@ pub struct NodeConfig {
     pub service: String,
     /// Fully qualified name of the `tare` service.
     pub tare: String,
+    /// DDS-Security of the node's participant (and the demo's, in the same
+    /// process), decided from the `ROS_SECURITY_*` variables.
+    pub security: Security,
 }
 
 impl NodeConfig {
-    /// Resolves the topic and service names (namespace, remapping).
-    pub fn new(names: Names, env: RosEnv, loaded: params::Loaded) -> Result<NodeConfig, String> {
+    /// Resolves the topic and service names (namespace, remapping) and
+    /// the DDS-Security enclave (`enclave`: `--enclave`, if given); the
+    /// warnings of a Permissive start without security are logged.
+    pub fn new(
+        names: Names,
+        env: RosEnv,
+        loaded: params::Loaded,
+        enclave: Option<&str>,
+    ) -> Result<NodeConfig, String> {
         let r = |n: &str| names.resolve(n);
         let topics = TopicNames {
             piezo: r("piezo/position")?,
@@ -110,6 +119,10 @@ impl NodeConfig {
         };
         let service = r("recompute_stiffness")?;
         let tare = r("tare")?;
+        let resolved = security::resolve(&env.security, enclave, &names.fully_qualified())?;
+        for w in &resolved.warnings {
+            tracing::warn!("{w}");
+        }
         Ok(NodeConfig {
             names,
             env,
@@ -119,6 +132,7 @@ impl NodeConfig {
             topics,
             service,
             tare,
+            security: resolved.security,
         })
     }
 }
@@ -827,6 +841,7 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
         topics,
         service,
         tare: tare_name,
+        security,
     } = config;
     let mut sigint =
         signal(SignalKind::interrupt()).map_err(|e| NodeError::Setup(e.to_string()))?;
@@ -836,11 +851,9 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
 
     // ---------------------------------------------------------------- DDS
     // Context::new() would ignore ROS_DOMAIN_ID: build the participant here.
-    let mut builder = DomainParticipantBuilder::new(env.domain_id);
-    if env.discovery == DiscoveryRange::Localhost {
-        builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
-    }
-    let participant = builder.build().map_err(dds)?;
+    let participant = security::participant_builder(&env, &security)
+        .build()
+        .map_err(dds)?;
     let context = Context::from_domain_participant(participant).map_err(dds)?;
 
     let mut options = NodeOptions::new()
@@ -1073,12 +1086,13 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
 
     tracing::info!(
         "node {fqn} on domain {} ({}, {:?} service mapping, discovery {:?}); \
-         inputs {} and {}, outputs {}, {}, {}, {}, {}; services {service}, {tare_name}; \
+         {}; inputs {} and {}, outputs {}, {}, {}, {}, {}; services {service}, {tare_name}; \
          clock {}",
         env.domain_id,
         env.rmw,
         sm,
         env.discovery,
+        security::describe(&security),
         topics.piezo,
         topics.pressure,
         topics.estimate,

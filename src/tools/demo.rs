@@ -25,19 +25,18 @@
 //! Both publishers are reliable, keep last 1000, so they match either
 //! `input_qos`.
 
-use std::net::Ipv4Addr;
 use std::time::{Duration, Instant};
 
 use futures::StreamExt;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{Context, Name, NodeName, NodeOptions, QosProfile};
-use rustdds::DomainParticipantBuilder;
 
 use crate::model::{SolveOptions, Solver};
 use crate::noise::Noise;
-use crate::ros::args::{DiscoveryRange, RosEnv};
+use crate::ros::args::RosEnv;
 use crate::ros::msgs::{FluidPressure, ForceEstimate, Header, JointState, RosMessage, Time};
 use crate::ros::recording::TopicNames;
+use crate::ros::security::{self, Security};
 use crate::scene::Params;
 
 /// Piezo samples per second.
@@ -136,6 +135,8 @@ pub struct DemoConfig {
     pub namespace: String,
     pub topics: TopicNames,
     pub params: Params,
+    /// The node's DDS-Security (one enclave per process, as rcl has it).
+    pub security: Security,
 }
 
 /// The running demo instrument.
@@ -191,11 +192,9 @@ impl Demo {
     /// cycle it runs on stdout. Call it inside the tokio runtime.
     pub fn start(config: DemoConfig) -> Result<Demo, String> {
         let cycle = Cycle::for_scene(&config.params)?;
-        let mut builder = DomainParticipantBuilder::new(config.env.domain_id);
-        if config.env.discovery == DiscoveryRange::Localhost {
-            builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
-        }
-        let participant = builder.build().map_err(|e| dds("participant", e))?;
+        let participant = security::participant_builder(&config.env, &config.security)
+            .build()
+            .map_err(|e| dds("participant", e))?;
         let context =
             Context::from_domain_participant(participant).map_err(|e| dds("context", e))?;
         let name =

@@ -7,7 +7,6 @@
 //! the wall-clock time the sample was published. The Python publishers top
 //! out near 8-9 kHz; this one does not limit the node below 20 kHz.
 
-use std::net::Ipv4Addr;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -15,15 +14,15 @@ use std::time::{Duration, Instant};
 use futures::StreamExt;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
-use rustdds::DomainParticipantBuilder;
 use serde::Serialize;
 
 use crate::noise::Noise;
-use crate::ros::args::{DiscoveryRange, RosEnv};
+use crate::ros::args::RosEnv;
 use crate::ros::msgs::{
     DiagnosticArray, FluidPressure, ForceEstimate, Header, JointState, RosMessage, Time,
 };
 use crate::ros::recording::INPUT_DEPTH;
+use crate::ros::security::{self, Security};
 
 /// What `bfp load` does.
 #[derive(Clone, Debug)]
@@ -39,6 +38,9 @@ pub struct LoadOptions {
     /// Peak of the triangle wave of piezo positions (m), reached from 0 and
     /// back every second.
     pub amplitude: f64,
+    /// The DDS-Security enclave (`--enclave`; default `/bfp_load`, and
+    /// `ROS_SECURITY_ENCLAVE_OVERRIDE` wins).
+    pub enclave: Option<String>,
 }
 
 /// What it measured (`--json`: one object with these keys).
@@ -192,21 +194,35 @@ pub fn run(options: &LoadOptions, env: &RosEnv) -> Result<LoadReport, String> {
     if !(options.pressure_noise >= 0.0 && options.pressure.is_finite()) {
         return Err("--pressure and --pressure-noise must be finite, the noise >= 0".into());
     }
+    let secured = security::resolve(
+        &env.security,
+        options.enclave.as_deref(),
+        &format!("/{LOAD_NODE_NAME}"),
+    )?;
+    for w in &secured.warnings {
+        eprintln!("bfp load: warning: {w}");
+    }
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
         .enable_all()
         .build()
         .map_err(|e| e.to_string())?;
-    runtime.block_on(run_async(options.clone(), env.clone()))
+    runtime.block_on(run_async(options.clone(), env.clone(), secured.security))
 }
 
-async fn run_async(options: LoadOptions, env: RosEnv) -> Result<LoadReport, String> {
-    let mut builder = DomainParticipantBuilder::new(env.domain_id);
-    if env.discovery == DiscoveryRange::Localhost {
-        builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
-    }
-    let context = Context::from_domain_participant(builder.build().map_err(dds)?).map_err(dds)?;
-    let node_name = NodeName::new("/", "bfp_load").map_err(|e| e.to_string())?;
+/// The load generator's node name (in the root namespace).
+pub const LOAD_NODE_NAME: &str = "bfp_load";
+
+async fn run_async(
+    options: LoadOptions,
+    env: RosEnv,
+    secured: Security,
+) -> Result<LoadReport, String> {
+    let participant = security::participant_builder(&env, &secured)
+        .build()
+        .map_err(dds)?;
+    let context = Context::from_domain_participant(participant).map_err(dds)?;
+    let node_name = NodeName::new("/", LOAD_NODE_NAME).map_err(|e| e.to_string())?;
     let mut node = context
         .new_node(
             node_name,

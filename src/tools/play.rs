@@ -19,20 +19,19 @@
 //! participant's own status events, see [`run`]).
 
 use std::collections::{BTreeMap, HashMap, HashSet};
-use std::net::Ipv4Addr;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
-use rustdds::DomainParticipantBuilder;
 use serde::ser::SerializeTuple;
 use serde::Serialize;
 
 use crate::record::Bag;
-use crate::ros::args::{DiscoveryRange, RosEnv};
+use crate::ros::args::RosEnv;
 use crate::ros::msgs::{Clock, RosMessage, Time};
+use crate::ros::security;
 
 /// `--clock` without a value: what `ros2 bag play --clock` publishes at.
 pub const DEFAULT_CLOCK_HZ: f64 = 40.0;
@@ -700,11 +699,13 @@ async fn play(
         let _ = stop_tx.send(true);
     });
 
-    let mut builder = DomainParticipantBuilder::new(env.domain_id);
-    if env.discovery == DiscoveryRange::Localhost {
-        builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
+    let secured = security::resolve(&env.security, None, &format!("/{NODE_NAME}"))?;
+    for w in &secured.warnings {
+        eprintln!("bfp play: warning: {w}");
     }
-    let participant = builder.build().map_err(|e| dds("participant", e))?;
+    let participant = security::participant_builder(env, &secured.security)
+        .build()
+        .map_err(|e| dds("participant", e))?;
     // Matches come from the participant's status events (the spinner would
     // count them, see the module doc). The channel is bounded and RustDDS
     // complains when it is full, so it is drained for the whole run.
