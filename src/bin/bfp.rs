@@ -8,7 +8,7 @@ use serde_json::json;
 
 use bfp_force::cli::{
     self, bench::BenchArgs, curve::CurveArgs, fit_stiffness::FitStiffnessArgs,
-    kinetics::KineticsArgs, solve::SolveArgs, stiffness::StiffnessArgs,
+    kinetics::KineticsArgs, security::SecurityArgs, solve::SolveArgs, stiffness::StiffnessArgs,
 };
 #[cfg(feature = "ros")]
 use bfp_force::cli::{analyze::AnalyzeArgs, load::LoadArgs, play::PlayArgs, recover::RecoverArgs};
@@ -56,6 +56,9 @@ enum Command {
     Kinetics(KineticsArgs),
     /// Cost and error of every tier on standard scenes (pull, cantilever push with K_A, stretch)
     Bench(BenchArgs),
+    /// SROS2 keystores and enclaves for DDS-Security (a build with the
+    /// `security` feature)
+    Security(SecurityArgs),
 }
 
 impl Command {
@@ -69,6 +72,7 @@ impl Command {
             Command::Bench(a) => a.json,
             Command::FitStiffness(a) => a.json,
             Command::Kinetics(a) => a.json,
+            Command::Security(_) => false,
             #[cfg(feature = "ros")]
             Command::Analyze(a) => a.json,
             #[cfg(feature = "ros")]
@@ -88,6 +92,7 @@ impl Command {
             Command::Bench(a) => cli::bench::run(a),
             Command::FitStiffness(a) => cli::fit_stiffness::run(a),
             Command::Kinetics(a) => cli::kinetics::run(a),
+            Command::Security(a) => cli::security::run(a),
             #[cfg(feature = "ros")]
             Command::Analyze(a) => cli::analyze::run(a),
             #[cfg(feature = "ros")]

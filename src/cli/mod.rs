@@ -24,6 +24,7 @@ pub mod load;
 pub mod play;
 #[cfg(feature = "ros")]
 pub mod recover;
+pub mod security;
 pub mod solve;
 pub mod stiffness;
 pub mod uncertainty;

@@ -63,11 +63,11 @@ use crate::ros::msgs::{
 };
 use crate::ros::params::{self, Changes, ParamView, AUTOSTART, USE_SIM_TIME};
 use crate::ros::pipeline::Pipeline;
-use crate::ros::security::{self, Security};
 use crate::ros::recording::{
     self, now_ns, NodeRecording, RecordingSlot, Stream, TopicNames, DIAGNOSTICS_DEPTH,
     EVENTS_DEPTH, INPUT_DEPTH, OUTPUT_DEPTH, SENSOR_DATA_DEPTH,
 };
+use crate::ros::security::{self, Security};
 use crate::ros::worker::{
     Command, ProblemSlot, SampleOutlets, StiffnessOutlet, Worker, WorkerSender, WorkerSetup,
 };

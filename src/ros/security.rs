@@ -51,7 +51,11 @@ impl SecurityEnv {
     /// Reads the variables through `get`; values rcl would ignore become
     /// warnings in `warnings`.
     pub fn read(get: &impl Fn(&str) -> Option<String>, warnings: &mut Vec<String>) -> SecurityEnv {
-        let var = |k: &str| get(k).map(|s| s.trim().to_string()).filter(|s| !s.is_empty());
+        let var = |k: &str| {
+            get(k)
+                .map(|s| s.trim().to_string())
+                .filter(|s| !s.is_empty())
+        };
         let enable = match var("ROS_SECURITY_ENABLE").as_deref() {
             Some("true") => true,
             None | Some("false") => false,
@@ -128,9 +132,11 @@ pub fn resolve(
         });
     }
     if !BUILT_WITH_SECURITY {
-        return Err("ROS_SECURITY_ENABLE=true, but this build has no DDS-Security \
+        return Err(
+            "ROS_SECURITY_ENABLE=true, but this build has no DDS-Security \
              (rebuild with `cargo build --release --features security`)"
-            .into());
+                .into(),
+        );
     }
     let enclave = env
         .enclave_override
@@ -243,12 +249,8 @@ mod check {
     }
 
     fn cert(dir: &Path, name: &str) -> Result<X509, String> {
-        let c = X509::from_pem(&read(dir, name)?).map_err(|_| {
-            format!(
-                "{}: not a PEM X.509 certificate",
-                dir.join(name).display()
-            )
-        })?;
+        let c = X509::from_pem(&read(dir, name)?)
+            .map_err(|_| format!("{}: not a PEM X.509 certificate", dir.join(name).display()))?;
         let now = Asn1Time::days_from_now(0).map_err(|e| e.to_string())?;
         if c.not_after() < now {
             return Err(format!(
@@ -281,8 +283,8 @@ mod check {
     fn signed(dir: &Path, name: &str, ca: &X509) -> Result<(), String> {
         let p = dir.join(name);
         let bad = |why: &str| format!("{}: {why}", p.display());
-        let (pkcs7, content) =
-            Pkcs7::from_smime(&read(dir, name)?).map_err(|_| bad("not an S/MIME signed document"))?;
+        let (pkcs7, content) = Pkcs7::from_smime(&read(dir, name)?)
+            .map_err(|_| bad("not an S/MIME signed document"))?;
         let mut store = X509StoreBuilder::new().map_err(|e| e.to_string())?;
         store.add_cert(ca.clone()).map_err(|e| e.to_string())?;
         let store = store.build();

@@ -7,6 +7,8 @@
 //!   the node over DDS;
 //! - [`load`]: `bfp load`, a native load generator and receiver for a node;
 //! - [`play`]: `bfp play`, a recording republished at its pace (with `/clock`);
+//! - `keystore`, `policy` (feature `security`): `bfp security`, SROS2
+//!   keystores and enclaves, sros2 policies as DDS permissions;
 //! - [`recorder_bench`]: `bfp bench --recorder`;
 //! - [`analyze`]: `bfp analyze`, a recording re-run through the pipeline;
 //! - [`analyze_events`]: `bfp analyze --events`, the node's contact events
@@ -19,6 +21,10 @@ pub mod analyze;
 pub mod analyze_batch;
 pub mod analyze_events;
 pub mod demo;
+#[cfg(feature = "security")]
+pub mod keystore;
 pub mod load;
 pub mod play;
+#[cfg(feature = "security")]
+pub mod policy;
 pub mod recorder_bench;
