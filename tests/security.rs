@@ -1,0 +1,316 @@
+//! DDS-Security end to end (feature `security`; run inside
+//! scripts/netns-run.sh, as scripts/test.sh does): keystores and enclaves
+//! made by `bfp security`, the node and `bfp load` secured by them. Who is
+//! let in gets every estimate; a client without security or with another
+//! keystore's CA gets none and gives the node none of its samples (the
+//! node's recording holds its inputs); an enclave whose policy denies
+//! publishing piezo/position gives none; a tampered or expired certificate,
+//! or Enforce without the enclave, keeps the node from starting with one
+//! line naming the file. Each test has a ROS_DOMAIN_ID of its own (100-110).
+#![cfg(feature = "security")]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use bfp_force::record::Bag;
+
+const NODE: &str = env!("CARGO_BIN_EXE_bfp_force_node");
+const BFP: &str = env!("CARGO_BIN_EXE_bfp");
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bfp-security-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn bfp(args: &[&str]) {
+    let out = Command::new(BFP).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "bfp {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// A keystore with the given enclaves (default permissions).
+fn keystore(dir: &Path, enclaves: &[&str]) -> PathBuf {
+    let ks = dir.join("keystore");
+    bfp(&["security", "create-keystore", ks.to_str().unwrap()]);
+    for e in enclaves {
+        bfp(&["security", "create-enclave", ks.to_str().unwrap(), e]);
+    }
+    ks
+}
+
+fn secured(cmd: &mut Command, domain: u16, keystore: Option<&Path>) {
+    cmd.env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env_remove("ROS_SECURITY_ENCLAVE_OVERRIDE");
+    match keystore {
+        Some(ks) => {
+            cmd.env("ROS_SECURITY_ENABLE", "true")
+                .env("ROS_SECURITY_STRATEGY", "Enforce")
+                .env("ROS_SECURITY_KEYSTORE", ks);
+        }
+        None => {
+            cmd.env_remove("ROS_SECURITY_ENABLE")
+                .env_remove("ROS_SECURITY_KEYSTORE");
+        }
+    }
+}
+
+/// The node, secured by `keystore`, recording to `record`; returned once
+/// it printed its ready line.
+fn start_node(domain: u16, keystore: &Path, record: &Path) -> Child {
+    let mut cmd = Command::new(NODE);
+    cmd.args(["--record", record.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    secured(&mut cmd, domain, Some(keystore));
+    let mut child = cmd.spawn().unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains("bfp_force_node: ready") {
+                let _ = tx.send(());
+            }
+        }
+    });
+    if rx.recv_timeout(Duration::from_secs(30)).is_err() {
+        let _ = child.kill();
+        panic!("the secured node did not get ready within 30 s");
+    }
+    child
+}
+
+/// Stops the node with SIGINT (the recording is finished first).
+fn stop(mut node: Child) {
+    unsafe { libc::kill(node.id() as i32, libc::SIGINT) };
+    let status = node.wait().unwrap();
+    assert!(status.success(), "the node ended with {status}");
+}
+
+/// `bfp load` for `seconds` at `rate` Hz: (exit success, stdout, stderr).
+fn load(
+    domain: u16,
+    keystore: Option<&Path>,
+    enclave: Option<&str>,
+    rate: f64,
+    seconds: f64,
+) -> (bool, String, String) {
+    let mut cmd = Command::new(BFP);
+    cmd.args([
+        "load",
+        "--json",
+        "--rate",
+        &rate.to_string(),
+        "--seconds",
+        &seconds.to_string(),
+    ]);
+    if let Some(e) = enclave {
+        cmd.args(["--enclave", e]);
+    }
+    secured(&mut cmd, domain, keystore);
+    let out = cmd.output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn piezo_samples_recorded(record: &Path) -> usize {
+    Bag::read(record)
+        .unwrap()
+        .messages
+        .iter()
+        .filter(|m| m.topic == "/piezo/position")
+        .count()
+}
+
+#[test]
+fn one_keystore_every_estimate_arrives() {
+    let dir = scratch("one-keystore");
+    let ks = keystore(&dir, &["/bfp_force_node", "/bfp_load"]);
+    let record = dir.join("node.mcap");
+    let node = start_node(100, &ks, &record);
+    let (ok, out, err) = load(100, Some(&ks), None, 500.0, 3.0);
+    stop(node);
+    assert!(ok, "bfp load: {err}{out}");
+    let report: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(report["sent"].as_u64(), Some(1500), "{report}");
+    assert_eq!(report["received"], report["sent"], "{report}");
+    assert_eq!(report["valid"], report["sent"], "{report}");
+    // The probes before the run and the run's samples, all taken.
+    assert!(piezo_samples_recorded(&record) >= 1500);
+}
+
+#[test]
+fn unsecured_and_foreign_ca_clients_get_nothing_and_give_nothing() {
+    let dir = scratch("outsiders");
+    let ks = keystore(&dir, &["/bfp_force_node"]);
+    let other = keystore(&dir.join("other"), &["/bfp_load"]);
+    let record = dir.join("node.mcap");
+    let node = start_node(101, &ks, &record);
+    let (ok_plain, out_plain, err_plain) = load(101, None, None, 200.0, 1.0);
+    let (ok_other, out_other, err_other) = load(101, Some(&other), None, 200.0, 1.0);
+    stop(node);
+    for (who, ok, out, err) in [
+        ("without security", ok_plain, &out_plain, &err_plain),
+        ("with another CA", ok_other, &out_other, &err_other),
+    ] {
+        assert!(!ok, "bfp load {who} got estimates: {out}");
+        assert!(
+            out.contains("no node answered") || err.contains("no node answered"),
+            "bfp load {who}: {out}{err}"
+        );
+    }
+    assert_eq!(piezo_samples_recorded(&record), 0);
+}
+
+#[test]
+fn an_enclave_denied_piezo_position_is_never_estimated() {
+    let dir = scratch("deny-piezo");
+    let ks = keystore(&dir, &["/bfp_force_node"]);
+    let policy = dir.join("policy.xml");
+    std::fs::write(
+        &policy,
+        r#"<policy version="0.2.0"><enclaves><enclave path="/bfp_load"><profiles>
+  <profile ns="/" node="bfp_load">
+    <topics publish="DENY"><topic>piezo/position</topic></topics>
+    <topics publish="ALLOW" subscribe="ALLOW"><topic>*</topic></topics>
+  </profile></profiles></enclave></enclaves></policy>"#,
+    )
+    .unwrap();
+    bfp(&[
+        "security",
+        "create-enclave",
+        ks.to_str().unwrap(),
+        "/bfp_load",
+        "--policy",
+        policy.to_str().unwrap(),
+    ]);
+    let permissions =
+        std::fs::read_to_string(ks.join("enclaves/bfp_load/permissions.xml")).unwrap();
+    assert!(
+        permissions.contains("<topic>rt/piezo/position</topic>"),
+        "{permissions}"
+    );
+    let record = dir.join("node.mcap");
+    let node = start_node(102, &ks, &record);
+    let (ok, out, err) = load(102, Some(&ks), None, 200.0, 1.0);
+    stop(node);
+    assert!(!ok, "bfp load with piezo/position denied: {out}");
+    assert!(
+        err.contains("security") || out.contains("security"),
+        "the refusal names security: {out}{err}"
+    );
+    assert_eq!(piezo_samples_recorded(&record), 0);
+}
+
+/// The node started with `keystore` under Enforce: its exit status and
+/// stderr (it must refuse before opening DDS).
+fn refused_start(domain: u16, keystore: &Path, enclave: Option<&str>) -> (bool, String) {
+    let mut cmd = Command::new(NODE);
+    if let Some(e) = enclave {
+        cmd.args(["--ros-args", "--enclave", e]);
+    }
+    secured(&mut cmd, domain, Some(keystore));
+    cmd.stdin(Stdio::null());
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = std::io::Read::read_to_string(&mut BufReader::new(stderr), &mut s);
+        let _ = tx.send(s);
+    });
+    let err = rx
+        .recv_timeout(Duration::from_secs(20))
+        .unwrap_or_else(|_| {
+            let _ = child.kill();
+            panic!("the node did not refuse within 20 s")
+        });
+    (child.wait().unwrap().success(), err)
+}
+
+fn one_line_naming(err: &str, file: &str) {
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "one line: {err}");
+    assert!(lines[0].contains(file), "names {file}: {err}");
+}
+
+#[test]
+fn enforce_without_the_enclave_refuses_naming_it() {
+    let dir = scratch("no-enclave");
+    let ks = keystore(&dir, &["/bfp_force_node"]);
+    let (ok, err) = refused_start(103, &ks, Some("/lab/absent"));
+    assert!(!ok);
+    one_line_naming(&err, "enclaves/lab/absent");
+    std::fs::remove_file(ks.join("enclaves/bfp_force_node/permissions.p7s")).unwrap();
+    let (ok, err) = refused_start(103, &ks, None);
+    assert!(!ok);
+    one_line_naming(&err, "bfp_force_node/permissions.p7s");
+}
+
+#[test]
+fn a_tampered_certificate_refuses_naming_it() {
+    use openssl::x509::X509;
+    let dir = scratch("tampered");
+    let ks = keystore(&dir, &["/bfp_force_node"]);
+    let cert_path = ks.join("enclaves/bfp_force_node/cert.pem");
+    let mut der = X509::from_pem(&std::fs::read(&cert_path).unwrap())
+        .unwrap()
+        .to_der()
+        .unwrap();
+    // The subject's name changed by one letter: the CA's signature no
+    // longer covers it.
+    let at = der
+        .windows(b"/bfp_force_node".len())
+        .rposition(|w| w == b"/bfp_force_node")
+        .unwrap();
+    der[at + 1] = b'c';
+    let forged = X509::from_der(&der).unwrap();
+    std::fs::write(&cert_path, forged.to_pem().unwrap()).unwrap();
+    let (ok, err) = refused_start(104, &ks, None);
+    assert!(!ok);
+    one_line_naming(&err, "cert.pem");
+    assert!(err.contains("signature"), "{err}");
+}
+
+#[test]
+fn an_expired_certificate_refuses_naming_it() {
+    use openssl::pkey::PKey;
+    use openssl::x509::X509;
+    let dir = scratch("expired");
+    let ks = keystore(&dir, &["/bfp_force_node"]);
+    let enclave = ks.join("enclaves/bfp_force_node");
+    let ca = X509::from_pem(&std::fs::read(ks.join("public/ca.cert.pem")).unwrap()).unwrap();
+    let ca_key =
+        PKey::private_key_from_pem(&std::fs::read(ks.join("private/ca.key.pem")).unwrap()).unwrap();
+    let key = PKey::private_key_from_pem(&std::fs::read(enclave.join("key.pem")).unwrap()).unwrap();
+    // Valid for one day, thirty days ago, signed by the keystore's own CA.
+    let old = bfp_force::tools::keystore::certificate(
+        "/bfp_force_node",
+        &key,
+        Some((&ca, &ca_key)),
+        false,
+        -30,
+        1,
+    )
+    .unwrap();
+    std::fs::write(enclave.join("cert.pem"), old.to_pem().unwrap()).unwrap();
+    let (ok, err) = refused_start(105, &ks, None);
+    assert!(!ok);
+    one_line_naming(&err, "cert.pem");
+    assert!(err.contains("expired"), "{err}");
+}
