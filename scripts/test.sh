@@ -14,6 +14,9 @@ need=()
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
 command -v ip >/dev/null 2>&1 || need+=(iproute2)
 command -v unshare >/dev/null 2>&1 || need+=(util-linux)
+# The `security` feature's build: OpenSSL through its crate.
+command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+[ -f /usr/include/openssl/ssl.h ] || need+=(libssl-dev)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"
@@ -41,3 +44,11 @@ if [ -d tests/rclpy ]; then
   say "rclpy tests (private network namespace)"
   scripts/netns-run.sh -- .venv/bin/python -m pytest tests/rclpy -q -p no:cacheprovider
 fi
+
+# DDS-Security (the `security` feature): a second build of the node and
+# `bfp` with rustdds's security plugins, then the secured tests in a private
+# network namespace (domains 100-110). After the rclpy tests, since this
+# build replaces target/release/bfp_force_node and bfp.
+say "DDS-Security: lints, build and tests (feature security)"
+cargo clippy --release --all-targets --features security -- -D warnings
+scripts/netns-run.sh --domain 100 -- cargo test --release --features security --test security
