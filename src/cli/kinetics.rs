@@ -212,13 +212,7 @@ pub fn read_all(
 
 /// The distinct windows of an input's events: one number, or a list.
 fn windows(events: &[Event]) -> Value {
-    let mut w: Vec<f64> = events.iter().map(|e| e.min_lifetime).collect();
-    w.sort_by(f64::total_cmp);
-    w.dedup();
-    match w.as_slice() {
-        [one] => json!(one),
-        many => json!(many),
-    }
+    kinetics::clamp::windows_json(events.iter().map(|e| e.min_lifetime))
 }
 
 /// The JSON of the report, with the inputs and each excluded event's

@@ -472,6 +472,19 @@ pub fn fit_one(bond: Bond, data: &[Lifetime], opts: &Options) -> ModelResult {
     })
 }
 
+/// The distinct windows' lower ends of some lifetimes, as the JSON states
+/// them: one number, or the list of them; 0 (no window) for none.
+pub fn windows_json(windows: impl Iterator<Item = f64>) -> serde_json::Value {
+    let mut w: Vec<f64> = windows.collect();
+    w.sort_by(f64::total_cmp);
+    w.dedup();
+    match w.as_slice() {
+        [] => serde_json::json!(0.0),
+        [one] => serde_json::json!(one),
+        many => serde_json::json!(many),
+    }
+}
+
 /// Bins, both models and `best`, over clamp events already checked
 /// (finite force, lifetime >= its window's lower end).
 pub fn fit(data: &[Lifetime], opts: &Options) -> ClampReport {
@@ -495,15 +508,7 @@ pub fn fit(data: &[Lifetime], opts: &Options) -> ClampReport {
         ("catch_slip", &catch_slip),
         ("two_state", &two_state),
     ]);
-    let mut windows: Vec<f64> = data.iter().map(|d| d.min_lifetime).collect();
-    windows.sort_by(f64::total_cmp);
-    windows.dedup();
-    // No clamp events: no window (0), not an empty list.
-    let min_lifetime = match windows.as_slice() {
-        [] => serde_json::json!(0.0),
-        [one] => serde_json::json!(one),
-        many => serde_json::json!(many),
-    };
+    let min_lifetime = windows_json(data.iter().map(|d| d.min_lifetime));
     ClampReport {
         n: data.len(),
         min_lifetime,
