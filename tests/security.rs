@@ -6,7 +6,8 @@
 //! node's recording holds its inputs); an enclave whose policy denies
 //! publishing piezo/position gives none; a tampered or expired certificate,
 //! or Enforce without the enclave, keeps the node from starting with one
-//! line naming the file. Each test has a ROS_DOMAIN_ID of its own (100-110).
+//! line naming the file. Payload protection delivers samples of every
+//! length (the vendored RustDDS fix). Each test has a ROS_DOMAIN_ID of its own (100-110).
 #![cfg(feature = "security")]
 
 use std::io::{BufRead, BufReader};
@@ -313,4 +314,89 @@ fn an_expired_certificate_refuses_naming_it() {
     assert!(!ok);
     one_line_naming(&err, "cert.pem");
     assert!(err.contains("expired"), "{err}");
+}
+
+/// Payload protection (sros2's `data_protection_kind` ENCRYPT, which
+/// `bfp security` writes) delivers a sample whatever its length: a DATA
+/// submessage pads its payload to a multiple of 4 octets, and RustDDS
+/// 0.15.1 took the padded payload's last octets as the CryptoFooter, so
+/// that only lengths needing no padding arrived (the fix is in
+/// vendor/rustdds, vendor/README.md). Two participants of one keystore in this
+/// process, a byte sequence of every length 0..=8 (CDR: 8 octets and L,
+/// so every padding 0-3 occurs twice).
+#[test]
+fn payload_protection_delivers_samples_of_every_length() {
+    use rustdds::policy::{History, Reliability};
+    use rustdds::{DomainParticipantBuilder, QosPolicyBuilder, TopicKind};
+    use std::collections::BTreeSet;
+
+    const DOMAIN: u16 = 108;
+    let dir = scratch("padding");
+    let ks = keystore(&dir, &["/pad_writer", "/pad_reader"]);
+    let governance = std::fs::read_to_string(ks.join("enclaves/governance.xml")).unwrap();
+    assert!(
+        governance.contains("<data_protection_kind>ENCRYPT</data_protection_kind>"),
+        "the keystore's governance should encrypt payloads"
+    );
+    let participant = |enclave: &str| {
+        DomainParticipantBuilder::new(DOMAIN)
+            .with_only_networks([std::net::Ipv4Addr::LOCALHOST])
+            .builtin_security(
+                rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(
+                    bfp_force::ros::security::enclave_dir(&ks, enclave),
+                    String::new(),
+                ),
+            )
+            .build()
+            .unwrap()
+    };
+    let writer_dp = participant("/pad_writer");
+    let reader_dp = participant("/pad_reader");
+    // Best effort, so that a sample that cannot be decoded is only lost: a
+    // reliable reader would hold every later sample back behind it (in
+    // 0.15.1 the first padded sample stopped the topic).
+    let qos = QosPolicyBuilder::new()
+        .reliability(Reliability::BestEffort)
+        .history(History::KeepLast { depth: 16 })
+        .build();
+    let topic = |dp: &rustdds::DomainParticipant| {
+        dp.create_topic(
+            "rt/padding_check".into(),
+            "bytes".into(),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .unwrap()
+    };
+    let writer = writer_dp
+        .create_publisher(&qos)
+        .unwrap()
+        .create_datawriter_no_key_cdr::<Vec<u8>>(&topic(&writer_dp), None)
+        .unwrap();
+    let mut reader = reader_dp
+        .create_subscriber(&qos)
+        .unwrap()
+        .create_datareader_no_key_cdr::<Vec<u8>>(&topic(&reader_dp), None)
+        .unwrap();
+
+    let lengths: BTreeSet<usize> = (0..=8).collect();
+    let mut received = BTreeSet::new();
+    let start = std::time::Instant::now();
+    while received != lengths && start.elapsed() < Duration::from_secs(30) {
+        // Written again each round: the first rounds may go out before the
+        // participants have authenticated and exchanged keys.
+        for &len in lengths.difference(&received.clone()) {
+            let _ = writer.write(vec![0xA5; len], None);
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        while let Ok(Some(sample)) = reader.take_next_sample() {
+            let value = sample.into_value();
+            assert!(value.iter().all(|b| *b == 0xA5), "a sample arrived altered");
+            received.insert(value.len());
+        }
+    }
+    assert_eq!(
+        received, lengths,
+        "payload-protected samples of these lengths arrived (of 0..=8)"
+    );
 }

@@ -123,12 +123,13 @@ pub fn sign(document: &[u8], ca: &X509, ca_key: &PKey<Private>) -> Result<Vec<u8
     p7.to_smime(document, flags).map_err(&e)
 }
 
-/// The governance document with sros2's defaults but one: the payload
-/// protection (`data_protection_kind`) is NONE, since RustDDS 0.15.1 cannot
-/// decode a payload it protected (SIGN or ENCRYPT: every sample fails in
-/// ring's AES-GCM, see docs/security.md); the submessage protection
-/// (`metadata_protection_kind` ENCRYPT) encrypts each DATA submessage
-/// whole, its payload with it, so topics stay encrypted on the wire.
+/// The governance document with sros2's defaults: unauthenticated
+/// participants refused, join access control on, discovery and liveliness
+/// encrypted, RTPS messages signed, and every topic's submessages
+/// (`metadata_protection_kind`) and payloads (`data_protection_kind`)
+/// encrypted. Payload protection needs the RustDDS fix in vendor/rustdds
+/// (vendor/README.md): RustDDS 0.15.1 itself cannot decode a protected payload
+/// whose DATA submessage was padded.
 pub fn governance_xml() -> String {
     format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
@@ -154,7 +155,7 @@ pub fn governance_xml() -> String {
           <enable_read_access_control>true</enable_read_access_control>
           <enable_write_access_control>true</enable_write_access_control>
           <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
-          <data_protection_kind>NONE</data_protection_kind>
+          <data_protection_kind>ENCRYPT</data_protection_kind>
         </topic_rule>
       </topic_access_rules>
     </domain_rule>
