@@ -243,6 +243,7 @@ fn adhesion_at_low_frequency_keeps_its_coverage_and_says_what_is_weak() {
     let repeats = 200;
     let mut rng = Noise::new(77);
     let (mut hm, mut hk, mut open, mut said, mut p_low) = (0, 0, 0, 0, 0);
+    let mut sets_open = 0;
     for _ in 0..repeats {
         let t = trials(&mut rng, 300, truth);
         let r = adhesion::fit(&t, &Options::default());
@@ -254,6 +255,7 @@ fn adhesion_at_low_frequency_keeps_its_coverage_and_says_what_is_weak() {
         hm += covers("m_k", m_k) as usize;
         hk += covers("k_off", k_off) as usize;
         // Every open end is said, in the fit and its JSON.
+        sets_open += f.parameters.iter().any(|e| e.ci95.1.is_none()) as usize;
         for e in &f.parameters {
             if e.ci95.1.is_none() {
                 open += 1;
@@ -276,13 +278,14 @@ fn adhesion_at_low_frequency_keeps_its_coverage_and_says_what_is_weak() {
         p_low += (f.gof.as_ref().unwrap().p_value < 0.05) as usize;
     }
     eprintln!(
-        "low-P adhesion over {repeats}: m_k held {hm}, k_off held {hk}; {open} open upper ends; {said} sets with a weak parameter; gof p < 0.05 in {p_low}"
+        "low-P adhesion over {repeats}: m_k held {hm}, k_off held {hk}; {open} open upper ends in {sets_open} sets; {said} sets with a weak parameter; gof p < 0.05 in {p_low}"
     );
     // Nominal 190 of 200; fewer than 180 is < 1 % likely.
     assert!(hm >= 180 && hk >= 180, "m_k {hm}, k_off {hk}");
     // The design is weak: many sets have an open end, and each is said.
     assert!(open >= 20, "{open}");
-    assert!(said >= open);
+    // A set with an open end has a weak parameter (the loop checked which).
+    assert!(said >= sets_open, "{said} < {sets_open}");
     // The chi-square of the true model: rejected in about 5 % of sets.
     assert!(p_low <= 20, "{p_low}");
 }
