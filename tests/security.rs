@@ -7,7 +7,8 @@
 //! publishing piezo/position gives none; a tampered or expired certificate,
 //! or Enforce without the enclave, keeps the node from starting with one
 //! line naming the file. Payload protection delivers samples of every
-//! length (the vendored RustDDS fix). Each test has a ROS_DOMAIN_ID of its own (100-110).
+//! length, and a peer with an expired certificate is shut out (the two
+//! vendored RustDDS fixes). Each test has a ROS_DOMAIN_ID of its own (100-110).
 #![cfg(feature = "security")]
 
 use std::io::{BufRead, BufReader};
@@ -290,30 +291,69 @@ fn a_tampered_certificate_refuses_naming_it() {
 
 #[test]
 fn an_expired_certificate_refuses_naming_it() {
-    use openssl::pkey::PKey;
-    use openssl::x509::X509;
     let dir = scratch("expired");
     let ks = keystore(&dir, &["/bfp_force_node"]);
-    let enclave = ks.join("enclaves/bfp_force_node");
-    let ca = X509::from_pem(&std::fs::read(ks.join("public/ca.cert.pem")).unwrap()).unwrap();
-    let ca_key =
-        PKey::private_key_from_pem(&std::fs::read(ks.join("private/ca.key.pem")).unwrap()).unwrap();
-    let key = PKey::private_key_from_pem(&std::fs::read(enclave.join("key.pem")).unwrap()).unwrap();
-    // Valid for one day, thirty days ago, signed by the keystore's own CA.
-    let old = bfp_force::tools::keystore::certificate(
-        "/bfp_force_node",
-        &key,
-        Some((&ca, &ca_key)),
-        false,
-        -30,
-        1,
-    )
-    .unwrap();
-    std::fs::write(enclave.join("cert.pem"), old.to_pem().unwrap()).unwrap();
+    expire(&ks, "/bfp_force_node");
     let (ok, err) = refused_start(105, &ks, None);
     assert!(!ok);
     one_line_naming(&err, "cert.pem");
     assert!(err.contains("expired"), "{err}");
+}
+
+/// A participant of `enclave`, built with RustDDS itself: no check of the
+/// enclave's files by this crate first, as another lab tool would build it.
+fn dds_participant(domain: u16, ks: &Path, enclave: &str) -> rustdds::DomainParticipant {
+    rustdds::DomainParticipantBuilder::new(domain)
+        .with_only_networks([std::net::Ipv4Addr::LOCALHOST])
+        .builtin_security(
+            rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(
+                bfp_force::ros::security::enclave_dir(ks, enclave),
+                String::new(),
+            ),
+        )
+        .build()
+        .unwrap()
+}
+
+type BytesWriter = rustdds::no_key::DataWriter<Vec<u8>, rustdds::CDRSerializerAdapter<Vec<u8>>>;
+type BytesReader = rustdds::no_key::DataReader<Vec<u8>, rustdds::CDRDeserializerAdapter<Vec<u8>>>;
+
+/// A writer and a reader of byte sequences on `rt/bytes_check`, best
+/// effort, so that a sample that cannot be decoded is only lost: a reliable
+/// reader would hold every later sample back behind it.
+fn bytes_endpoints(dp: &rustdds::DomainParticipant) -> (BytesWriter, BytesReader) {
+    use rustdds::policy::{History, Reliability};
+    let qos = rustdds::QosPolicyBuilder::new()
+        .reliability(Reliability::BestEffort)
+        .history(History::KeepLast { depth: 16 })
+        .build();
+    let topic = dp
+        .create_topic(
+            "rt/bytes_check".into(),
+            "bytes".into(),
+            &qos,
+            rustdds::TopicKind::NoKey,
+        )
+        .unwrap();
+    let writer = dp
+        .create_publisher(&qos)
+        .unwrap()
+        .create_datawriter_no_key_cdr::<Vec<u8>>(&topic, None)
+        .unwrap();
+    let reader = dp
+        .create_subscriber(&qos)
+        .unwrap()
+        .create_datareader_no_key_cdr::<Vec<u8>>(&topic, None)
+        .unwrap();
+    (writer, reader)
+}
+
+fn take_all(reader: &mut BytesReader) -> Vec<Vec<u8>> {
+    let mut got = Vec::new();
+    while let Ok(Some(sample)) = reader.take_next_sample() {
+        got.push(sample.into_value());
+    }
+    got
 }
 
 /// Payload protection (sros2's `data_protection_kind` ENCRYPT, which
@@ -321,13 +361,11 @@ fn an_expired_certificate_refuses_naming_it() {
 /// submessage pads its payload to a multiple of 4 octets, and RustDDS
 /// 0.15.1 took the padded payload's last octets as the CryptoFooter, so
 /// that only lengths needing no padding arrived (the fix is in
-/// vendor/rustdds, vendor/README.md). Two participants of one keystore in this
-/// process, a byte sequence of every length 0..=8 (CDR: 8 octets and L,
-/// so every padding 0-3 occurs twice).
+/// vendor/rustdds, vendor/README.md). Two participants of one keystore in
+/// this process, a byte sequence of every length 0..=8 (CDR: 8 octets and
+/// L, so every padding 0-3 occurs twice).
 #[test]
 fn payload_protection_delivers_samples_of_every_length() {
-    use rustdds::policy::{History, Reliability};
-    use rustdds::{DomainParticipantBuilder, QosPolicyBuilder, TopicKind};
     use std::collections::BTreeSet;
 
     const DOMAIN: u16 = 108;
@@ -338,46 +376,10 @@ fn payload_protection_delivers_samples_of_every_length() {
         governance.contains("<data_protection_kind>ENCRYPT</data_protection_kind>"),
         "the keystore's governance should encrypt payloads"
     );
-    let participant = |enclave: &str| {
-        DomainParticipantBuilder::new(DOMAIN)
-            .with_only_networks([std::net::Ipv4Addr::LOCALHOST])
-            .builtin_security(
-                rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(
-                    bfp_force::ros::security::enclave_dir(&ks, enclave),
-                    String::new(),
-                ),
-            )
-            .build()
-            .unwrap()
-    };
-    let writer_dp = participant("/pad_writer");
-    let reader_dp = participant("/pad_reader");
-    // Best effort, so that a sample that cannot be decoded is only lost: a
-    // reliable reader would hold every later sample back behind it (in
-    // 0.15.1 the first padded sample stopped the topic).
-    let qos = QosPolicyBuilder::new()
-        .reliability(Reliability::BestEffort)
-        .history(History::KeepLast { depth: 16 })
-        .build();
-    let topic = |dp: &rustdds::DomainParticipant| {
-        dp.create_topic(
-            "rt/padding_check".into(),
-            "bytes".into(),
-            &qos,
-            TopicKind::NoKey,
-        )
-        .unwrap()
-    };
-    let writer = writer_dp
-        .create_publisher(&qos)
-        .unwrap()
-        .create_datawriter_no_key_cdr::<Vec<u8>>(&topic(&writer_dp), None)
-        .unwrap();
-    let mut reader = reader_dp
-        .create_subscriber(&qos)
-        .unwrap()
-        .create_datareader_no_key_cdr::<Vec<u8>>(&topic(&reader_dp), None)
-        .unwrap();
+    let writer_dp = dds_participant(DOMAIN, &ks, "/pad_writer");
+    let reader_dp = dds_participant(DOMAIN, &ks, "/pad_reader");
+    let (writer, _) = bytes_endpoints(&writer_dp);
+    let (_, mut reader) = bytes_endpoints(&reader_dp);
 
     let lengths: BTreeSet<usize> = (0..=8).collect();
     let mut received = BTreeSet::new();
@@ -389,8 +391,7 @@ fn payload_protection_delivers_samples_of_every_length() {
             let _ = writer.write(vec![0xA5; len], None);
         }
         std::thread::sleep(Duration::from_millis(100));
-        while let Ok(Some(sample)) = reader.take_next_sample() {
-            let value = sample.into_value();
+        for value in take_all(&mut reader) {
             assert!(value.iter().all(|b| *b == 0xA5), "a sample arrived altered");
             received.insert(value.len());
         }
@@ -399,4 +400,72 @@ fn payload_protection_delivers_samples_of_every_length() {
         received, lengths,
         "payload-protected samples of these lengths arrived (of 0..=8)"
     );
+}
+
+/// A peer whose certificate has expired, though signed by the keystore's
+/// CA, is not authenticated: nothing it writes arrives, and it reads
+/// nothing. RustDDS 0.15.1 checked only the signature of a remote
+/// certificate (the fix is in vendor/rustdds). The peer is built with
+/// RustDDS directly, so this crate's own start-up check of its files does
+/// not stop it first. Two valid participants in the same run show that
+/// the topic works.
+#[test]
+fn a_peer_with_an_expired_certificate_is_not_authenticated() {
+    const DOMAIN: u16 = 110;
+    let dir = scratch("expired-peer");
+    let ks = keystore(&dir, &["/valid_a", "/valid_b", "/expired"]);
+    expire(&ks, "/expired");
+    let a = dds_participant(DOMAIN, &ks, "/valid_a");
+    let b = dds_participant(DOMAIN, &ks, "/valid_b");
+    let old = dds_participant(DOMAIN, &ks, "/expired");
+    let (a_writer, _) = bytes_endpoints(&a);
+    let (_, mut b_reader) = bytes_endpoints(&b);
+    let (old_writer, mut old_reader) = bytes_endpoints(&old);
+
+    let (from_a, from_old) = (vec![1u8; 5], vec![2u8; 5]);
+    let (mut b_got, mut old_got) = (Vec::new(), Vec::new());
+    let start = std::time::Instant::now();
+    let mut a_seen: Option<std::time::Instant> = None;
+    // Until 3 s after the valid pair's first sample (30 s at most).
+    while start.elapsed() < Duration::from_secs(30)
+        && a_seen.is_none_or(|t| t.elapsed() < Duration::from_secs(3))
+    {
+        let _ = a_writer.write(from_a.clone(), None);
+        let _ = old_writer.write(from_old.clone(), None);
+        std::thread::sleep(Duration::from_millis(100));
+        b_got.extend(take_all(&mut b_reader));
+        old_got.extend(take_all(&mut old_reader));
+        if a_seen.is_none() && b_got.contains(&from_a) {
+            a_seen = Some(std::time::Instant::now());
+        }
+    }
+    assert!(
+        a_seen.is_some(),
+        "the two valid participants exchanged nothing in 30 s"
+    );
+    assert!(
+        !b_got.contains(&from_old),
+        "a sample of the expired peer arrived"
+    );
+    assert!(
+        old_got.is_empty(),
+        "the expired peer read {} samples",
+        old_got.len()
+    );
+}
+
+/// Replaces `enclave`'s certificate with one valid for a day thirty days
+/// ago, signed by the keystore's own CA with the enclave's own key.
+fn expire(ks: &Path, enclave: &str) {
+    use openssl::pkey::PKey;
+    use openssl::x509::X509;
+    let dir = bfp_force::ros::security::enclave_dir(ks, enclave);
+    let ca = X509::from_pem(&std::fs::read(ks.join("public/ca.cert.pem")).unwrap()).unwrap();
+    let ca_key =
+        PKey::private_key_from_pem(&std::fs::read(ks.join("private/ca.key.pem")).unwrap()).unwrap();
+    let key = PKey::private_key_from_pem(&std::fs::read(dir.join("key.pem")).unwrap()).unwrap();
+    let old =
+        bfp_force::tools::keystore::certificate(enclave, &key, Some((&ca, &ca_key)), false, -30, 1)
+            .unwrap();
+    std::fs::write(dir.join("cert.pem"), old.to_pem().unwrap()).unwrap();
 }
