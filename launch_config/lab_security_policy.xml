@@ -1,8 +1,9 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  A lab's DDS-Security policy (sros2's policy format), for
-  `bfp security create-enclave KEYSTORE /NAME --policy launch_config/lab_security_policy.xml`
-  (docs/security.md). One enclave per process:
+  A lab's DDS-Security policy (sros2's policy format), the policy file of
+  `bfp security create-enclave KEYSTORE /NAME` (docs/security.md; an XML
+  comment may not hold a double hyphen, so the option is not spelled out
+  here). One enclave per process:
     /bfp_force_node  the node (its default enclave: its fully qualified name)
     /lab/driver      the instrument's drivers: may publish the node's inputs
     /lab/viewer      a viewer (rqt, Foxglove bridge, a logger): may only read estimates
