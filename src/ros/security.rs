@@ -212,6 +212,32 @@ pub fn participant_builder(env: &RosEnv, security: &Security) -> DomainParticipa
     }
 }
 
+/// The one way a client process (`bfp load`, `bfp param`, `bfp play`)
+/// opens its ROS 2 context: security resolved as [`resolve`] does (the
+/// enclave `ROS_SECURITY_ENCLAVE_OVERRIDE`, else `enclave`, its
+/// `--enclave`, else `default_enclave`, its fully qualified node name), each
+/// warning printed on stderr as `PROGRAM: warning: ...`, then the
+/// participant built for `env`'s domain and discovery range
+/// ([`participant_builder`]; ros2-client's `Context::new` would ignore
+/// `ROS_DOMAIN_ID`). Also returns how it is secured. An error is one line.
+pub fn client_context(
+    env: &RosEnv,
+    enclave: Option<&str>,
+    default_enclave: &str,
+    program: &str,
+) -> Result<(ros2_client::Context, Security), String> {
+    let resolved = resolve(&env.security, enclave, default_enclave)?;
+    for w in &resolved.warnings {
+        eprintln!("{program}: warning: {w}");
+    }
+    let participant = participant_builder(env, &resolved.security)
+        .build()
+        .map_err(|e| format!("DDS participant: {e:?}"))?;
+    let context = ros2_client::Context::from_domain_participant(participant)
+        .map_err(|e| format!("DDS context: {e:?}"))?;
+    Ok((context, resolved.security))
+}
+
 /// A short description for the node's start-up line.
 pub fn describe(security: &Security) -> String {
     match security {

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use futures::StreamExt;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
-use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 use serde::Serialize;
 
 use crate::noise::Noise;
@@ -22,7 +22,7 @@ use crate::ros::msgs::{
     DiagnosticArray, FluidPressure, ForceEstimate, Header, JointState, RosMessage, Time,
 };
 use crate::ros::recording::INPUT_DEPTH;
-use crate::ros::security::{self, Security};
+use crate::ros::security;
 
 /// What `bfp load` does.
 #[derive(Clone, Debug)]
@@ -194,34 +194,24 @@ pub fn run(options: &LoadOptions, env: &RosEnv) -> Result<LoadReport, String> {
     if !(options.pressure_noise >= 0.0 && options.pressure.is_finite()) {
         return Err("--pressure and --pressure-noise must be finite, the noise >= 0".into());
     }
-    let secured = security::resolve(
-        &env.security,
-        options.enclave.as_deref(),
-        &format!("/{LOAD_NODE_NAME}"),
-    )?;
-    for w in &secured.warnings {
-        eprintln!("bfp load: warning: {w}");
-    }
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
         .enable_all()
         .build()
         .map_err(|e| e.to_string())?;
-    runtime.block_on(run_async(options.clone(), env.clone(), secured.security))
+    runtime.block_on(run_async(options.clone(), env.clone()))
 }
 
 /// The load generator's node name (in the root namespace).
 pub const LOAD_NODE_NAME: &str = "bfp_load";
 
-async fn run_async(
-    options: LoadOptions,
-    env: RosEnv,
-    secured: Security,
-) -> Result<LoadReport, String> {
-    let participant = security::participant_builder(&env, &secured)
-        .build()
-        .map_err(dds)?;
-    let context = Context::from_domain_participant(participant).map_err(dds)?;
+async fn run_async(options: LoadOptions, env: RosEnv) -> Result<LoadReport, String> {
+    let (context, _) = security::client_context(
+        &env,
+        options.enclave.as_deref(),
+        &format!("/{LOAD_NODE_NAME}"),
+        "bfp load",
+    )?;
     let node_name = NodeName::new("/", LOAD_NODE_NAME).map_err(|e| e.to_string())?;
     let mut node = context
         .new_node(

@@ -24,7 +24,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
-use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 use serde::ser::SerializeTuple;
 use serde::Serialize;
 
@@ -699,13 +699,8 @@ async fn play(
         let _ = stop_tx.send(true);
     });
 
-    let secured = security::resolve(&env.security, None, &format!("/{NODE_NAME}"))?;
-    for w in &secured.warnings {
-        eprintln!("bfp play: warning: {w}");
-    }
-    let participant = security::participant_builder(env, &secured.security)
-        .build()
-        .map_err(|e| dds("participant", e))?;
+    let (context, _) = security::client_context(env, None, &format!("/{NODE_NAME}"), "bfp play")?;
+    let participant = context.domain_participant();
     // Matches come from the participant's status events (the spinner would
     // count them, see the module doc). The channel is bounded and RustDDS
     // complains when it is full, so it is drained for the whole run.
@@ -744,7 +739,6 @@ async fn play(
         }
     });
 
-    let context = Context::from_domain_participant(participant).map_err(|e| dds("context", e))?;
     let name = NodeName::new("/", NODE_NAME).map_err(|e| dds("node name", e))?;
     let mut node = context
         .new_node(name, NodeOptions::new().start_parameter_services(false))
