@@ -153,7 +153,9 @@ fn dds(e: impl std::fmt::Debug) -> NodeError {
     NodeError::Dds(format!("{e:?}"))
 }
 
-fn mapping(m: Mapping) -> ServiceMapping {
+/// The ros2-client service mapping of `m` (the node's servers and `bfp
+/// param`'s clients speak the same one).
+pub fn service_mapping(m: Mapping) -> ServiceMapping {
     match m {
         Mapping::Enhanced => ServiceMapping::Enhanced,
         Mapping::Basic => ServiceMapping::Basic,
@@ -166,6 +168,12 @@ fn qos(depth: usize, when_full: WhenFull, durability: Durability) -> QosProfile 
         .reliability(Reliability::Reliable { when_full })
         .durability(durability)
         .history(History::KeepLast { depth })
+}
+
+/// The QoS of every service's request and reply (the node's servers and
+/// `bfp param`'s clients): reliable, volatile, keep last 100.
+pub fn service_qos() -> QosProfile {
+    qos(100, WhenFull::DEFAULT, Durability::Volatile)
 }
 
 /// The QoS of the input subscriptions for `input_qos`.
@@ -804,13 +812,12 @@ fn server<Req, Resp>(
     name: &str,
     pkg: &str,
     ty: &str,
-    depth: usize,
 ) -> Result<Server<Req, Resp>, NodeError>
 where
     Req: ros2_client::Message + Clone + 'static,
     Resp: ros2_client::Message + 'static,
 {
-    let q = qos(depth, WhenFull::DEFAULT, Durability::Volatile);
+    let q = service_qos();
     node.create_server::<Req, Resp>(
         mapping,
         &topic_name(name)?,
@@ -819,6 +826,26 @@ where
         q,
     )
     .map_err(dds)
+}
+
+/// One of the node's parameter services ([`params::ParamService`]).
+fn param_server<Req, Resp>(
+    node: &mut ros2_client::Node,
+    mapping: ServiceMapping,
+    fqn: &str,
+    service: params::ParamService,
+) -> Result<Server<Req, Resp>, NodeError>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    server(
+        node,
+        mapping,
+        &service.of(fqn),
+        params::RCL_INTERFACES,
+        service.type_name,
+    )
 }
 
 fn transition(id: u8) -> Transition {
@@ -947,9 +974,9 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
         .create_publisher::<TransitionEvent>(&t, Some(transition_qos.clone()))
         .map_err(dds)?;
 
-    let sm = mapping(env.mapping);
+    let sm = service_mapping(env.mapping);
     let recompute: Server<RecomputeStiffnessRequest, RecomputeStiffnessResponse> = {
-        let q = qos(100, WhenFull::DEFAULT, Durability::Volatile);
+        let q = service_qos();
         node.create_server(
             sm,
             &topic_name(&service)?,
@@ -960,75 +987,30 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
         .map_err(dds)?
     };
     let tare: Server<TriggerRequest, TriggerResponse> =
-        server(&mut node, sm, &tare_name, "std_srvs", "Trigger", 100)?;
-    let rcl_pkg = "rcl_interfaces";
-    let get_params: Server<rcl::GetParametersRequest, rcl::GetParametersResponse> = server(
-        &mut node,
-        sm,
-        &svc("get_parameters"),
-        rcl_pkg,
-        "GetParameters",
-        100,
-    )?;
-    let get_types: Server<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse> = server(
-        &mut node,
-        sm,
-        &svc("get_parameter_types"),
-        rcl_pkg,
-        "GetParameterTypes",
-        100,
-    )?;
-    let set_params: Server<rcl::SetParametersRequest, rcl::SetParametersResponse> = server(
-        &mut node,
-        sm,
-        &svc("set_parameters"),
-        rcl_pkg,
-        "SetParameters",
-        100,
-    )?;
+        server(&mut node, sm, &tare_name, "std_srvs", "Trigger")?;
+    let get_params: Server<rcl::GetParametersRequest, rcl::GetParametersResponse> =
+        param_server(&mut node, sm, &fqn, params::GET_PARAMETERS)?;
+    let get_types: Server<rcl::GetParameterTypesRequest, rcl::GetParameterTypesResponse> =
+        param_server(&mut node, sm, &fqn, params::GET_PARAMETER_TYPES)?;
+    let set_params: Server<rcl::SetParametersRequest, rcl::SetParametersResponse> =
+        param_server(&mut node, sm, &fqn, params::SET_PARAMETERS)?;
     let set_atomic: Server<rcl::SetParametersRequest, rcl::SetParametersAtomicallyResponse> =
-        server(
-            &mut node,
-            sm,
-            &svc("set_parameters_atomically"),
-            rcl_pkg,
-            "SetParametersAtomically",
-            100,
-        )?;
-    let list_params: Server<rcl::ListParametersRequest, rcl::ListParametersResponse> = server(
-        &mut node,
-        sm,
-        &svc("list_parameters"),
-        rcl_pkg,
-        "ListParameters",
-        100,
-    )?;
-    let describe: Server<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse> = server(
-        &mut node,
-        sm,
-        &svc("describe_parameters"),
-        rcl_pkg,
-        "DescribeParameters",
-        100,
-    )?;
+        param_server(&mut node, sm, &fqn, params::SET_PARAMETERS_ATOMICALLY)?;
+    let list_params: Server<rcl::ListParametersRequest, rcl::ListParametersResponse> =
+        param_server(&mut node, sm, &fqn, params::LIST_PARAMETERS)?;
+    let describe: Server<rcl::DescribeParametersRequest, rcl::DescribeParametersResponse> =
+        param_server(&mut node, sm, &fqn, params::DESCRIBE_PARAMETERS)?;
     let lc_pkg = "lifecycle_msgs";
-    let change_state: Server<ChangeStateRequest, ChangeStateResponse> = server(
-        &mut node,
-        sm,
-        &svc("change_state"),
-        lc_pkg,
-        "ChangeState",
-        100,
-    )?;
+    let change_state: Server<ChangeStateRequest, ChangeStateResponse> =
+        server(&mut node, sm, &svc("change_state"), lc_pkg, "ChangeState")?;
     let get_state: Server<EmptyRequest, GetStateResponse> =
-        server(&mut node, sm, &svc("get_state"), lc_pkg, "GetState", 100)?;
+        server(&mut node, sm, &svc("get_state"), lc_pkg, "GetState")?;
     let get_states: Server<EmptyRequest, GetAvailableStatesResponse> = server(
         &mut node,
         sm,
         &svc("get_available_states"),
         lc_pkg,
         "GetAvailableStates",
-        100,
     )?;
     let get_transitions: Server<EmptyRequest, GetAvailableTransitionsResponse> = server(
         &mut node,
@@ -1036,7 +1018,6 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
         &svc("get_available_transitions"),
         lc_pkg,
         "GetAvailableTransitions",
-        100,
     )?;
     let get_graph: Server<EmptyRequest, GetAvailableTransitionsResponse> = server(
         &mut node,
@@ -1044,7 +1025,6 @@ pub async fn run(config: NodeConfig, pipeline: Option<Pipeline>) -> Result<(), N
         &svc("get_transition_graph"),
         lc_pkg,
         "GetAvailableTransitions",
-        100,
     )?;
 
     // ---------------------------------------------------------------- tasks

@@ -173,6 +173,124 @@ pub fn value_from_text(name: &str, text: &str) -> Result<ParamValue, String> {
     }
 }
 
+/// The package of the parameter services' types.
+pub const RCL_INTERFACES: &str = "rcl_interfaces";
+
+/// One of the six parameter services every ROS 2 node serves: its name
+/// under the node's fully qualified name and its `rcl_interfaces` type. The
+/// node's servers and `bfp param`'s clients both take them from here; the
+/// message layouts are ros2-client's `rcl_interfaces` types.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ParamService {
+    pub name: &'static str,
+    pub type_name: &'static str,
+}
+
+impl ParamService {
+    /// Its fully qualified name on the node `node` (`/ns/name`).
+    pub fn of(&self, node: &str) -> String {
+        format!("{}/{}", node.trim_end_matches('/'), self.name)
+    }
+}
+
+pub const GET_PARAMETERS: ParamService = ParamService {
+    name: "get_parameters",
+    type_name: "GetParameters",
+};
+pub const GET_PARAMETER_TYPES: ParamService = ParamService {
+    name: "get_parameter_types",
+    type_name: "GetParameterTypes",
+};
+pub const SET_PARAMETERS: ParamService = ParamService {
+    name: "set_parameters",
+    type_name: "SetParameters",
+};
+pub const SET_PARAMETERS_ATOMICALLY: ParamService = ParamService {
+    name: "set_parameters_atomically",
+    type_name: "SetParametersAtomically",
+};
+pub const LIST_PARAMETERS: ParamService = ParamService {
+    name: "list_parameters",
+    type_name: "ListParameters",
+};
+pub const DESCRIBE_PARAMETERS: ParamService = ParamService {
+    name: "describe_parameters",
+    type_name: "DescribeParameters",
+};
+
+/// The type bfp_force_node declares `name` with: `Some(DOUBLE | STRING |
+/// BOOL)` ([`raw::ParameterType`]), None for a name it does not have.
+pub fn declared_type(name: &str) -> Option<u8> {
+    if name == USE_SIM_TIME || name == AUTOSTART {
+        return Some(raw::ParameterType::BOOL);
+    }
+    PARAMS
+        .iter()
+        .find(|s| s.name == name)
+        .map(|s| match s.kind {
+            ParamKind::Double => raw::ParameterType::DOUBLE,
+            ParamKind::String => raw::ParameterType::STRING,
+        })
+}
+
+/// The value `text` of a `bfp param set NAME=TEXT`. First as `ros2 param
+/// set` reads it: YAML, a boolean, an integer, a double, or a flat list of
+/// one of them; a quoted string is the string inside; anything else the
+/// text as written. Then as bfp_force_node declares `name`, where it is
+/// one of its parameters: a double parameter takes an integer as a double
+/// (`pressure=300` sends 300.0), a string parameter takes the text as
+/// written unless it is quoted (`piezo_joint=123` sends "123"), as `-p`
+/// rules do. A value of another type goes as read, and the node refuses it
+/// with its reason.
+pub fn value_for(name: &str, text: &str) -> ParameterValue {
+    let yaml: Value = serde_yaml_ng::from_str(text).unwrap_or(Value::String(text.to_string()));
+    match (declared_type(name), yaml) {
+        (Some(raw::ParameterType::STRING), Value::String(s)) => ParameterValue::String(s),
+        (Some(raw::ParameterType::STRING), Value::Null) => ParameterValue::String(String::new()),
+        (Some(raw::ParameterType::STRING), _) => ParameterValue::String(text.to_string()),
+        (Some(raw::ParameterType::DOUBLE), Value::Number(n)) => {
+            ParameterValue::Double(n.as_f64().unwrap_or(f64::NAN))
+        }
+        (_, yaml) => as_ros2_param_set_reads(&yaml, text),
+    }
+}
+
+/// A YAML value as `ros2 param set` types it (ros2param's
+/// `get_parameter_value`).
+fn as_ros2_param_set_reads(yaml: &Value, text: &str) -> ParameterValue {
+    fn number(n: &serde_yaml_ng::Number) -> ParameterValue {
+        match n.as_i64() {
+            Some(i) => ParameterValue::Integer(i),
+            None => ParameterValue::Double(n.as_f64().unwrap_or(f64::NAN)),
+        }
+    }
+    match yaml {
+        Value::Bool(b) => ParameterValue::Boolean(*b),
+        Value::Number(n) => number(n),
+        Value::String(s) => ParameterValue::String(s.clone()),
+        Value::Sequence(items) => {
+            let all = |f: fn(&Value) -> bool| items.iter().all(f);
+            if all(|v| v.is_bool()) {
+                ParameterValue::BooleanArray(items.iter().filter_map(Value::as_bool).collect())
+            } else if all(|v| v.is_i64()) {
+                ParameterValue::IntegerArray(items.iter().filter_map(Value::as_i64).collect())
+            } else if all(|v| v.is_f64()) {
+                ParameterValue::DoubleArray(items.iter().filter_map(Value::as_f64).collect())
+            } else if all(|v| v.is_string()) {
+                ParameterValue::StringArray(
+                    items
+                        .iter()
+                        .filter_map(|v| v.as_str().map(str::to_string))
+                        .collect(),
+                )
+            } else {
+                ParameterValue::String(text.to_string())
+            }
+        }
+        _ => ParameterValue::String(text.to_string()),
+    }
+}
+
 /// A [`ParamValue`] as a ROS parameter value.
 pub fn to_ros(v: &ParamValue) -> ParameterValue {
     match v {
@@ -575,6 +693,45 @@ mod tests {
         assert_eq!(
             value_from_text("piezo_joint", "").unwrap(),
             ParamValue::String("".into())
+        );
+    }
+
+    /// `bfp param set` values: YAML as `ros2 param set` reads it, then as
+    /// the node declares the name.
+    #[test]
+    fn set_values_are_typed_as_declared() {
+        use ParameterValue as V;
+        assert_eq!(value_for("pressure", "300"), V::Double(300.0));
+        assert_eq!(value_for("pipette_radius", "1.2e-6"), V::Double(1.2e-6));
+        assert_eq!(value_for("piezo_zero", "-5"), V::Double(-5.0));
+        // Not a number: sent as read, for the node to refuse with its reason.
+        assert_eq!(value_for("pressure", "abc"), V::String("abc".into()));
+        assert_eq!(value_for("piezo_joint", "123"), V::String("123".into()));
+        assert_eq!(value_for("piezo_joint", "'x y'"), V::String("x y".into()));
+        assert_eq!(value_for("record", ""), V::String("".into()));
+        assert_eq!(value_for("tier", "exact"), V::String("exact".into()));
+        assert_eq!(value_for("use_sim_time", "true"), V::Boolean(true));
+        // Names the node does not have: as ros2 param set types them.
+        assert_eq!(value_for("other", "5"), V::Integer(5));
+        assert_eq!(value_for("other", "5.5"), V::Double(5.5));
+        assert_eq!(value_for("other", "false"), V::Boolean(false));
+        assert_eq!(value_for("other", "hello"), V::String("hello".into()));
+        assert_eq!(value_for("other", "\"5\""), V::String("5".into()));
+        assert_eq!(value_for("other", "[1, 2]"), V::IntegerArray(vec![1, 2]));
+        assert_eq!(
+            value_for("other", "[1.5, 2.5]"),
+            V::DoubleArray(vec![1.5, 2.5])
+        );
+        assert_eq!(
+            value_for("other", "[a, b]"),
+            V::StringArray(vec!["a".into(), "b".into()])
+        );
+        assert_eq!(value_for("other", "[1, a]"), V::String("[1, a]".into()));
+        assert_eq!(value_for("other", "{a: 1}"), V::String("{a: 1}".into()));
+        assert_eq!(declared_type("nope"), None);
+        assert_eq!(
+            GET_PARAMETERS.of("/rig/bfp_force_node"),
+            "/rig/bfp_force_node/get_parameters"
         );
     }
 
