@@ -11,7 +11,9 @@ use bfp_force::cli::{
     kinetics::KineticsArgs, security::SecurityArgs, solve::SolveArgs, stiffness::StiffnessArgs,
 };
 #[cfg(feature = "ros")]
-use bfp_force::cli::{analyze::AnalyzeArgs, load::LoadArgs, play::PlayArgs, recover::RecoverArgs};
+use bfp_force::cli::{
+    analyze::AnalyzeArgs, load::LoadArgs, param::ParamArgs, play::PlayArgs, recover::RecoverArgs,
+};
 
 #[derive(Parser)]
 #[command(
@@ -39,6 +41,10 @@ enum Command {
     /// pressure in, estimates back, round-trip latency out
     #[cfg(feature = "ros")]
     Load(LoadArgs),
+    /// Get or set a running node's parameters over DDS (ros2 param get/set),
+    /// secured as `bfp load` is
+    #[cfg(feature = "ros")]
+    Param(ParamArgs),
     /// Republish recordings at their recorded pace (ros2 bag play), with
     /// /clock on request
     #[cfg(feature = "ros")]
@@ -78,6 +84,8 @@ impl Command {
             #[cfg(feature = "ros")]
             Command::Load(a) => a.json,
             #[cfg(feature = "ros")]
+            Command::Param(a) => a.json(),
+            #[cfg(feature = "ros")]
             Command::Play(_) => false,
             #[cfg(feature = "ros")]
             Command::Recover(a) => a.json,
@@ -97,6 +105,8 @@ impl Command {
             Command::Analyze(a) => cli::analyze::run(a),
             #[cfg(feature = "ros")]
             Command::Load(a) => cli::load::run(a),
+            #[cfg(feature = "ros")]
+            Command::Param(a) => cli::param::run(a),
             #[cfg(feature = "ros")]
             Command::Play(a) => cli::play::run(a),
             #[cfg(feature = "ros")]
@@ -131,6 +141,11 @@ fn main() -> ExitCode {
     let json = cli.command.json();
     match cli.command.run() {
         Ok(()) => ExitCode::SUCCESS,
+        // A refusal (the output, JSON too, is printed already): exit 1.
+        Err(e) if e.downcast_ref::<cli::Refused>().is_some() => {
+            eprintln!("bfp: {e}");
+            ExitCode::from(1)
+        }
         Err(e) => {
             let message = format!("{e:#}");
             eprintln!("bfp: {message}");

@@ -21,6 +21,8 @@ pub mod kinetics_input;
 #[cfg(feature = "ros")]
 pub mod load;
 #[cfg(feature = "ros")]
+pub mod param;
+#[cfg(feature = "ros")]
 pub mod play;
 #[cfg(feature = "ros")]
 pub mod recover;
@@ -28,6 +30,21 @@ pub mod security;
 pub mod solve;
 pub mod stiffness;
 pub mod uncertainty;
+
+/// An answer of no, after which `bfp` exits with status 1 rather than 2:
+/// the command did its work and printed its output (its JSON too), and
+/// what it asked for was refused (a node refusing a parameter value).
+/// `bfp` prints the message on stderr only.
+#[derive(Debug)]
+pub struct Refused(pub String);
+
+impl std::fmt::Display for Refused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Refused {}
 
 /// The scene of `bfp solve`, `stiffness` and `curve`: a params file, the
 /// pressure and tolerance over it, and JSON output.

@@ -7,6 +7,7 @@
 //!   the node over DDS;
 //! - [`load`]: `bfp load`, a native load generator and receiver for a node;
 //! - [`play`]: `bfp play`, a recording republished at its pace (with `/clock`);
+//! - [`param`]: `bfp param`, a parameter client (get, set) of a running node;
 //! - `keystore`, `policy` (feature `security`): `bfp security`, SROS2
 //!   keystores and enclaves, sros2 policies as DDS permissions;
 //! - [`recorder_bench`]: `bfp bench --recorder`;
@@ -24,6 +25,7 @@ pub mod demo;
 #[cfg(feature = "security")]
 pub mod keystore;
 pub mod load;
+pub mod param;
 pub mod play;
 #[cfg(feature = "security")]
 pub mod policy;
