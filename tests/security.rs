@@ -1,12 +1,17 @@
 //! DDS-Security end to end (feature `security`; run inside
 //! scripts/netns-run.sh, as scripts/test.sh does): keystores and enclaves
-//! made by `bfp security`, the node and `bfp load` secured by them. Who is
-//! let in gets every estimate; a client without security or with another
-//! keystore's CA gets none and gives the node none of its samples (the
-//! node's recording holds its inputs); an enclave whose policy denies
-//! publishing piezo/position gives none; a tampered or expired certificate,
-//! or Enforce without the enclave, keeps the node from starting with one
-//! line naming the file. Each test has a ROS_DOMAIN_ID of its own (100-110).
+//! made by `bfp security`, the node, `bfp load` and `bfp param` secured by
+//! them. Who is let in gets every estimate; a client without security or
+//! with another keystore's CA gets none and gives the node none of its
+//! samples (the node's recording holds its inputs); an enclave whose policy
+//! denies publishing piezo/position gives none; with the lab's policy
+//! (launch_config/lab_security_policy.xml) the operator sets a parameter
+//! and reads it back, while the viewer, and an enclave allowed
+//! get_parameters but denied set_parameters, cannot change it (the node's
+//! recording holds the operator's change only); `bfp param` against an
+//! unsecured node; a tampered or expired certificate, or Enforce without
+//! the enclave, keeps the node from starting with one line naming the
+//! file. Each test has a ROS_DOMAIN_ID of its own (100-110).
 #![cfg(feature = "security")]
 
 use std::io::{BufRead, BufReader};
@@ -63,14 +68,14 @@ fn secured(cmd: &mut Command, domain: u16, keystore: Option<&Path>) {
     }
 }
 
-/// The node, secured by `keystore`, recording to `record`; returned once
-/// it printed its ready line.
-fn start_node(domain: u16, keystore: &Path, record: &Path) -> Child {
+/// The node, secured by `keystore` (None: unsecured), recording to
+/// `record`; returned once it printed its ready line.
+fn start_node(domain: u16, keystore: Option<&Path>, record: &Path) -> Child {
     let mut cmd = Command::new(NODE);
     cmd.args(["--record", record.to_str().unwrap()])
         .stdout(Stdio::null())
         .stderr(Stdio::piped());
-    secured(&mut cmd, domain, Some(keystore));
+    secured(&mut cmd, domain, keystore);
     let mut child = cmd.spawn().unwrap();
     let stderr = child.stderr.take().unwrap();
     let (tx, rx) = mpsc::channel();
@@ -83,7 +88,7 @@ fn start_node(domain: u16, keystore: &Path, record: &Path) -> Child {
     });
     if rx.recv_timeout(Duration::from_secs(30)).is_err() {
         let _ = child.kill();
-        panic!("the secured node did not get ready within 30 s");
+        panic!("the node did not get ready within 30 s");
     }
     child
 }
@@ -138,7 +143,7 @@ fn one_keystore_every_estimate_arrives() {
     let dir = scratch("one-keystore");
     let ks = keystore(&dir, &["/bfp_force_node", "/bfp_load"]);
     let record = dir.join("node.mcap");
-    let node = start_node(100, &ks, &record);
+    let node = start_node(100, Some(&ks), &record);
     let (ok, out, err) = load(100, Some(&ks), None, 500.0, 3.0);
     stop(node);
     assert!(ok, "bfp load: {err}{out}");
@@ -156,7 +161,7 @@ fn unsecured_and_foreign_ca_clients_get_nothing_and_give_nothing() {
     let ks = keystore(&dir, &["/bfp_force_node"]);
     let other = keystore(&dir.join("other"), &["/bfp_load"]);
     let record = dir.join("node.mcap");
-    let node = start_node(101, &ks, &record);
+    let node = start_node(101, Some(&ks), &record);
     let (ok_plain, out_plain, err_plain) = load(101, None, None, 200.0, 1.0);
     let (ok_other, out_other, err_other) = load(101, Some(&other), None, 200.0, 1.0);
     stop(node);
@@ -202,7 +207,7 @@ fn an_enclave_denied_piezo_position_is_never_estimated() {
         "{permissions}"
     );
     let record = dir.join("node.mcap");
-    let node = start_node(102, &ks, &record);
+    let node = start_node(102, Some(&ks), &record);
     let (ok, out, err) = load(102, Some(&ks), None, 200.0, 1.0);
     stop(node);
     assert!(!ok, "bfp load with piezo/position denied: {out}");
@@ -211,6 +216,236 @@ fn an_enclave_denied_piezo_position_is_never_estimated() {
         "the refusal names security: {out}{err}"
     );
     assert_eq!(piezo_samples_recorded(&record), 0);
+}
+
+/// `bfp param ARGS` (`get ...` or `set ...`) with `--enclave`, if given:
+/// (exit status, stdout, stderr).
+fn param(
+    domain: u16,
+    keystore: Option<&Path>,
+    enclave: Option<&str>,
+    args: &[&str],
+) -> (Option<i32>, String, String) {
+    let mut cmd = Command::new(BFP);
+    cmd.arg("param").args(args);
+    if let Some(e) = enclave {
+        cmd.args(["--enclave", e]);
+    }
+    secured(&mut cmd, domain, keystore);
+    let out = cmd.output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// `bfp param get NAME --json`: its whole outcome, for [`value_of`].
+fn param_get(
+    domain: u16,
+    keystore: Option<&Path>,
+    enclave: Option<&str>,
+    name: &str,
+) -> (Option<i32>, String, String) {
+    param(domain, keystore, enclave, &["get", name, "--json"])
+}
+
+/// The value of `name` in the outcome of [`param_get`], which must have
+/// succeeded (asserted after the node is stopped, so that a failure does
+/// not leave it running).
+fn value_of(got: &(Option<i32>, String, String), name: &str) -> f64 {
+    let (code, out, err) = got;
+    assert_eq!(*code, Some(0), "bfp param get {name}: {err}{out}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    v["values"][name]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{name} is no number: {v}"))
+}
+
+/// The values of `name` in the `/parameter_events` the node recorded.
+fn recorded_changes(record: &Path, name: &str) -> Vec<f64> {
+    use bfp_force::ros::msgs::{from_cdr, ParameterEvent};
+    Bag::read(record)
+        .unwrap()
+        .messages
+        .iter()
+        .filter(|m| m.topic == "/parameter_events")
+        .flat_map(|m| {
+            from_cdr::<ParameterEvent>(&m.data)
+                .unwrap()
+                .changed_parameters
+        })
+        .filter(|p| p.name == name)
+        .map(|p| p.value.double_value)
+        .collect()
+}
+
+const LAB_POLICY: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/launch_config/lab_security_policy.xml"
+);
+
+#[test]
+fn an_enclave_denied_set_parameters_cannot_change_a_parameter() {
+    let dir = scratch("deny-set-parameters");
+    let ks = keystore(&dir, &[]);
+    let ks_arg = ks.to_str().unwrap();
+    for e in ["/bfp_force_node", "/lab/operator", "/lab/viewer"] {
+        bfp(&[
+            "security",
+            "create-enclave",
+            ks_arg,
+            e,
+            "--policy",
+            LAB_POLICY,
+        ]);
+    }
+    // A reader: get_parameters allowed, set_parameters denied by name.
+    let policy = dir.join("reader.xml");
+    std::fs::write(
+        &policy,
+        r#"<policy version="0.2.0"><enclaves><enclave path="/lab/reader"><profiles>
+  <profile ns="/" node="reader">
+    <services request="DENY"><service>/bfp_force_node/set_parameters</service></services>
+    <services request="ALLOW">
+      <service>/bfp_force_node/get_parameters</service>
+      <service>/bfp_force_node/set_parameters</service>
+    </services>
+    <topics publish="ALLOW"><topic>/rosout</topic><topic>/parameter_events</topic></topics>
+  </profile></profiles></enclave></enclaves></policy>"#,
+    )
+    .unwrap();
+    let policy_arg = policy.to_str().unwrap();
+    bfp(&[
+        "security",
+        "create-enclave",
+        ks_arg,
+        "/lab/reader",
+        "--policy",
+        policy_arg,
+    ]);
+    let permissions =
+        |e: &str| std::fs::read_to_string(ks.join(format!("enclaves{e}/permissions.xml"))).unwrap();
+    let set_request = "rq/bfp_force_node/set_parametersRequest";
+    assert!(permissions("/lab/operator").contains(set_request));
+    assert!(!permissions("/lab/viewer").contains(set_request));
+    let reader = permissions("/lab/reader");
+    let deny = &reader[reader.find("<deny_rule>").unwrap()..reader.find("</deny_rule>").unwrap()];
+    assert!(deny.contains(set_request), "{reader}");
+
+    let record = dir.join("node.mcap");
+    let node = start_node(106, Some(&ks), &record);
+    let operator = Some("/lab/operator");
+    let set_by_operator = param(106, Some(&ks), operator, &["set", "piezo_zero=1.5e-7"]);
+    let read_by_operator = param_get(106, Some(&ks), operator, "piezo_zero");
+    let viewer = param(
+        106,
+        Some(&ks),
+        Some("/lab/viewer"),
+        &["set", "piezo_zero=2.5e-7"],
+    );
+    let read_by_reader = param_get(106, Some(&ks), Some("/lab/reader"), "piezo_zero");
+    let reader_set = param(
+        106,
+        Some(&ks),
+        Some("/lab/reader"),
+        &["set", "piezo_zero=3.5e-7"],
+    );
+    let read_after = param_get(106, Some(&ks), operator, "piezo_zero");
+    stop(node);
+
+    let (code, out, err) = set_by_operator;
+    assert_eq!(code, Some(0), "the operator's set: {err}{out}");
+    assert_eq!(out.trim(), "piezo_zero: 1.5e-7");
+    assert_eq!(value_of(&read_by_operator, "piezo_zero"), 1.5e-7);
+    assert_eq!(value_of(&read_by_reader, "piezo_zero"), 1.5e-7);
+    for (who, (code, out, err)) in [("viewer", viewer), ("reader", reader_set)] {
+        assert_eq!(code, Some(2), "the {who}'s set: {err}{out}");
+        assert!(
+            err.contains("DDS-Security")
+                && err.contains("may not call /bfp_force_node/set_parameters"),
+            "the {who}'s refusal names security and the service: {err}"
+        );
+        assert_eq!(err.lines().count(), 1, "one line: {err}");
+    }
+    assert_eq!(
+        value_of(&read_after, "piezo_zero"),
+        1.5e-7,
+        "the operator's value stands"
+    );
+    assert_eq!(recorded_changes(&record, "piezo_zero"), [1.5e-7]);
+}
+
+#[test]
+fn bfp_param_gets_and_sets_on_an_unsecured_node() {
+    let dir = scratch("param-unsecured");
+    let record = dir.join("node.mcap");
+    let node = start_node(107, None, &record);
+    let set = param(
+        107,
+        None,
+        None,
+        &["set", "pressure_offset=5", "piezo_joint=123"],
+    );
+    let (_, got, _) = param(
+        107,
+        None,
+        None,
+        &["get", "pressure_offset", "piezo_joint", "--json"],
+    );
+    let text = param(107, None, None, &["get", "pressure_offset", "piezo_joint"]);
+    let refused = param(107, None, None, &["set", "pressure=-5", "--json"]);
+    let pressure = param_get(107, None, None, "pressure");
+    let unknown = param(107, None, None, &["get", "pressure", "nope"]);
+    let absent = param(
+        107,
+        None,
+        None,
+        &["get", "pressure", "--node", "/absent", "--timeout", "1"],
+    );
+    stop(node);
+
+    assert_eq!(set.0, Some(0), "{set:?}");
+    // An integer for a double parameter is sent as a double, a number for
+    // a string parameter as the text.
+    let got: serde_json::Value = serde_json::from_str(got.trim()).unwrap();
+    assert!(got["values"]["pressure_offset"].is_f64(), "{got}");
+    assert_eq!(got["values"]["pressure_offset"].as_f64(), Some(5.0));
+    assert_eq!(got["values"]["piezo_joint"], "123");
+    assert_eq!(got["node"], "/bfp_force_node");
+    assert_eq!(
+        text.1, "pressure_offset: 5.0\npiezo_joint: '123'\n",
+        "{text:?}"
+    );
+    // A value the node refuses: its reason, exit 1, nothing changed.
+    let (code, out, err) = refused;
+    assert_eq!(code, Some(1), "{err}{out}");
+    assert!(err.contains("outside its range"), "{err}");
+    let r: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(r["results"][0]["successful"], false, "{r}");
+    assert!(r["results"][0]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("outside its range"));
+    assert_eq!(
+        value_of(&pressure, "pressure"),
+        bfp_force::scene::Params::default().pressure
+    );
+    // A name the node does not have: the others printed, exit 1.
+    let (code, out, err) = unknown;
+    assert_eq!(code, Some(1), "{err}{out}");
+    assert!(
+        out.starts_with("pressure: ") && err.contains("no parameter nope"),
+        "{out}{err}"
+    );
+    // No such node: exit 2, one line naming the service.
+    let (code, _, err) = absent;
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("/absent/get_parameters") && err.lines().count() == 1,
+        "{err}"
+    );
+    assert_eq!(recorded_changes(&record, "pressure_offset"), [5.0]);
 }
 
 /// The node started with `keystore` under Enforce: its exit status and
