@@ -110,3 +110,37 @@ fn bad_files_and_values_are_refused_with_a_reason() {
     assert!(p.set("piezo_sign", ParamValue::Double(0.5)).is_err());
     assert_eq!(p, before, "refused values change nothing");
 }
+
+/// Every file in launch_config/ is one a user can pass as it is: the params
+/// files read as the node reads them, and the XML files (the launch file, the
+/// lab's security policy) are well-formed XML. The policy once held `--` in a
+/// comment, which XML forbids, and `bfp security create-enclave --policy`
+/// refused it; the default build now sees such a file too.
+#[test]
+fn every_launch_config_file_reads() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("launch_config");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("yaml") => {
+                Params::from_yaml(
+                    &text,
+                    Reader::Node {
+                        namespace: "/",
+                        name: "bfp_force_node",
+                    },
+                )
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            }
+            Some("xml") => {
+                roxmltree::Document::parse(&text)
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            }
+            _ => panic!("{}: a file of no known kind", path.display()),
+        }
+        seen += 1;
+    }
+    assert!(seen > 0, "launch_config/ is empty");
+}
