@@ -3,17 +3,17 @@
 #![cfg(feature = "ros")]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use bfp_force::model::{SolveOptions, Solver};
 use bfp_force::record::{OfferedQos, Recorder, RecorderOptions, SCENE_METADATA, SCENE_PARAMS_KEY};
 use bfp_force::ros::msgs::{FluidPressure, Header, JointState, Time};
 use bfp_force::scene::Params;
 
+mod common;
+use common::run_bfp as bfp;
+
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bfp-analyze-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("analyze", name)
 }
 
 fn piezo(i: u32, x: f64) -> JointState {
@@ -69,13 +69,6 @@ fn write_session(path: &Path, params: &Params, positions: &[f64], with_scene: bo
             .unwrap();
     }
     rec.finish().unwrap();
-}
-
-fn bfp(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_bfp"))
-        .args(args)
-        .output()
-        .expect("bfp runs")
 }
 
 /// `bfp args`, which must succeed; its stdout.

@@ -6,37 +6,21 @@
 #![cfg(feature = "ros")]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use bfp_force::scene::Params;
 use bfp_force::tools::analyze_batch::{random_cycles, write_session};
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bfp-batch-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+mod common;
+use common::{bfp, parse_json as json};
 
-fn bfp(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_bfp"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+fn dir(name: &str) -> PathBuf {
+    common::scratch_dir("batch", name)
 }
 
 fn ok(args: &[&str]) -> String {
     let (rc, out, err) = bfp(args);
     assert_eq!(rc, 0, "{args:?}: {err}");
     out
-}
-
-fn json(s: &str) -> serde_json::Value {
-    serde_json::from_str(s).unwrap_or_else(|e| panic!("{e}: {s}"))
 }
 
 /// Three recordings of the inputs only (so every analysis re-analyses).

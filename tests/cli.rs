@@ -6,17 +6,15 @@
 use std::collections::BTreeSet;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use serde_json::Value;
 
-const BFP: &str = env!("CARGO_BIN_EXE_bfp");
+mod common;
+use common::run_bfp as run;
+
 /// 2.5 cmH2O in Pa.
 const EXAMPLE_DP: f64 = 245.16625;
-
-fn run(args: &[&str]) -> Output {
-    Command::new(BFP).args(args).output().expect("bfp runs")
-}
 
 fn stdout(o: &Output) -> String {
     String::from_utf8(o.stdout.clone()).expect("utf-8 stdout")

@@ -9,7 +9,6 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use bfp_force::record::{
     recover, OfferedQos, Recorder, RecorderOptions, SCENE_METADATA, SCENE_PARAMS_KEY,
@@ -17,17 +16,11 @@ use bfp_force::record::{
 use bfp_force::ros::msgs::{FluidPressure, Header, JointState, Time};
 use bfp_force::scene::Params;
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bfp-recover-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+mod common;
+use common::run_bfp as bfp;
 
-fn bfp(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_bfp"))
-        .args(args)
-        .output()
-        .expect("bfp runs")
+fn dir(name: &str) -> PathBuf {
+    common::scratch_dir("recover", name)
 }
 
 /// A message as written: topic, log time, publish time, payload.

@@ -12,10 +12,10 @@ use bfp_force::record::{OfferedQos, Recorder, RecorderOptions, SCENE_METADATA, S
 use bfp_force::ros::msgs::{FluidPressure, Header, JointState, RosMessage, Stiffness, Time};
 use serde_yaml_ng::Value;
 
+mod common;
+
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bfp-rosbag2-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("rosbag2", name)
 }
 
 fn joint(i: u32) -> JointState {
