@@ -5,41 +5,9 @@
 //! contour length including the contact disk, A_ref with K_A).
 
 use bfp_force::model::{SolveOptions, Solver};
-use bfp_force::scene::{ParamValue, Params};
-use serde_json::Value;
 
-fn cases() -> Value {
-    serde_json::from_str(include_str!("data/reference-cases.json")).expect("reference file parses")
-}
-
-fn params_of(v: &Value) -> Params {
-    let mut p = Params::default();
-    let values = v.as_object().expect("params object").iter().map(|(k, v)| {
-        let value = match v {
-            Value::String(s) => ParamValue::String(s.clone()),
-            Value::Number(n) => ParamValue::Double(n.as_f64().expect("number")),
-            other => panic!("unexpected parameter value {other}"),
-        };
-        (k.as_str(), value)
-    });
-    p.set_many(values).expect("reference parameters are valid");
-    p
-}
-
-fn close(name: &str, key: &str, got: f64, want: f64, rel: f64) {
-    // Deflections at f = 0 are round-off around zero: compare absolutely
-    // against the extension they are a difference of.
-    let scale = if key == "deflection" && want.abs() < 1e-15 {
-        1e-5
-    } else {
-        want.abs().max(1e-300)
-    };
-    let err = (got - want).abs() / scale;
-    assert!(
-        err <= rel,
-        "{name}: {key} = {got:e}, reference {want:e}, relative error {err:e}"
-    );
-}
+mod common;
+use common::{close, params_of, reference_cases as cases};
 
 #[test]
 fn every_reference_case_to_1e_8() {

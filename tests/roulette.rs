@@ -7,44 +7,12 @@ use std::f64::consts::PI;
 use bfp_force::model::roulette::{Roulette, RouletteLimit, RouletteState, DEFAULT_TOLERANCE};
 use bfp_force::model::stiffness::ZeroForceGeometry;
 use bfp_force::model::{Cell, Contact, ModelError, ModelScene};
-use bfp_force::scene::{ParamValue, Params};
-use serde_json::Value;
+
+mod common;
+use common::{close, params_of, reference_cases as cases};
 
 /// 2.5 cmH2O, the paper's example pressure.
 const DP: f64 = 245.16625;
-
-fn cases() -> Value {
-    serde_json::from_str(include_str!("data/reference-cases.json")).expect("reference file parses")
-}
-
-fn params_of(v: &Value) -> Params {
-    let mut p = Params::default();
-    let values = v.as_object().expect("params object").iter().map(|(k, v)| {
-        let value = match v {
-            Value::String(s) => ParamValue::String(s.clone()),
-            Value::Number(n) => ParamValue::Double(n.as_f64().expect("number")),
-            other => panic!("unexpected parameter value {other}"),
-        };
-        (k.as_str(), value)
-    });
-    p.set_many(values).expect("reference parameters are valid");
-    p
-}
-
-fn close(name: &str, key: &str, got: f64, want: f64, rel: f64) {
-    // Deflections at f = 0 are round-off around zero: compare absolutely
-    // (as tests/reference_cases.rs does).
-    let scale = if key == "deflection" && want.abs() < 1e-15 {
-        1e-5
-    } else {
-        want.abs().max(1e-300)
-    };
-    let err = (got - want).abs() / scale;
-    assert!(
-        err <= rel,
-        "{name}: {key} = {got:e}, reference {want:e}, relative error {err:e}"
-    );
-}
 
 /// The paper's example cell: R0 3 um, Rp 1.25 um, Rc 0.75 um, Lp0 4 um.
 fn example(contact: Contact) -> ModelScene {

@@ -8,6 +8,7 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
+use bfp_force::scene::{ParamValue, Params};
 use serde_json::Value;
 
 // ------------------------------------------------ scratch dirs, the binary
@@ -42,4 +43,43 @@ pub fn bfp(args: &[&str]) -> (i32, String, String) {
 /// `s` as JSON; a failure shows the text.
 pub fn parse_json(s: &str) -> Value {
     serde_json::from_str(s).unwrap_or_else(|e| panic!("{e}: {s}"))
+}
+
+// ---------------------------------------------------- the reference cases
+
+/// tests/data/reference-cases.json (from ../shared/reference).
+pub fn reference_cases() -> Value {
+    serde_json::from_str(include_str!("../data/reference-cases.json"))
+        .expect("reference file parses")
+}
+
+/// A reference case's `params` object as a scene.
+pub fn params_of(v: &Value) -> Params {
+    let mut p = Params::default();
+    let values = v.as_object().expect("params object").iter().map(|(k, v)| {
+        let value = match v {
+            Value::String(s) => ParamValue::String(s.clone()),
+            Value::Number(n) => ParamValue::Double(n.as_f64().expect("number")),
+            other => panic!("unexpected parameter value {other}"),
+        };
+        (k.as_str(), value)
+    });
+    p.set_many(values).expect("reference parameters are valid");
+    p
+}
+
+/// Asserts `got` within `rel` of the reference value `want` of `key`.
+pub fn close(name: &str, key: &str, got: f64, want: f64, rel: f64) {
+    // Deflections at f = 0 are round-off around zero: compare absolutely
+    // against the extension they are a difference of.
+    let scale = if key == "deflection" && want.abs() < 1e-15 {
+        1e-5
+    } else {
+        want.abs().max(1e-300)
+    };
+    let err = (got - want).abs() / scale;
+    assert!(
+        err <= rel,
+        "{name}: {key} = {got:e}, reference {want:e}, relative error {err:e}"
+    );
 }
