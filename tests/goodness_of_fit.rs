@@ -8,37 +8,20 @@
 
 use bfp_force::kinetics::clamp::{self, Bond, Lifetime};
 use bfp_force::kinetics::gof::ks_statistic;
-use bfp_force::kinetics::{self, adhesion, dfs, Event, ModelResult, Options};
+use bfp_force::kinetics::{self, adhesion, dfs, Event, Options};
 use bfp_force::noise::Noise;
+
+mod common;
+use common::fitted;
 
 const KT: f64 = 1.380_649e-23 * 298.15;
 const PN: f64 = 1e-12;
 const NM: f64 = 1e-9;
 
-fn fitted(r: &ModelResult) -> &kinetics::Fit {
-    match r {
-        ModelResult::Fitted(f) => f,
-        ModelResult::LeftOut { reason } => panic!("left out: {reason}"),
-    }
-}
-
 /// Lifetimes >= t_min at forces 5..20 pN under rate k(F), by rejection
 /// (a lifetime below the window is never seen).
 fn lifetimes(seed: u64, n: usize, t_min: f64, k: impl Fn(f64) -> f64) -> Vec<Lifetime> {
-    let mut rng = Noise::new(seed);
-    let mut out = Vec::new();
-    while out.len() < n {
-        let f = (5.0 + 15.0 * rng.uniform()) * PN;
-        let t = -rng.uniform().ln() / k(f);
-        if t >= t_min {
-            out.push(Lifetime {
-                force: f,
-                lifetime: t,
-                min_lifetime: t_min,
-            });
-        }
-    }
-    out
+    common::clamp_lifetimes(seed, n, t_min, (5.0, 15.0), k)
 }
 
 fn slip(f: f64) -> f64 {
@@ -217,18 +200,14 @@ fn rupture_forces_under_bell_are_accepted_and_a_two_rate_mix_is_not() {
 
 /// Adhesion cycles at six set durations, contact radius 0.75 um +-10 %:
 /// bond with P = 1 - exp(-A m_k (1 - exp(-k_off t))).
+/// (The durations exact: the chi-square test below bins by them.)
 fn trials(rng: &mut Noise, n: usize, p: impl Fn(f64, f64) -> f64) -> Vec<adhesion::Trial> {
-    let durations = [0.1, 0.25, 0.5, 1.0, 2.0, 5.0];
-    (0..n)
-        .map(|i| {
-            let t = durations[i % 6];
-            let rc = 0.75e-6 * (1.0 + 0.1 * (2.0 * rng.uniform() - 1.0));
-            let a = std::f64::consts::PI * rc * rc;
-            adhesion::Trial {
-                bond: rng.uniform() < p(a, t),
-                contact_duration: t,
-                contact_area: a,
-            }
+    common::adhesion_cycles(rng, n, None, p)
+        .into_iter()
+        .map(|c| adhesion::Trial {
+            bond: c.bond,
+            contact_duration: c.duration,
+            contact_area: c.area,
         })
         .collect()
 }

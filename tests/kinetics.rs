@@ -12,6 +12,9 @@ use bfp_force::kinetics::dfs::Shape;
 use bfp_force::kinetics::{self, Event, ModelResult, Options};
 use bfp_force::noise::Noise;
 
+mod common;
+use common::{fitted, golden_max};
+
 const KT: f64 = 1.380_649e-23 * 298.15;
 const PN: f64 = 1e-12;
 const NM: f64 = 1e-9;
@@ -83,46 +86,33 @@ fn catch_rate(f: f64, p: [f64; 4]) -> f64 {
 /// Clamp events at forces from 5 to 40 pN; lifetimes exponential at k(F),
 /// those below `t_min` never seen (the detector calls them no clamp).
 fn clamp_events(seed: u64, n: usize, t_min: f64, k: impl Fn(f64) -> f64) -> Vec<Event> {
-    let mut rng = Noise::new(seed);
-    let mut out = Vec::new();
-    while out.len() < n {
-        let f = (5.0 + 35.0 * rng.uniform()) * PN;
-        let t = -rng.uniform().ln() / k(f);
-        if t < t_min {
-            continue;
-        }
-        out.push(Event {
+    common::clamp_lifetimes(seed, n, t_min, (5.0, 35.0), k)
+        .into_iter()
+        .map(|l| Event {
             bond: true,
-            rupture_force: f,
+            rupture_force: l.force,
             loading_rate: 1000.0 * PN,
-            clamp_force: f,
-            lifetime: t,
-            min_lifetime: t_min,
+            clamp_force: l.force,
+            lifetime: l.lifetime,
+            min_lifetime: l.min_lifetime,
             ..empty()
-        });
-    }
-    out
+        })
+        .collect()
 }
 
 /// Adhesion cycles at the set durations (5 % jitter), contact radius
 /// 0.75 um +-10 %: bond with P = 1 - exp(-A m_k (1 - exp(-k_off t))).
 fn adhesion_events(seed: u64, n: usize, m_k: f64, k_off: f64) -> Vec<Event> {
     let mut rng = Noise::new(seed);
-    let durations = [0.1, 0.25, 0.5, 1.0, 2.0, 5.0];
-    (0..n)
-        .map(|i| {
-            let t = durations[i % durations.len()] * (1.0 + 0.05 * (2.0 * rng.uniform() - 1.0));
-            let rc = 0.75e-6 * (1.0 + 0.1 * (2.0 * rng.uniform() - 1.0));
-            let a = std::f64::consts::PI * rc * rc;
-            let p = 1.0 - (-a * m_k * (1.0 - (-k_off * t).exp())).exp();
-            let bond = rng.uniform() < p;
-            Event {
-                bond,
-                contact_duration: t,
-                contact_radius: rc,
-                // A bond without rupture (the load taken off): no force.
-                ..empty()
-            }
+    let p = |a: f64, t: f64| 1.0 - (-a * m_k * (1.0 - (-k_off * t).exp())).exp();
+    common::adhesion_cycles(&mut rng, n, Some(0.05), p)
+        .into_iter()
+        .map(|c| Event {
+            bond: c.bond,
+            contact_duration: c.duration,
+            contact_radius: c.radius,
+            // A bond without rupture (the load taken off): no force.
+            ..empty()
         })
         .collect()
 }
@@ -210,29 +200,6 @@ fn direct_max(f: &dyn Fn(&[f64]) -> f64, grid: &[Vec<f64>]) -> (Vec<f64>, f64) {
     best
 }
 
-/// Golden-section maximum of a unimodal f on [a, b].
-fn golden(f: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
-    let g = (5f64.sqrt() - 1.0) / 2.0;
-    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
-    let (mut fc, mut fd) = (f(c), f(d));
-    while b - a > 1e-10 {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = f(d);
-        }
-    }
-    0.5 * (a + b)
-}
-
 fn lin(a: f64, b: f64, n: usize) -> Vec<f64> {
     (0..n)
         .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
@@ -288,13 +255,6 @@ fn adhesion_lnl(data: &[(bool, f64, f64)], m: f64, k: f64) -> f64 {
 }
 
 // ------------------------------------------------------------------ helpers
-
-fn fitted(r: &ModelResult) -> &kinetics::Fit {
-    match r {
-        ModelResult::Fitted(f) => f,
-        ModelResult::LeftOut { reason } => panic!("left out: {reason}"),
-    }
-}
 
 fn covers(fit: &kinetics::Fit, name: &str, truth: f64) -> bool {
     let e = fit.get(name).unwrap();
@@ -354,7 +314,7 @@ fn bell_estimate_equals_a_direct_maximisation_and_covers_the_truth() {
         let x = lx.exp();
         dfs_lnl(1.0, &data, x, k0_of(x), f64::INFINITY)
     };
-    let lx = golden(&prof, (0.01 * NM).ln(), (10.0 * NM).ln());
+    let lx = golden_max(&prof, (0.01 * NM).ln(), (10.0 * NM).ln(), 1e-10);
     let (xd, kd) = (lx.exp(), k0_of(lx.exp()));
     assert!(
         close(fit.value("x_beta"), xd, 1e-4),

@@ -7,8 +7,11 @@
 //! parameters, AIC picks it on its own data and not on a slip bond's.
 
 use bfp_force::kinetics::clamp::{self, Lifetime};
-use bfp_force::kinetics::{two_state, ModelResult, Options};
+use bfp_force::kinetics::{two_state, Options};
 use bfp_force::noise::Noise;
+
+mod common;
+use common::fitted;
 
 const KT: f64 = 1.380_649e-23 * 298.15;
 const PN: f64 = 1e-12;
@@ -100,13 +103,6 @@ fn master_equation(p: &[f64], f: f64, t: f64) -> [f64; 2] {
         }
     }
     q
-}
-
-fn fitted(r: &ModelResult) -> &bfp_force::kinetics::Fit {
-    match r {
-        ModelResult::Fitted(f) => f,
-        ModelResult::LeftOut { reason } => panic!("left out: {reason}"),
-    }
 }
 
 #[test]

@@ -5,9 +5,13 @@
 // Each test crate compiles all of this and uses only part of it.
 #![allow(dead_code)]
 
+use std::f64::consts::PI;
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
+use bfp_force::kinetics::clamp::Lifetime;
+use bfp_force::kinetics::{Fit, ModelResult};
+use bfp_force::noise::Noise;
 use bfp_force::scene::{ParamValue, Params};
 use serde_json::Value;
 
@@ -82,4 +86,104 @@ pub fn close(name: &str, key: &str, got: f64, want: f64, rel: f64) {
         err <= rel,
         "{name}: {key} = {got:e}, reference {want:e}, relative error {err:e}"
     );
+}
+
+// ------------------------------------------------------------- kinetics
+
+/// The fit of a model, or a panic with the reason it was left out.
+pub fn fitted(r: &ModelResult) -> &Fit {
+    match r {
+        ModelResult::Fitted(f) => f,
+        ModelResult::LeftOut { reason } => panic!("left out: {reason}"),
+    }
+}
+
+/// `n` clamp lifetimes >= `t_min` at forces uniform on `lo..lo + span`
+/// pN (`forces_pn` = (lo, span)) under rate k(F), by inverse transform and
+/// rejection (a lifetime below the window is never seen).
+pub fn clamp_lifetimes(
+    seed: u64,
+    n: usize,
+    t_min: f64,
+    forces_pn: (f64, f64),
+    k: impl Fn(f64) -> f64,
+) -> Vec<Lifetime> {
+    let (lo, span) = forces_pn;
+    let mut rng = Noise::new(seed);
+    let mut out = Vec::new();
+    while out.len() < n {
+        let f = (lo + span * rng.uniform()) * 1e-12;
+        let t = -rng.uniform().ln() / k(f);
+        if t >= t_min {
+            out.push(Lifetime {
+                force: f,
+                lifetime: t,
+                min_lifetime: t_min,
+            });
+        }
+    }
+    out
+}
+
+/// One adhesion cycle: bond or none, contact duration, radius and area (SI).
+pub struct AdhesionCycle {
+    pub bond: bool,
+    pub duration: f64,
+    pub radius: f64,
+    pub area: f64,
+}
+
+/// `n` adhesion cycles at the set durations 0.1, 0.25, 0.5, 1, 2, 5 s in
+/// turn (each off by up to +-`jitter` relative, or exact: `None` draws
+/// nothing for it), contact radius 0.75 um +-10 %, a bond with
+/// probability `p(area, duration)`.
+pub fn adhesion_cycles(
+    rng: &mut Noise,
+    n: usize,
+    jitter: Option<f64>,
+    p: impl Fn(f64, f64) -> f64,
+) -> Vec<AdhesionCycle> {
+    let durations = [0.1, 0.25, 0.5, 1.0, 2.0, 5.0];
+    (0..n)
+        .map(|i| {
+            let set = durations[i % durations.len()];
+            let duration = match jitter {
+                Some(j) => set * (1.0 + j * (2.0 * rng.uniform() - 1.0)),
+                None => set,
+            };
+            let radius = 0.75e-6 * (1.0 + 0.1 * (2.0 * rng.uniform() - 1.0));
+            let area = PI * radius * radius;
+            AdhesionCycle {
+                bond: rng.uniform() < p(area, duration),
+                duration,
+                radius,
+                area,
+            }
+        })
+        .collect()
+}
+
+/// Golden-section maximum of a unimodal `f` on [a, b], to an interval
+/// narrower than `tol` (written here, independent of the library's
+/// optimisers).
+pub fn golden_max(f: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> f64 {
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    while b - a > tol {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    0.5 * (a + b)
 }
