@@ -13,9 +13,14 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use bfp_force::fit::Curve;
-use bfp_force::model::{Contact, SolveOptions, Solver};
+#[cfg(feature = "ros")]
+use bfp_force::model::{SolveOptions, Solver};
 use bfp_force::noise::Noise;
+#[cfg(feature = "ros")]
 use bfp_force::scene::Params;
+
+mod common;
+use common::{noisy, truth_curve};
 
 const PN: f64 = 1e-12;
 const KT: f64 = 1.380_649e-23 * 298.15;
@@ -25,9 +30,7 @@ fn bin() -> String {
 }
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bfp-figures-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("figures", name)
 }
 
 fn bfp(args: &[&str]) {
@@ -512,69 +515,8 @@ fn bench_figure_reads_at_a_glance() {
 
 // ---------------------------------------------------------------------------
 // bfp fit-stiffness: nine curves at three suctions, as a lab measures them
-// (each curve's suction a little off its set value).
-
-fn scene() -> Params {
-    Params {
-        contact: Contact::Free,
-        area_modulus: 0.5,
-        ..Params::default()
-    }
-}
-
-/// One approach from the exact series solve (tests/fit_stiffness.rs's
-/// construction), with 0.3 nm of deflection noise.
-fn push_curve(
-    name: &str,
-    pressure: f64,
-    k: f64,
-    contact: f64,
-    step: f64,
-    noise: &mut Noise,
-) -> Curve {
-    let params = Params {
-        series_stiffness: k,
-        pressure,
-        ..scene()
-    };
-    let series = Solver::new(&params.model_scene(), pressure, SolveOptions::default()).unwrap();
-    let cell = Solver::new(
-        &Params {
-            series_stiffness: 0.0,
-            ..params.clone()
-        }
-        .model_scene(),
-        pressure,
-        SolveOptions::default(),
-    )
-    .unwrap();
-    let max_force = 250e-12;
-    let end = cell.solve_force(-max_force).unwrap();
-    let u_max = -end.deflection + max_force / k;
-    let (mut piezo, mut deflection) = (Vec::new(), Vec::new());
-    let mut near = None;
-    let n = ((120e-9 + u_max) / step) as usize;
-    for i in 0..=n {
-        let x = contact - 120e-9 + step * i as f64;
-        let u = x - contact;
-        let d = if u > 1e-15 {
-            let s = series.solve_displacement(-u, near.as_ref()).unwrap();
-            let d = -s.force / k;
-            near = Some(s);
-            d
-        } else {
-            0.0
-        };
-        piezo.push(x);
-        deflection.push(d + 0.3e-9 * noise.gaussian());
-    }
-    Curve {
-        name: name.into(),
-        pressure,
-        piezo,
-        deflection,
-    }
-}
+// (each curve's suction a little off its set value), from the exact series
+// solve (tests/fit_stiffness.rs's construction, in tests/common).
 
 fn write_curves(path: &Path, curves: &[Curve]) {
     let mut out = String::from("curve,pressure,piezo,deflection\n");
@@ -589,23 +531,24 @@ fn write_curves(path: &Path, curves: &[Curve]) {
 #[test]
 fn fit_stiffness_figure_of_nine_lab_curves_has_one_legend_entry_per_suction() {
     let d = dir("fit");
-    let mut noise = Noise::new(27);
     let mut curves = Vec::new();
     for (i, p) in [196.1, 294.2, 392.3].into_iter().enumerate() {
         for j in 0..3 {
             let n = 3 * i + j;
             // The gauge reads each curve's suction a little differently.
             let pressure = p + 0.03 * (j as f64 - 1.0);
-            curves.push(push_curve(
+            curves.push(truth_curve(
                 &format!("{}", n + 1),
                 pressure,
                 7.1e-3,
                 1.3e-6 + 41.3e-9 * n as f64,
                 1.0e-9,
-                &mut noise,
+                250e-12,
             ));
         }
     }
+    // 0.3 nm of deflection noise.
+    let curves = noisy(&curves, 27, 0.3e-9);
     let csv = d.join("lab.csv");
     write_curves(&csv, &curves);
     let svg = d.join("fit.svg");

@@ -6,29 +6,21 @@
 //! scalar root.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::OnceLock;
 
 use bfp_force::fit::{self, CellCurve, Curve, FitOptions, Problem};
-use bfp_force::model::{Contact, SolveOptions, Solver};
+use bfp_force::model::{SolveOptions, Solver};
 use bfp_force::noise::Noise;
 use bfp_force::scene::Params;
 use serde_json::Value;
 
-const BFP: &str = env!("CARGO_BIN_EXE_bfp");
+mod common;
+use common::{fig4_scene as scene, golden_max, run_bfp as run, truth_curve};
+
 const PRESSURES: [f64; 3] = [150.0, 245.16625, 400.0];
 const NOISE: f64 = 0.3e-9;
 const TARGET: f64 = 1e-9;
-
-/// The paper's Fig. 4 scene: free contact, K_A = 500 mN/m (the geometry of
-/// launch_config/push_cantilever.yaml).
-fn scene() -> Params {
-    Params {
-        contact: Contact::Free,
-        area_modulus: 0.5,
-        ..Params::default()
-    }
-}
 
 /// The cell's curve at each suction, built once for every test here.
 fn cells() -> &'static [CellCurve] {
@@ -36,63 +28,6 @@ fn cells() -> &'static [CellCurve] {
     CELLS.get_or_init(|| {
         fit::cell_curves(&scene().model_scene(), &PRESSURES, TARGET).expect("cell curves")
     })
-}
-
-/// One synthetic approach, noise-free: from 120 nm before the contact
-/// point `contact` to the piezo position where the push force reaches
-/// `max_force`, every `step`, the deflection from the exact series solve.
-fn truth_curve(
-    name: &str,
-    pressure: f64,
-    k: f64,
-    contact: f64,
-    step: f64,
-    max_force: f64,
-) -> Curve {
-    let params = Params {
-        series_stiffness: k,
-        pressure,
-        ..scene()
-    };
-    let series = Solver::new(&params.model_scene(), pressure, SolveOptions::default()).unwrap();
-    let cell = Solver::new(
-        &Params {
-            series_stiffness: 0.0,
-            ..params.clone()
-        }
-        .model_scene(),
-        pressure,
-        SolveOptions::default(),
-    )
-    .unwrap();
-    let end = cell.solve_force(-max_force).unwrap();
-    let u_max = -end.deflection + max_force / k;
-    let mut piezo = Vec::new();
-    let mut deflection = Vec::new();
-    let mut near = None;
-    let n = ((120e-9 + u_max) / step) as usize;
-    for i in 0..=n {
-        let x = contact - 120e-9 + step * i as f64;
-        let u = x - contact;
-        // Within rounding of the contact point the exact solve has no
-        // meridian to start from (X = -1e-22 m): that is the contact.
-        let d = if u > 1e-15 {
-            let s = series.solve_displacement(-u, near.as_ref()).unwrap();
-            let d = -s.force / k;
-            near = Some(s);
-            d
-        } else {
-            0.0
-        };
-        piezo.push(x);
-        deflection.push(d);
-    }
-    Curve {
-        name: name.into(),
-        pressure,
-        piezo,
-        deflection,
-    }
 }
 
 /// Nine curves like the paper's (three suctions x three approaches), each
@@ -118,19 +53,9 @@ fn truth(k: f64) -> (Vec<Curve>, Vec<f64>) {
     (curves, contacts)
 }
 
+/// The curves with this file's deflection noise.
 fn noisy(curves: &[Curve], seed: u64) -> Vec<Curve> {
-    let mut noise = Noise::new(seed);
-    curves
-        .iter()
-        .map(|c| Curve {
-            deflection: c
-                .deflection
-                .iter()
-                .map(|d| d + NOISE * noise.gaussian())
-                .collect(),
-            ..c.clone()
-        })
-        .collect()
+    common::noisy(curves, seed, NOISE)
 }
 
 #[test]
@@ -206,26 +131,8 @@ fn the_fit_is_the_minimum_a_golden_section_search_finds() {
     let f = problem.fit(FitOptions::default()).unwrap();
     let starts: Vec<f64> = f.curves.iter().map(|c| c.piezo_contact).collect();
     let ss = |kt: f64| problem.profile_sum_of_squares(kt, &starts).unwrap();
-    let (mut a, mut b) = (0.9 * k, 1.1 * k);
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
-    let (mut fc, mut fd) = (ss(c), ss(d));
-    while b - a > 1e-7 * k {
-        if fc < fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = ss(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = ss(d);
-        }
-    }
-    let golden = 0.5 * (a + b);
+    // The minimum of ss is the maximum of -ss.
+    let golden = golden_max(&|kt| -ss(kt), 0.9 * k, 1.1 * k, 1e-7 * k);
     assert!(
         (golden / f.series_stiffness - 1.0).abs() < 1e-5,
         "LM {} vs golden section {golden}",
@@ -292,10 +199,6 @@ fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("bfp-fit-stiffness-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(BFP).args(args).output().expect("bfp runs")
 }
 
 fn stderr(o: &Output) -> String {

@@ -9,8 +9,10 @@ use std::f64::consts::PI;
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
+use bfp_force::fit::Curve;
 use bfp_force::kinetics::clamp::Lifetime;
 use bfp_force::kinetics::{Fit, ModelResult};
+use bfp_force::model::{Contact, SolveOptions, Solver};
 use bfp_force::noise::Noise;
 use bfp_force::scene::{ParamValue, Params};
 use serde_json::Value;
@@ -186,4 +188,91 @@ pub fn golden_max(f: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64, tol: f64) -> f
         }
     }
     0.5 * (a + b)
+}
+
+// ------------------------------------------------ push curves (Fig. 4)
+
+/// The paper's Fig. 4 scene: free contact, K_A = 500 mN/m (the geometry of
+/// launch_config/push_cantilever.yaml).
+pub fn fig4_scene() -> Params {
+    Params {
+        contact: Contact::Free,
+        area_modulus: 0.5,
+        ..Params::default()
+    }
+}
+
+/// One synthetic approach on the Fig. 4 scene with a cantilever of
+/// stiffness `k` in series, noise-free: from 120 nm before the contact
+/// point `contact` to the piezo position where the push force reaches
+/// `max_force`, every `step`, the deflection from the exact series solve.
+pub fn truth_curve(
+    name: &str,
+    pressure: f64,
+    k: f64,
+    contact: f64,
+    step: f64,
+    max_force: f64,
+) -> Curve {
+    let params = Params {
+        series_stiffness: k,
+        pressure,
+        ..fig4_scene()
+    };
+    let series = Solver::new(&params.model_scene(), pressure, SolveOptions::default()).unwrap();
+    let cell = Solver::new(
+        &Params {
+            series_stiffness: 0.0,
+            ..params.clone()
+        }
+        .model_scene(),
+        pressure,
+        SolveOptions::default(),
+    )
+    .unwrap();
+    let end = cell.solve_force(-max_force).unwrap();
+    let u_max = -end.deflection + max_force / k;
+    let mut piezo = Vec::new();
+    let mut deflection = Vec::new();
+    let mut near = None;
+    let n = ((120e-9 + u_max) / step) as usize;
+    for i in 0..=n {
+        let x = contact - 120e-9 + step * i as f64;
+        let u = x - contact;
+        // Within rounding of the contact point the exact solve has no
+        // meridian to start from (X = -1e-22 m): that is the contact.
+        let d = if u > 1e-15 {
+            let s = series.solve_displacement(-u, near.as_ref()).unwrap();
+            let d = -s.force / k;
+            near = Some(s);
+            d
+        } else {
+            0.0
+        };
+        piezo.push(x);
+        deflection.push(d);
+    }
+    Curve {
+        name: name.into(),
+        pressure,
+        piezo,
+        deflection,
+    }
+}
+
+/// The curves with Gaussian deflection noise of sd `sigma` added, one
+/// stream from `seed` through the curves' samples in order.
+pub fn noisy(curves: &[Curve], seed: u64, sigma: f64) -> Vec<Curve> {
+    let mut noise = Noise::new(seed);
+    curves
+        .iter()
+        .map(|c| Curve {
+            deflection: c
+                .deflection
+                .iter()
+                .map(|d| d + sigma * noise.gaussian())
+                .collect(),
+            ..c.clone()
+        })
+        .collect()
 }
