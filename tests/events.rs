@@ -6,155 +6,21 @@
 //! re-analysis with the node's tier, and writes the CSV and the figure.
 #![cfg(feature = "ros")]
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
 use bfp_force::model::{SolveOptions, Solver};
-use bfp_force::noise::Noise;
 use bfp_force::ros::events::EventRecord;
-use bfp_force::ros::msgs::{ContactEvent, FluidPressure, Header, JointState, Time};
-use bfp_force::ros::pipeline::Pipeline;
-use bfp_force::ros::recording::{NodeRecording, Stream, TopicNames};
 use bfp_force::scene::Params;
 use bfp_force::uncertainty::Propagation;
+
+mod common;
+use common::bfp;
+use common::session::{record_session, Spec};
 
 const PN: f64 = 1e-12;
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bfp-events-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// (bond, loading rate pN/s, rupture pN, clamp (pN, lifetime s))
-type Spec = (bool, f64, f64, Option<(f64, f64)>);
-
-/// Forces of a session at 1 kHz: 0.5 s of baseline, then per cycle an
-/// approach at 2000 pN/s to -20 pN, 0.2 s held, a retraction at the
-/// loading rate through 0 and, with a bond, on to the rupture (or to the
-/// clamp, held for the lifetime); 0.3 s of baseline after each.
-fn schedule(specs: &[Spec]) -> Vec<f64> {
-    let dt = 1e-3;
-    let mut f = vec![0.0; 500];
-    for &(bond, rate, rupture, clamp) in specs {
-        let mut k = 0.0;
-        loop {
-            let x = -2000.0 * (k + 0.5) * dt;
-            if x <= -20.0 {
-                break;
-            }
-            f.push(x * PN);
-            k += 1.0;
-        }
-        f.extend(std::iter::repeat_n(-20.0 * PN, 200));
-        let mut k = 0.0;
-        loop {
-            let x = -20.0 + rate * (k + 0.5) * dt;
-            k += 1.0;
-            if x < 0.0 {
-                f.push(x * PN);
-                continue;
-            }
-            if !bond {
-                break;
-            }
-            if let Some((fc, life)) = clamp {
-                if x >= fc {
-                    f.extend(std::iter::repeat_n(fc * PN, (life / dt) as usize));
-                    break;
-                }
-            }
-            if x > rupture {
-                break;
-            }
-            f.push(x * PN);
-        }
-        f.extend(std::iter::repeat_n(0.0, 300));
-    }
-    f
-}
-
-fn topics() -> TopicNames {
-    TopicNames {
-        piezo: "/piezo/position".into(),
-        pressure: "/pipette/pressure".into(),
-        estimate: "/force/estimate".into(),
-        wrench: "/force/wrench".into(),
-        stiffness: "/stiffness".into(),
-        diagnostics: "/diagnostics".into(),
-        parameter_events: "/parameter_events".into(),
-        node: "/bfp_force_node".into(),
-        events: "/contact_events".into(),
-    }
-}
-
-/// The session through the pipeline, recorded as the node records it;
-/// the events the pipeline gave.
-fn record_session(path: &Path, params: &Params, specs: &[Spec]) -> Vec<ContactEvent> {
-    let forces = schedule(specs);
-    // Force -> the model's displacement, on a 0.25 pN grid (linear between).
-    let solver = Solver::new(
-        &params.model_scene(),
-        params.pressure,
-        SolveOptions::default(),
-    )
-    .unwrap();
-    let grid: Vec<(f64, f64)> = (-100..=240)
-        .map(|i| {
-            let f = i as f64 * 0.25 * PN;
-            (f, solver.solve_force(f).unwrap().displacement)
-        })
-        .collect();
-    let x_of = |f: f64| {
-        let i = grid.partition_point(|g| g.0 < f).clamp(1, grid.len() - 1);
-        let (a, b) = (grid[i - 1], grid[i]);
-        a.1 + (f - a.0) / (b.0 - a.0) * (b.1 - a.1)
-    };
-    let mut rng = Noise::new(0x5eed);
-    let rec = NodeRecording::start(path, &topics(), params).unwrap();
-    let mut pipeline = Pipeline::new(params).unwrap();
-    let t0 = 1_700_000_000_000_000_000i64;
-    let mut log = 1_000u64;
-    let mut events = Vec::new();
-    let pressure = FluidPressure {
-        header: Header::new(Time::from_nanos(t0), "pipette"),
-        fluid_pressure: params.pressure,
-        variance: 0.0,
-    };
-    rec.record(Stream::Pressure, log, pressure.header.stamp, &pressure);
-    pipeline.apply_pressure(&pressure);
-    for (i, f) in forces.iter().enumerate() {
-        let stamp = Time::from_nanos(t0 + i as i64 * 1_000_000);
-        let msg = JointState {
-            header: Header::new(stamp, "piezo"),
-            name: vec!["piezo".into()],
-            // 1 nm of tracking noise.
-            position: vec![x_of(*f) + 1e-9 * rng.gaussian()],
-            ..Default::default()
-        };
-        log += 1_000_000;
-        rec.record(Stream::Piezo, log, stamp, &msg);
-        let out = pipeline.on_piezo(&msg);
-        rec.record(Stream::Estimate, log + 1, stamp, &out.estimate);
-        if let Some(ev) = out.event {
-            rec.record(Stream::Events, log + 2, stamp, &ev);
-            events.push(ev);
-        }
-    }
-    rec.finish().unwrap();
-    events
-}
-
-fn bfp(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_bfp"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    common::scratch_dir("events", name)
 }
 
 fn specs() -> Vec<Spec> {

@@ -13,14 +13,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use bfp_force::fit::Curve;
-#[cfg(feature = "ros")]
-use bfp_force::model::{SolveOptions, Solver};
 use bfp_force::noise::Noise;
-#[cfg(feature = "ros")]
-use bfp_force::scene::Params;
 
 mod common;
-use common::{noisy, truth_curve};
+use common::{event_json, noisy, truth_curve, write_events_json};
 
 const PN: f64 = 1e-12;
 const KT: f64 = 1.380_649e-23 * 298.15;
@@ -579,36 +575,6 @@ fn fit_stiffness_figure_of_nine_lab_curves_has_one_legend_entry_per_suction() {
 // bfp kinetics: the docs' file, a lab's catch bond, and one kind of event
 // at a time.
 
-fn n(v: f64) -> serde_json::Value {
-    if v.is_finite() {
-        serde_json::json!(v)
-    } else {
-        serde_json::Value::Null
-    }
-}
-
-/// One event in bfp's own JSON (SI; NaN where not applicable).
-fn event(
-    cycle: usize,
-    bond: bool,
-    rupture: f64,
-    rate: f64,
-    clamp: f64,
-    life: f64,
-    contact: f64,
-) -> serde_json::Value {
-    serde_json::json!({
-        "stamp": cycle as f64, "cycle": cycle, "contact_start": cycle as f64 - 0.5,
-        "contact_end": cycle as f64 - 0.5 + contact, "contact_duration": n(contact),
-        "compressive_force": -20e-12, "compressive_force_error": 1e-15,
-        "contact_radius": 0.5e-6, "bond": bond, "rupture_stamp": null,
-        "rupture_force": n(rupture), "rupture_force_error": n(if rupture.is_finite() { 1e-15 } else { f64::NAN }),
-        "loading_rate": n(rate), "loading_rate_error": null, "clamp_force": n(clamp),
-        "clamp_force_error": null, "lifetime": n(life), "noise": 1e-12,
-        "baseline": 0.0, "samples": 100, "invalid_samples": 0,
-    })
-}
-
 /// Bell ramps at 100, 300 and 1000 pN/s (x_beta 0.5 nm, k_off 0.5 /s).
 fn ramps(rng: &mut Noise, count: usize) -> Vec<serde_json::Value> {
     let (x, k0) = (0.5e-9, 0.5);
@@ -616,7 +582,7 @@ fn ramps(rng: &mut Noise, count: usize) -> Vec<serde_json::Value> {
         .map(|i| {
             let r = [100.0, 300.0, 1000.0][i % 3] * PN * (0.3 * rng.gaussian()).exp();
             let f = (1.0 - x * r * rng.uniform().ln() / (k0 * KT)).ln() * KT / x;
-            event(i + 1, true, f, r, f64::NAN, f64::NAN, 0.5)
+            event_json(i + 1, true, f, r, f64::NAN, f64::NAN, 0.5)
         })
         .collect()
 }
@@ -635,7 +601,7 @@ fn clamps(rng: &mut Noise, count: usize) -> Vec<serde_json::Value> {
         let f = (5.0 + 35.0 * rng.uniform()) * PN;
         let t = catch_slip_lifetime(rng, f);
         if t >= 0.02 {
-            out.push(event(out.len() + 1, true, f, 1e-9, f, t, 0.5));
+            out.push(event_json(out.len() + 1, true, f, 1e-9, f, t, 0.5));
         }
     }
     out
@@ -650,14 +616,14 @@ fn adhesion(rng: &mut Noise, count: usize) -> Vec<serde_json::Value> {
             let area = std::f64::consts::PI * 0.25e-12;
             let p = 1.0 - (-area * 2e12 * (1.0 - (-tc).exp())).exp();
             let bond = rng.uniform() < p;
-            event(i + 1, bond, f64::NAN, f64::NAN, f64::NAN, f64::NAN, tc)
+            event_json(i + 1, bond, f64::NAN, f64::NAN, f64::NAN, f64::NAN, tc)
         })
         .collect()
 }
 
 fn kinetics_figure(d: &Path, name: &str, rows: &[serde_json::Value], extra: &[&str]) -> PathBuf {
     let json = d.join(format!("{name}.json"));
-    std::fs::write(&json, serde_json::to_string_pretty(rows).unwrap()).unwrap();
+    write_events_json(&json, rows);
     let svg = d.join(format!("{name}.svg"));
     let mut args = vec!["kinetics", json.to_str().unwrap()];
     args.extend_from_slice(extra);
@@ -762,129 +728,19 @@ fn kinetics_figure_of_a_lab_catch_bond_shows_every_bin_and_event() {
 }
 
 // ---------------------------------------------------------------------------
-// bfp analyze --plot and --events --plot, on recordings made here as the
-// node records them (tests/events.rs's construction).
+// bfp analyze --plot and --events --plot, on recordings made as the node
+// records them (tests/events.rs's construction, in tests/common).
 
 #[cfg(feature = "ros")]
 mod recordings {
+    use super::common::session::{record_session, Spec};
     use super::*;
-    use bfp_force::ros::msgs::{FluidPressure, Header, JointState, Time};
-    use bfp_force::ros::pipeline::Pipeline;
-    use bfp_force::ros::recording::{NodeRecording, Stream, TopicNames};
-
-    /// (bond, loading rate pN/s, rupture pN, clamp (pN, lifetime s))
-    type Spec = (bool, f64, f64, Option<(f64, f64)>);
-
-    fn schedule(specs: &[Spec]) -> Vec<f64> {
-        let dt = 1e-3;
-        let mut f = vec![0.0; 500];
-        for &(bond, rate, rupture, clamp) in specs {
-            let mut k = 0.0;
-            loop {
-                let x = -2000.0 * (k + 0.5) * dt;
-                if x <= -20.0 {
-                    break;
-                }
-                f.push(x * PN);
-                k += 1.0;
-            }
-            f.extend(std::iter::repeat_n(-20.0 * PN, 200));
-            let mut k = 0.0;
-            loop {
-                let x = -20.0 + rate * (k + 0.5) * dt;
-                k += 1.0;
-                if x < 0.0 {
-                    f.push(x * PN);
-                    continue;
-                }
-                if !bond {
-                    break;
-                }
-                if let Some((fc, life)) = clamp {
-                    if x >= fc {
-                        f.extend(std::iter::repeat_n(fc * PN, (life / dt) as usize));
-                        break;
-                    }
-                }
-                if x > rupture {
-                    break;
-                }
-                f.push(x * PN);
-            }
-            f.extend(std::iter::repeat_n(0.0, 300));
-        }
-        f
-    }
-
-    fn topics() -> TopicNames {
-        TopicNames {
-            piezo: "/piezo/position".into(),
-            pressure: "/pipette/pressure".into(),
-            estimate: "/force/estimate".into(),
-            wrench: "/force/wrench".into(),
-            stiffness: "/stiffness".into(),
-            diagnostics: "/diagnostics".into(),
-            parameter_events: "/parameter_events".into(),
-            node: "/bfp_force_node".into(),
-            events: "/contact_events".into(),
-        }
-    }
-
-    fn record_session(path: &Path, specs: &[Spec]) {
-        let params = Params::default();
-        let forces = schedule(specs);
-        let solver = Solver::new(
-            &params.model_scene(),
-            params.pressure,
-            SolveOptions::default(),
-        )
-        .unwrap();
-        let grid: Vec<(f64, f64)> = (-100..=240)
-            .map(|i| {
-                let f = i as f64 * 0.25 * PN;
-                (f, solver.solve_force(f).unwrap().displacement)
-            })
-            .collect();
-        let x_of = |f: f64| {
-            let i = grid.partition_point(|g| g.0 < f).clamp(1, grid.len() - 1);
-            let (a, b) = (grid[i - 1], grid[i]);
-            a.1 + (f - a.0) / (b.0 - a.0) * (b.1 - a.1)
-        };
-        let mut rng = Noise::new(0x5eed);
-        let rec = NodeRecording::start(path, &topics(), &params).unwrap();
-        let mut pipeline = Pipeline::new(&params).unwrap();
-        let t0 = 1_700_000_000_000_000_000i64;
-        let mut log = 1_000u64;
-        let pressure = FluidPressure {
-            header: Header::new(Time::from_nanos(t0), "pipette"),
-            fluid_pressure: params.pressure,
-            variance: 0.0,
-        };
-        rec.record(Stream::Pressure, log, pressure.header.stamp, &pressure);
-        pipeline.apply_pressure(&pressure);
-        for (i, f) in forces.iter().enumerate() {
-            let stamp = Time::from_nanos(t0 + i as i64 * 1_000_000);
-            let msg = JointState {
-                header: Header::new(stamp, "piezo"),
-                name: vec!["piezo".into()],
-                position: vec![x_of(*f) + 1e-9 * rng.gaussian()],
-                ..Default::default()
-            };
-            log += 1_000_000;
-            rec.record(Stream::Piezo, log, stamp, &msg);
-            let out = pipeline.on_piezo(&msg);
-            rec.record(Stream::Estimate, log + 1, stamp, &out.estimate);
-            if let Some(ev) = out.event {
-                rec.record(Stream::Events, log + 2, stamp, &ev);
-            }
-        }
-        rec.finish().unwrap();
-    }
+    use bfp_force::scene::Params;
 
     fn figures(name: &str, specs: &[Spec]) -> (PathBuf, PathBuf) {
         let d = dir(name);
         let bag = d.join("session.mcap");
-        record_session(&bag, specs);
+        record_session(&bag, &Params::default(), specs);
         let (forces, events) = (d.join("forces.svg"), d.join("events.svg"));
         bfp(&[
             "analyze",

@@ -3,54 +3,30 @@
 //! tests/analyze_batch.rs).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use bfp_force::noise::Noise;
+
+mod common;
+use common::{bfp, event_json, parse_json as parse, write_events_json as write_json};
 
 const KT: f64 = 1.380_649e-23 * 298.15;
 const PN: f64 = 1e-12;
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bfp-kinetics-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("kinetics", name)
 }
 
-fn bfp(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_bfp"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-/// Rows in the columns of `bfp analyze --events` (NaN where not applicable).
+/// Rows in the columns of `bfp analyze --events` (NaN where not
+/// applicable), contact radius 0.75 um, the detector's window 0.02 s.
 fn synthetic(seed: u64) -> Vec<serde_json::Value> {
     let mut rng = Noise::new(seed);
     let (x, k0) = (0.5e-9, 0.1);
     let mut rows = Vec::new();
     let row = |cycle: usize, bond: bool, f: f64, r: f64, fc: f64, life: f64, t: f64| {
-        let n = |v: f64| {
-            if v.is_finite() {
-                serde_json::json!(v)
-            } else {
-                serde_json::Value::Null
-            }
-        };
-        serde_json::json!({
-            "stamp": cycle as f64, "cycle": cycle, "contact_start": cycle as f64 - 0.5,
-            "contact_end": cycle as f64 - 0.5 + t, "contact_duration": t,
-            "compressive_force": -20e-12, "compressive_force_error": 1e-15,
-            "contact_radius": 0.75e-6, "bond": bond, "rupture_stamp": n(f64::NAN),
-            "rupture_force": n(f), "rupture_force_error": n(if f.is_finite() { 1e-15 } else { f64::NAN }),
-            "loading_rate": n(r), "loading_rate_error": n(f64::NAN), "clamp_force": n(fc),
-            "clamp_force_error": n(f64::NAN), "lifetime": n(life), "noise": 1e-12,
-            "baseline": 0.0, "samples": 100, "invalid_samples": 0, "min_lifetime": 0.02,
-        })
+        let mut row = event_json(cycle, bond, f, r, fc, life, t);
+        row["contact_radius"] = serde_json::json!(0.75e-6);
+        row["min_lifetime"] = serde_json::json!(0.02);
+        row
     };
     for i in 0..150 {
         let r = 300.0 * PN * (0.6 * rng.gaussian()).exp();
@@ -81,10 +57,6 @@ fn synthetic(seed: u64) -> Vec<serde_json::Value> {
     rows
 }
 
-fn write_json(path: &Path, rows: &[serde_json::Value]) {
-    std::fs::write(path, serde_json::to_string_pretty(rows).unwrap()).unwrap();
-}
-
 fn write_csv(path: &Path, rows: &[serde_json::Value]) {
     let cols = bfp_force::ros::events::EVENT_COLUMNS;
     let mut s = cols.join(",");
@@ -102,10 +74,6 @@ fn write_csv(path: &Path, rows: &[serde_json::Value]) {
         s.push('\n');
     }
     std::fs::write(path, s).unwrap();
-}
-
-fn parse(out: &str) -> serde_json::Value {
-    serde_json::from_str(out).unwrap_or_else(|e| panic!("{e}: {out}"))
 }
 
 #[test]

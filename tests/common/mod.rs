@@ -6,7 +6,7 @@
 #![allow(dead_code)]
 
 use std::f64::consts::PI;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use bfp_force::fit::Curve;
@@ -275,4 +275,180 @@ pub fn noisy(curves: &[Curve], seed: u64, sigma: f64) -> Vec<Curve> {
             ..c.clone()
         })
         .collect()
+}
+
+// ------------------------------------------------- event rows (bfp's JSON)
+
+fn null_if_nan(v: f64) -> Value {
+    if v.is_finite() {
+        serde_json::json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+/// One event in the columns of `bfp analyze --events` (SI; null where
+/// NaN): cycle `cycle` at t = cycle s, contact radius 0.5 um, no window
+/// column (callers set `contact_radius` or add `min_lifetime` on the row).
+pub fn event_json(
+    cycle: usize,
+    bond: bool,
+    rupture: f64,
+    rate: f64,
+    clamp: f64,
+    life: f64,
+    contact: f64,
+) -> Value {
+    let n = null_if_nan;
+    serde_json::json!({
+        "stamp": cycle as f64, "cycle": cycle, "contact_start": cycle as f64 - 0.5,
+        "contact_end": cycle as f64 - 0.5 + contact, "contact_duration": n(contact),
+        "compressive_force": -20e-12, "compressive_force_error": 1e-15,
+        "contact_radius": 0.5e-6, "bond": bond, "rupture_stamp": null,
+        "rupture_force": n(rupture), "rupture_force_error": n(if rupture.is_finite() { 1e-15 } else { f64::NAN }),
+        "loading_rate": n(rate), "loading_rate_error": null, "clamp_force": n(clamp),
+        "clamp_force_error": null, "lifetime": n(life), "noise": 1e-12,
+        "baseline": 0.0, "samples": 100, "invalid_samples": 0,
+    })
+}
+
+/// Writes `rows` as `bfp analyze --events --json` does (a pretty array).
+pub fn write_events_json(path: &Path, rows: &[Value]) {
+    std::fs::write(path, serde_json::to_string_pretty(rows).unwrap()).unwrap();
+}
+
+// ------------------------------------- a session as the node records it
+
+#[cfg(feature = "ros")]
+pub mod session {
+    use std::path::Path;
+
+    use bfp_force::model::{SolveOptions, Solver};
+    use bfp_force::noise::Noise;
+    use bfp_force::ros::msgs::{ContactEvent, FluidPressure, Header, JointState, Time};
+    use bfp_force::ros::pipeline::Pipeline;
+    use bfp_force::ros::recording::{NodeRecording, Stream, TopicNames};
+    use bfp_force::scene::Params;
+
+    const PN: f64 = 1e-12;
+
+    /// (bond, loading rate pN/s, rupture pN, clamp (pN, lifetime s))
+    pub type Spec = (bool, f64, f64, Option<(f64, f64)>);
+
+    /// Forces of a session at 1 kHz: 0.5 s of baseline, then per cycle an
+    /// approach at 2000 pN/s to -20 pN, 0.2 s held, a retraction at the
+    /// loading rate through 0 and, with a bond, on to the rupture (or to the
+    /// clamp, held for the lifetime); 0.3 s of baseline after each.
+    fn schedule(specs: &[Spec]) -> Vec<f64> {
+        let dt = 1e-3;
+        let mut f = vec![0.0; 500];
+        for &(bond, rate, rupture, clamp) in specs {
+            let mut k = 0.0;
+            loop {
+                let x = -2000.0 * (k + 0.5) * dt;
+                if x <= -20.0 {
+                    break;
+                }
+                f.push(x * PN);
+                k += 1.0;
+            }
+            f.extend(std::iter::repeat_n(-20.0 * PN, 200));
+            let mut k = 0.0;
+            loop {
+                let x = -20.0 + rate * (k + 0.5) * dt;
+                k += 1.0;
+                if x < 0.0 {
+                    f.push(x * PN);
+                    continue;
+                }
+                if !bond {
+                    break;
+                }
+                if let Some((fc, life)) = clamp {
+                    if x >= fc {
+                        f.extend(std::iter::repeat_n(fc * PN, (life / dt) as usize));
+                        break;
+                    }
+                }
+                if x > rupture {
+                    break;
+                }
+                f.push(x * PN);
+            }
+            f.extend(std::iter::repeat_n(0.0, 300));
+        }
+        f
+    }
+
+    fn topics() -> TopicNames {
+        TopicNames {
+            piezo: "/piezo/position".into(),
+            pressure: "/pipette/pressure".into(),
+            estimate: "/force/estimate".into(),
+            wrench: "/force/wrench".into(),
+            stiffness: "/stiffness".into(),
+            diagnostics: "/diagnostics".into(),
+            parameter_events: "/parameter_events".into(),
+            node: "/bfp_force_node".into(),
+            events: "/contact_events".into(),
+        }
+    }
+
+    /// The session of `specs` (the model's own deflections, 1 nm of
+    /// tracking noise, seed 0x5eed) through the node's pipeline, recorded
+    /// at `path` as the node records it; the events the pipeline gave.
+    pub fn record_session(path: &Path, params: &Params, specs: &[Spec]) -> Vec<ContactEvent> {
+        let forces = schedule(specs);
+        // Force -> the model's displacement, on a 0.25 pN grid (linear between).
+        let solver = Solver::new(
+            &params.model_scene(),
+            params.pressure,
+            SolveOptions::default(),
+        )
+        .unwrap();
+        let grid: Vec<(f64, f64)> = (-100..=240)
+            .map(|i| {
+                let f = i as f64 * 0.25 * PN;
+                (f, solver.solve_force(f).unwrap().displacement)
+            })
+            .collect();
+        let x_of = |f: f64| {
+            let i = grid.partition_point(|g| g.0 < f).clamp(1, grid.len() - 1);
+            let (a, b) = (grid[i - 1], grid[i]);
+            a.1 + (f - a.0) / (b.0 - a.0) * (b.1 - a.1)
+        };
+        let mut rng = Noise::new(0x5eed);
+        let rec = NodeRecording::start(path, &topics(), params).unwrap();
+        let mut pipeline = Pipeline::new(params).unwrap();
+        let t0 = 1_700_000_000_000_000_000i64;
+        let mut log = 1_000u64;
+        let mut events = Vec::new();
+        let pressure = FluidPressure {
+            header: Header::new(Time::from_nanos(t0), "pipette"),
+            fluid_pressure: params.pressure,
+            variance: 0.0,
+        };
+        rec.record(Stream::Pressure, log, pressure.header.stamp, &pressure);
+        pipeline.apply_pressure(&pressure);
+        for (i, f) in forces.iter().enumerate() {
+            let stamp = Time::from_nanos(t0 + i as i64 * 1_000_000);
+            let msg = JointState {
+                header: Header::new(stamp, "piezo"),
+                name: vec!["piezo".into()],
+                // 1 nm of tracking noise.
+                position: vec![x_of(*f) + 1e-9 * rng.gaussian()],
+                ..Default::default()
+            };
+            log += 1_000_000;
+            rec.record(Stream::Piezo, log, stamp, &msg);
+            let out = pipeline.on_piezo(&msg);
+            rec.record(Stream::Estimate, log + 1, stamp, &out.estimate);
+            if let Some(ev) = out.event {
+                rec.record(Stream::Events, log + 2, stamp, &ev);
+                events.push(ev);
+            }
+        }
+        rec.finish().unwrap();
+        events
+    }
 }
