@@ -102,6 +102,28 @@ fn stop(mut node: Child) {
     assert!(status.success(), "the node ended with {status}");
 }
 
+/// `bfp ARGS` with `--enclave`, if given, secured as `keystore` says:
+/// (exit status, stdout, stderr).
+fn bfp_as(
+    domain: u16,
+    keystore: Option<&Path>,
+    enclave: Option<&str>,
+    args: &[&str],
+) -> (Option<i32>, String, String) {
+    let mut cmd = Command::new(BFP);
+    cmd.args(args);
+    if let Some(e) = enclave {
+        cmd.args(["--enclave", e]);
+    }
+    secured(&mut cmd, domain, keystore);
+    let out = cmd.output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 /// `bfp load` for `seconds` at `rate` Hz: (exit success, stdout, stderr).
 fn load(
     domain: u16,
@@ -110,25 +132,10 @@ fn load(
     rate: f64,
     seconds: f64,
 ) -> (bool, String, String) {
-    let mut cmd = Command::new(BFP);
-    cmd.args([
-        "load",
-        "--json",
-        "--rate",
-        &rate.to_string(),
-        "--seconds",
-        &seconds.to_string(),
-    ]);
-    if let Some(e) = enclave {
-        cmd.args(["--enclave", e]);
-    }
-    secured(&mut cmd, domain, keystore);
-    let out = cmd.output().unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let (rate, seconds) = (rate.to_string(), seconds.to_string());
+    let args = ["load", "--json", "--rate", &rate, "--seconds", &seconds];
+    let (code, out, err) = bfp_as(domain, keystore, enclave, &args);
+    (code == Some(0), out, err)
 }
 
 fn piezo_samples_recorded(record: &Path) -> usize {
@@ -228,18 +235,10 @@ fn param(
     enclave: Option<&str>,
     args: &[&str],
 ) -> (Option<i32>, String, String) {
-    let mut cmd = Command::new(BFP);
-    cmd.arg("param").args(args);
-    if let Some(e) = enclave {
-        cmd.args(["--enclave", e]);
-    }
-    secured(&mut cmd, domain, keystore);
-    let out = cmd.output().unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let args: Vec<&str> = std::iter::once("param")
+        .chain(args.iter().copied())
+        .collect();
+    bfp_as(domain, keystore, enclave, &args)
 }
 
 /// `bfp param get NAME --json`: its whole outcome, for [`value_of`].

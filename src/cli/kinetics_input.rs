@@ -191,16 +191,9 @@ pub struct Table {
 }
 
 /// The file is not an event file at all (skipped when found in a folder).
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct NotEventFile(pub String);
-
-impl std::fmt::Display for NotEventFile {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for NotEventFile {}
 
 fn not_events(msg: String) -> anyhow::Error {
     anyhow::Error::new(NotEventFile(msg))

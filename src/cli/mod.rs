@@ -35,16 +35,9 @@ pub mod uncertainty;
 /// the command did its work and printed its output (its JSON too), and
 /// what it asked for was refused (a node refusing a parameter value).
 /// `bfp` prints the message on stderr only.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct Refused(pub String);
-
-impl std::fmt::Display for Refused {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for Refused {}
 
 /// The scene of `bfp solve`, `stiffness` and `curve`: a params file, the
 /// pressure and tolerance over it, and JSON output.
