@@ -13,7 +13,7 @@
 //! the enclave, keeps the node from starting with one line naming the
 //! file. Payload protection delivers samples of every length, and a peer
 //! with an expired certificate is shut out (the two vendored RustDDS
-//! fixes). Each test has a ROS_DOMAIN_ID of its own (100-110).
+//! fixes). Each test has a ROS_DOMAIN_ID of its own (100-111).
 #![cfg(feature = "security")]
 
 use std::io::{BufRead, BufReader};
@@ -590,28 +590,45 @@ fn take_all(reader: &mut BytesReader) -> Vec<Vec<u8>> {
     got
 }
 
-/// Payload protection (sros2's `data_protection_kind` ENCRYPT, which
-/// `bfp security` writes) delivers a sample whatever its length: a DATA
+/// Payload protection delivers a sample whatever its length: a DATA
 /// submessage pads its payload to a multiple of 4 octets, and RustDDS
 /// 0.15.1 took the padded payload's last octets as the CryptoFooter, so
 /// that only lengths needing no padding arrived (the fix is in
 /// vendor/rustdds, vendor/README.md). Two participants of one keystore in
 /// this process, a byte sequence of every length 0..=8 (CDR: 8 octets and
-/// L, so every padding 0-3 occurs twice).
-#[test]
-fn payload_protection_delivers_samples_of_every_length() {
+/// L, so every padding 0-3 occurs twice), under `data_protection_kind`
+/// `kind`: ENCRYPT (sros2's, which `bfp security` writes) or SIGN (the
+/// governance re-signed by the keystore's CA).
+fn payload_protection_delivers_every_length(domain: u16, kind: &str) {
     use std::collections::BTreeSet;
 
-    const DOMAIN: u16 = 108;
-    let dir = scratch("padding");
+    let dir = scratch(&format!("padding-{kind}"));
     let ks = keystore(&dir, &["/pad_writer", "/pad_reader"]);
-    let governance = std::fs::read_to_string(ks.join("enclaves/governance.xml")).unwrap();
+    let governance_xml = ks.join("enclaves/governance.xml");
+    let governance = std::fs::read_to_string(&governance_xml).unwrap();
+    let written = "<data_protection_kind>ENCRYPT</data_protection_kind>";
     assert!(
-        governance.contains("<data_protection_kind>ENCRYPT</data_protection_kind>"),
+        governance.contains(written),
         "the keystore's governance should encrypt payloads"
     );
-    let writer_dp = dds_participant(DOMAIN, &ks, "/pad_writer");
-    let reader_dp = dds_participant(DOMAIN, &ks, "/pad_reader");
+    if kind != "ENCRYPT" {
+        use openssl::pkey::PKey;
+        use openssl::x509::X509;
+        let governance = governance.replace(
+            written,
+            &format!("<data_protection_kind>{kind}</data_protection_kind>"),
+        );
+        let ca = X509::from_pem(&std::fs::read(ks.join("public/ca.cert.pem")).unwrap()).unwrap();
+        let ca_key =
+            PKey::private_key_from_pem(&std::fs::read(ks.join("private/ca.key.pem")).unwrap())
+                .unwrap();
+        let signed = bfp_force::tools::keystore::sign(governance.as_bytes(), &ca, &ca_key).unwrap();
+        std::fs::write(&governance_xml, &governance).unwrap();
+        // The enclaves' governance.p7s are links to this one.
+        std::fs::write(ks.join("enclaves/governance.p7s"), signed).unwrap();
+    }
+    let writer_dp = dds_participant(domain, &ks, "/pad_writer");
+    let reader_dp = dds_participant(domain, &ks, "/pad_reader");
     let (writer, _) = bytes_endpoints(&writer_dp);
     let (_, mut reader) = bytes_endpoints(&reader_dp);
 
@@ -632,8 +649,18 @@ fn payload_protection_delivers_samples_of_every_length() {
     }
     assert_eq!(
         received, lengths,
-        "payload-protected samples of these lengths arrived (of 0..=8)"
+        "{kind}-protected payloads of these lengths arrived (of 0..=8)"
     );
+}
+
+#[test]
+fn payload_protection_delivers_samples_of_every_length() {
+    payload_protection_delivers_every_length(108, "ENCRYPT");
+}
+
+#[test]
+fn payload_signing_delivers_samples_of_every_length() {
+    payload_protection_delivers_every_length(111, "SIGN");
 }
 
 /// A peer whose certificate has expired, though signed by the keystore's
